@@ -1,0 +1,3 @@
+from hindsight.cli import main
+
+raise SystemExit(main())

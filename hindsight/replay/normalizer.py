@@ -1,0 +1,90 @@
+"""Running mean / std normaliser for observations and goals (baselines' recipe).
+
+Statistics are kept as sums (count, sum, sum of squares) so that several processes can add
+theirs together exactly: `local_stats` -> (all-reduce elsewhere) -> `merge`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hindsight.config import NormalizerConfig
+
+
+class RunningNormalizer:
+    def __init__(self, size: int, config: NormalizerConfig | None = None) -> None:
+        self.config = config or NormalizerConfig()
+        self.sum = np.zeros(size, np.float64)
+        self.sumsq = np.zeros(size, np.float64)
+        self.count = 0.0
+        self.mean = np.zeros(size, np.float32)
+        self.std = np.ones(size, np.float32)
+
+    def local_stats(self, x: np.ndarray) -> np.ndarray:
+        """[2 * size + 1] vector (sum, sumsq, count) of a batch `x` [N, size], raw-clipped."""
+        x = np.clip(x.reshape(-1, self.sum.shape[0]), -self.config.clip_obs, self.config.clip_obs)
+        x = x.astype(np.float64)
+        return np.concatenate([x.sum(0), np.square(x).sum(0), [float(x.shape[0])]])
+
+    def merge(self, stats: np.ndarray) -> None:
+        """Add statistics from `local_stats` (possibly summed over processes)."""
+        n = self.sum.shape[0]
+        self.sum += stats[:n]
+        self.sumsq += stats[n : 2 * n]
+        self.count += float(stats[2 * n])
+        mean = self.sum / max(self.count, 1.0)
+        var = np.maximum(self.config.eps**2, self.sumsq / max(self.count, 1.0) - mean**2)
+        self.mean = mean.astype(np.float32)
+        self.std = np.sqrt(var).astype(np.float32)
+
+    def update(self, x: np.ndarray) -> None:
+        self.merge(self.local_stats(x))
+
+    def normalize(self, x: np.ndarray) -> np.ndarray:
+        clip_obs, clip = self.config.clip_obs, self.config.clip
+        z = (np.clip(x, -clip_obs, clip_obs) - self.mean) / self.std
+        return np.clip(z, -clip, clip).astype(np.float32, copy=False)
+
+    def state_dict(self) -> dict[str, np.ndarray | float]:
+        return {"sum": self.sum.copy(), "sumsq": self.sumsq.copy(), "count": self.count}
+
+    def load_state_dict(self, state: dict[str, np.ndarray | float]) -> None:
+        size = self.sum.shape[0]
+        if np.shape(state["sum"]) != (size,):
+            raise ValueError(f"normaliser size {np.shape(state['sum'])} != expected ({size},)")
+        self.sum = np.zeros(size)
+        self.sumsq = np.zeros(size)
+        self.count = 0.0
+        self.merge(
+            np.concatenate(
+                [np.asarray(state["sum"]), np.asarray(state["sumsq"]), [float(state["count"])]]  # type: ignore[list-item]
+            )
+        )
+
+
+class GoalInputNormalizer:
+    """Normalises (observation, goal) pairs into the UVFA input `obs || goal` (section 2)."""
+
+    def __init__(self, obs_dim: int, goal_dim: int, config: NormalizerConfig | None = None):
+        self.obs = RunningNormalizer(obs_dim, config)
+        self.goal = RunningNormalizer(goal_dim, config)
+
+    def encode(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """[B, obs_dim + goal_dim] float32 network input."""
+        return np.concatenate([self.obs.normalize(observation), self.goal.normalize(goal)], -1)
+
+    def local_stats(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Both normalisers' sums in one flat vector, ready for a single all-reduce."""
+        return np.concatenate([self.obs.local_stats(observation), self.goal.local_stats(goal)])
+
+    def merge(self, stats: np.ndarray) -> None:
+        split = 2 * self.obs.sum.shape[0] + 1
+        self.obs.merge(stats[:split])
+        self.goal.merge(stats[split:])
+
+    def state_dict(self) -> dict[str, dict[str, np.ndarray | float]]:
+        return {"obs": self.obs.state_dict(), "goal": self.goal.state_dict()}
+
+    def load_state_dict(self, state: dict[str, dict[str, np.ndarray | float]]) -> None:
+        self.obs.load_state_dict(state["obs"])
+        self.goal.load_state_dict(state["goal"])

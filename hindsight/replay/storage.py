@@ -1,0 +1,98 @@
+"""Preallocated, episode-major replay storage with FIFO overwrite.
+
+Layout (E episodes, horizon T): states have T+1 rows because the state after the last action
+belongs to the episode (its achieved goal is the `final` goal); per-step data has T rows.
+Next observations are never stored twice: they are `observation[:, 1:]`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+
+@dataclass
+class EpisodeBatch:
+    """Whole episodes as collected by the rollout. Shapes for E episodes, horizon T:
+
+    observation [E, T+1, obs_dim], achieved_goal [E, T+1, goal_dim],
+    desired_goal [E, T, goal_dim], action [E, T, action_dim],
+    success [E, T] (info["is_success"] after step t), terminated [E, T],
+    length [E]: real steps of each episode (< T when it terminated early; rows past it are
+    padding that sampling never reads).
+    """
+
+    observation: np.ndarray
+    achieved_goal: np.ndarray
+    desired_goal: np.ndarray
+    action: np.ndarray
+    success: np.ndarray
+    terminated: np.ndarray
+    length: np.ndarray
+
+    @property
+    def num_episodes(self) -> int:
+        return int(self.length.shape[0])
+
+    @property
+    def num_steps(self) -> int:
+        return int(self.length.sum())
+
+
+class EpisodeStorage:
+    """Ring buffer of whole episodes; the oldest episode is overwritten first."""
+
+    def __init__(
+        self, capacity: int, horizon: int, obs_dim: int, goal_dim: int, action_dim: int
+    ) -> None:
+        if capacity < 1:
+            raise ValueError(f"storage capacity must be >= 1 episode, got {capacity}")
+        self.capacity = capacity
+        self.horizon = horizon
+        T = horizon
+        self.observation = np.zeros((capacity, T + 1, obs_dim), np.float32)
+        self.achieved_goal = np.zeros((capacity, T + 1, goal_dim), np.float32)
+        self.desired_goal = np.zeros((capacity, T, goal_dim), np.float32)
+        self.action = np.zeros((capacity, T, action_dim), np.float32)
+        self.success = np.zeros((capacity, T), np.float32)
+        self.terminated = np.zeros((capacity, T), np.bool_)
+        self.length = np.zeros(capacity, np.int64)
+        self.size = 0
+        """Episodes currently stored."""
+        self.next_index = 0
+        """Row the next episode is written to."""
+
+    def add(self, batch: EpisodeBatch) -> np.ndarray:
+        """Store `batch`, overwriting the oldest episodes; returns the rows written."""
+        n = batch.num_episodes
+        if n > self.capacity:
+            raise ValueError(f"batch of {n} episodes exceeds storage capacity {self.capacity}")
+        if batch.observation.shape[1] != self.horizon + 1:
+            raise ValueError(
+                f"episodes have {batch.observation.shape[1] - 1} steps, storage horizon is "
+                f"{self.horizon}"
+            )
+        rows = (self.next_index + np.arange(n)) % self.capacity
+        for f in fields(EpisodeBatch):
+            getattr(self, f.name)[rows] = getattr(batch, f.name)
+        self.next_index = int((self.next_index + n) % self.capacity)
+        self.size = min(self.size + n, self.capacity)
+        return rows
+
+    @property
+    def num_transitions(self) -> int:
+        return int(self.length[: self.size].sum())
+
+    def state_dict(self) -> dict[str, np.ndarray | int]:
+        arrays = {f.name: getattr(self, f.name)[: self.size] for f in fields(EpisodeBatch)}
+        return {**arrays, "size": self.size, "next_index": self.next_index}
+
+    def load_state_dict(self, state: dict[str, np.ndarray | int]) -> None:
+        size = int(state["size"])
+        if size > self.capacity:
+            raise ValueError(f"saved storage holds {size} episodes, capacity is {self.capacity}")
+        for f in fields(EpisodeBatch):
+            getattr(self, f.name)[:size] = state[f.name]
+        self.size = size
+        self.next_index = int(state["next_index"])

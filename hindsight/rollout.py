@@ -1,0 +1,104 @@
+"""Collect whole episodes from a gymnasium vector env with the current policy.
+
+The rollout never updates networks: it calls `learner.act` and returns an `EpisodeBatch`.
+All envs are reset together and stepped for T steps; an env whose episode terminates early
+(e.g. on success) is masked out for the rest of the batch, so gymnasium's autoreset output
+after a terminal step is never stored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from hindsight.algos.common import Learner
+from hindsight.envs.checks import GoalEnvInfo
+from hindsight.replay.storage import EpisodeBatch
+
+
+@dataclass
+class RolloutStats:
+    """Per-episode figures of a batch of episodes, each [E]."""
+
+    success: np.ndarray
+    """info["is_success"] at each episode's last real step (the paper's test success)."""
+    returns: np.ndarray
+    lengths: np.ndarray
+
+    @property
+    def success_rate(self) -> float:
+        return float(self.success.mean())
+
+    @property
+    def mean_return(self) -> float:
+        return float(self.returns.mean())
+
+    @classmethod
+    def concat(cls, parts: list[RolloutStats], limit: int) -> RolloutStats:
+        return cls(
+            *(
+                np.concatenate([getattr(p, k) for p in parts])[:limit]
+                for k in ("success", "returns", "lengths")
+            )
+        )
+
+
+def collect_episodes(
+    envs: gym.vector.VectorEnv,
+    learner: Learner,
+    env_info: GoalEnvInfo,
+    explore: bool,
+    rng: np.random.Generator,
+    seed: int | None = None,
+) -> tuple[EpisodeBatch, RolloutStats]:
+    """One episode per env. Shapes follow `EpisodeBatch`."""
+    E, T = envs.num_envs, env_info.horizon
+    obs, _ = envs.reset(seed=seed)
+    batch = EpisodeBatch(
+        observation=np.zeros((E, T + 1, env_info.obs_dim), np.float32),
+        achieved_goal=np.zeros((E, T + 1, env_info.goal_dim), np.float32),
+        desired_goal=np.zeros((E, T, env_info.goal_dim), np.float32),
+        action=np.zeros((E, T, env_info.action_dim), np.float32),
+        success=np.zeros((E, T), np.float32),
+        terminated=np.zeros((E, T), np.bool_),
+        length=np.full(E, T, np.int64),
+    )
+    batch.observation[:, 0] = obs["observation"]
+    batch.achieved_goal[:, 0] = obs["achieved_goal"]
+    returns = np.zeros(E)
+    alive = np.ones(E, np.bool_)
+    for t in range(T):
+        action = learner.act(obs["observation"], obs["desired_goal"], explore, rng)
+        batch.desired_goal[:, t] = obs["desired_goal"]
+        batch.action[:, t] = action.reshape(E, -1)
+        obs, reward, terminated, _, info = envs.step(_to_env(action, env_info))
+        # Rows of envs that already ended keep their last values (padding, never sampled).
+        keep = alive[:, None]
+        batch.observation[:, t + 1] = np.where(keep, obs["observation"], batch.observation[:, t])
+        batch.achieved_goal[:, t + 1] = np.where(
+            keep, obs["achieved_goal"], batch.achieved_goal[:, t]
+        )
+        batch.success[:, t] = np.where(alive, _success(info, E), batch.success[:, t - 1])
+        batch.terminated[:, t] = terminated & alive
+        returns += np.where(alive, reward, 0.0)
+        ended = alive & terminated
+        batch.length[ended] = t + 1
+        alive &= ~terminated
+        if not alive.any():
+            break
+    final_success = batch.success[np.arange(E), batch.length - 1]
+    return batch, RolloutStats(final_success, returns, batch.length.copy())
+
+
+def _to_env(action: np.ndarray, env_info: GoalEnvInfo) -> np.ndarray:
+    if env_info.discrete_actions is not None:
+        return action.reshape(-1).astype(np.int64)
+    return action
+
+
+def _success(info: dict, num_envs: int) -> np.ndarray:
+    if "is_success" not in info:
+        return np.zeros(num_envs, np.float32)
+    return np.asarray(info["is_success"], np.float32).reshape(num_envs)

@@ -1,0 +1,235 @@
+"""The training schedule (paper / baselines): epochs -> cycles -> collect, store, update
+-> target update; evaluate after each epoch; log, plot and checkpoint.
+
+Data flows one way: env -> rollout -> EpisodeBatch -> storage -> sampler -> TransitionBatch
+-> learner.update -> metrics -> progress.csv.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from hindsight.algos import DDPG, Learner
+from hindsight.checkpoint import CHECKPOINT_NAME, save_checkpoint
+from hindsight.config import TrainConfig
+from hindsight.distributed import LocalReducer, Reducer
+from hindsight.envs import GoalEnvInfo, inspect_goal_env, make_env, make_vector_env
+from hindsight.logger import ProgressLogger
+from hindsight.plots import plot_learning_curve
+from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.rollout import RolloutStats, collect_episodes
+
+
+@dataclass
+class RunResult:
+    out: Path
+    env_steps: int
+    final_success_rate: float
+    best_success_rate: float
+    history: list[dict[str, float]] = field(default_factory=list)
+
+
+def resolve_gamma(config: TrainConfig, horizon: int) -> float:
+    """gamma = 1 - 1/T unless set (0.98 for the Fetch tasks' T = 50)."""
+    return config.ddpg.gamma if config.ddpg.gamma is not None else 1.0 - 1.0 / horizon
+
+
+def build_learner(
+    config: TrainConfig, env_info: GoalEnvInfo, reducer: Reducer | None = None
+) -> Learner:
+    reducer = reducer or LocalReducer()
+    gamma = resolve_gamma(config, env_info.horizon)
+    if config.algo == "ddpg":
+        return DDPG(
+            config.ddpg,
+            env_info,
+            gamma,
+            config.normalizer,
+            config.device,
+            grad_hook=reducer.average_gradients,
+        )
+    raise ValueError(f"unknown algo {config.algo!r}")
+
+
+class Trainer:
+    def __init__(self, config: TrainConfig, reducer: Reducer | None = None) -> None:
+        self.config = config
+        self.reducer = reducer or LocalReducer()
+        torch.set_num_threads(config.torch_threads)
+        rank_seed = config.seed + 1000 * self.reducer.rank
+        torch.manual_seed(rank_seed)
+        self.rng = np.random.default_rng(rank_seed)
+        probe = make_env(config.env_id, config.env_kwargs)
+        self.env_info = inspect_goal_env(probe, config.horizon)
+        unwrapped: Any = probe.unwrapped
+        self.envs = make_vector_env(
+            config.env_id, config.num_envs, config.env_kwargs, config.vector_mode
+        )
+        self.eval_envs = make_vector_env(
+            config.env_id,
+            min(config.num_envs, config.eval_episodes),
+            config.env_kwargs,
+            config.vector_mode,
+        )
+        T = self.env_info.horizon
+        self.storage = EpisodeStorage(
+            max(config.buffer_size // T, config.num_envs),
+            T,
+            self.env_info.obs_dim,
+            self.env_info.goal_dim,
+            self.env_info.action_dim,
+        )
+        self.sampler = HerSampler(
+            unwrapped.compute_reward,
+            config.her.strategy,
+            config.her.relabel_prob,
+            getattr(unwrapped, "compute_terminated", None),
+        )
+        self.learner = build_learner(config, self.env_info, self.reducer)
+        self.env_steps = 0
+        self.epoch = 0
+        self.updates = 0
+        self._seeded = False
+
+    @property
+    def out(self) -> Path:
+        return Path(self.config.out)
+
+    def collect(self) -> RolloutStats:
+        """One batch of episodes -> storage; normaliser updated from their relabeled samples."""
+        seed = None if self._seeded else self.config.seed + 1000 * self.reducer.rank
+        self._seeded = True
+        episodes, stats = collect_episodes(
+            self.envs, self.learner, self.env_info, True, self.rng, seed
+        )
+        rows = self.storage.add(episodes)
+        self.env_steps += episodes.num_steps * self.reducer.world_size
+        sample = self.sampler.sample(self.storage, episodes.num_steps, self.rng, episodes=rows)
+        stats_vec = self.learner.normalizer.local_stats(sample.observation, sample.goal)
+        self.learner.normalizer.merge(self.reducer.sum_stats(stats_vec))
+        return stats
+
+    def train_step(self) -> dict[str, float]:
+        batch = self.sampler.sample(self.storage, self.config.batch_size, self.rng)
+        self.updates += 1
+        return self.learner.update(batch)
+
+    def evaluate(self, episodes: int | None = None) -> RolloutStats:
+        return evaluate(
+            self.eval_envs,
+            self.learner,
+            self.env_info,
+            episodes or self.config.eval_episodes,
+            self.rng,
+            seed=self.config.seed + 10_000 + 1000 * self.reducer.rank if self.epoch == 0 else None,
+        )
+
+    def run(self) -> RunResult:
+        cfg = self.config
+        is_main = self.reducer.rank == 0
+        if is_main:
+            self.out.mkdir(parents=True, exist_ok=True)
+            (self.out / "config.json").write_text(cfg.to_json())
+        logger = ProgressLogger(self.out / "progress.csv", enabled=is_main)
+        start = time.perf_counter()
+        history: list[dict[str, float]] = []
+        while self.env_steps < cfg.total_steps and not self._out_of_time(start):
+            timings = {"collect": 0.0, "update": 0.0}
+            metrics: dict[str, float] = {}
+            train_success = []
+            for _ in range(cfg.cycles_per_epoch):
+                t0 = time.perf_counter()
+                for _ in range(cfg.episodes_per_cycle):
+                    train_success.append(self.collect().success_rate)
+                t1 = time.perf_counter()
+                for _ in range(cfg.updates_per_cycle):
+                    metrics = self.train_step()
+                self.learner.update_targets()
+                timings["collect"] += t1 - t0
+                timings["update"] += time.perf_counter() - t1
+                if self.env_steps >= cfg.total_steps:
+                    break
+            t2 = time.perf_counter()
+            stats = self.evaluate()
+            self.epoch += 1
+            row = {
+                "env_steps": self.env_steps,
+                "wall_seconds": round(time.perf_counter() - start, 3),
+                "epoch": self.epoch,
+                "eval_success_rate": self.reducer.mean(stats.success_rate),
+                "eval_return": self.reducer.mean(stats.mean_return),
+                "train_success_rate": float(np.mean(train_success)),
+                "updates": self.updates,
+                **{k: round(v, 6) for k, v in metrics.items()},
+                "time_collect": round(timings["collect"], 3),
+                "time_update": round(timings["update"], 3),
+                "time_eval": round(time.perf_counter() - t2, 3),
+            }
+            history.append(row)
+            logger.log(row)
+            if is_main:
+                self.save()
+        if is_main and history:
+            plot_learning_curve(
+                self.out / "progress.csv",
+                self.out / "learning_curve.png",
+                title=f"{cfg.env_id} {cfg.algo}+HER({cfg.her.strategy})",
+            )
+        final = history[-1]["eval_success_rate"] if history else 0.0
+        best = max((h["eval_success_rate"] for h in history), default=0.0)
+        return RunResult(self.out, self.env_steps, final, best, history)
+
+    def _out_of_time(self, start: float) -> bool:
+        limit = self.config.time_limit_s
+        return limit is not None and time.perf_counter() - start >= limit
+
+    def save(self) -> Path:
+        return save_checkpoint(
+            self.out / CHECKPOINT_NAME,
+            {
+                "config": cfg_dict(self.config),
+                "env_info": env_info_dict(self.env_info),
+                "learner": self.learner.state_dict(),
+                "counters": {
+                    "env_steps": self.env_steps,
+                    "epoch": self.epoch,
+                    "updates": self.updates,
+                },
+            },
+        )
+
+
+def evaluate(
+    envs: Any,
+    learner: Learner,
+    env_info: GoalEnvInfo,
+    episodes: int,
+    rng: np.random.Generator,
+    seed: int | None = None,
+) -> RolloutStats:
+    """`episodes` deterministic episodes, in rounds of `envs.num_envs`; success at the end."""
+    parts: list[RolloutStats] = []
+    while sum(len(p.success) for p in parts) < episodes:
+        parts.append(collect_episodes(envs, learner, env_info, False, rng, seed)[1])
+        seed = None
+    return RolloutStats.concat(parts, episodes)
+
+
+def cfg_dict(config: TrainConfig) -> dict[str, Any]:
+    return json.loads(config.to_json())
+
+
+def env_info_dict(info: GoalEnvInfo) -> dict[str, Any]:
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(info).items()}
+
+
+def train(config: TrainConfig) -> RunResult:
+    """Train with `config`; outputs go to `config.out`."""
+    return Trainer(config).run()
