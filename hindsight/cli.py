@@ -25,6 +25,9 @@ FLAG_KEYS = {
     "batch_size": "batch_size",
     "torch_threads": "torch_threads",
     "device": "device",
+    "single_goal": "single_goal",
+    "reward": "reward.kind",
+    "workers": "workers",
 }
 
 
@@ -35,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--preset", help="start from a packaged recipe (see `hindsight presets`)")
     train.add_argument("--env", help="gymnasium id or module:Class (default FetchReach-v4)")
     train.add_argument("--env-kwargs", help="JSON object of keyword arguments for the env")
-    train.add_argument("--algo", help="learner: ddpg")
+    train.add_argument("--algo", help="learner: ddpg | td3 | sac | dqn")
     train.add_argument("--strategy", help="future | final | episode | random | none")
     train.add_argument("--replay-k", type=float, help="paper's k; relabel_prob = k/(k+1)")
     train.add_argument("--total-steps", type=int, help="total env steps to train for")
@@ -45,6 +48,23 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--batch-size", type=int)
     train.add_argument("--torch-threads", type=int)
     train.add_argument("--device", help="torch device, e.g. cpu or cuda")
+    train.add_argument(
+        "--single-goal",
+        action="store_true",
+        default=None,
+        help="same desired goal every episode (paper section 4.3)",
+    )
+    train.add_argument(
+        "--reward",
+        help="env (default) | shaped: lambda*|g-ag|^p - |g-ag'|^p, set reward.shaped_lambda "
+        "and reward.shaped_p with --set; add a count bonus with --set reward.count_bonus=B",
+    )
+    train.add_argument(
+        "--workers",
+        type=int,
+        help="ranks on this machine, each with its own envs (torch.distributed); "
+        "for several machines use torchrun instead (docs/distributed.md)",
+    )
     train.add_argument("--out", help="run directory (default runs/default)")
     train.add_argument(
         "--set",
@@ -96,10 +116,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from hindsight.distributed import launch
     from hindsight.train import train
 
     config = config_from_args(args)
-    result = train(config)
+    result = launch(train, config)
+    if result is None:  # a torchrun rank other than 0: rank 0 reports
+        return 0
     print(
         f"final eval success rate {result.final_success_rate:.3f} "
         f"(best {result.best_success_rate:.3f}) after {result.env_steps} env steps"

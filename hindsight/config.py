@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
-ALGOS: tuple[str, ...] = ("ddpg",)
+ALGOS: tuple[str, ...] = ("ddpg", "dqn", "td3", "sac")
 
 
 class ConfigError(ValueError):
@@ -72,10 +72,139 @@ class DDPGConfig:
 
 
 @dataclass(frozen=True)
+class DQNConfig:
+    hidden_sizes: tuple[int, ...] = (256,)
+    """Hidden layer widths of Q(o || g, .) (ReLU); the paper's bit-flipping net is one of 256."""
+    lr: float = 1e-3
+    gamma: float | None = None
+    """Discount; None resolves to 1 - 1/horizon."""
+    polyak: float = 0.95
+    """The target network keeps this fraction of its weights per target update; 0 copies."""
+    double: bool = True
+    """Double DQN: the online net picks the next action and the target net values it."""
+    loss: str = "huber"
+    """TD loss: huber (smooth L1, delta 1) or mse."""
+    clip_target: bool = True
+    """Clip the TD target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    epsilon_start: float = 1.0
+    """Epsilon-greedy: probability of a uniform random action at the first step."""
+    epsilon_end: float = 0.1
+    """Epsilon after the decay; kept from then on."""
+    epsilon_decay_steps: int = 10_000
+    """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
+
+    def __post_init__(self) -> None:
+        if self.loss not in ("huber", "mse"):
+            raise ConfigError(f"dqn.loss must be 'huber' or 'mse', not {self.loss!r}")
+        for name in ("epsilon_start", "epsilon_end"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"dqn.{name} must be in [0, 1] (got {getattr(self, name)})")
+        if not 0.0 <= self.polyak < 1.0:
+            raise ConfigError(f"dqn.polyak must be in [0, 1) (got {self.polyak}); 0 copies")
+        if self.epsilon_decay_steps < 0:
+            raise ConfigError(f"dqn.epsilon_decay_steps must be >= 0 ({self.epsilon_decay_steps})")
+
+
+@dataclass(frozen=True)
+class TD3Config:
+    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    gamma: float | None = None
+    """Discount; None resolves to 1 - 1/horizon."""
+    tau: float = 0.005
+    """Soft target update fraction, applied at every delayed actor step (not per cycle)."""
+    policy_delay: int = 2
+    """Critic steps per actor (and target) step."""
+    target_noise: float = 0.2
+    """Std of the smoothing noise on target actions, in [-1, 1] action units."""
+    target_noise_clip: float = 0.5
+    """Smoothing noise is clipped to +-this."""
+    action_l2: float = 1.0
+    """L2 penalty on the actor's pre-scaled (tanh) output."""
+    clip_target: bool = True
+    """Clip the critic target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    random_eps: float = 0.3
+    """Exploration: probability of a uniform random action."""
+    noise_eps: float = 0.2
+    """Exploration: std of Gaussian action noise, as a fraction of the action range."""
+
+    def __post_init__(self) -> None:
+        if self.policy_delay < 1:
+            raise ConfigError(f"td3.policy_delay must be >= 1 (got {self.policy_delay})")
+        if not 0.0 < self.tau <= 1.0:
+            raise ConfigError(f"td3.tau must be in (0, 1] (got {self.tau})")
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    alpha_lr: float = 1e-3
+    """Learning rate of log(alpha), the entropy temperature."""
+    gamma: float | None = None
+    """Discount; None resolves to 1 - 1/horizon."""
+    tau: float = 0.005
+    """Soft target update fraction, applied after every critic step (not per cycle)."""
+    init_alpha: float = 0.1
+    """Initial entropy temperature."""
+    target_entropy: float | None = None
+    """Entropy the temperature aims for; None resolves to -action_dim."""
+    log_std_bounds: tuple[float, ...] = (-20.0, 2.0)
+    """Clamp of the actor's log standard deviation (low, high)."""
+    action_l2: float = 0.0
+    """L2 penalty on the squashed (pre-scaled) action; 0 by default as entropy already
+    regularises the policy."""
+    clip_target: bool = True
+    """Clip the soft target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+
+    def __post_init__(self) -> None:
+        if self.init_alpha <= 0:
+            raise ConfigError(f"sac.init_alpha must be > 0 (got {self.init_alpha})")
+        if not 0.0 < self.tau <= 1.0:
+            raise ConfigError(f"sac.tau must be in (0, 1] (got {self.tau})")
+        if len(self.log_std_bounds) != 2 or self.log_std_bounds[0] >= self.log_std_bounds[1]:
+            raise ConfigError("sac.log_std_bounds must be [low, high] with low < high")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward used when sampling (the sampler recomputes it for every, relabeled or not,
+    transition, so relabeling always respects it)."""
+
+    kind: str = "env"
+    """env: the env's own compute_reward; shaped: the paper's section 4.4 reward
+    lambda*|g - ag_t|^p - |g - ag_t+1|^p on the achieved goals before and after the step."""
+    shaped_lambda: float = 0.0
+    """lambda of the shaped reward (paper: 0 or 1)."""
+    shaped_p: float = 2.0
+    """p of the shaped reward (paper: 1 or 2)."""
+    count_bonus: float = 0.0
+    """Count-based exploration: add beta / sqrt(N) for N visits of the next achieved goal's
+    cell (the object position on Fetch); 0 turns it off."""
+    count_cell: float = 0.05
+    """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("env", "shaped"):
+            raise ConfigError(f"reward.kind must be 'env' or 'shaped', not {self.kind!r}")
+        if self.shaped_p <= 0 or self.count_bonus < 0 or self.count_cell <= 0:
+            raise ConfigError(
+                "reward.shaped_p and reward.count_cell must be > 0 and reward.count_bonus >= 0"
+            )
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     env_id: str = "FetchReach-v4"
     """A registered gymnasium id or a `module:Class` entry point."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    single_goal: bool = False
+    """Fix the desired goal of every episode (paper section 4.3) to the one the env draws on
+    reset(seed=0); needs an env that keeps its goal in `unwrapped.goal` (gymnasium-robotics)."""
     algo: str = "ddpg"
     seed: int = 0
     total_steps: int = 100_000
@@ -103,10 +232,17 @@ class TrainConfig:
     """torch intra-op threads; 1 suits small nets on few cores."""
     device: str = "cpu"
     """torch device of the learner (cpu, cuda)."""
+    workers: int = 1
+    """Ranks training together (torch.distributed world size). `--workers P` starts P on this
+    machine; under torchrun the launcher decides and this records its world size."""
     out: str = "runs/default"
     her: HerConfig = field(default_factory=HerConfig)
     normalizer: NormalizerConfig = field(default_factory=NormalizerConfig)
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    td3: TD3Config = field(default_factory=TD3Config)
+    sac: SACConfig = field(default_factory=SACConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -136,7 +272,7 @@ def validate(config: TrainConfig) -> None:
         raise ConfigError(f"unknown algo {config.algo!r}: choose one of {', '.join(ALGOS)}")
     if config.vector_mode not in ("sync", "async"):
         raise ConfigError(f"vector_mode must be 'sync' or 'async', not {config.vector_mode!r}")
-    for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle"):
+    for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle", "workers"):
         if getattr(config, name) < 1:
             raise ConfigError(f"{name} must be >= 1 (got {getattr(config, name)})")
     if config.total_steps < 1:

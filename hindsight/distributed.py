@@ -1,17 +1,37 @@
-"""The only place that knows about multiple processes.
+"""The only place that knows about multiple processes (SPEC section 6).
 
 The trainer talks to a `Reducer`: gradients are averaged through the learner's gradient hook,
-normaliser sums and evaluation figures through `sum_stats` / `mean`. A single process uses
-`LocalReducer`, which leaves everything as it is.
+normaliser sums and evaluation figures through `sum_stats` / `mean`, and rank 0's initial
+networks reach every rank through `broadcast_state`. A single process uses `LocalReducer`,
+which leaves everything as it is; `TorchReducer` does the same over a torch.distributed
+process group (gloo on CPU, nccl on GPU), as baselines does with MPI.
+
+Processes come from `torchrun` (`process_group` reads its environment) or, on one machine,
+from `spawn`, which `hindsight train --workers P` uses. No other module imports
+torch.distributed.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Protocol
+import os
+import pickle
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 import numpy as np
 import torch
+import torch.distributed as dist
+import torch.multiprocessing as mp
+
+from hindsight.config import ConfigError, TrainConfig, replace
+
+if TYPE_CHECKING:  # train imports this module; the annotation alone needs RunResult
+    from hindsight.train import RunResult
+
+T = TypeVar("T")
 
 
 class Reducer(Protocol):
@@ -23,6 +43,8 @@ class Reducer(Protocol):
     def sum_stats(self, stats: np.ndarray) -> np.ndarray: ...
 
     def mean(self, value: float) -> float: ...
+
+    def broadcast_state(self, state: dict[str, Any]) -> dict[str, Any]: ...
 
 
 class LocalReducer:
@@ -39,3 +61,181 @@ class LocalReducer:
 
     def mean(self, value: float) -> float:
         return value
+
+    def broadcast_state(self, state: dict[str, Any]) -> dict[str, Any]:
+        return state
+
+
+class TorchReducer:
+    """All-reduces over the default torch.distributed process group.
+
+    Every call is a collective: all ranks must make the same calls in the same order, which
+    the trainer's fixed schedule guarantees (it never branches on rank before a reduction).
+    """
+
+    def __init__(self, device: torch.device) -> None:
+        self.rank = dist.get_rank()
+        self.world_size = dist.get_world_size()
+        self.device = device
+        """Where the communication buffers live: cpu for gloo, this rank's GPU for nccl."""
+
+    def average_gradients(self, params: Sequence[torch.Tensor]) -> None:
+        """Replace each `.grad` by its mean over ranks, in one all-reduce of a flat buffer
+        (one message per update instead of one per layer)."""
+        grads = [p.grad for p in params]
+        if any(g is None for g in grads):
+            raise ValueError("average_gradients needs every parameter's .grad set")
+        flat = torch.cat([g.reshape(-1) for g in grads if g is not None])
+        dist.all_reduce(flat)
+        flat.div_(self.world_size)
+        offset = 0
+        for g in grads:
+            assert g is not None
+            g.copy_(flat[offset : offset + g.numel()].view_as(g))
+            offset += g.numel()
+
+    def sum_stats(self, stats: np.ndarray) -> np.ndarray:
+        """Sums over ranks, in float64 so that normaliser sums stay exact enough."""
+        buf = torch.tensor(stats, dtype=torch.float64, device=self.device)
+        dist.all_reduce(buf)
+        return buf.cpu().numpy()
+
+    def mean(self, value: float) -> float:
+        buf = torch.tensor([value], dtype=torch.float64, device=self.device)
+        dist.all_reduce(buf)
+        return float(buf.item()) / self.world_size
+
+    def broadcast_state(self, state: dict[str, Any]) -> dict[str, Any]:
+        """Rank 0's `state` on every rank. Ranks are seeded differently, so their freshly
+        built networks differ; loading this once makes them equal, and averaged gradients
+        keep them equal. Tensors travel on the CPU so each rank loads onto its own device."""
+        box = [_to_cpu(state) if self.rank == 0 else None]
+        dist.broadcast_object_list(box, src=0)
+        received = box[0]
+        assert isinstance(received, dict)
+        return received
+
+
+def launched_by_torchrun() -> bool:
+    """torchrun (and other launchers of torch.distributed) export these to every rank."""
+    return "RANK" in os.environ and "WORLD_SIZE" in os.environ
+
+
+def backend_for(device: str) -> str:
+    return "nccl" if torch.device(device).type == "cuda" else "gloo"
+
+
+@contextmanager
+def process_group(
+    device: str,
+    init_method: str | None = None,
+    rank: int | None = None,
+    world_size: int | None = None,
+) -> Iterator[TorchReducer]:
+    """Join the process group for the learner's `device`; leave it on exit.
+
+    Without arguments the rendezvous comes from torchrun's environment (env://); `spawn`
+    passes a file rendezvous and the rank explicitly. With nccl each rank takes the GPU of
+    its local rank, so `--device cuda` means "my GPU" on every rank.
+    """
+    backend = backend_for(device)
+    comm_device = torch.device("cpu")
+    if backend == "nccl":
+        local_rank = int(os.environ.get("LOCAL_RANK", rank or 0))
+        torch.cuda.set_device(local_rank)
+        comm_device = torch.device("cuda", local_rank)
+    dist.init_process_group(
+        backend,
+        init_method=init_method,
+        rank=-1 if rank is None else rank,
+        world_size=-1 if world_size is None else world_size,
+    )
+    try:
+        yield TorchReducer(comm_device)
+    finally:
+        dist.destroy_process_group()
+
+
+def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu") -> T:
+    """Run `fn(*args, reducer=reducer)` on `world_size` new processes of this machine, each in the
+    process group, and return rank 0's result. A failing rank stops all and re-raises here.
+
+    `fn` and `args` must pickle (a module-level function and plain data)."""
+    with tempfile.TemporaryDirectory(prefix="hindsight-rdzv-") as tmp:
+        folder = Path(tmp)
+        mp.spawn(
+            _spawned_rank,
+            args=(world_size, folder, device, fn, args),
+            nprocs=world_size,
+            join=True,
+        )
+        with open(folder / "result.pkl", "rb") as f:
+            result: T = pickle.load(f)
+    return result
+
+
+def _spawned_rank(
+    rank: int,
+    world_size: int,
+    folder: Path,
+    device: str,
+    fn: Callable[..., Any],
+    args: tuple[Any, ...],
+) -> None:
+    # Rank 0's return value goes through a file: mp.spawn returns nothing, and a pipe would
+    # block on results larger than its buffer until the parent reads, which is after join.
+    os.environ["LOCAL_RANK"] = str(rank)
+    init = (folder / "rendezvous").resolve().as_uri()
+    with process_group(device, init, rank, world_size) as reducer:
+        result = fn(*args, reducer=reducer)
+    if rank == 0:
+        with open(folder / "result.pkl", "wb") as f:
+            pickle.dump(result, f)
+
+
+def step_accounting(
+    world_size: int, num_envs: int, episodes_per_cycle: int, horizon: int, batch_size: int
+) -> str:
+    """One line that says what a cycle costs per rank and in total (issue 6)."""
+    per_rank = num_envs * episodes_per_cycle * horizon
+    return (
+        f"{world_size} rank(s) x {num_envs} env(s): {per_rank} env steps per rank per cycle, "
+        f"{per_rank * world_size} in total (progress.csv counts the total); batch {batch_size} "
+        f"per rank, effective batch {world_size} x {batch_size} = {world_size * batch_size}"
+    )
+
+
+def _to_cpu(value: Any) -> Any:
+    if isinstance(value, torch.Tensor):
+        return value.detach().cpu()
+    if isinstance(value, dict):
+        return {k: _to_cpu(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_to_cpu(v) for v in value)
+    return value
+
+
+def launch(fn: Callable[..., RunResult], config: TrainConfig) -> RunResult | None:
+    """Run `fn(config, reducer=...)` the way this process was started: as one rank of a
+    torchrun launch, as `config.workers` spawned ranks, or alone. Returns rank 0's result
+    (None on the other torchrun ranks, which leave reporting to rank 0)."""
+    if launched_by_torchrun():
+        world = int(os.environ["WORLD_SIZE"])
+        if config.workers not in (1, world):
+            raise ConfigError(
+                f"--workers {config.workers} under torchrun: torchrun already starts "
+                f"{world} ranks (--nproc-per-node x --nnodes); drop --workers"
+            )
+        config = replace(config, {"workers": world})
+        with process_group(config.device) as reducer:
+            result = fn(config, reducer=reducer)
+            rank = reducer.rank
+        if rank != 0:
+            return None
+    elif config.workers > 1:
+        result = spawn(fn, config.workers, config, device=config.device)
+    else:
+        return fn(config, reducer=LocalReducer())
+    steps = result.env_steps
+    print(f"env steps: {steps // config.workers} per rank, {steps} in total", flush=True)
+    return result

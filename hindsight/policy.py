@@ -60,7 +60,9 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
     cfg = policy.config
     torch.set_num_threads(cfg.torch_threads)
     inspect_goal_env(make_env(cfg.env_id, cfg.env_kwargs), cfg.horizon)
-    envs = make_vector_env(cfg.env_id, min(cfg.num_envs, episodes), cfg.env_kwargs)
+    envs = make_vector_env(
+        cfg.env_id, min(cfg.num_envs, episodes), cfg.env_kwargs, single_goal=cfg.single_goal
+    )
     return evaluate(
         envs, policy.learner, policy.env_info, episodes, np.random.default_rng(seed), seed=seed
     )

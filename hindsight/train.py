@@ -16,14 +16,15 @@ from typing import Any
 import numpy as np
 import torch
 
-from hindsight.algos import DDPG, Learner
+from hindsight.algos import DDPG, DQN, SAC, TD3, Learner
 from hindsight.checkpoint import CHECKPOINT_NAME, save_checkpoint
 from hindsight.config import TrainConfig
-from hindsight.distributed import LocalReducer, Reducer
+from hindsight.distributed import LocalReducer, Reducer, step_accounting
 from hindsight.envs import GoalEnvInfo, inspect_goal_env, make_env, make_vector_env
 from hindsight.logger import ProgressLogger
 from hindsight.plots import plot_learning_curve
 from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.replay.rewards import build_sample_reward
 from hindsight.rollout import RolloutStats, collect_episodes
 
 
@@ -55,6 +56,29 @@ def build_learner(
             config.device,
             grad_hook=reducer.average_gradients,
         )
+    if config.algo == "dqn":
+        dqn_gamma = 1.0 - 1.0 / env_info.horizon if config.dqn.gamma is None else config.dqn.gamma
+        return DQN(
+            config.dqn,
+            env_info,
+            dqn_gamma,
+            config.normalizer,
+            config.device,
+            grad_hook=reducer.average_gradients,
+        )
+    if config.algo in ("td3", "sac"):
+        # Each learner has its own section (and discount); no shared base class.
+        section = config.td3 if config.algo == "td3" else config.sac
+        cls = TD3 if config.algo == "td3" else SAC
+        off_gamma = 1.0 - 1.0 / env_info.horizon if section.gamma is None else section.gamma
+        return cls(
+            section,  # type: ignore[arg-type]
+            env_info,
+            off_gamma,
+            config.normalizer,
+            config.device,
+            grad_hook=reducer.average_gradients,
+        )
     raise ValueError(f"unknown algo {config.algo!r}")
 
 
@@ -70,13 +94,18 @@ class Trainer:
         self.env_info = inspect_goal_env(probe, config.horizon)
         unwrapped: Any = probe.unwrapped
         self.envs = make_vector_env(
-            config.env_id, config.num_envs, config.env_kwargs, config.vector_mode
+            config.env_id,
+            config.num_envs,
+            config.env_kwargs,
+            config.vector_mode,
+            config.single_goal,
         )
         self.eval_envs = make_vector_env(
             config.env_id,
             min(config.num_envs, config.eval_episodes),
             config.env_kwargs,
             config.vector_mode,
+            config.single_goal,
         )
         T = self.env_info.horizon
         self.storage = EpisodeStorage(
@@ -86,13 +115,19 @@ class Trainer:
             self.env_info.goal_dim,
             self.env_info.action_dim,
         )
+        # None keeps the env's own reward; else shaped rewards / count bonus (config.reward).
+        self.sample_reward = build_sample_reward(config.reward, unwrapped.compute_reward)
         self.sampler = HerSampler(
             unwrapped.compute_reward,
             config.her.strategy,
             config.her.relabel_prob,
             getattr(unwrapped, "compute_terminated", None),
+            transition_reward=self.sample_reward,
         )
         self.learner = build_learner(config, self.env_info, self.reducer)
+        if self.reducer.world_size > 1:
+            # Ranks are seeded apart, so their fresh networks differ: start from rank 0's.
+            self.learner.load_state_dict(self.reducer.broadcast_state(self.learner.state_dict()))
         self.env_steps = 0
         self.epoch = 0
         self.updates = 0
@@ -110,6 +145,8 @@ class Trainer:
             self.envs, self.learner, self.env_info, True, self.rng, seed
         )
         rows = self.storage.add(episodes)
+        if self.sample_reward is not None:
+            self.sample_reward.observe(episodes)
         self.env_steps += episodes.num_steps * self.reducer.world_size
         sample = self.sampler.sample(self.storage, episodes.num_steps, self.rng, episodes=rows)
         stats_vec = self.learner.normalizer.local_stats(sample.observation, sample.goal)
@@ -138,6 +175,17 @@ class Trainer:
             self.out.mkdir(parents=True, exist_ok=True)
             (self.out / "config.json").write_text(cfg.to_json())
         logger = ProgressLogger(self.out / "progress.csv", enabled=is_main)
+        if is_main:
+            print(
+                step_accounting(
+                    self.reducer.world_size,
+                    cfg.num_envs,
+                    cfg.episodes_per_cycle,
+                    self.env_info.horizon,
+                    cfg.batch_size,
+                ),
+                flush=True,
+            )
         start = time.perf_counter()
         history: list[dict[str, float]] = []
         while self.env_steps < cfg.total_steps and not self._out_of_time(start):
@@ -165,7 +213,7 @@ class Trainer:
                 "epoch": self.epoch,
                 "eval_success_rate": self.reducer.mean(stats.success_rate),
                 "eval_return": self.reducer.mean(stats.mean_return),
-                "train_success_rate": float(np.mean(train_success)),
+                "train_success_rate": self.reducer.mean(float(np.mean(train_success))),
                 "updates": self.updates,
                 **{k: round(v, 6) for k, v in metrics.items()},
                 "time_collect": round(timings["collect"], 3),
@@ -188,7 +236,10 @@ class Trainer:
 
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s
-        return limit is not None and time.perf_counter() - start >= limit
+        over = limit is not None and time.perf_counter() - start >= limit
+        # Clocks differ between ranks; all stop as soon as one is over, or the rest would
+        # wait forever in the next all-reduce.
+        return self.reducer.mean(float(over)) > 0.0
 
     def save(self) -> Path:
         return save_checkpoint(
@@ -230,6 +281,6 @@ def env_info_dict(info: GoalEnvInfo) -> dict[str, Any]:
     return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(info).items()}
 
 
-def train(config: TrainConfig) -> RunResult:
+def train(config: TrainConfig, reducer: Reducer | None = None) -> RunResult:
     """Train with `config`; outputs go to `config.out`."""
-    return Trainer(config).run()
+    return Trainer(config, reducer).run()

@@ -3,5 +3,8 @@
 
 from hindsight.algos.common import Learner
 from hindsight.algos.ddpg import DDPG
+from hindsight.algos.dqn import DQN
+from hindsight.algos.sac import SAC
+from hindsight.algos.td3 import TD3
 
-__all__ = ["DDPG", "Learner"]
+__all__ = ["DDPG", "DQN", "SAC", "TD3", "Learner"]

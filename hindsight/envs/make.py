@@ -29,6 +29,18 @@ def _register_builtin() -> None:
         import gymnasium_robotics
 
         gym.register_envs(gymnasium_robotics)
+    # Our own goal envs; entry points are strings so async workers can rebuild them.
+    gym.register("BitFlipping-v0", entry_point="hindsight.envs.bitflip:BitFlippingEnv")
+    gym.register(
+        "MountainCarGoal-v0",
+        entry_point="hindsight.envs.mountain_car:mountain_car_goal",
+        max_episode_steps=200,
+    )
+    gym.register(
+        "MountainCarContinuousGoal-v0",
+        entry_point="hindsight.envs.mountain_car:mountain_car_continuous_goal",
+        max_episode_steps=999,
+    )
     _registered = True
 
 
@@ -57,10 +69,22 @@ def make_env(env_id: str, env_kwargs: dict[str, Any] | None = None, **make_kwarg
 
 
 def make_vector_env(
-    env_id: str, num_envs: int, env_kwargs: dict[str, Any] | None = None, mode: str = "sync"
+    env_id: str,
+    num_envs: int,
+    env_kwargs: dict[str, Any] | None = None,
+    mode: str = "sync",
+    single_goal: bool = False,
 ) -> gym.vector.VectorEnv:
-    """`num_envs` copies in one vector env; autoreset is never relied on (we reset per batch)."""
-    fns: list[Callable[[], gym.Env]] = [lambda: make_env(env_id, env_kwargs)] * num_envs
+    """`num_envs` copies in one vector env; autoreset is never relied on (we reset per batch).
+
+    `single_goal` wraps each copy in `SingleGoal` (the same desired goal every episode)."""
+    from hindsight.envs.single_goal import SingleGoal
+
+    def one() -> gym.Env:
+        env = make_env(env_id, env_kwargs)
+        return SingleGoal(env) if single_goal else env
+
+    fns: list[Callable[[], gym.Env]] = [one] * num_envs
     if mode == "async":
         return gym.vector.AsyncVectorEnv(fns)
     return gym.vector.SyncVectorEnv(fns)

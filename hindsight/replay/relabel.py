@@ -14,7 +14,7 @@ def sample_steps(
     lengths: np.ndarray, batch_size: int, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
     """Uniform transitions over stored episodes: (episode rows, steps t in [0, length))."""
-    episodes = rng.integers(0, lengths.shape[0], size=batch_size)
+    episodes = (rng.random(batch_size) * lengths.shape[0]).astype(np.int64)
     steps = (rng.random(batch_size) * lengths[episodes]).astype(np.int64)
     return episodes, steps
 
@@ -52,7 +52,7 @@ def goal_indices(
         return episodes, episode_steps(ep_lengths, rng)
     if strategy == "random":
         # Any stored state of any stored episode (rows past an episode's length don't exist).
-        other = np.asarray(rng.integers(0, lengths.shape[0], size=episodes.shape[0]))
+        other = (rng.random(episodes.shape[0]) * lengths.shape[0]).astype(np.int64)
         return other, episode_steps(lengths[other], rng)
     raise ValueError(f"strategy {strategy!r} has no relabel goals")
 

@@ -16,7 +16,10 @@ import numpy as np
 from hindsight.replay import relabel
 from hindsight.replay.storage import EpisodeStorage
 
+_PAIR = np.arange(2)
 RewardFn = Callable[[np.ndarray, np.ndarray, Any], Any]
+TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""
 
 
 @dataclass
@@ -41,6 +44,8 @@ class HerSampler:
     `compute_reward` is the unwrapped env's own, called once per minibatch in this process.
     `compute_terminated`, when the env has one, decides termination for the chosen goal, so a
     relabeled transition never inherits a terminal flag that belonged to the original goal.
+    `transition_reward`, when given, replaces `compute_reward` for rewards that also need the
+    achieved goal before the step (the paper's shaped rewards; see `replay.rewards`).
     """
 
     def __init__(
@@ -49,11 +54,13 @@ class HerSampler:
         strategy: str,
         relabel_prob: float,
         compute_terminated: RewardFn | None = None,
+        transition_reward: TransitionRewardFn | None = None,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
+        self.transition_reward = transition_reward
         self.strategy = strategy
         self.relabel_prob = 0.0 if strategy == "none" else relabel_prob
 
@@ -67,11 +74,14 @@ class HerSampler:
         """A minibatch from all stored episodes, or only from the rows `episodes` if given."""
         if storage.size == 0:
             raise ValueError("cannot sample from an empty storage")
-        rows = np.arange(storage.size) if episodes is None else np.asarray(episodes)
-        lengths = storage.length[rows]
+        lengths = storage.length[: storage.size] if episodes is None else storage.length[episodes]
         local_ep, steps = relabel.sample_steps(lengths, batch_size, rng)
-        ep = rows[local_ep]
-        goal = storage.desired_goal[ep, steps]
+        ep = local_ep if episodes is None else np.asarray(episodes)[local_ep]
+        # Rows t and t+1 of each sampled transition in one gather: [B, 2, width].
+        pair = storage.packed[ep[:, None], steps[:, None] + _PAIR]
+        current, following = pair[:, 0], pair[:, 1]
+        cols = storage.columns
+        goal = current[:, cols["desired_goal"]]  # a copy: fancy indexing never aliases storage
         relabeled = relabel.relabel_mask(batch_size, self.relabel_prob, rng)
         if relabeled.any():
             idx = np.flatnonzero(relabeled)
@@ -80,14 +90,18 @@ class HerSampler:
             )
             goal[idx] = storage.achieved_goal[goal_ep, goal_step]
         # The reward of (s_t, a_t, s_{t+1}) is earned on arrival: the achieved goal of s_{t+1}.
-        next_achieved = storage.achieved_goal[ep, steps + 1]
-        reward = np.asarray(self.compute_reward(next_achieved, goal, {}), dtype=np.float32)
+        next_achieved = following[:, cols["achieved_goal"]]
+        if self.transition_reward is not None:
+            achieved = current[:, cols["achieved_goal"]]
+            reward = np.asarray(self.transition_reward(achieved, next_achieved, goal), np.float32)
+        else:
+            reward = np.asarray(self.compute_reward(next_achieved, goal, {}), dtype=np.float32)
         return TransitionBatch(
-            observation=storage.observation[ep, steps],
+            observation=current[:, cols["observation"]],
             goal=goal,
-            action=storage.action[ep, steps],
+            action=current[:, cols["action"]],
             reward=reward.reshape(batch_size),
-            next_observation=storage.observation[ep, steps + 1],
+            next_observation=following[:, cols["observation"]],
             terminated=self._terminated(storage, ep, steps, next_achieved, goal, relabeled),
             relabeled=relabeled,
         )

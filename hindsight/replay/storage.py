@@ -51,10 +51,22 @@ class EpisodeStorage:
         self.capacity = capacity
         self.horizon = horizon
         T = horizon
-        self.observation = np.zeros((capacity, T + 1, obs_dim), np.float32)
-        self.achieved_goal = np.zeros((capacity, T + 1, goal_dim), np.float32)
-        self.desired_goal = np.zeros((capacity, T, goal_dim), np.float32)
-        self.action = np.zeros((capacity, T, action_dim), np.float32)
+        # One packed float32 row per state: [observation | achieved_goal | desired_goal | action].
+        # A transition then reads two adjacent rows (t and t+1) instead of five scattered
+        # arrays, which is what makes random minibatches cheap on a large buffer. The named
+        # fields below are episode-major views into it ([C, T+1, dim] or [C, T, dim]).
+        widths = {"observation": obs_dim, "achieved_goal": goal_dim, "desired_goal": goal_dim,
+                  "action": action_dim}
+        self.packed = np.zeros((capacity, T + 1, sum(widths.values())), np.float32)
+        self.columns: dict[str, slice] = {}
+        start = 0
+        for name, width in widths.items():
+            self.columns[name] = slice(start, start + width)
+            start += width
+        self.observation = self.packed[:, :, self.columns["observation"]]
+        self.achieved_goal = self.packed[:, :, self.columns["achieved_goal"]]
+        self.desired_goal = self.packed[:, :T, self.columns["desired_goal"]]
+        self.action = self.packed[:, :T, self.columns["action"]]
         self.success = np.zeros((capacity, T), np.float32)
         self.terminated = np.zeros((capacity, T), np.bool_)
         self.length = np.zeros(capacity, np.int64)

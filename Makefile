@@ -1,0 +1,32 @@
+# Bootstraps .venv on first use, then runs the main job or the checks.
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: run test lint typecheck pytest bench clean
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/hindsight train --preset fetch-reach --out runs/fetch-reach
+	$(VENV)/bin/hindsight eval runs/fetch-reach --episodes 100
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check hindsight tests benchmarks
+	$(VENV)/bin/ruff format --check hindsight tests benchmarks
+
+typecheck: $(STAMP)
+	$(VENV)/bin/mypy
+
+pytest: $(STAMP)
+	$(VENV)/bin/pytest -q
+
+test: lint typecheck pytest
+
+clean:
+	rm -rf $(VENV) runs

@@ -1,0 +1,95 @@
+"""Microseconds per relabeled minibatch (future, k=4) from a full FetchPush-sized storage,
+ours against Stable-Baselines3's HerReplayBuffer.sample on the same data, in one run.
+
+    pip install -e '.[bench]' && python benchmarks/sampler.py
+
+SB3 returns torch tensors, so "ours" includes turning every field into a tensor; the bare
+numpy figure is reported too. Needs stable-baselines3 (a benchmark-only extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+
+from benchmarks.common import time_per_call, write_result
+from hindsight.envs import make_env
+from hindsight.replay import EpisodeBatch, EpisodeStorage, HerSampler
+
+ENV_ID = "FetchPush-v4"
+
+
+def fill_ours(achieved: np.ndarray, desired: np.ndarray, obs: np.ndarray, actions: np.ndarray):
+    episodes, horizon = actions.shape[:2]
+    storage = EpisodeStorage(episodes, horizon, obs.shape[-1], achieved.shape[-1], 4)
+    storage.add(EpisodeBatch(obs, achieved, desired, actions, np.zeros((episodes, horizon)),
+                             np.zeros((episodes, horizon), bool), np.full(episodes, horizon)))
+    return storage
+
+
+def fill_sb3(achieved, desired, obs, actions, vec_env):
+    from stable_baselines3 import HerReplayBuffer
+
+    episodes, horizon = actions.shape[:2]
+    size = episodes * horizon
+    buffer = HerReplayBuffer(size, vec_env.observation_space, vec_env.action_space, vec_env,
+                             n_sampled_goal=4, goal_selection_strategy="future")
+    flat = {"observation": obs, "achieved_goal": achieved}
+    for key, data in flat.items():
+        buffer.observations[key][:, 0] = data[:, :-1].reshape(size, -1)
+        buffer.next_observations[key][:, 0] = data[:, 1:].reshape(size, -1)
+    buffer.observations["desired_goal"][:, 0] = desired.reshape(size, -1)
+    buffer.next_observations["desired_goal"][:, 0] = desired.reshape(size, -1)
+    buffer.actions[:, 0] = actions.reshape(size, -1)
+    starts = np.repeat(np.arange(episodes) * horizon, horizon)
+    buffer.ep_start[:, 0] = starts
+    buffer.ep_length[:, 0] = horizon
+    buffer.full, buffer.pos = True, 0
+    return buffer
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--transitions", type=int, default=1_000_000)
+    parser.add_argument("--calls", type=int, default=200)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    env = make_env(ENV_ID)
+    horizon = env.spec.max_episode_steps
+    episodes = args.transitions // horizon
+    rng = np.random.default_rng(0)
+    achieved = rng.normal(1.0, 0.1, (episodes, horizon + 1, 3)).astype(np.float32)
+    desired = np.repeat(rng.normal(1.0, 0.1, (episodes, 1, 3)), horizon, 1).astype(np.float32)
+    obs = rng.normal(size=(episodes, horizon + 1, 25)).astype(np.float32)
+    actions = rng.uniform(-1, 1, (episodes, horizon, 4)).astype(np.float32)
+
+    ours = fill_ours(achieved, desired, obs, actions)
+    sampler = HerSampler(env.unwrapped.compute_reward, "future", 4 / 5)
+    sb3 = fill_sb3(achieved, desired, obs, actions, DummyVecEnv([lambda: make_env(ENV_ID)]))
+
+    def ours_torch(batch_size: int) -> None:
+        batch = sampler.sample(ours, batch_size, rng)
+        for value in vars(batch).values():
+            torch.as_tensor(value)
+
+    figures: dict[str, float | int | str] = {"env": ENV_ID, "transitions": episodes * horizon}
+    for size in (256, 2048):
+        calls = args.calls if size == 256 else max(args.calls // 4, 10)
+        numpy_s = time_per_call(lambda s=size: sampler.sample(ours, s, rng), calls)
+        ours_s = time_per_call(lambda s=size: ours_torch(s), calls)
+        sb3_s = time_per_call(lambda s=size: sb3.sample(s), max(calls // 4, 10))
+        figures[f"ours_numpy_us_{size}"] = round(numpy_s * 1e6, 1)
+        figures[f"ours_us_{size}"] = round(ours_s * 1e6, 1)
+        figures[f"sb3_us_{size}"] = round(sb3_s * 1e6, 1)
+        figures[f"speedup_{size}"] = round(sb3_s / ours_s, 2)
+        print(f"batch {size:5d}: ours {ours_s * 1e6:8.1f} us (numpy only {numpy_s * 1e6:.1f}), "
+              f"SB3 {sb3_s * 1e6:8.1f} us, speedup {sb3_s / ours_s:.1f}x", flush=True)
+    write_result("sampler", figures)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,104 @@
+"""Milliseconds per DDPG update (3x256, batch 256) through our learner against a bare torch
+loop doing the same math on the same batch, in one run.
+
+    python benchmarks/update.py [--batch-size 256] [--threads 1]
+
+Both sides start from the numpy minibatch the sampler returns, normalise inputs, compute the
+clipped TD target with target networks, and take one Adam step for critic and actor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from benchmarks.common import time_per_call, write_result
+from hindsight.algos import DDPG
+from hindsight.config import DDPGConfig
+from hindsight.envs.checks import GoalEnvInfo
+from hindsight.replay import TransitionBatch
+
+OBS, GOAL, ACT = 25, 3, 4  # FetchPush sizes
+
+
+def random_batch(n: int, rng: np.random.Generator) -> TransitionBatch:
+    return TransitionBatch(
+        observation=rng.normal(size=(n, OBS)).astype(np.float32),
+        goal=rng.normal(size=(n, GOAL)).astype(np.float32),
+        action=rng.uniform(-1, 1, (n, ACT)).astype(np.float32),
+        reward=-(rng.random(n) < 0.8).astype(np.float32),
+        next_observation=rng.normal(size=(n, OBS)).astype(np.float32),
+        terminated=np.zeros(n, bool),
+        relabeled=rng.random(n) < 0.8,
+    )
+
+
+class BareDDPG:
+    """The same computation written as a plain loop body, no abstractions."""
+
+    def __init__(self, gamma: float = 0.98) -> None:
+        def net(i: int, o: int) -> nn.Sequential:
+            return nn.Sequential(nn.Linear(i, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU(),
+                                 nn.Linear(256, 256), nn.ReLU(), nn.Linear(256, o))
+
+        self.actor, self.critic = net(OBS + GOAL, ACT), net(OBS + GOAL + ACT, 1)
+        self.actor_t, self.critic_t = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        self.a_opt = torch.optim.Adam(self.actor.parameters(), lr=1e-3)
+        self.c_opt = torch.optim.Adam(self.critic.parameters(), lr=1e-3)
+        self.mean, self.std = torch.zeros(OBS + GOAL), torch.ones(OBS + GOAL)
+        self.gamma = gamma
+
+    def update(self, b: TransitionBatch) -> None:
+        o = torch.as_tensor(np.concatenate([b.observation, b.goal], 1))
+        o2 = torch.as_tensor(np.concatenate([b.next_observation, b.goal], 1))
+        o = ((o.clamp(-200, 200) - self.mean) / self.std).clamp(-5, 5)
+        o2 = ((o2.clamp(-200, 200) - self.mean) / self.std).clamp(-5, 5)
+        u, r = torch.as_tensor(b.action), torch.as_tensor(b.reward)[:, None]
+        with torch.no_grad():
+            q2 = self.critic_t(torch.cat([o2, torch.tanh(self.actor_t(o2))], 1))
+            y = (r + self.gamma * q2).clamp(-1 / (1 - self.gamma), 0)
+        critic_loss = F.mse_loss(self.critic(torch.cat([o, u], 1)), y)
+        self.c_opt.zero_grad()
+        critic_loss.backward()
+        self.c_opt.step()
+        pi = torch.tanh(self.actor(o))
+        actor_loss = -self.critic(torch.cat([o, pi], 1)).mean() + pi.pow(2).mean()
+        self.a_opt.zero_grad()
+        actor_loss.backward()
+        self.a_opt.step()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch-size", type=int, default=256)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--calls", type=int, default=100)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    info = GoalEnvInfo(OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32),
+                       None)
+    ours, bare = DDPG(DDPGConfig(), info, gamma=0.98), BareDDPG()
+    ours.normalizer.merge(ours.normalizer.local_stats(rng.normal(size=(100, OBS)),
+                                                      rng.normal(size=(100, GOAL))))
+    batch = random_batch(args.batch_size, rng)
+    ours_ms, bare_ms = [], []
+    for _ in range(3):  # interleave so both see the same machine load
+        ours_ms.append(time_per_call(lambda: ours.update(batch), args.calls, 3) * 1e3)
+        bare_ms.append(time_per_call(lambda: bare.update(batch), args.calls, 3) * 1e3)
+    figures = {"batch_size": args.batch_size, "threads": args.threads,
+               "ours_ms": round(min(ours_ms), 3), "bare_ms": round(min(bare_ms), 3)}
+    figures["ratio"] = round(figures["ours_ms"] / figures["bare_ms"], 3)
+    print(f"ours {figures['ours_ms']:.2f} ms, bare torch {figures['bare_ms']:.2f} ms, "
+          f"ratio {figures['ratio']:.2f}")
+    write_result(f"update_b{args.batch_size}", figures)
+
+
+if __name__ == "__main__":
+    main()

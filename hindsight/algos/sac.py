@@ -1,0 +1,187 @@
+"""SAC (Haarnoja et al. 2018, with automatic temperature) over UVFA inputs.
+
+A tanh-squashed Gaussian actor, twin critics with the soft target
+`r + gamma (1 - terminated) (min Q'(s', a') - alpha log pi(a'|s'))`, and alpha tuned so the
+policy's entropy stays near `target_entropy`. Normaliser, target clipping and action L2 are the
+same options as DDPG's; exploration is the stochastic policy itself, evaluation its mean.
+
+Critic targets are soft-updated inside `update()` after every gradient step (tau small), as SAC
+is usually run: the soft target is only consistent when the target critics trail the online
+ones by a fixed number of gradient steps, not by a cycle whose length the trainer picks. There
+is no actor target, so `update_targets()` is a no-op.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from hindsight.algos.common import (
+    GradientHook,
+    as_tensor,
+    mlp,
+    no_gradient_sync,
+    optimizer_step,
+    polyak_update,
+    td_target,
+)
+from hindsight.config import NormalizerConfig, SACConfig
+from hindsight.envs.checks import GoalEnvInfo
+from hindsight.replay.normalizer import GoalInputNormalizer
+from hindsight.replay.sampler import TransitionBatch
+
+
+def squashed_sample(
+    mean: torch.Tensor, log_std: torch.Tensor, deterministic: bool = False
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(u = tanh(x), log pi(u)) for x ~ N(mean, std), u in [-1, 1]^d, log-prob [B, 1].
+
+    The tanh correction log(1 - tanh(x)^2) is written as 2 (log 2 - x - softplus(-2x)), which
+    stays finite where tanh saturates.
+    """
+    x = mean if deterministic else mean + log_std.exp() * torch.randn_like(mean)
+    gauss = -0.5 * ((x - mean) / log_std.exp()).pow(2) - log_std - 0.5 * math.log(2 * math.pi)
+    correction = 2.0 * (math.log(2.0) - x - F.softplus(-2.0 * x))
+    return torch.tanh(x), (gauss - correction).sum(-1, keepdim=True)
+
+
+class SAC:
+    def __init__(
+        self,
+        config: SACConfig,
+        env_info: GoalEnvInfo,
+        gamma: float,
+        normalizer_config: NormalizerConfig | None = None,
+        device: str = "cpu",
+        grad_hook: GradientHook = no_gradient_sync,
+    ) -> None:
+        if env_info.discrete_actions is not None:
+            raise ValueError("SAC needs a continuous (Box) action space; use --algo dqn")
+        self.config = config
+        self.gamma = gamma
+        self.device = torch.device(device)
+        self.grad_hook = grad_hook
+        self.normalizer = GoalInputNormalizer(
+            env_info.obs_dim, env_info.goal_dim, normalizer_config
+        )
+        in_dim = env_info.obs_dim + env_info.goal_dim
+        act_dim = env_info.action_dim
+        self.center = (env_info.action_high + env_info.action_low) / 2.0
+        self.scale = (env_info.action_high - env_info.action_low) / 2.0
+        # One head: the first act_dim outputs are the mean, the rest the log std.
+        self.actor = mlp(in_dim, config.hidden_sizes, 2 * act_dim).to(self.device)
+        self.critics = torch.nn.ModuleList(
+            [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
+        ).to(self.device)
+        self.critics_target = copy.deepcopy(self.critics)
+        self.log_alpha = torch.tensor(
+            math.log(config.init_alpha), device=self.device, requires_grad=True
+        )
+        self.target_entropy = (
+            -float(act_dim) if config.target_entropy is None else config.target_entropy
+        )
+        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
+        self._center_t = as_tensor(self.center, self.device)
+        self._scale_t = as_tensor(self.scale, self.device)
+
+    def _policy(self, inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean, log_std = self.actor(inputs).chunk(2, dim=-1)
+        low, high = self.config.log_std_bounds
+        return mean, log_std.clamp(low, high)
+
+    @torch.no_grad()
+    def act(
+        self, observation: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Actions [B, action_dim] in env units: a policy sample when exploring, else the mean.
+
+        The Gaussian draw comes from `rng`, so rollouts are reproducible like DDPG's.
+        """
+        inputs = as_tensor(self.normalizer.encode(observation, goal), self.device)
+        mean, log_std = self._policy(inputs)
+        x = mean.cpu().numpy()
+        if explore:
+            x = x + np.exp(log_std.cpu().numpy()) * rng.standard_normal(x.shape)
+        return (self.center + self.scale * np.tanh(x)).astype(np.float32)
+
+    @property
+    def alpha(self) -> float:
+        return float(self.log_alpha.exp().item())
+
+    def update(self, batch: TransitionBatch) -> dict[str, float]:
+        cfg = self.config
+        n = len(batch)
+        enc = self.normalizer.encode(
+            np.concatenate([batch.observation, batch.next_observation]),
+            np.concatenate([batch.goal, batch.goal]),
+        )
+        both = as_tensor(enc, self.device)
+        inputs, next_inputs = both[:n], both[n:]
+        action = (as_tensor(batch.action, self.device) - self._center_t) / self._scale_t
+        reward = as_tensor(batch.reward, self.device).unsqueeze(-1)
+        terminated = as_tensor(batch.terminated, self.device).unsqueeze(-1)
+        alpha = self.log_alpha.detach().exp()
+
+        with torch.no_grad():
+            next_u, next_logp = squashed_sample(*self._policy(next_inputs))
+            next_sa = torch.cat([next_inputs, next_u], -1)
+            next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
+            soft_next = next_q - alpha * next_logp
+            target = td_target(reward, terminated, soft_next, self.gamma, cfg.clip_target)
+        sa = torch.cat([inputs, action], -1)
+        q1, q2 = self.critics[0](sa), self.critics[1](sa)
+        critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        optimizer_step(
+            critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
+        )
+
+        u, logp = squashed_sample(*self._policy(inputs))
+        pi_sa = torch.cat([inputs, u], -1)
+        q_pi = torch.min(self.critics[0](pi_sa), self.critics[1](pi_sa))
+        actor_loss = (alpha * logp - q_pi).mean() + cfg.action_l2 * u.pow(2).mean()
+        optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
+
+        # Temperature: raise alpha when entropy (-log pi) falls below the target, lower it above.
+        alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
+        optimizer_step(alpha_loss, self.alpha_optim, [self.log_alpha], self.grad_hook)
+        polyak_update(self.critics_target, self.critics, 1.0 - cfg.tau)
+        return {
+            "critic_loss": critic_loss.item(),
+            "actor_loss": actor_loss.item(),
+            "q_mean": q1.detach().mean().item(),
+            "alpha": self.alpha,
+            "entropy": -logp.detach().mean().item(),
+        }
+
+    def update_targets(self) -> None:
+        """No-op: critic targets follow every gradient step inside `update()` (see module)."""
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "actor": self.actor.state_dict(),
+            "critics": self.critics.state_dict(),
+            "critics_target": self.critics_target.state_dict(),
+            "log_alpha": self.log_alpha.detach().clone(),
+            "actor_optim": self.actor_optim.state_dict(),
+            "critic_optim": self.critic_optim.state_dict(),
+            "alpha_optim": self.alpha_optim.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critics.load_state_dict(state["critics"])
+        self.critics_target.load_state_dict(state["critics_target"])
+        with torch.no_grad():
+            self.log_alpha.copy_(torch.as_tensor(state["log_alpha"]))
+        self.actor_optim.load_state_dict(state["actor_optim"])
+        self.critic_optim.load_state_dict(state["critic_optim"])
+        self.alpha_optim.load_state_dict(state["alpha_optim"])
+        self.normalizer.load_state_dict(state["normalizer"])

@@ -1,0 +1,156 @@
+"""TD3 (Fujimoto et al. 2018) over UVFA inputs, with the HER recipe's options.
+
+Twin critics (the target takes the smaller of the two), target policy smoothing (clipped
+Gaussian noise on the target action) and delayed actor updates. Normaliser, target clipping,
+action L2 and exploration noise are the same as DDPG's.
+
+Targets are soft-updated inside `update()` after each delayed actor step, as in the TD3 paper:
+the delay is counted in gradient steps, so tying the target update to the same counter keeps
+the two in step whatever the trainer's cycle length. `update_targets()` is therefore a no-op.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from hindsight.algos.common import (
+    GradientHook,
+    as_tensor,
+    mlp,
+    no_gradient_sync,
+    optimizer_step,
+    polyak_update,
+    td_target,
+)
+from hindsight.config import NormalizerConfig, TD3Config
+from hindsight.envs.checks import GoalEnvInfo
+from hindsight.replay.normalizer import GoalInputNormalizer
+from hindsight.replay.sampler import TransitionBatch
+
+
+class TD3:
+    def __init__(
+        self,
+        config: TD3Config,
+        env_info: GoalEnvInfo,
+        gamma: float,
+        normalizer_config: NormalizerConfig | None = None,
+        device: str = "cpu",
+        grad_hook: GradientHook = no_gradient_sync,
+    ) -> None:
+        if env_info.discrete_actions is not None:
+            raise ValueError("TD3 needs a continuous (Box) action space; use --algo dqn")
+        self.config = config
+        self.gamma = gamma
+        self.device = torch.device(device)
+        self.grad_hook = grad_hook
+        self.normalizer = GoalInputNormalizer(
+            env_info.obs_dim, env_info.goal_dim, normalizer_config
+        )
+        in_dim = env_info.obs_dim + env_info.goal_dim
+        act_dim = env_info.action_dim
+        self.center = (env_info.action_high + env_info.action_low) / 2.0
+        self.scale = (env_info.action_high - env_info.action_low) / 2.0
+        self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(self.device)
+        self.critics = torch.nn.ModuleList(
+            [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
+        ).to(self.device)
+        self.actor_target = copy.deepcopy(self.actor)
+        self.critics_target = copy.deepcopy(self.critics)
+        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self._center_t = as_tensor(self.center, self.device)
+        self._scale_t = as_tensor(self.scale, self.device)
+        self.steps = 0
+        """Critic gradient steps so far; the actor and targets move every `policy_delay`."""
+        self._last_actor_loss = 0.0
+
+    @torch.no_grad()
+    def act(
+        self, observation: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Actions [B, action_dim] in env units; with `explore`, the DDPG noise recipe."""
+        inputs = as_tensor(self.normalizer.encode(observation, goal), self.device)
+        u = torch.tanh(self.actor(inputs)).cpu().numpy()
+        if explore:
+            cfg = self.config
+            u = np.clip(u + cfg.noise_eps * rng.standard_normal(u.shape), -1.0, 1.0)
+            take_random = rng.random((u.shape[0], 1)) < cfg.random_eps
+            u = np.where(take_random, rng.uniform(-1.0, 1.0, size=u.shape), u)
+        return (self.center + self.scale * u).astype(np.float32)
+
+    def update(self, batch: TransitionBatch) -> dict[str, float]:
+        cfg = self.config
+        n = len(batch)
+        enc = self.normalizer.encode(
+            np.concatenate([batch.observation, batch.next_observation]),
+            np.concatenate([batch.goal, batch.goal]),
+        )
+        both = as_tensor(enc, self.device)
+        inputs, next_inputs = both[:n], both[n:]
+        action = (as_tensor(batch.action, self.device) - self._center_t) / self._scale_t
+        reward = as_tensor(batch.reward, self.device).unsqueeze(-1)
+        terminated = as_tensor(batch.terminated, self.device).unsqueeze(-1)
+
+        with torch.no_grad():
+            # Target policy smoothing: value a small neighbourhood of the target action.
+            next_action = torch.tanh(self.actor_target(next_inputs))
+            noise = torch.randn_like(next_action) * cfg.target_noise
+            noise = noise.clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
+            next_action = (next_action + noise).clamp(-1.0, 1.0)
+            next_sa = torch.cat([next_inputs, next_action], -1)
+            next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
+            target = td_target(reward, terminated, next_q, self.gamma, cfg.clip_target)
+        sa = torch.cat([inputs, action], -1)
+        q1, q2 = self.critics[0](sa), self.critics[1](sa)
+        critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        optimizer_step(
+            critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
+        )
+        self.steps += 1
+
+        if self.steps % cfg.policy_delay == 0:
+            pi = torch.tanh(self.actor(inputs))
+            q_pi = self.critics[0](torch.cat([inputs, pi], -1))
+            actor_loss = -q_pi.mean() + cfg.action_l2 * pi.pow(2).mean()
+            optimizer_step(
+                actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook
+            )
+            self._last_actor_loss = actor_loss.item()
+            polyak_update(self.actor_target, self.actor, 1.0 - cfg.tau)
+            polyak_update(self.critics_target, self.critics, 1.0 - cfg.tau)
+        return {
+            "critic_loss": critic_loss.item(),
+            "actor_loss": self._last_actor_loss,
+            "q_mean": q1.detach().mean().item(),
+        }
+
+    def update_targets(self) -> None:
+        """No-op: targets follow the delayed actor steps inside `update()` (module docstring)."""
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "actor": self.actor.state_dict(),
+            "critics": self.critics.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critics_target": self.critics_target.state_dict(),
+            "actor_optim": self.actor_optim.state_dict(),
+            "critic_optim": self.critic_optim.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "steps": self.steps,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critics.load_state_dict(state["critics"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critics_target.load_state_dict(state["critics_target"])
+        self.actor_optim.load_state_dict(state["actor_optim"])
+        self.critic_optim.load_state_dict(state["critic_optim"])
+        self.normalizer.load_state_dict(state["normalizer"])
+        self.steps = int(state["steps"])

@@ -1,0 +1,110 @@
+"""Rewards that replace or add to the env's own, computed by the sampler at sample time.
+
+Both need more than `compute_reward(next_achieved_goal, goal)`: the paper's shaped reward
+(section 4.4) compares the achieved goal before and after the step, and the count bonus (the
+"DDPG + count-based exploration" baseline of section 4.2) depends on visit counts gathered from
+stored episodes. Because the sampler calls them with the goal it chose, relabeled transitions
+get the reward of their new goal, as HER requires.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from hindsight.config import RewardConfig
+from hindsight.replay.storage import EpisodeBatch
+
+EnvReward = Callable[[np.ndarray, np.ndarray, Any], Any]
+
+
+def shaped_reward(
+    achieved_goal: np.ndarray,
+    next_achieved_goal: np.ndarray,
+    goal: np.ndarray,
+    lam: float,
+    p: float,
+) -> np.ndarray:
+    """Paper section 4.4: r = lam * |g - ag_t|^p - |g - ag_t+1|^p, each [B, goal_dim] -> [B].
+
+    lam = 1 makes it a difference of potentials (progress towards g); lam = 0 is minus the
+    distance after the step.
+    """
+    before = np.linalg.norm(goal - achieved_goal, axis=-1) ** p
+    after = np.linalg.norm(goal - next_achieved_goal, axis=-1) ** p
+    return (lam * before - after).astype(np.float32)
+
+
+class CountBonus:
+    """Exploration bonus beta / sqrt(N(cell)) on the next achieved goal's discretised cell.
+
+    The bonus form is MBIE-EB's (Strehl and Littman, "An analysis of model-based interval
+    estimation for Markov decision processes", 2008); the counts are over a discretisation of
+    the state hashed into a fixed table, as in Tang et al., "#Exploration" (NeurIPS 2017). Per
+    the HER paper (section 4.2), the discretised part of the state is the object position,
+    which on the Fetch object tasks is exactly the achieved goal, so this works for any goal
+    env. Hash collisions only merge counts (a smaller bonus); with 2^20 slots they are rare.
+    """
+
+    _PRIMES = np.array([73856093, 19349663, 83492791, 2654435761, 97531, 15485863], np.int64)
+
+    def __init__(self, beta: float, cell: float, table_bits: int = 20) -> None:
+        self.beta = beta
+        self.cell = cell
+        self.counts = np.zeros(1 << table_bits, np.int64)
+
+    def slots(self, achieved_goal: np.ndarray) -> np.ndarray:
+        """Table slots [B] of goals [B, goal_dim] (spatial hashing of the integer cells)."""
+        cells = np.floor(achieved_goal / self.cell).astype(np.int64)
+        primes = np.resize(self._PRIMES, cells.shape[-1])
+        mixed = np.bitwise_xor.reduce(cells * primes, axis=-1)
+        return np.mod(mixed, self.counts.shape[0])
+
+    def observe(self, episodes: EpisodeBatch) -> None:
+        """Count the states reached by each real step, s_1..s_length, of new episodes."""
+        T = episodes.achieved_goal.shape[1] - 1
+        real = np.arange(1, T + 1)[None, :] <= episodes.length[:, None]  # [E, T]
+        np.add.at(self.counts, self.slots(episodes.achieved_goal[:, 1:][real]), 1)
+
+    def __call__(self, next_achieved_goal: np.ndarray) -> np.ndarray:
+        visits = np.maximum(self.counts[self.slots(next_achieved_goal)], 1)
+        return (self.beta / np.sqrt(visits)).astype(np.float32)
+
+
+class SampleReward:
+    """The sampler's transition reward: (ag_t, ag_t+1, goal) -> [B], from a `RewardConfig`."""
+
+    def __init__(self, config: RewardConfig, compute_reward: EnvReward) -> None:
+        self.config = config
+        self.compute_reward = compute_reward
+        self.bonus = (
+            CountBonus(config.count_bonus, config.count_cell) if config.count_bonus > 0 else None
+        )
+
+    def observe(self, episodes: EpisodeBatch) -> None:
+        """Called by the trainer with every newly stored batch (feeds the visit counts)."""
+        if self.bonus is not None:
+            self.bonus.observe(episodes)
+
+    def __call__(
+        self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray:
+        cfg = self.config
+        if cfg.kind == "shaped":
+            reward = shaped_reward(
+                achieved_goal, next_achieved_goal, goal, cfg.shaped_lambda, cfg.shaped_p
+            )
+        else:
+            reward = np.asarray(self.compute_reward(next_achieved_goal, goal, {}), np.float32)
+        if self.bonus is not None:
+            reward = reward + self.bonus(next_achieved_goal)
+        return reward
+
+
+def build_sample_reward(config: RewardConfig, compute_reward: EnvReward) -> SampleReward | None:
+    """None when the env's own reward is used unchanged (the sampler's default path)."""
+    if config.kind == "env" and config.count_bonus == 0:
+        return None
+    return SampleReward(config, compute_reward)

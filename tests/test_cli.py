@@ -1,0 +1,63 @@
+"""The command line as a user runs it: tiny budgets, real subprocesses."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+TINY = ["--set", "cycles_per_epoch=2", "--set", "updates_per_cycle=5", "--set", "eval_episodes=2"]
+
+
+def hindsight(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "hindsight", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("run")
+    proc = hindsight("train", "--env", "FetchReach-v4", "--algo", "ddpg", "--strategy", "future",
+                     "--replay-k", "4", "--total-steps", "400", "--seed", "3", "--num-envs", "2",
+                     "--out", str(out), *TINY)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def test_train_writes_config_progress_checkpoint_and_curve(tiny_run):
+    for name in ("config.json", "progress.csv", "checkpoint.pt", "learning_curve.png"):
+        assert (tiny_run / name).stat().st_size > 0, name
+    config = json.loads((tiny_run / "config.json").read_text())
+    assert config["seed"] == 3 and config["her"]["replay_k"] == 4.0
+    assert config["cycles_per_epoch"] == 2
+    with open(tiny_run / "progress.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2
+    for column in ("env_steps", "wall_seconds", "epoch", "eval_success_rate", "eval_return"):
+        assert column in rows[0]
+    assert [int(r["env_steps"]) for r in rows] == [200, 400]
+
+
+def test_eval_reloads_the_checkpoint_and_prints_json(tiny_run):
+    proc = hindsight("eval", str(tiny_run), "--episodes", "4", "--json")
+    assert proc.returncode == 0, proc.stderr
+    figures = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert figures["episodes"] == 4 and 0.0 <= figures["success_rate"] <= 1.0
+
+
+def test_eval_of_a_missing_run_fails_clearly(tmp_path):
+    proc = hindsight("eval", str(tmp_path / "nothing"))
+    assert proc.returncode == 2
+    assert "no checkpoint at" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_bad_flags_exit_with_a_message_not_a_traceback(tmp_path):
+    proc = hindsight("train", "--strategy", "bogus", "--out", str(tmp_path))
+    assert proc.returncode == 2
+    assert "unknown strategy 'bogus'" in proc.stderr and "Traceback" not in proc.stderr
+    proc = hindsight("train", "--replay-k", "-2", "--out", str(tmp_path))
+    assert proc.returncode == 2 and "replay_k must be >= 0" in proc.stderr

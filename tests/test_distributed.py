@@ -1,0 +1,150 @@
+"""Two ranks on loopback with gloo: one policy kept identical by all-reduce (issue 6)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from hindsight.config import ConfigError, TrainConfig, replace
+from hindsight.distributed import LocalReducer, Reducer, launch, spawn, step_accounting
+from hindsight.train import Trainer, build_learner
+
+TINY = {
+    "env_id": "FetchReach-v4",
+    "num_envs": 1,
+    "batch_size": 32,
+    "buffer_size": 5_000,
+    "eval_episodes": 1,
+    "ddpg.hidden_sizes": [16, 16],
+}
+
+
+def _flat(state: Any, prefix: str = "") -> dict[str, np.ndarray]:
+    """Nested learner state -> {dotted path: array}, for exact comparison across ranks."""
+    if isinstance(state, dict):
+        return {k: v for key, s in state.items() for k, v in _flat(s, f"{prefix}{key}.").items()}
+    if isinstance(state, (list, tuple)):
+        return {k: v for i, s in enumerate(state) for k, v in _flat(s, f"{prefix}{i}.").items()}
+    if isinstance(state, torch.Tensor):
+        return {prefix: state.detach().cpu().numpy().copy()}
+    return {prefix: np.asarray(state)}
+
+
+def _two_rank_training(out: Path, *, reducer: Reducer) -> None:
+    """Runs on each rank: a real Trainer, a gradient check on a fixed batch, a few updates."""
+    config = replace(TrainConfig(), {**TINY, "out": str(out / "run")})
+    trainer = Trainer(config, reducer)
+    initial = _flat(trainer.learner.state_dict())
+    trainer.collect()
+
+    # Fixed batch of this rank's own data; the same weights on both ranks (broadcast).
+    batch = trainer.sampler.sample(trainer.storage, 32, np.random.default_rng(7))
+    alone = build_learner(config, trainer.env_info)  # no gradient sync
+    alone.load_state_dict(trainer.learner.state_dict())
+    alone.update(batch)
+    trainer.learner.update(batch)
+    critic_grads = [p.grad for p in trainer.learner.critic.parameters()]  # type: ignore[attr-defined]
+    local_grads = [p.grad for p in alone.critic.parameters()]  # type: ignore[attr-defined]
+
+    trainer.collect()
+    for _ in range(3):
+        trainer.train_step()
+    trainer.learner.update_targets()
+    result = {
+        "initial": initial,
+        "final": _flat(trainer.learner.state_dict()),
+        "local_grads": [g.numpy().copy() for g in local_grads if g is not None],
+        "averaged_grads": [g.numpy().copy() for g in critic_grads if g is not None],
+        "observations": trainer.storage.observation[: trainer.storage.size].copy(),
+        "normalizer_count": trainer.learner.normalizer.obs.count,
+        "local_samples": 2 * config.num_envs * trainer.env_info.horizon,
+    }
+    torch.save(result, out / f"rank{reducer.rank}.pt")
+
+
+@pytest.fixture(scope="module")
+def ranks(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
+    out = tmp_path_factory.mktemp("ranks")
+    spawn(_two_rank_training, 2, out)
+    return [torch.load(out / f"rank{r}.pt", weights_only=False) for r in (0, 1)]
+
+
+def test_ranks_collect_different_data(ranks):
+    a, b = (r["observations"] for r in ranks)
+    assert a.shape == b.shape and not np.array_equal(a, b)
+
+
+def test_rank_zero_networks_reach_every_rank_before_training(ranks):
+    for key, value in ranks[0]["initial"].items():
+        assert np.array_equal(value, ranks[1]["initial"][key]), key
+
+
+def test_averaged_gradient_is_the_mean_of_per_rank_gradients(ranks):
+    local0, local1 = ranks[0]["local_grads"], ranks[1]["local_grads"]
+    assert any(not np.array_equal(g0, g1) for g0, g1 in zip(local0, local1, strict=True))
+    for r in ranks:
+        for avg, g0, g1 in zip(r["averaged_grads"], local0, local1, strict=True):
+            np.testing.assert_allclose(avg, (g0 + g1) / 2, rtol=1e-5, atol=1e-7)
+
+
+def test_after_updates_ranks_hold_bit_identical_networks_and_normaliser(ranks):
+    final0, final1 = ranks[0]["final"], ranks[1]["final"]
+    assert final0.keys() == final1.keys()
+    for key in final0:
+        assert np.array_equal(final0[key], final1[key]), key
+    moved = [k for k in final0 if k.startswith("actor.") and "optim" not in k]
+    assert any(not np.array_equal(final0[k], ranks[0]["initial"][k]) for k in moved)
+
+
+def test_normaliser_counts_the_samples_of_both_ranks(ranks):
+    for r in ranks:
+        assert r["normalizer_count"] == 2 * r["local_samples"]
+
+
+def test_workers_two_writes_one_set_of_outputs(tmp_path):
+    out = tmp_path / "run"
+    budget = ["--total-steps", "200", "--num-envs", "1", "--batch-size", "32", "--set",
+              "cycles_per_epoch=1", "--set", "updates_per_cycle=2", "--set", "eval_episodes=1",
+              "--set", "ddpg.hidden_sizes=[16,16]"]  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "hindsight", "train", "--env", "FetchReach-v4", "--workers", "2",
+         "--out", str(out), *budget],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == [
+        "checkpoint.pt", "config.json", "learning_curve.png", "progress.csv"
+    ]  # fmt: skip
+    assert json.loads((out / "config.json").read_text())["workers"] == 2
+    with open(out / "progress.csv") as f:
+        steps = [int(row["env_steps"]) for row in csv.DictReader(f)]
+    assert steps == [100, 200]  # two ranks x one env x T = 50 per epoch, counted in total
+    assert proc.stdout.count("epoch    1 ") == 1  # only rank 0 logs
+    assert "effective batch 2 x 32 = 64" in proc.stdout
+    assert "env steps: 100 per rank, 200 in total" in proc.stdout
+
+
+def test_workers_flag_under_torchrun_is_refused(monkeypatch):
+    monkeypatch.setenv("RANK", "0")
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    with pytest.raises(ConfigError, match="torchrun already starts 2 ranks"):
+        launch(lambda config, reducer: None, replace(TrainConfig(), {"workers": 3}))  # type: ignore[arg-type, return-value]
+
+
+def test_step_accounting_names_per_rank_total_and_effective_batch():
+    line = step_accounting(2, 8, 1, 50, 1024)
+    assert "400 env steps per rank per cycle, 800 in total" in line
+    assert "effective batch 2 x 1024 = 2048" in line
+
+
+def test_local_reducer_changes_nothing():
+    stats = np.arange(3.0)
+    assert LocalReducer().sum_stats(stats) is stats and LocalReducer().mean(0.25) == 0.25

@@ -1,0 +1,84 @@
+"""Bad input gets an error that names the problem and the fix."""
+
+from __future__ import annotations
+
+import pytest
+
+from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from hindsight.config import ConfigError, HerConfig, TrainConfig, replace
+from hindsight.envs import EnvSpecError, inspect_goal_env, make_env
+
+
+@pytest.mark.parametrize(
+    ("entry", "message"),
+    [
+        ("tests.toy_envs:FlatObsEnv", "needs a Dict space"),
+        ("tests.toy_envs:MissingGoalKeyEnv", "lack the key\\(s\\) achieved_goal"),
+        ("tests.toy_envs:ScalarRewardEnv", "vectorised"),
+        ("tests.toy_envs:NoRewardEnv", "no compute_reward"),
+    ],
+)
+def test_envs_that_cannot_be_goal_envs_are_rejected_at_start_up(entry, message):
+    with pytest.raises(EnvSpecError, match=message):
+        inspect_goal_env(make_env(entry))
+
+
+def test_plain_gymnasium_env_is_rejected_with_the_adapter_hint():
+    with pytest.raises(EnvSpecError, match="goal adapter"):
+        inspect_goal_env(make_env("CartPole-v1"))
+
+
+def test_a_user_goal_env_is_accepted():
+    info = inspect_goal_env(make_env("tests.toy_envs:PointGoalEnv"))
+    assert (info.obs_dim, info.goal_dim, info.action_dim, info.horizon) == (2, 2, 2, 10)
+
+
+def test_unknown_env_ids_and_entry_points_say_what_to_give():
+    with pytest.raises(ValueError, match="not registered"):
+        make_env("NoSuchEnv-v9")
+    with pytest.raises(ValueError, match="cannot load env entry point"):
+        make_env("tests.toy_envs:Nope")
+
+
+def test_unknown_strategy_lists_the_choices():
+    with pytest.raises(ConfigError, match="future, final, episode, random, none"):
+        TrainConfig(her=HerConfig(strategy="futur"))
+
+
+def test_negative_replay_k_is_rejected():
+    with pytest.raises(ConfigError, match="replay_k must be >= 0"):
+        TrainConfig(her=HerConfig(replay_k=-1))
+
+
+def test_unknown_algo_is_rejected():
+    with pytest.raises(ConfigError, match="unknown algo 'ppo'"):
+        TrainConfig(algo="ppo")
+
+
+def test_overrides_reject_unknown_keys_and_wrong_types():
+    with pytest.raises(ConfigError, match="unknown config key 'ddpg.polyakk'"):
+        replace(TrainConfig(), {"ddpg.polyakk": 0.9})
+    with pytest.raises(ConfigError, match="batch_size must be of type int"):
+        replace(TrainConfig(), {"batch_size": "big"})
+    assert replace(TrainConfig(), {"ddpg.polyak": 0.9}).ddpg.polyak == 0.9
+
+
+def test_missing_checkpoint_names_the_path(tmp_path):
+    with pytest.raises(CheckpointError, match=str(tmp_path / "checkpoint.pt")):
+        load_checkpoint(tmp_path)
+
+
+def test_corrupt_checkpoint_names_the_file(tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, {"counters": {"epoch": 1}})
+    path.write_bytes(path.read_bytes()[:40])
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load_checkpoint(path)
+
+
+def test_foreign_file_is_not_a_checkpoint(tmp_path):
+    import torch
+
+    torch.save({"weights": torch.zeros(1)}, tmp_path / "checkpoint.pt")
+    with pytest.raises(CheckpointError, match="not a hindsight checkpoint"):
+        load_checkpoint(tmp_path)

@@ -1,0 +1,65 @@
+"""Tiny envs for error-path tests, importable as `tests.toy_envs:ClassName`."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+
+class PointGoalEnv(gym.Env):
+    """A 2-D point that moves by its action; success within 0.1 of the goal. Horizon 10."""
+
+    metadata: dict = {"render_modes": []}
+
+    def __init__(self) -> None:
+        box = gym.spaces.Box(-np.inf, np.inf, (2,), np.float64)
+        self.observation_space = gym.spaces.Dict(
+            {"observation": box, "achieved_goal": box, "desired_goal": box}
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.max_episode_steps = 10
+        self.pos = np.zeros(2)
+        self.goal = np.zeros(2)
+
+    def _obs(self) -> dict:
+        return {"observation": self.pos.copy(), "achieved_goal": self.pos.copy(),
+                "desired_goal": self.goal.copy()}
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.pos = np.zeros(2)
+        self.goal = self.np_random.uniform(-1, 1, 2)
+        return self._obs(), {}
+
+    def step(self, action):
+        self.pos = np.clip(self.pos + 0.2 * np.asarray(action), -1, 1)
+        reward = float(self.compute_reward(self.pos, self.goal, {}))
+        return self._obs(), reward, False, False, {"is_success": float(reward == 0.0)}
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        distance = np.linalg.norm(np.asarray(achieved_goal) - desired_goal, axis=-1)
+        return -(distance > 0.1).astype(np.float32)
+
+
+class ScalarRewardEnv(PointGoalEnv):
+    """compute_reward written for one goal at a time: the classic non-vectorised mistake."""
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        return -1.0 if float(np.linalg.norm(achieved_goal - desired_goal)) > 0.1 else 0.0
+
+
+class NoRewardEnv(PointGoalEnv):
+    compute_reward = None  # type: ignore[assignment]
+
+
+class FlatObsEnv(PointGoalEnv):
+    def __init__(self) -> None:
+        super().__init__()
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2,), np.float64)
+
+
+class MissingGoalKeyEnv(PointGoalEnv):
+    def __init__(self) -> None:
+        super().__init__()
+        box = gym.spaces.Box(-np.inf, np.inf, (2,), np.float64)
+        self.observation_space = gym.spaces.Dict({"observation": box, "desired_goal": box})
