@@ -24,8 +24,17 @@ ENV_ID = "FetchPush-v4"
 def fill_ours(achieved: np.ndarray, desired: np.ndarray, obs: np.ndarray, actions: np.ndarray):
     episodes, horizon = actions.shape[:2]
     storage = EpisodeStorage(episodes, horizon, obs.shape[-1], achieved.shape[-1], 4)
-    storage.add(EpisodeBatch(obs, achieved, desired, actions, np.zeros((episodes, horizon)),
-                             np.zeros((episodes, horizon), bool), np.full(episodes, horizon)))
+    storage.add(
+        EpisodeBatch(
+            obs,
+            achieved,
+            desired,
+            actions,
+            np.zeros((episodes, horizon)),
+            np.zeros((episodes, horizon), bool),
+            np.full(episodes, horizon),
+        )
+    )
     return storage
 
 
@@ -34,8 +43,14 @@ def fill_sb3(achieved, desired, obs, actions, vec_env):
 
     episodes, horizon = actions.shape[:2]
     size = episodes * horizon
-    buffer = HerReplayBuffer(size, vec_env.observation_space, vec_env.action_space, vec_env,
-                             n_sampled_goal=4, goal_selection_strategy="future")
+    buffer = HerReplayBuffer(
+        size,
+        vec_env.observation_space,
+        vec_env.action_space,
+        vec_env,
+        n_sampled_goal=4,
+        goal_selection_strategy="future",
+    )
     flat = {"observation": obs, "achieved_goal": achieved}
     for key, data in flat.items():
         buffer.observations[key][:, 0] = data[:, :-1].reshape(size, -1)
@@ -86,8 +101,11 @@ def main() -> None:
         figures[f"ours_us_{size}"] = round(ours_s * 1e6, 1)
         figures[f"sb3_us_{size}"] = round(sb3_s * 1e6, 1)
         figures[f"speedup_{size}"] = round(sb3_s / ours_s, 2)
-        print(f"batch {size:5d}: ours {ours_s * 1e6:8.1f} us (numpy only {numpy_s * 1e6:.1f}), "
-              f"SB3 {sb3_s * 1e6:8.1f} us, speedup {sb3_s / ours_s:.1f}x", flush=True)
+        print(
+            f"batch {size:5d}: ours {ours_s * 1e6:8.1f} us (numpy only {numpy_s * 1e6:.1f}), "
+            f"SB3 {sb3_s * 1e6:8.1f} us, speedup {sb3_s / ours_s:.1f}x",
+            flush=True,
+        )
     write_result("sampler", figures)
 
 

@@ -43,8 +43,15 @@ class BareDDPG:
 
     def __init__(self, gamma: float = 0.98) -> None:
         def net(i: int, o: int) -> nn.Sequential:
-            return nn.Sequential(nn.Linear(i, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU(),
-                                 nn.Linear(256, 256), nn.ReLU(), nn.Linear(256, o))
+            return nn.Sequential(
+                nn.Linear(i, 256),
+                nn.ReLU(),
+                nn.Linear(256, 256),
+                nn.ReLU(),
+                nn.Linear(256, 256),
+                nn.ReLU(),
+                nn.Linear(256, o),
+            )
 
         self.actor, self.critic = net(OBS + GOAL, ACT), net(OBS + GOAL + ACT, 1)
         self.actor_t, self.critic_t = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
@@ -82,21 +89,29 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    info = GoalEnvInfo(OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32),
-                       None)
+    info = GoalEnvInfo(
+        OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), None
+    )
     ours, bare = DDPG(DDPGConfig(), info, gamma=0.98), BareDDPG()
-    ours.normalizer.merge(ours.normalizer.local_stats(rng.normal(size=(100, OBS)),
-                                                      rng.normal(size=(100, GOAL))))
+    ours.normalizer.merge(
+        ours.normalizer.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
+    )
     batch = random_batch(args.batch_size, rng)
     ours_ms, bare_ms = [], []
     for _ in range(3):  # interleave so both see the same machine load
         ours_ms.append(time_per_call(lambda: ours.update(batch), args.calls, 3) * 1e3)
         bare_ms.append(time_per_call(lambda: bare.update(batch), args.calls, 3) * 1e3)
-    figures = {"batch_size": args.batch_size, "threads": args.threads,
-               "ours_ms": round(min(ours_ms), 3), "bare_ms": round(min(bare_ms), 3)}
+    figures = {
+        "batch_size": args.batch_size,
+        "threads": args.threads,
+        "ours_ms": round(min(ours_ms), 3),
+        "bare_ms": round(min(bare_ms), 3),
+    }
     figures["ratio"] = round(figures["ours_ms"] / figures["bare_ms"], 3)
-    print(f"ours {figures['ours_ms']:.2f} ms, bare torch {figures['bare_ms']:.2f} ms, "
-          f"ratio {figures['ratio']:.2f}")
+    print(
+        f"ours {figures['ours_ms']:.2f} ms, bare torch {figures['bare_ms']:.2f} ms, "
+        f"ratio {figures['ratio']:.2f}"
+    )
     write_result(f"update_b{args.batch_size}", figures)
 
 

@@ -28,6 +28,8 @@ FLAG_KEYS = {
     "single_goal": "single_goal",
     "reward": "reward.kind",
     "workers": "workers",
+    "tensorboard": "tensorboard",
+    "progress": "progress",
 }
 
 
@@ -67,6 +69,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     train.add_argument("--out", help="run directory (default runs/default)")
     train.add_argument(
+        "--resume",
+        metavar="RUN_DIR",
+        help="continue RUN_DIR from its latest checkpoint with its saved config; "
+        "flags given here (e.g. a larger --total-steps) override it",
+    )
+    train.add_argument(
+        "--tensorboard",
+        action="store_true",
+        default=None,
+        help="also write TensorBoard event files to OUT/tensorboard",
+    )
+    train.add_argument(
+        "--progress",
+        choices=["auto", "bar", "lines", "none"],
+        help="console output (auto: a live bar on a terminal, lines otherwise)",
+    )
+    train.add_argument(
         "--set",
         action="append",
         default=[],
@@ -79,10 +98,31 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=12345)
     ev.add_argument("--json", action="store_true", help="print one JSON object")
     sub.add_parser("presets", help="list packaged presets")
+    plot = sub.add_parser("plot", help="overlay learning curves; seeds of one config -> mean+band")
+    plot.add_argument("run_dirs", nargs="+")
+    plot.add_argument("-o", "--output", default="curves.png")
+    plot.add_argument("--x", choices=["env_steps", "wall_seconds"], default="env_steps")
+    video = sub.add_parser("video", help="render a trained policy to MP4 or GIF")
+    video.add_argument("run_dir")
+    video.add_argument("-o", "--output", default="policy.mp4", help="*.mp4 or *.gif")
+    video.add_argument("--episodes", type=int, default=3)
+    video.add_argument("--seed", type=int, default=0)
+    video.add_argument("--fps", type=int, default=25)
     return parser
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    overrides = overrides_from_args(args)
+    if args.resume:
+        from hindsight.train import resumed_config
+
+        overrides.pop("out", None)
+        return resumed_config(args.resume, overrides)
+    return replace(TrainConfig(), overrides)
+
+
+def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """Config keys the user set: preset first, then flags, then --set (last wins)."""
     overrides: dict[str, Any] = {}
     if args.preset:
         overrides.update(_flatten(presets.load(args.preset)))
@@ -97,7 +137,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         if not sep:
             raise ConfigError(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key.strip()] = _parse_value(raw)
-    return replace(TrainConfig(), overrides)
+    return overrides
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -107,6 +147,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _train(args)
         if args.command == "eval":
             return _eval(args)
+        if args.command == "plot":
+            from hindsight.plots import plot_runs
+
+            print(f"wrote {plot_runs(args.run_dirs, args.output, x=args.x)}")
+            return 0
+        if args.command == "video":
+            from hindsight.video import record_video
+
+            path, frames = record_video(
+                args.run_dir, args.output, args.episodes, args.seed, args.fps
+            )
+            print(f"wrote {path} ({frames} frames, {args.episodes} episodes)")
+            return 0
         for name, line in presets.available().items():
             print(f"{name:16s} {line}")
         return 0
@@ -117,10 +170,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from hindsight.distributed import launch
-    from hindsight.train import train
+    from hindsight.train import continue_run, train
 
     config = config_from_args(args)
-    result = launch(train, config)
+    result = launch(continue_run if args.resume else train, config)
     if result is None:  # a torchrun rank other than 0: rank 0 reports
         return 0
     print(
@@ -144,10 +197,15 @@ def _eval(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(figures))
     else:
-        print(
-            f"success rate {figures['success_rate']:.3f} over {args.episodes} episodes "
-            f"(mean return {figures['mean_return']:.2f}, length {figures['mean_length']:.1f})"
-        )
+        rows = [
+            ("episodes", f"{args.episodes}"),
+            ("success rate", f"{figures['success_rate']:.3f}"),
+            ("mean return", f"{figures['mean_return']:.2f}"),
+            ("mean episode length", f"{figures['mean_length']:.1f}"),
+        ]
+        print(f"{args.run_dir}")
+        for name, value in rows:
+            print(f"  {name:<20s} {value:>10s}")
     return 0
 
 

@@ -236,6 +236,15 @@ class TrainConfig:
     """Ranks training together (torch.distributed world size). `--workers P` starts P on this
     machine; under torchrun the launcher decides and this records its world size."""
     out: str = "runs/default"
+    progress: str = "auto"
+    """Console output: auto (a live bar on a terminal, one line per epoch otherwise), bar,
+    lines, or none."""
+    tensorboard: bool = False
+    """Also write TensorBoard event files to OUT/tensorboard (needs the tensorboard package)."""
+    checkpoint_every: int = 0
+    """Keep a numbered copy OUT/checkpoints/epoch_N.pt every N epochs (0: only the latest)."""
+    save_storage: bool = False
+    """Put the replay storage into checkpoints, so a resumed run continues bit for bit."""
     her: HerConfig = field(default_factory=HerConfig)
     normalizer: NormalizerConfig = field(default_factory=NormalizerConfig)
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
@@ -270,6 +279,10 @@ def validate(config: TrainConfig) -> None:
         )
     if config.algo not in ALGOS:
         raise ConfigError(f"unknown algo {config.algo!r}: choose one of {', '.join(ALGOS)}")
+    if config.progress not in ("auto", "bar", "lines", "none"):
+        raise ConfigError(f"progress must be auto, bar, lines or none, not {config.progress!r}")
+    if config.checkpoint_every < 0:
+        raise ConfigError(f"checkpoint_every must be >= 0 (got {config.checkpoint_every})")
     if config.vector_mode not in ("sync", "async"):
         raise ConfigError(f"vector_mode must be 'sync' or 'async', not {config.vector_mode!r}")
     for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle", "workers"):

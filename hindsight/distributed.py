@@ -13,9 +13,11 @@ torch.distributed.
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import tempfile
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -142,6 +144,12 @@ def process_group(
     comm_device = torch.device("cpu")
     if backend == "nccl":
         local_rank = int(os.environ.get("LOCAL_RANK", rank or 0))
+        if local_rank >= torch.cuda.device_count():
+            raise ConfigError(
+                f"rank with local rank {local_rank} has no GPU of its own "
+                f"({torch.cuda.device_count()} here): nccl needs one GPU per rank; start at "
+                "most that many ranks per machine, or train on --device cpu (gloo)"
+            )
         torch.cuda.set_device(local_rank)
         comm_device = torch.device("cuda", local_rank)
     dist.init_process_group(
@@ -163,12 +171,10 @@ def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu"
     `fn` and `args` must pickle (a module-level function and plain data)."""
     with tempfile.TemporaryDirectory(prefix="hindsight-rdzv-") as tmp:
         folder = Path(tmp)
-        mp.spawn(
-            _spawned_rank,
-            args=(world_size, folder, device, fn, args),
-            nprocs=world_size,
-            join=True,
-        )
+        try:
+            mp.spawn(_spawned_rank, (world_size, folder, device, fn, args), world_size)
+        except (mp.ProcessRaisedException, mp.ProcessExitedException) as exc:
+            raise RuntimeError(_first_failure(folder, world_size, exc)) from exc
         with open(folder / "result.pkl", "rb") as f:
             result: T = pickle.load(f)
     return result
@@ -187,10 +193,31 @@ def _spawned_rank(
     os.environ["LOCAL_RANK"] = str(rank)
     init = (folder / "rendezvous").resolve().as_uri()
     with process_group(device, init, rank, world_size) as reducer:
-        result = fn(*args, reducer=reducer)
+        try:
+            result = fn(*args, reducer=reducer)
+        except BaseException as exc:
+            # When one rank fails its peers fail too, in their next collective ("connection
+            # closed by peer"); the time stamp lets the parent name the rank that failed first.
+            failure = {"time": time.time(), "error": f"{type(exc).__name__}: {exc}"}
+            (folder / f"failure{rank}.json").write_text(json.dumps(failure))
+            raise
     if rank == 0:
         with open(folder / "result.pkl", "wb") as f:
             pickle.dump(result, f)
+
+
+def _first_failure(
+    folder: Path, world_size: int, exc: mp.ProcessRaisedException | mp.ProcessExitedException
+) -> str:
+    failures = {}
+    for rank in range(world_size):
+        path = folder / f"failure{rank}.json"
+        if path.exists():
+            failures[rank] = json.loads(path.read_text())
+    if not failures:  # killed by a signal, or failed before it could write
+        return f"rank {exc.error_index} of {world_size} failed: {exc.msg.strip().splitlines()[-1]}"
+    rank = min(failures, key=lambda r: failures[r]["time"])
+    return f"rank {rank} of {world_size} failed: {failures[rank]['error']}"
 
 
 def step_accounting(

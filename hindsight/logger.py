@@ -1,23 +1,91 @@
-"""progress.csv (one row per evaluation) and one console line per epoch."""
+"""Where a run's figures go: progress.csv (always), the console, TensorBoard (optional).
+
+On a terminal the console shows a live bar (env steps, steps/s, last success, ETA); when
+stdout is not a terminal (CI, log files) it prints one plain line per epoch instead, so logs
+hold no carriage returns or escape codes.
+"""
 
 from __future__ import annotations
 
 import csv
 import sys
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 
 class ProgressLogger:
-    def __init__(self, path: Path, enabled: bool = True, stream: TextIO | None = None) -> None:
+    def __init__(
+        self,
+        path: Path,
+        total_steps: int,
+        enabled: bool = True,
+        progress: str = "auto",
+        tensorboard_dir: Path | None = None,
+        resume_epoch: int = 0,
+        stream: TextIO | None = None,
+    ) -> None:
         self.path = path
         self.enabled = enabled
         self.stream = stream or sys.stdout
         self._fields: list[str] | None = None
+        if enabled and resume_epoch > 0 and path.exists():
+            self._fields = _truncate_after(path, resume_epoch)
+        mode = progress if progress != "auto" else ("bar" if self.stream.isatty() else "lines")
+        self.mode = mode if enabled else "none"
+        self._bar: Any = None
+        if self.mode == "bar":
+            from tqdm import tqdm
+
+            self._bar = tqdm(
+                total=total_steps, unit="step", dynamic_ncols=True, file=self.stream, smoothing=0.1
+            )
+        self._tb: Any = None
+        if enabled and tensorboard_dir is not None:
+            self._tb = _summary_writer(tensorboard_dir)
+
+    def steps(self, env_steps: int) -> None:
+        """Move the live bar to `env_steps` (a no-op without a bar)."""
+        if self._bar is not None:
+            self._bar.update(env_steps - self._bar.n)
 
     def log(self, row: dict[str, float]) -> None:
         if not self.enabled:
             return
+        self._write_csv(row)
+        if self._tb is not None:
+            for key, value in row.items():
+                if key not in ("env_steps", "epoch"):
+                    self._tb.add_scalar(_tb_tag(key), value, int(row["env_steps"]))
+            self._tb.flush()
+        if self._bar is not None:
+            self.steps(int(row["env_steps"]))
+            self._bar.set_postfix(
+                epoch=int(row["epoch"]), success=f"{row['eval_success_rate']:.2f}", refresh=True
+            )
+        elif self.mode == "lines":
+            print(
+                f"epoch {int(row['epoch']):4d}  steps {int(row['env_steps']):9d}  "
+                f"success {row['eval_success_rate']:.3f}  return {row['eval_return']:8.2f}  "
+                f"wall {row['wall_seconds']:8.1f}s",
+                file=self.stream,
+                flush=True,
+            )
+
+    def message(self, text: str) -> None:
+        if self.mode == "none":
+            return
+        if self._bar is not None:
+            self._bar.write(text, file=self.stream)
+        else:
+            print(text, file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        if self._tb is not None:
+            self._tb.close()
+
+    def _write_csv(self, row: dict[str, float]) -> None:
         new_file = self._fields is None
         if self._fields is None:
             self._fields = list(row)
@@ -26,10 +94,36 @@ class ProgressLogger:
             if new_file:
                 writer.writeheader()
             writer.writerow(row)
-        print(
-            f"epoch {int(row['epoch']):4d}  steps {int(row['env_steps']):9d}  "
-            f"success {row['eval_success_rate']:.3f}  return {row['eval_return']:8.2f}  "
-            f"wall {row['wall_seconds']:8.1f}s",
-            file=self.stream,
-            flush=True,
-        )
+
+
+def _truncate_after(path: Path, epoch: int) -> list[str] | None:
+    """Drop rows logged after the checkpoint being resumed (a crash between log and save)."""
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        fields = list(reader.fieldnames or [])
+        rows = [r for r in reader if int(float(r["epoch"])) <= epoch]
+    if not fields:
+        return None
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    return fields
+
+
+def _tb_tag(key: str) -> str:
+    if key.startswith("time_"):
+        return f"time/{key[5:]}"
+    if key.startswith(("eval_", "train_")):
+        return key.replace("_", "/", 1)
+    return f"train/{key}"
+
+
+def _summary_writer(log_dir: Path) -> Any:
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError as exc:
+        raise RuntimeError(
+            "--tensorboard needs the tensorboard package: pip install 'hindsight-rl[tensorboard]'"
+        ) from exc
+    return SummaryWriter(log_dir=str(log_dir))

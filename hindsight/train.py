@@ -17,10 +17,11 @@ import numpy as np
 import torch
 
 from hindsight.algos import DDPG, DQN, SAC, TD3, Learner
-from hindsight.checkpoint import CHECKPOINT_NAME, save_checkpoint
-from hindsight.config import TrainConfig
+from hindsight.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from hindsight.config import TrainConfig, replace
 from hindsight.distributed import LocalReducer, Reducer, step_accounting
 from hindsight.envs import GoalEnvInfo, inspect_goal_env, make_env, make_vector_env
+from hindsight.envs.state import generator_states, restore_generator_states
 from hindsight.logger import ProgressLogger
 from hindsight.plots import plot_learning_curve
 from hindsight.replay import EpisodeStorage, HerSampler
@@ -132,6 +133,10 @@ class Trainer:
         self.epoch = 0
         self.updates = 0
         self._seeded = False
+        self._wall_offset = 0.0
+        """Wall seconds already spent before a resume."""
+        self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
+        """Seconds per phase in the current epoch."""
 
     @property
     def out(self) -> Path:
@@ -154,9 +159,14 @@ class Trainer:
         return stats
 
     def train_step(self) -> dict[str, float]:
+        t0 = time.perf_counter()
         batch = self.sampler.sample(self.storage, self.config.batch_size, self.rng)
+        t1 = time.perf_counter()
+        metrics = self.learner.update(batch)
+        self.timings["sample"] += t1 - t0
+        self.timings["update"] += time.perf_counter() - t1
         self.updates += 1
-        return self.learner.update(batch)
+        return metrics
 
     def evaluate(self, episodes: int | None = None) -> RolloutStats:
         return evaluate(
@@ -174,56 +184,38 @@ class Trainer:
         if is_main:
             self.out.mkdir(parents=True, exist_ok=True)
             (self.out / "config.json").write_text(cfg.to_json())
-        logger = ProgressLogger(self.out / "progress.csv", enabled=is_main)
-        if is_main:
-            print(
-                step_accounting(
-                    self.reducer.world_size,
-                    cfg.num_envs,
-                    cfg.episodes_per_cycle,
-                    self.env_info.horizon,
-                    cfg.batch_size,
-                ),
-                flush=True,
+        logger = ProgressLogger(
+            self.out / "progress.csv",
+            cfg.total_steps,
+            enabled=is_main,
+            progress=cfg.progress,
+            tensorboard_dir=self.out / "tensorboard" if cfg.tensorboard else None,
+            resume_epoch=self.epoch,
+        )
+        logger.message(
+            step_accounting(
+                self.reducer.world_size,
+                cfg.num_envs,
+                cfg.episodes_per_cycle,
+                self.env_info.horizon,
+                cfg.batch_size,
             )
-        start = time.perf_counter()
+        )
+        if self.epoch:
+            logger.message(f"resuming at epoch {self.epoch}, {self.env_steps} env steps")
+        start = time.perf_counter() - self._wall_offset
         history: list[dict[str, float]] = []
-        while self.env_steps < cfg.total_steps and not self._out_of_time(start):
-            timings = {"collect": 0.0, "update": 0.0}
-            metrics: dict[str, float] = {}
-            train_success = []
-            for _ in range(cfg.cycles_per_epoch):
-                t0 = time.perf_counter()
-                for _ in range(cfg.episodes_per_cycle):
-                    train_success.append(self.collect().success_rate)
-                t1 = time.perf_counter()
-                for _ in range(cfg.updates_per_cycle):
-                    metrics = self.train_step()
-                self.learner.update_targets()
-                timings["collect"] += t1 - t0
-                timings["update"] += time.perf_counter() - t1
-                if self.env_steps >= cfg.total_steps:
-                    break
-            t2 = time.perf_counter()
-            stats = self.evaluate()
-            self.epoch += 1
-            row = {
-                "env_steps": self.env_steps,
-                "wall_seconds": round(time.perf_counter() - start, 3),
-                "epoch": self.epoch,
-                "eval_success_rate": self.reducer.mean(stats.success_rate),
-                "eval_return": self.reducer.mean(stats.mean_return),
-                "train_success_rate": self.reducer.mean(float(np.mean(train_success))),
-                "updates": self.updates,
-                **{k: round(v, 6) for k, v in metrics.items()},
-                "time_collect": round(timings["collect"], 3),
-                "time_update": round(timings["update"], 3),
-                "time_eval": round(time.perf_counter() - t2, 3),
-            }
-            history.append(row)
-            logger.log(row)
-            if is_main:
-                self.save()
+        try:
+            while self.env_steps < cfg.total_steps and not self._out_of_time(start):
+                row = self.run_epoch(logger)
+                row["wall_seconds"] = round(time.perf_counter() - start, 3)
+                history.append(row)
+                logger.log(row)
+                if is_main:
+                    self._wall_offset = row["wall_seconds"]
+                    self.save()
+        finally:
+            logger.close()
         if is_main and history:
             plot_learning_curve(
                 self.out / "progress.csv",
@@ -234,6 +226,39 @@ class Trainer:
         best = max((h["eval_success_rate"] for h in history), default=0.0)
         return RunResult(self.out, self.env_steps, final, best, history)
 
+    def run_epoch(self, logger: ProgressLogger) -> dict[str, float]:
+        """cycles_per_epoch x (collect, updates, target update), then evaluate; one log row."""
+        cfg = self.config
+        self.timings = dict.fromkeys(self.timings, 0.0)
+        metrics: dict[str, float] = {}
+        train_success = []
+        for _ in range(cfg.cycles_per_epoch):
+            t0 = time.perf_counter()
+            for _ in range(cfg.episodes_per_cycle):
+                train_success.append(self.collect().success_rate)
+            self.timings["collect"] += time.perf_counter() - t0
+            for _ in range(cfg.updates_per_cycle):
+                metrics = self.train_step()
+            self.learner.update_targets()
+            logger.steps(self.env_steps)
+            if self.env_steps >= cfg.total_steps:
+                break
+        t2 = time.perf_counter()
+        stats = self.evaluate()
+        self.timings["eval"] = time.perf_counter() - t2
+        self.epoch += 1
+        return {
+            "env_steps": self.env_steps,
+            "wall_seconds": 0.0,
+            "epoch": self.epoch,
+            "eval_success_rate": self.reducer.mean(stats.success_rate),
+            "eval_return": self.reducer.mean(stats.mean_return),
+            "train_success_rate": self.reducer.mean(float(np.mean(train_success))),
+            "updates": self.updates,
+            **{k: round(v, 6) for k, v in metrics.items()},
+            **{f"time_{k}": round(v, 3) for k, v in self.timings.items()},
+        }
+
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s
         over = limit is not None and time.perf_counter() - start >= limit
@@ -242,19 +267,56 @@ class Trainer:
         return self.reducer.mean(float(over)) > 0.0
 
     def save(self) -> Path:
-        return save_checkpoint(
-            self.out / CHECKPOINT_NAME,
-            {
-                "config": cfg_dict(self.config),
-                "env_info": env_info_dict(self.env_info),
-                "learner": self.learner.state_dict(),
-                "counters": {
-                    "env_steps": self.env_steps,
-                    "epoch": self.epoch,
-                    "updates": self.updates,
-                },
+        """The latest checkpoint (atomic), plus a numbered copy every `checkpoint_every`."""
+        payload = {
+            "config": cfg_dict(self.config),
+            "env_info": env_info_dict(self.env_info),
+            "learner": self.learner.state_dict(),
+            "counters": {
+                "env_steps": self.env_steps,
+                "epoch": self.epoch,
+                "updates": self.updates,
+                "wall_seconds": self._wall_offset,
+                "seeded": self._seeded,
             },
-        )
+            "rng": {
+                "numpy": self.rng.bit_generator.state,
+                "torch": torch.get_rng_state(),
+                "envs": generator_states(self.envs),
+                "eval_envs": generator_states(self.eval_envs),
+            },
+        }
+        if self.sample_reward is not None and hasattr(self.sample_reward, "state_dict"):
+            payload["sample_reward"] = self.sample_reward.state_dict()
+        if self.config.save_storage:
+            payload["storage"] = self.storage.state_dict()
+        path = save_checkpoint(self.out / CHECKPOINT_NAME, payload)
+        every = self.config.checkpoint_every
+        if every and self.epoch % every == 0:
+            save_checkpoint(self.out / "checkpoints" / f"epoch_{self.epoch:04d}.pt", payload)
+        return path
+
+    def restore(self, data: dict[str, Any]) -> None:
+        """Continue from a checkpoint's state (see `resume`)."""
+        self.learner.load_state_dict(data["learner"])
+        counters = data["counters"]
+        self.env_steps = int(counters["env_steps"])
+        self.epoch = int(counters["epoch"])
+        self.updates = int(counters["updates"])
+        self._wall_offset = float(counters.get("wall_seconds", 0.0))
+        self._seeded = bool(counters.get("seeded", True))
+        rng = data.get("rng", {})
+        if "numpy" in rng:
+            self.rng.bit_generator.state = rng["numpy"]
+            torch.set_rng_state(rng["torch"])
+        for envs, key in ((self.envs, "envs"), (self.eval_envs, "eval_envs")):
+            if not rng.get(key) or not restore_generator_states(envs, rng[key]):
+                # Envs in subprocesses can't be reached: reseed them from the epoch instead.
+                envs.reset(seed=self.config.seed + 7919 * self.epoch + 1000 * self.reducer.rank)
+        if "sample_reward" in data and self.sample_reward is not None:
+            self.sample_reward.load_state_dict(data["sample_reward"])  # type: ignore[attr-defined]
+        if "storage" in data:
+            self.storage.load_state_dict(data["storage"])
 
 
 def evaluate(
@@ -284,3 +346,31 @@ def env_info_dict(info: GoalEnvInfo) -> dict[str, Any]:
 def train(config: TrainConfig, reducer: Reducer | None = None) -> RunResult:
     """Train with `config`; outputs go to `config.out`."""
     return Trainer(config, reducer).run()
+
+
+def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None) -> TrainConfig:
+    """The saved config of the run in `run_dir`, with `overrides` (e.g. total_steps) on top."""
+    data = load_checkpoint(run_dir)
+    saved = TrainConfig.from_dict(data["config"])
+    return replace(saved, {**(overrides or {}), "out": str(run_dir)})
+
+
+def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> RunResult:
+    """Continue the run in `config.out` from its latest checkpoint. Every rank loads rank 0's
+    weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
+    data = load_checkpoint(config.out)
+    trainer = Trainer(config, reducer)
+    trainer.restore(data if trainer.reducer.rank == 0 else _weights_only(data))
+    return trainer.run()
+
+
+def resume(
+    run_dir: str | Path, overrides: dict[str, Any] | None = None, reducer: Reducer | None = None
+) -> RunResult:
+    """Continue a run from its latest checkpoint. With `save_storage` the result is bit for
+    bit that of an uninterrupted run; without it the replay storage restarts empty."""
+    return continue_run(resumed_config(run_dir, overrides), reducer)
+
+
+def _weights_only(data: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in data.items() if k not in ("rng", "storage")}

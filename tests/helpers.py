@@ -14,8 +14,7 @@ def tagged_storage(lengths: list[int], horizon: int, capacity: int | None = None
     e = np.arange(n, dtype=np.float32)[:, None]
     t = np.arange(horizon + 1, dtype=np.float32)[None, :]
     shape = (n, horizon + 1)
-    achieved = np.stack([np.broadcast_to(e, shape), np.broadcast_to(t, shape),
-                         np.zeros(shape)], -1)
+    achieved = np.stack([np.broadcast_to(e, shape), np.broadcast_to(t, shape), np.zeros(shape)], -1)
     desired = np.zeros((n, horizon, 3), np.float32)
     desired[..., 0] = e
     desired[..., 1] = -1.0

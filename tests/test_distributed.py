@@ -132,6 +132,17 @@ def test_workers_two_writes_one_set_of_outputs(tmp_path):
     assert "env steps: 100 per rank, 200 in total" in proc.stdout
 
 
+def _fail_on_rank_one(*, reducer: Reducer) -> None:
+    if reducer.rank == 1:
+        raise ValueError("boom")
+    reducer.mean(1.0)  # rank 0 would wait here forever for its peer
+
+
+def test_a_failing_rank_stops_the_others_and_names_itself():
+    with pytest.raises(RuntimeError, match="rank 1 of 2 failed: ValueError: boom"):
+        spawn(_fail_on_rank_one, 2)
+
+
 def test_workers_flag_under_torchrun_is_refused(monkeypatch):
     monkeypatch.setenv("RANK", "0")
     monkeypatch.setenv("WORLD_SIZE", "2")

@@ -49,8 +49,9 @@ def test_batch_wraps_around_the_ring():
     storage.add(one_episode(storage, 1.0))
     batch = tagged_storage([2, 2], 2)
     rows = storage.add(
-        type(one_episode(storage, 0))(**{k: v[:2] for k, v in batch.state_dict().items()
-                                         if isinstance(v, np.ndarray)})
+        type(one_episode(storage, 0))(
+            **{k: v[:2] for k, v in batch.state_dict().items() if isinstance(v, np.ndarray)}
+        )
     )
     assert rows.tolist() == [3, 0]
     assert storage.size == 4 and storage.next_index == 1

@@ -22,8 +22,11 @@ class PointGoalEnv(gym.Env):
         self.goal = np.zeros(2)
 
     def _obs(self) -> dict:
-        return {"observation": self.pos.copy(), "achieved_goal": self.pos.copy(),
-                "desired_goal": self.goal.copy()}
+        return {
+            "observation": self.pos.copy(),
+            "achieved_goal": self.pos.copy(),
+            "desired_goal": self.goal.copy(),
+        }
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)

@@ -1,0 +1,91 @@
+"""Checkpoints: exact resume, atomic writes, clear errors for broken files."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+import torch
+
+from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from hindsight.config import TrainConfig
+from hindsight.train import resume, train
+
+TINY = dict(
+    env_id="FetchReach-v4",
+    seed=5,
+    num_envs=2,
+    cycles_per_epoch=2,
+    updates_per_cycle=5,
+    eval_episodes=2,
+    save_storage=True,
+    progress="none",
+)
+
+
+def test_a_resumed_run_continues_bit_for_bit_like_an_uninterrupted_one(tmp_path):
+    whole = train(TrainConfig(**TINY, total_steps=600, out=str(tmp_path / "whole")))
+    train(TrainConfig(**TINY, total_steps=400, out=str(tmp_path / "split")))
+    resumed = resume(tmp_path / "split", {"total_steps": 600})
+    a = load_checkpoint(tmp_path / "whole")
+    b = load_checkpoint(tmp_path / "split")
+    for part in ("actor", "critic", "actor_target", "critic_target"):
+        for key, value in a["learner"][part].items():
+            assert torch.equal(value, b["learner"][part][key]), (part, key)
+    assert torch.equal(
+        a["learner"]["normalizer"]["obs"]["sum"], b["learner"]["normalizer"]["obs"]["sum"]
+    )
+    drop = ("wall_seconds", "time_collect", "time_sample", "time_update", "time_eval")
+    rows_a = [{k: v for k, v in r.items() if k not in drop} for r in whole.history]
+    rows_b = [{k: v for k, v in r.items() if k not in drop} for r in resumed.history]
+    assert rows_a[-1] == rows_b[-1]
+    progress = (tmp_path / "split" / "progress.csv").read_text().splitlines()
+    assert len(progress) == 1 + 3  # header + one row per epoch, none repeated
+
+
+def test_resume_rolls_back_rows_logged_after_the_last_checkpoint(tmp_path):
+    out = tmp_path / "run"
+    train(TrainConfig(**TINY, total_steps=400, out=str(out)))
+    csv_path = out / "progress.csv"
+    lines = csv_path.read_text().splitlines()
+    # A crash after logging epoch 3 but before its checkpoint: the row exists, the save not.
+    ghost = lines[-1].split(",")
+    ghost[0], ghost[2] = "600", "3"  # env_steps, epoch
+    csv_path.write_text("\n".join([*lines, ",".join(ghost)]) + "\n")
+    resume(out, {"total_steps": 600})
+    rows = [line.split(",") for line in csv_path.read_text().splitlines()[1:]]
+    assert [r[2] for r in rows] == ["1", "2", "3"]
+    assert rows[-1][3:] != ghost[3:]  # the ghost row was replaced by the real epoch 3
+
+
+def test_a_crash_during_save_leaves_the_previous_checkpoint_intact(tmp_path, monkeypatch):
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, {"counters": {"epoch": 1}})
+
+    def crash(obj, f, *args, **kwargs):
+        f.write(b"half a checkpoint")
+        raise KeyboardInterrupt("power cut")
+
+    monkeypatch.setattr(torch, "save", crash)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(path, {"counters": {"epoch": 2}})
+    monkeypatch.undo()
+    assert load_checkpoint(path)["counters"]["epoch"] == 1
+    assert os.listdir(tmp_path) == ["checkpoint.pt"]  # no temp file left behind
+
+
+def test_resuming_a_run_without_checkpoint_names_the_file(tmp_path):
+    with pytest.raises(CheckpointError, match="no checkpoint at"):
+        resume(tmp_path, {"total_steps": 10})
+
+
+def test_an_incompatible_checkpoint_says_why(tmp_path):
+    import hindsight
+
+    out = tmp_path / "run"
+    train(TrainConfig(**TINY, total_steps=200, out=str(out)))
+    data = torch.load(out / "checkpoint.pt", weights_only=True)
+    data["learner"]["actor"]["0.weight"] = torch.zeros(3, 3)
+    torch.save(data, out / "checkpoint.pt")
+    with pytest.raises(CheckpointError, match="does not match"):
+        hindsight.load(out)

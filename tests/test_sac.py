@@ -1,0 +1,106 @@
+"""SAC: squashed Gaussian log-probs, twin soft targets, automatic temperature, DDPG's options."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from hindsight.algos import SAC
+from hindsight.algos.sac import squashed_sample
+from hindsight.cli import build_parser, config_from_args
+from hindsight.config import ConfigError, SACConfig, TrainConfig
+from hindsight.policy import evaluate_run
+from hindsight.train import build_learner, train
+from tests.test_td3 import INFO, constant, flat, random_batch
+
+
+def test_squashed_log_prob_matches_torch_tanh_normal():
+    torch.manual_seed(0)
+    mean, log_std = torch.randn(256, 3) * 2, torch.randn(256, 3) * 0.5
+    u, logp = squashed_sample(mean, log_std)
+    reference = torch.distributions.TransformedDistribution(
+        torch.distributions.Normal(mean, log_std.exp()),
+        [torch.distributions.transforms.TanhTransform()])
+    inner = torch.atanh(u.clamp(-1 + 1e-6, 1 - 1e-6))
+    ok = inner.abs().max(-1).values < 5  # where atanh is still accurate in float32
+    expected = reference.log_prob(torch.tanh(inner)).sum(-1, keepdim=True)
+    torch.testing.assert_close(logp[ok], expected[ok], rtol=1e-3, atol=1e-3)
+    _, logp0 = squashed_sample(torch.zeros(1, 4), torch.zeros(1, 4), deterministic=True)
+    assert logp0.item() == pytest.approx(-2 * math.log(2 * math.pi))
+
+
+def test_evaluation_acts_with_the_mean_and_exploration_samples_from_rng(rng):
+    learner = SAC(SACConfig(hidden_sizes=(16,)), INFO, gamma=0.9)
+    obs, goal = rng.normal(size=(64, 3)), rng.normal(size=(64, 2))
+    greedy = learner.act(obs, goal, False, rng)
+    np.testing.assert_array_equal(greedy, learner.act(obs, goal, False, rng))
+    a1 = learner.act(obs, goal, True, np.random.default_rng(3))
+    np.testing.assert_array_equal(a1, learner.act(obs, goal, True, np.random.default_rng(3)))
+    assert not np.allclose(a1, greedy)
+    for a in (greedy, a1):
+        assert np.all(a >= INFO.action_low) and np.all(a <= INFO.action_high)
+
+
+@pytest.mark.parametrize(("target_entropy", "rises"), [(50.0, True), (-50.0, False)])
+def test_temperature_rises_when_entropy_is_below_target(rng, target_entropy, rises):
+    learner = SAC(SACConfig(hidden_sizes=(16,), target_entropy=target_entropy), INFO, 0.9)
+    before = learner.alpha
+    metrics = learner.update(random_batch(rng))
+    assert (learner.alpha > before) == rises
+    assert metrics["alpha"] == pytest.approx(learner.alpha)
+
+
+def test_soft_target_uses_the_smaller_twin_and_clipping(rng):
+    gamma = 0.5
+    batch = random_batch(rng)
+    batch.reward[:] = -1.0
+    # alpha tiny: the entropy term vanishes and the target is r + gamma * min(Q1', Q2').
+    for clip, expected in ((False, -1.0 + gamma * -5.0), (True, -2.0)):
+        learner = SAC(SACConfig(hidden_sizes=(8,), clip_target=clip, init_alpha=1e-8), INFO, gamma)
+        constant(learner.critics_target[0], -1.0)
+        constant(learner.critics_target[1], -5.0)
+        constant(learner.critics[0], 0.0)
+        constant(learner.critics[1], 0.0)
+        assert learner.update(batch)["critic_loss"] == pytest.approx(2 * expected**2, rel=1e-4)
+
+
+def test_targets_follow_each_step_and_state_round_trips(rng):
+    learner = SAC(SACConfig(hidden_sizes=(16,)), INFO, gamma=0.9)
+    target = flat(learner.critics_target)
+    learner.update(random_batch(rng))
+    assert not torch.equal(target, flat(learner.critics_target))
+    moved = flat(learner.critics_target)
+    learner.update_targets()  # per-cycle call is a no-op
+    assert torch.equal(moved, flat(learner.critics_target))
+    learner.normalizer.merge(learner.normalizer.local_stats(rng.normal(size=(9, 3)),
+                                                            rng.normal(size=(9, 2))))
+    other = SAC(SACConfig(hidden_sizes=(16,)), INFO, gamma=0.9)
+    other.load_state_dict(learner.state_dict())
+    obs, goal = rng.normal(size=(8, 3)), rng.normal(size=(8, 2))
+    np.testing.assert_array_equal(learner.act(obs, goal, False, rng),
+                                  other.act(obs, goal, False, rng))
+    assert other.alpha == learner.alpha
+
+
+def test_config_cli_and_errors():
+    config = config_from_args(build_parser().parse_args(
+        ["train", "--algo", "sac", "--set", "sac.init_alpha=0.2"]))
+    assert config.algo == "sac" and config.sac.init_alpha == 0.2
+    assert isinstance(build_learner(config, INFO), SAC)
+    with pytest.raises(ConfigError, match="sac.init_alpha"):
+        SACConfig(init_alpha=0.0)
+    with pytest.raises(ConfigError, match="log_std_bounds"):
+        SACConfig(log_std_bounds=(2.0, -2.0))
+
+
+@pytest.mark.learning
+def test_sac_her_reaches_90_percent_on_fetch_reach_within_3000_steps(tmp_path):
+    config = TrainConfig(env_id="FetchReach-v4", algo="sac", seed=1, total_steps=3000,
+                         num_envs=2, cycles_per_epoch=10, out=str(tmp_path))
+    result = train(config)
+    stats = evaluate_run(tmp_path, episodes=50, seed=777)
+    assert stats.success_rate >= 0.9, (stats.success_rate,
+                                       [h["eval_success_rate"] for h in result.history])
