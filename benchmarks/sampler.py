@@ -94,9 +94,14 @@ def main() -> None:
     figures: dict[str, float | int | str] = {"env": ENV_ID, "transitions": episodes * horizon}
     for size in (256, 2048):
         calls = args.calls if size == 256 else max(args.calls // 4, 10)
-        numpy_s = time_per_call(lambda s=size: sampler.sample(ours, s, rng), calls)
-        ours_s = time_per_call(lambda s=size: ours_torch(s), calls)
-        sb3_s = time_per_call(lambda s=size: sb3.sample(s), max(calls // 4, 10))
+        # Interleaved rounds, best of each: both sides see the same background load.
+        numpy_s = ours_s = sb3_s = float("inf")
+        for _ in range(5):
+            numpy_s = min(
+                numpy_s, time_per_call(lambda s=size: sampler.sample(ours, s, rng), calls, 1)
+            )
+            ours_s = min(ours_s, time_per_call(lambda s=size: ours_torch(s), calls, 1))
+            sb3_s = min(sb3_s, time_per_call(lambda s=size: sb3.sample(s), max(calls // 4, 10), 1))
         figures[f"ours_numpy_us_{size}"] = round(numpy_s * 1e6, 1)
         figures[f"ours_us_{size}"] = round(ours_s * 1e6, 1)
         figures[f"sb3_us_{size}"] = round(sb3_s * 1e6, 1)

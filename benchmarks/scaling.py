@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -128,7 +129,13 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], help="passed to hindsight train")
     args = parser.parse_args()
 
-    runs = {ranks: train_run(ranks, args) for ranks in (1, 2)}
+    # Other processes on the machine distort the ratio; the 1-minute load average shows them
+    # (about 1.0 per rank of ours when the machine is otherwise idle).
+    runs, load = {}, {}
+    for ranks in (1, 2):
+        load[f"before_{ranks}rank"] = os.getloadavg()[0]
+        runs[ranks] = train_run(ranks, args)
+        load[f"end_{ranks}rank"] = os.getloadavg()[0]
     config = json.loads((RESULTS / "runs" / "scaling_1rank" / "config.json").read_text())
     info = inspect_goal_env(make_env(args.env))
     dims = (info.obs_dim, info.goal_dim, info.action_dim)
@@ -148,6 +155,8 @@ def main() -> None:
         "updates_per_s_ratio": two["updates_per_s"] / one["updates_per_s"],
         "allreduce_ms_per_update": comm_ms,
         "target_ratio": 1.6,
+        "load_average_1min": load,
+        "cpu_count": os.cpu_count(),
     }
     print(
         f"env steps/s: 1 rank {one['env_steps_per_s']:.0f}, 2 ranks {two['env_steps_per_s']:.0f}"

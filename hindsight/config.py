@@ -78,12 +78,14 @@ class DQNConfig:
     lr: float = 1e-3
     gamma: float | None = None
     """Discount; None resolves to 1 - 1/horizon."""
-    polyak: float = 0.95
-    """The target network keeps this fraction of its weights per target update; 0 copies."""
+    polyak: float = 0.0
+    """The target keeps this fraction of its weights per target update (once per cycle); 0
+    copies the online net, DQN's periodic target. 0.95 learnt bit flipping n=50 far slower."""
     double: bool = True
     """Double DQN: the online net picks the next action and the target net values it."""
-    loss: str = "huber"
-    """TD loss: huber (smooth L1, delta 1) or mse."""
+    loss: str = "mse"
+    """TD loss: mse or huber (smooth L1, delta 1). Huber caps the gradient of the large early
+    errors of -1/0 returns and was slower on bit flipping; it suits unbounded rewards."""
     clip_target: bool = True
     """Clip the TD target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
     epsilon_start: float = 1.0

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -248,10 +249,12 @@ def launch(fn: Callable[..., RunResult], config: TrainConfig) -> RunResult | Non
     (None on the other torchrun ranks, which leave reporting to rank 0)."""
     if launched_by_torchrun():
         world = int(os.environ["WORLD_SIZE"])
-        if config.workers not in (1, world):
-            raise ConfigError(
-                f"--workers {config.workers} under torchrun: torchrun already starts "
-                f"{world} ranks (--nproc-per-node x --nnodes); drop --workers"
+        if config.workers not in (1, world) and os.environ["RANK"] == "0":
+            # A note, not an error: a resumed run brings the workers of its saved config.
+            print(
+                f"hindsight: note: torchrun starts {world} ranks (--nproc-per-node x --nnodes);"
+                f" workers = {config.workers} is ignored",
+                file=sys.stderr,
             )
         config = replace(config, {"workers": world})
         with process_group(config.device) as reducer:

@@ -12,10 +12,11 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+from torch.distributed.elastic.utils.distributed import get_free_port
 
-from hindsight.config import ConfigError, TrainConfig, replace
+from hindsight.config import TrainConfig, replace
 from hindsight.distributed import LocalReducer, Reducer, launch, spawn, step_accounting
-from hindsight.train import Trainer, build_learner
+from hindsight.train import RunResult, Trainer, build_learner
 
 TINY = {
     "env_id": "FetchReach-v4",
@@ -143,11 +144,21 @@ def test_a_failing_rank_stops_the_others_and_names_itself():
         spawn(_fail_on_rank_one, 2)
 
 
-def test_workers_flag_under_torchrun_is_refused(monkeypatch):
-    monkeypatch.setenv("RANK", "0")
-    monkeypatch.setenv("WORLD_SIZE", "2")
-    with pytest.raises(ConfigError, match="torchrun already starts 2 ranks"):
-        launch(lambda config, reducer: None, replace(TrainConfig(), {"workers": 3}))  # type: ignore[arg-type, return-value]
+def _world_of(config: TrainConfig, *, reducer: Reducer) -> RunResult:
+    seen = {"workers": config.workers, "rank": reducer.rank, "world_size": reducer.world_size}
+    return RunResult(Path(config.out), 0, 0.0, 0.0, [seen])
+
+
+def test_under_torchrun_the_launcher_decides_the_ranks(monkeypatch, capsys):
+    # What torchrun exports to each rank; a one-rank world joins at once in this process.
+    torchrun_env = {"RANK": "0", "WORLD_SIZE": "1", "LOCAL_RANK": "0",
+                    "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(get_free_port())}  # fmt: skip
+    for key, value in torchrun_env.items():
+        monkeypatch.setenv(key, value)
+    result = launch(_world_of, replace(TrainConfig(), {"workers": 3}))
+    assert result is not None
+    assert result.history == [{"workers": 1, "rank": 0, "world_size": 1}]
+    assert "workers = 3 is ignored" in capsys.readouterr().err
 
 
 def test_step_accounting_names_per_rank_total_and_effective_batch():

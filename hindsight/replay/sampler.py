@@ -77,8 +77,11 @@ class HerSampler:
         lengths = storage.length[: storage.size] if episodes is None else storage.length[episodes]
         local_ep, steps = relabel.sample_steps(lengths, batch_size, rng)
         ep = local_ep if episodes is None else np.asarray(episodes)[local_ep]
-        # Rows t and t+1 of each sampled transition in one gather: [B, 2, width].
-        pair = storage.packed[ep[:, None], steps[:, None] + _PAIR]
+        # Rows t and t+1 of each sampled transition in one gather: [B, 2, width]. `take` on
+        # flat row numbers is about twice as fast as tuple fancy indexing here.
+        flat_rows = storage.packed.reshape(-1, storage.packed.shape[-1])
+        row = ep * (storage.horizon + 1) + steps
+        pair = flat_rows.take(row[:, None] + _PAIR, axis=0)
         current, following = pair[:, 0], pair[:, 1]
         cols = storage.columns
         goal = current[:, cols["desired_goal"]]  # a copy: fancy indexing never aliases storage
@@ -88,7 +91,9 @@ class HerSampler:
             goal_ep, goal_step = relabel.goal_indices(
                 self.strategy, ep[idx], steps[idx], storage.length[: storage.size], rng
             )
-            goal[idx] = storage.achieved_goal[goal_ep, goal_step]
+            # Whole rows, then the column: `take` on a strided view would copy the buffer.
+            goal_rows = flat_rows.take(goal_ep * (storage.horizon + 1) + goal_step, axis=0)
+            goal[idx] = goal_rows[:, cols["achieved_goal"]]
         # The reward of (s_t, a_t, s_{t+1}) is earned on arrival: the achieved goal of s_{t+1}.
         next_achieved = following[:, cols["achieved_goal"]]
         if self.transition_reward is not None:
@@ -117,7 +122,9 @@ class HerSampler:
     ) -> np.ndarray:
         if self.compute_terminated is not None:
             done = np.asarray(self.compute_terminated(next_achieved, goal, {}), dtype=np.bool_)
-            return np.broadcast_to(done, steps.shape).copy()
+            if done.ndim == 0:  # a continuing task's constant answer (Fetch returns False)
+                return np.full(steps.shape, bool(done))
+            return done.reshape(steps.shape)
         # Without a termination rule we cannot know if a new goal ends the episode: treat a
         # relabeled transition as continuing rather than copy the original goal's flag.
         return storage.terminated[ep, steps] & ~relabeled
