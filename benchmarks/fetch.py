@@ -29,11 +29,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threshold", type=float, default=0.9)
     parser.add_argument("--set", action="append", default=[], help="passed to hindsight train")
+    parser.add_argument("--summarize-only", action="store_true",
+                        help="skip training; summarise the existing run directory")
     args = parser.parse_args()
 
     name = args.env.split("-")[0].lower()
     out = RESULTS / "runs" / f"fetch_{name}_s{args.seed}"
-    shutil.rmtree(out, ignore_errors=True)
     cmd = [
         sys.executable,
         "-m",
@@ -52,8 +53,10 @@ def main() -> None:
     ]
     for item in args.set:
         cmd += ["--set", item]
-    print(" ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True)
+    if not args.summarize_only:
+        shutil.rmtree(out, ignore_errors=True)
+        print(" ".join(cmd), flush=True)
+        subprocess.run(cmd, check=True)
 
     with open(out / "progress.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -66,7 +69,8 @@ def main() -> None:
             writer.writerow([r["env_steps"], r["wall_seconds"], r["eval_success_rate"]])
     shutil.copy(out / "learning_curve.png", RESULTS / f"fetch_{name}.png")
 
-    hit = next((r for r in rows if float(r["eval_success_rate"]) >= args.threshold), None)
+    # Rates are means of float32 flags: 0.9 may be stored as 0.89999998.
+    hit = next((r for r in rows if float(r["eval_success_rate"]) >= args.threshold - 1e-6), None)
     last = rows[-1]
     collect = sum(float(r["time_collect"]) for r in rows)
     update = sum(float(r["time_update"]) for r in rows)

@@ -85,15 +85,16 @@ class TorchReducer:
     def average_gradients(self, params: Sequence[torch.Tensor]) -> None:
         """Replace each `.grad` by its mean over ranks, in one all-reduce of a flat buffer
         (one message per update instead of one per layer)."""
-        grads = [p.grad for p in params]
-        if any(g is None for g in grads):
-            raise ValueError("average_gradients needs every parameter's .grad set")
-        flat = torch.cat([g.reshape(-1) for g in grads if g is not None])
+        grads: list[torch.Tensor] = []
+        for p in params:
+            if p.grad is None:  # ranks would disagree on the buffer layout
+                raise ValueError("average_gradients needs every parameter's .grad set")
+            grads.append(p.grad)
+        flat = torch.cat([g.reshape(-1) for g in grads])
         dist.all_reduce(flat)
         flat.div_(self.world_size)
         offset = 0
         for g in grads:
-            assert g is not None
             g.copy_(flat[offset : offset + g.numel()].view_as(g))
             offset += g.numel()
 

@@ -29,11 +29,11 @@ class RolloutStats:
 
     @property
     def success_rate(self) -> float:
-        return float(self.success.mean())
+        return float(np.mean(self.success, dtype=np.float64))
 
     @property
     def mean_return(self) -> float:
-        return float(self.returns.mean())
+        return float(np.mean(self.returns, dtype=np.float64))
 
     @classmethod
     def concat(cls, parts: list[RolloutStats], limit: int) -> RolloutStats:

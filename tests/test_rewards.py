@@ -46,12 +46,15 @@ def episodes_at(points: np.ndarray, length: np.ndarray) -> EpisodeBatch:
     """Episodes whose achieved goals are `points` [E, T+1, 3]."""
     E, T1, _ = points.shape
     T = T1 - 1
-    return EpisodeBatch(observation=np.zeros((E, T1, 1), np.float32),
-                        achieved_goal=points.astype(np.float32),
-                        desired_goal=np.zeros((E, T, 3), np.float32),
-                        action=np.zeros((E, T, 1), np.float32),
-                        success=np.zeros((E, T), np.float32),
-                        terminated=np.zeros((E, T), np.bool_), length=length)
+    return EpisodeBatch(
+        observation=np.zeros((E, T1, 1), np.float32),
+        achieved_goal=points.astype(np.float32),
+        desired_goal=np.zeros((E, T, 3), np.float32),
+        action=np.zeros((E, T, 1), np.float32),
+        success=np.zeros((E, T), np.float32),
+        terminated=np.zeros((E, T), np.bool_),
+        length=length,
+    )
 
 
 def test_count_bonus_counts_reached_states_per_cell_and_decays_as_one_over_sqrt_n():
@@ -107,8 +110,18 @@ def test_single_goal_on_an_env_without_unwrapped_goal_names_the_fix():
 
 
 def test_cli_flags_for_single_goal_and_reward_override():
-    args = build_parser().parse_args(["train", "--single-goal", "--reward", "shaped", "--set",
-                                      "reward.shaped_lambda=1", "--set", "reward.shaped_p=1"])
+    args = build_parser().parse_args(
+        [
+            "train",
+            "--single-goal",
+            "--reward",
+            "shaped",
+            "--set",
+            "reward.shaped_lambda=1",
+            "--set",
+            "reward.shaped_p=1",
+        ]
+    )
     config = config_from_args(args)
     assert config.single_goal and config.reward.kind == "shaped"
     assert (config.reward.shaped_lambda, config.reward.shaped_p) == (1.0, 1.0)

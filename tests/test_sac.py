@@ -23,7 +23,8 @@ def test_squashed_log_prob_matches_torch_tanh_normal():
     u, logp = squashed_sample(mean, log_std)
     reference = torch.distributions.TransformedDistribution(
         torch.distributions.Normal(mean, log_std.exp()),
-        [torch.distributions.transforms.TanhTransform()])
+        [torch.distributions.transforms.TanhTransform()],
+    )
     inner = torch.atanh(u.clamp(-1 + 1e-6, 1 - 1e-6))
     ok = inner.abs().max(-1).values < 5  # where atanh is still accurate in float32
     expected = reference.log_prob(torch.tanh(inner)).sum(-1, keepdim=True)
@@ -75,19 +76,22 @@ def test_targets_follow_each_step_and_state_round_trips(rng):
     moved = flat(learner.critics_target)
     learner.update_targets()  # per-cycle call is a no-op
     assert torch.equal(moved, flat(learner.critics_target))
-    learner.normalizer.merge(learner.normalizer.local_stats(rng.normal(size=(9, 3)),
-                                                            rng.normal(size=(9, 2))))
+    learner.normalizer.merge(
+        learner.normalizer.local_stats(rng.normal(size=(9, 3)), rng.normal(size=(9, 2)))
+    )
     other = SAC(SACConfig(hidden_sizes=(16,)), INFO, gamma=0.9)
     other.load_state_dict(learner.state_dict())
     obs, goal = rng.normal(size=(8, 3)), rng.normal(size=(8, 2))
-    np.testing.assert_array_equal(learner.act(obs, goal, False, rng),
-                                  other.act(obs, goal, False, rng))
+    np.testing.assert_array_equal(
+        learner.act(obs, goal, False, rng), other.act(obs, goal, False, rng)
+    )
     assert other.alpha == learner.alpha
 
 
 def test_config_cli_and_errors():
-    config = config_from_args(build_parser().parse_args(
-        ["train", "--algo", "sac", "--set", "sac.init_alpha=0.2"]))
+    config = config_from_args(
+        build_parser().parse_args(["train", "--algo", "sac", "--set", "sac.init_alpha=0.2"])
+    )
     assert config.algo == "sac" and config.sac.init_alpha == 0.2
     assert isinstance(build_learner(config, INFO), SAC)
     with pytest.raises(ConfigError, match="sac.init_alpha"):
@@ -98,9 +102,18 @@ def test_config_cli_and_errors():
 
 @pytest.mark.learning
 def test_sac_her_reaches_90_percent_on_fetch_reach_within_3000_steps(tmp_path):
-    config = TrainConfig(env_id="FetchReach-v4", algo="sac", seed=1, total_steps=3000,
-                         num_envs=2, cycles_per_epoch=10, out=str(tmp_path))
+    config = TrainConfig(
+        env_id="FetchReach-v4",
+        algo="sac",
+        seed=1,
+        total_steps=3000,
+        num_envs=2,
+        cycles_per_epoch=10,
+        out=str(tmp_path),
+    )
     result = train(config)
     stats = evaluate_run(tmp_path, episodes=50, seed=777)
-    assert stats.success_rate >= 0.9, (stats.success_rate,
-                                       [h["eval_success_rate"] for h in result.history])
+    assert stats.success_rate >= 0.9, (
+        stats.success_rate,
+        [h["eval_success_rate"] for h in result.history],
+    )

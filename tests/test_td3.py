@@ -14,9 +14,15 @@ from hindsight.policy import evaluate_run
 from hindsight.replay import TransitionBatch
 from hindsight.train import build_learner, train
 
-INFO = GoalEnvInfo(obs_dim=3, goal_dim=2, action_dim=2, horizon=10,
-                   action_low=np.array([-2.0, 0.0], np.float32),
-                   action_high=np.array([2.0, 1.0], np.float32), discrete_actions=None)
+INFO = GoalEnvInfo(
+    obs_dim=3,
+    goal_dim=2,
+    action_dim=2,
+    horizon=10,
+    action_low=np.array([-2.0, 0.0], np.float32),
+    action_high=np.array([2.0, 1.0], np.float32),
+    discrete_actions=None,
+)
 
 
 def random_batch(rng: np.random.Generator, n: int = 32) -> TransitionBatch:
@@ -58,8 +64,11 @@ def test_actions_lie_in_the_env_range_and_exploration_uses_the_given_rng(rng):
 
 def test_actor_and_targets_move_only_every_policy_delay_steps(rng):
     learner = TD3(TD3Config(hidden_sizes=(16,), policy_delay=3), INFO, gamma=0.9)
-    actor, actor_t, critic_t = flat(learner.actor), flat(learner.actor_target), flat(
-        learner.critics_target)
+    actor, actor_t, critic_t = (
+        flat(learner.actor),
+        flat(learner.actor_target),
+        flat(learner.critics_target),
+    )
     critics = flat(learner.critics)
     for _ in range(2):
         learner.update(random_batch(rng))
@@ -94,21 +103,24 @@ def test_critic_target_takes_the_smaller_twin_and_is_clipped(rng):
 
 def test_state_dict_round_trip_restores_actions_and_step_counter(rng):
     learner = TD3(TD3Config(hidden_sizes=(16,)), INFO, gamma=0.9)
-    learner.normalizer.merge(learner.normalizer.local_stats(rng.normal(size=(50, 3)),
-                                                            rng.normal(size=(50, 2))))
+    learner.normalizer.merge(
+        learner.normalizer.local_stats(rng.normal(size=(50, 3)), rng.normal(size=(50, 2)))
+    )
     for _ in range(3):
         learner.update(random_batch(rng))
     other = TD3(TD3Config(hidden_sizes=(16,)), INFO, gamma=0.9)
     other.load_state_dict(learner.state_dict())
     obs, goal = rng.normal(size=(8, 3)), rng.normal(size=(8, 2))
-    np.testing.assert_array_equal(learner.act(obs, goal, False, rng),
-                                  other.act(obs, goal, False, rng))
+    np.testing.assert_array_equal(
+        learner.act(obs, goal, False, rng), other.act(obs, goal, False, rng)
+    )
     assert other.steps == 3
 
 
 def test_config_cli_and_errors():
-    config = config_from_args(build_parser().parse_args(
-        ["train", "--algo", "td3", "--set", "td3.policy_delay=4"]))
+    config = config_from_args(
+        build_parser().parse_args(["train", "--algo", "td3", "--set", "td3.policy_delay=4"])
+    )
     assert config.algo == "td3" and config.td3.policy_delay == 4
     assert isinstance(build_learner(config, INFO), TD3)
     with pytest.raises(ConfigError, match="td3.policy_delay"):
@@ -120,9 +132,18 @@ def test_config_cli_and_errors():
 
 @pytest.mark.learning
 def test_td3_her_reaches_90_percent_on_fetch_reach_within_3000_steps(tmp_path):
-    config = TrainConfig(env_id="FetchReach-v4", algo="td3", seed=1, total_steps=3000,
-                         num_envs=2, cycles_per_epoch=10, out=str(tmp_path))
+    config = TrainConfig(
+        env_id="FetchReach-v4",
+        algo="td3",
+        seed=1,
+        total_steps=3000,
+        num_envs=2,
+        cycles_per_epoch=10,
+        out=str(tmp_path),
+    )
     result = train(config)
     stats = evaluate_run(tmp_path, episodes=50, seed=777)
-    assert stats.success_rate >= 0.9, (stats.success_rate,
-                                       [h["eval_success_rate"] for h in result.history])
+    assert stats.success_rate >= 0.9, (
+        stats.success_rate,
+        [h["eval_success_rate"] for h in result.history],
+    )

@@ -239,7 +239,8 @@ def plot_curves(experiment: str, runs: Sequence[Run], out: Path, title: str) -> 
                 continue
             steps, success = curves(members)
             mean, std = success.mean(0), success.std(0)
-            ax.plot(steps, mean, label=f"{name} ({len(members)} seeds)")
+            style = "--" if name.startswith("ddpg") else "-"  # no-HER curves dashed
+            ax.plot(steps, mean, style, label=f"{name} ({len(members)} seeds)")
             ax.fill_between(steps, np.clip(mean - std, 0, 1), np.clip(mean + std, 0, 1), alpha=0.2)
         ax.set_title(env)
         ax.set_xlabel("env steps")
