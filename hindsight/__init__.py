@@ -1,17 +1,29 @@
 """hindsight: goal-conditioned RL with Hindsight Experience Replay."""
 
-from hindsight.config import DDPGConfig, HerConfig, NormalizerConfig, TrainConfig
+from hindsight.config import (
+    DDPGConfig,
+    DQNConfig,
+    HerConfig,
+    NormalizerConfig,
+    SACConfig,
+    TD3Config,
+    TrainConfig,
+)
 from hindsight.policy import Policy, load
-from hindsight.train import RunResult, train
+from hindsight.train import RunResult, resume, train
 
 __all__ = [
     "DDPGConfig",
+    "DQNConfig",
     "HerConfig",
     "NormalizerConfig",
     "Policy",
     "RunResult",
+    "SACConfig",
+    "TD3Config",
     "TrainConfig",
     "load",
+    "resume",
     "train",
 ]
 __version__ = "0.1.0"

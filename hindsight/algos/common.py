@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import torch
@@ -87,3 +87,73 @@ def optimizer_step(
 
 def as_tensor(x: np.ndarray, device: torch.device) -> torch.Tensor:
     return torch.as_tensor(np.ascontiguousarray(x, dtype=np.float32), device=device)
+
+
+class BatchTensors(NamedTuple):
+    """A TransitionBatch as network-ready tensors: UVFA inputs for t and t+1, [B, 1] columns."""
+
+    inputs: torch.Tensor
+    next_inputs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    terminated: torch.Tensor
+
+
+def batch_tensors(
+    normalizer: GoalInputNormalizer, batch: TransitionBatch, device: torch.device
+) -> BatchTensors:
+    """Normalise observation and next observation with the batch's (maybe relabeled) goal in
+    one call, so both halves see the same statistics; actions are left in env units."""
+    n = len(batch)
+    both = as_tensor(
+        normalizer.encode(
+            np.concatenate([batch.observation, batch.next_observation]),
+            np.concatenate([batch.goal, batch.goal]),
+        ),
+        device,
+    )
+    return BatchTensors(
+        both[:n],
+        both[n:],
+        as_tensor(batch.action, device),
+        as_tensor(batch.reward, device).unsqueeze(-1),
+        as_tensor(batch.terminated, device).unsqueeze(-1),
+    )
+
+
+class ActionScale:
+    """Maps env actions in [low, high] to the [-1, 1] units that tanh policies produce."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, device: torch.device) -> None:
+        self.center = (high + low) / 2.0
+        self.scale = (high - low) / 2.0
+        self._center_t = as_tensor(self.center, device)
+        self._scale_t = as_tensor(self.scale, device)
+
+    def to_unit(self, action: torch.Tensor) -> torch.Tensor:
+        return (action - self._center_t) / self._scale_t
+
+    def to_env(self, u: np.ndarray) -> np.ndarray:
+        return (self.center + self.scale * u).astype(np.float32)
+
+
+def gaussian_exploration(
+    u: np.ndarray, noise_eps: float, random_eps: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Baselines' recipe in [-1, 1] units: add N(0, noise_eps) noise and clip; then, with
+    probability random_eps per row, replace the action by a uniform random one."""
+    u = np.clip(u + noise_eps * rng.standard_normal(u.shape), -1.0, 1.0)
+    random_u = rng.uniform(-1.0, 1.0, size=u.shape)
+    take_random = rng.random((u.shape[0], 1)) < random_eps
+    return np.where(take_random, random_u, u)
+
+
+def gather_state(owner: object, names: Sequence[str]) -> dict[str, Any]:
+    """state_dict() of each named attribute (modules, optimisers, normaliser), in one dict."""
+    return {name: getattr(owner, name).state_dict() for name in names}
+
+
+def scatter_state(owner: object, state: dict[str, Any], names: Sequence[str]) -> None:
+    """The inverse of `gather_state`; a missing part raises KeyError naming it."""
+    for name in names:
+        getattr(owner, name).load_state_dict(state[name])

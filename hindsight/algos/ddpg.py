@@ -15,18 +15,33 @@ import torch
 import torch.nn.functional as F
 
 from hindsight.algos.common import (
+    ActionScale,
     GradientHook,
     as_tensor,
+    batch_tensors,
+    gather_state,
+    gaussian_exploration,
     mlp,
     no_gradient_sync,
     optimizer_step,
     polyak_update,
+    scatter_state,
     td_target,
 )
 from hindsight.config import DDPGConfig, NormalizerConfig
 from hindsight.envs.checks import GoalEnvInfo
 from hindsight.replay.normalizer import GoalInputNormalizer
 from hindsight.replay.sampler import TransitionBatch
+
+STATE = (
+    "actor",
+    "critic",
+    "actor_target",
+    "critic_target",
+    "actor_optim",
+    "critic_optim",
+    "normalizer",
+)
 
 
 class DDPG:
@@ -48,18 +63,15 @@ class DDPG:
         self.normalizer = GoalInputNormalizer(
             env_info.obs_dim, env_info.goal_dim, normalizer_config
         )
+        self.actions = ActionScale(env_info.action_low, env_info.action_high, self.device)
         in_dim = env_info.obs_dim + env_info.goal_dim
         act_dim = env_info.action_dim
-        self.center = (env_info.action_high + env_info.action_low) / 2.0
-        self.scale = (env_info.action_high - env_info.action_low) / 2.0
         self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(self.device)
         self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1).to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
-        self._center_t = as_tensor(self.center, self.device)
-        self._scale_t = as_tensor(self.scale, self.device)
 
     @torch.no_grad()
     def act(
@@ -69,38 +81,24 @@ class DDPG:
         inputs = as_tensor(self.normalizer.encode(observation, goal), self.device)
         u = torch.tanh(self.actor(inputs)).cpu().numpy()
         if explore:
-            cfg = self.config
-            u = np.clip(u + cfg.noise_eps * rng.standard_normal(u.shape), -1.0, 1.0)
-            random_u = rng.uniform(-1.0, 1.0, size=u.shape)
-            take_random = rng.random((u.shape[0], 1)) < cfg.random_eps
-            u = np.where(take_random, random_u, u)
-        return (self.center + self.scale * u).astype(np.float32)
+            u = gaussian_exploration(u, self.config.noise_eps, self.config.random_eps, rng)
+        return self.actions.to_env(u)
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
-        n = len(batch)
-        enc = self.normalizer.encode(
-            np.concatenate([batch.observation, batch.next_observation]),
-            np.concatenate([batch.goal, batch.goal]),
-        )
-        both = as_tensor(enc, self.device)
-        inputs, next_inputs = both[:n], both[n:]
-        action = (as_tensor(batch.action, self.device) - self._center_t) / self._scale_t
-        reward = as_tensor(batch.reward, self.device).unsqueeze(-1)
-        terminated = as_tensor(batch.terminated, self.device).unsqueeze(-1)
-
+        b = batch_tensors(self.normalizer, batch, self.device)
+        action = self.actions.to_unit(b.action)
         with torch.no_grad():
-            next_action = torch.tanh(self.actor_target(next_inputs))
-            next_q = self.critic_target(torch.cat([next_inputs, next_action], -1))
-            target = td_target(reward, terminated, next_q, self.gamma, cfg.clip_target)
-        q = self.critic(torch.cat([inputs, action], -1))
+            next_action = torch.tanh(self.actor_target(b.next_inputs))
+            next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
+            target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
+        q = self.critic(torch.cat([b.inputs, action], -1))
         critic_loss = F.mse_loss(q, target)
-        optimizer_step(
-            critic_loss, self.critic_optim, list(self.critic.parameters()), self.grad_hook
-        )
+        critic_params = list(self.critic.parameters())
+        optimizer_step(critic_loss, self.critic_optim, critic_params, self.grad_hook)
 
-        pi = torch.tanh(self.actor(inputs))
-        q_pi = self.critic(torch.cat([inputs, pi], -1))
+        pi = torch.tanh(self.actor(b.inputs))
+        q_pi = self.critic(torch.cat([b.inputs, pi], -1))
         actor_loss = -q_pi.mean() + cfg.action_l2 * pi.pow(2).mean()
         optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
         return {
@@ -114,21 +112,7 @@ class DDPG:
         polyak_update(self.critic_target, self.critic, self.config.polyak)
 
     def state_dict(self) -> dict[str, Any]:
-        return {
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
-            "actor_optim": self.actor_optim.state_dict(),
-            "critic_optim": self.critic_optim.state_dict(),
-            "normalizer": self.normalizer.state_dict(),
-        }
+        return gather_state(self, STATE)
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        self.actor_target.load_state_dict(state["actor_target"])
-        self.critic_target.load_state_dict(state["critic_target"])
-        self.actor_optim.load_state_dict(state["actor_optim"])
-        self.critic_optim.load_state_dict(state["critic_optim"])
-        self.normalizer.load_state_dict(state["normalizer"])
+        scatter_state(self, state, STATE)
