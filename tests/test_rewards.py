@@ -67,6 +67,9 @@ def test_count_bonus_counts_reached_states_per_cell_and_decays_as_one_over_sqrt_
     # 4 visits, 1 visit, never visited (counts as 1); s_0 and padding are not visits.
     np.testing.assert_allclose(bonus(here), [0.25, 0.5, 0.5])
     assert bonus.counts.sum() == 5
+    restored = CountBonus(beta=0.5, cell=0.1)
+    restored.load_state_dict(bonus.state_dict())  # what a resumed run keeps
+    np.testing.assert_array_equal(restored(here), bonus(here))
 
 
 def test_sample_reward_adds_the_bonus_to_the_env_reward_and_default_is_untouched():

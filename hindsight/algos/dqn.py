@@ -17,16 +17,21 @@ import torch.nn.functional as F
 from hindsight.algos.common import (
     GradientHook,
     as_tensor,
+    batch_tensors,
+    gather_state,
     mlp,
     no_gradient_sync,
     optimizer_step,
     polyak_update,
+    scatter_state,
     td_target,
 )
 from hindsight.config import DQNConfig, NormalizerConfig
 from hindsight.envs.checks import GoalEnvInfo
 from hindsight.replay.normalizer import GoalInputNormalizer
 from hindsight.replay.sampler import TransitionBatch
+
+STATE = ("q", "q_target", "optim", "normalizer")
 
 
 def linear_epsilon(config: DQNConfig, steps: int) -> float:
@@ -86,16 +91,10 @@ class DQN:
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
-        n = len(batch)
-        enc = self.normalizer.encode(
-            np.concatenate([batch.observation, batch.next_observation]),
-            np.concatenate([batch.goal, batch.goal]),
+        inputs, next_inputs, action_rows, reward, terminated = batch_tensors(
+            self.normalizer, batch, self.device
         )
-        both = as_tensor(enc, self.device)
-        inputs, next_inputs = both[:n], both[n:]
-        action = torch.as_tensor(batch.action[:, 0], device=self.device).long().unsqueeze(-1)
-        reward = as_tensor(batch.reward, self.device).unsqueeze(-1)
-        terminated = as_tensor(batch.terminated, self.device).unsqueeze(-1)
+        action = action_rows[:, :1].long()
 
         with torch.no_grad():
             next_q_target = self.q_target(next_inputs)
@@ -121,17 +120,8 @@ class DQN:
         polyak_update(self.q_target, self.q, self.config.polyak)
 
     def state_dict(self) -> dict[str, Any]:
-        return {
-            "q": self.q.state_dict(),
-            "q_target": self.q_target.state_dict(),
-            "optim": self.optim.state_dict(),
-            "normalizer": self.normalizer.state_dict(),
-            "explore_steps": self.explore_steps,
-        }
+        return {**gather_state(self, STATE), "explore_steps": self.explore_steps}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.q.load_state_dict(state["q"])
-        self.q_target.load_state_dict(state["q_target"])
-        self.optim.load_state_dict(state["optim"])
-        self.normalizer.load_state_dict(state["normalizer"])
+        scatter_state(self, state, STATE)
         self.explore_steps = int(state["explore_steps"])

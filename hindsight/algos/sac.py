@@ -22,18 +22,32 @@ import torch
 import torch.nn.functional as F
 
 from hindsight.algos.common import (
+    ActionScale,
     GradientHook,
     as_tensor,
+    batch_tensors,
+    gather_state,
     mlp,
     no_gradient_sync,
     optimizer_step,
     polyak_update,
+    scatter_state,
     td_target,
 )
 from hindsight.config import NormalizerConfig, SACConfig
 from hindsight.envs.checks import GoalEnvInfo
 from hindsight.replay.normalizer import GoalInputNormalizer
 from hindsight.replay.sampler import TransitionBatch
+
+STATE = (
+    "actor",
+    "critics",
+    "critics_target",
+    "actor_optim",
+    "critic_optim",
+    "alpha_optim",
+    "normalizer",
+)
 
 
 def squashed_sample(
@@ -69,10 +83,9 @@ class SAC:
         self.normalizer = GoalInputNormalizer(
             env_info.obs_dim, env_info.goal_dim, normalizer_config
         )
+        self.actions = ActionScale(env_info.action_low, env_info.action_high, self.device)
         in_dim = env_info.obs_dim + env_info.goal_dim
         act_dim = env_info.action_dim
-        self.center = (env_info.action_high + env_info.action_low) / 2.0
-        self.scale = (env_info.action_high - env_info.action_low) / 2.0
         # One head: the first act_dim outputs are the mean, the rest the log std.
         self.actor = mlp(in_dim, config.hidden_sizes, 2 * act_dim).to(self.device)
         self.critics = torch.nn.ModuleList(
@@ -88,8 +101,6 @@ class SAC:
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
         self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
-        self._center_t = as_tensor(self.center, self.device)
-        self._scale_t = as_tensor(self.scale, self.device)
 
     def _policy(self, inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         mean, log_std = self.actor(inputs).chunk(2, dim=-1)
@@ -109,7 +120,7 @@ class SAC:
         x = mean.cpu().numpy()
         if explore:
             x = x + np.exp(log_std.cpu().numpy()) * rng.standard_normal(x.shape)
-        return (self.center + self.scale * np.tanh(x)).astype(np.float32)
+        return self.actions.to_env(np.tanh(x))
 
     @property
     def alpha(self) -> float:
@@ -117,16 +128,9 @@ class SAC:
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
-        n = len(batch)
-        enc = self.normalizer.encode(
-            np.concatenate([batch.observation, batch.next_observation]),
-            np.concatenate([batch.goal, batch.goal]),
-        )
-        both = as_tensor(enc, self.device)
-        inputs, next_inputs = both[:n], both[n:]
-        action = (as_tensor(batch.action, self.device) - self._center_t) / self._scale_t
-        reward = as_tensor(batch.reward, self.device).unsqueeze(-1)
-        terminated = as_tensor(batch.terminated, self.device).unsqueeze(-1)
+        b = batch_tensors(self.normalizer, batch, self.device)
+        inputs, next_inputs = b.inputs, b.next_inputs
+        action = self.actions.to_unit(b.action)
         alpha = self.log_alpha.detach().exp()
 
         with torch.no_grad():
@@ -134,7 +138,7 @@ class SAC:
             next_sa = torch.cat([next_inputs, next_u], -1)
             next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
             soft_next = next_q - alpha * next_logp
-            target = td_target(reward, terminated, soft_next, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.terminated, soft_next, self.gamma, cfg.clip_target)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
@@ -164,24 +168,9 @@ class SAC:
         """No-op: critic targets follow every gradient step inside `update()` (see module)."""
 
     def state_dict(self) -> dict[str, Any]:
-        return {
-            "actor": self.actor.state_dict(),
-            "critics": self.critics.state_dict(),
-            "critics_target": self.critics_target.state_dict(),
-            "log_alpha": self.log_alpha.detach().clone(),
-            "actor_optim": self.actor_optim.state_dict(),
-            "critic_optim": self.critic_optim.state_dict(),
-            "alpha_optim": self.alpha_optim.state_dict(),
-            "normalizer": self.normalizer.state_dict(),
-        }
+        return {**gather_state(self, STATE), "log_alpha": self.log_alpha.detach().clone()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.critics.load_state_dict(state["critics"])
-        self.critics_target.load_state_dict(state["critics_target"])
+        scatter_state(self, state, STATE)
         with torch.no_grad():
             self.log_alpha.copy_(torch.as_tensor(state["log_alpha"]))
-        self.actor_optim.load_state_dict(state["actor_optim"])
-        self.critic_optim.load_state_dict(state["critic_optim"])
-        self.alpha_optim.load_state_dict(state["alpha_optim"])
-        self.normalizer.load_state_dict(state["normalizer"])

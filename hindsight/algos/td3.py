@@ -19,18 +19,33 @@ import torch
 import torch.nn.functional as F
 
 from hindsight.algos.common import (
+    ActionScale,
     GradientHook,
     as_tensor,
+    batch_tensors,
+    gather_state,
+    gaussian_exploration,
     mlp,
     no_gradient_sync,
     optimizer_step,
     polyak_update,
+    scatter_state,
     td_target,
 )
 from hindsight.config import NormalizerConfig, TD3Config
 from hindsight.envs.checks import GoalEnvInfo
 from hindsight.replay.normalizer import GoalInputNormalizer
 from hindsight.replay.sampler import TransitionBatch
+
+STATE = (
+    "actor",
+    "critics",
+    "actor_target",
+    "critics_target",
+    "actor_optim",
+    "critic_optim",
+    "normalizer",
+)
 
 
 class TD3:
@@ -52,10 +67,9 @@ class TD3:
         self.normalizer = GoalInputNormalizer(
             env_info.obs_dim, env_info.goal_dim, normalizer_config
         )
+        self.actions = ActionScale(env_info.action_low, env_info.action_high, self.device)
         in_dim = env_info.obs_dim + env_info.goal_dim
         act_dim = env_info.action_dim
-        self.center = (env_info.action_high + env_info.action_low) / 2.0
-        self.scale = (env_info.action_high - env_info.action_low) / 2.0
         self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(self.device)
         self.critics = torch.nn.ModuleList(
             [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
@@ -64,8 +78,6 @@ class TD3:
         self.critics_target = copy.deepcopy(self.critics)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
-        self._center_t = as_tensor(self.center, self.device)
-        self._scale_t = as_tensor(self.scale, self.device)
         self.steps = 0
         """Critic gradient steps so far; the actor and targets move every `policy_delay`."""
         self._last_actor_loss = 0.0
@@ -78,24 +90,14 @@ class TD3:
         inputs = as_tensor(self.normalizer.encode(observation, goal), self.device)
         u = torch.tanh(self.actor(inputs)).cpu().numpy()
         if explore:
-            cfg = self.config
-            u = np.clip(u + cfg.noise_eps * rng.standard_normal(u.shape), -1.0, 1.0)
-            take_random = rng.random((u.shape[0], 1)) < cfg.random_eps
-            u = np.where(take_random, rng.uniform(-1.0, 1.0, size=u.shape), u)
-        return (self.center + self.scale * u).astype(np.float32)
+            u = gaussian_exploration(u, self.config.noise_eps, self.config.random_eps, rng)
+        return self.actions.to_env(u)
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
-        n = len(batch)
-        enc = self.normalizer.encode(
-            np.concatenate([batch.observation, batch.next_observation]),
-            np.concatenate([batch.goal, batch.goal]),
-        )
-        both = as_tensor(enc, self.device)
-        inputs, next_inputs = both[:n], both[n:]
-        action = (as_tensor(batch.action, self.device) - self._center_t) / self._scale_t
-        reward = as_tensor(batch.reward, self.device).unsqueeze(-1)
-        terminated = as_tensor(batch.terminated, self.device).unsqueeze(-1)
+        b = batch_tensors(self.normalizer, batch, self.device)
+        inputs, next_inputs = b.inputs, b.next_inputs
+        action = self.actions.to_unit(b.action)
 
         with torch.no_grad():
             # Target policy smoothing: value a small neighbourhood of the target action.
@@ -105,7 +107,7 @@ class TD3:
             next_action = (next_action + noise).clamp(-1.0, 1.0)
             next_sa = torch.cat([next_inputs, next_action], -1)
             next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
-            target = td_target(reward, terminated, next_q, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
@@ -134,23 +136,8 @@ class TD3:
         """No-op: targets follow the delayed actor steps inside `update()` (module docstring)."""
 
     def state_dict(self) -> dict[str, Any]:
-        return {
-            "actor": self.actor.state_dict(),
-            "critics": self.critics.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critics_target": self.critics_target.state_dict(),
-            "actor_optim": self.actor_optim.state_dict(),
-            "critic_optim": self.critic_optim.state_dict(),
-            "normalizer": self.normalizer.state_dict(),
-            "steps": self.steps,
-        }
+        return {**gather_state(self, STATE), "steps": self.steps}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.critics.load_state_dict(state["critics"])
-        self.actor_target.load_state_dict(state["actor_target"])
-        self.critics_target.load_state_dict(state["critics_target"])
-        self.actor_optim.load_state_dict(state["actor_optim"])
-        self.critic_optim.load_state_dict(state["critic_optim"])
-        self.normalizer.load_state_dict(state["normalizer"])
+        scatter_state(self, state, STATE)
         self.steps = int(state["steps"])

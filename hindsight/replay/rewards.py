@@ -72,6 +72,15 @@ class CountBonus:
         visits = np.maximum(self.counts[self.slots(next_achieved_goal)], 1)
         return (self.beta / np.sqrt(visits)).astype(np.float32)
 
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Only the visited slots: a few thousand cells, not the whole 2^20 table."""
+        slots = np.flatnonzero(self.counts)
+        return {"slots": slots, "counts": self.counts[slots]}
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        self.counts[:] = 0
+        self.counts[np.asarray(state["slots"])] = np.asarray(state["counts"])
+
 
 class SampleReward:
     """The sampler's transition reward: (ag_t, ag_t+1, goal) -> [B], from a `RewardConfig`."""
@@ -87,6 +96,14 @@ class SampleReward:
         """Called by the trainer with every newly stored batch (feeds the visit counts)."""
         if self.bonus is not None:
             self.bonus.observe(episodes)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Visit counts, so a resumed run keeps its exploration bonus (shaping is stateless)."""
+        return {"count_bonus": self.bonus.state_dict() if self.bonus is not None else None}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if self.bonus is not None and state.get("count_bonus") is not None:
+            self.bonus.load_state_dict(state["count_bonus"])
 
     def __call__(
         self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
