@@ -2,8 +2,8 @@
 episode (`hindsight train --single-goal`); HER should still beat DDPG, and learn slower than
 with multiple goals (compare with multi_goal.png at the same budget).
 
-    python benchmarks/her_paper/single_goal.py --quick
-    python benchmarks/her_paper/single_goal.py --envs FetchPush-v4 --seeds 2 --minutes 3
+    python -m benchmarks.her_paper.single_goal --quick
+    python -m benchmarks.her_paper.single_goal --envs FetchPush-v4 --seeds 2 --minutes 3
 
 The single goal is the one each task draws on reset(seed=0) (`hindsight.envs.single_goal`);
 the object still starts at random.
@@ -11,14 +11,13 @@ the object still starts at random.
 
 from __future__ import annotations
 
-import multi_goal
-import runner
+from benchmarks.her_paper import multi_goal, runner
 
 VARIANTS = tuple(runner.Variant(v.name, (*v.args, "--single-goal")) for v in multi_goal.VARIANTS)
 
 FULL = """full budget (the default without --quick / --steps / --minutes):
   3 tasks x 4 variants x 5 seeds = 60 runs of 200 epochs x 40,000 env steps each (8M steps),
-  as multi_goal.py; ~7 h per run on one core here.
+  as multi_goal.py; ~5 h per run on one core here.
 quick: FetchReach-v4, 2 seeds, 1,500 steps per run, ~2 minutes with 2 jobs."""
 
 

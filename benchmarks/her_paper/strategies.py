@@ -2,8 +2,8 @@
 k in {1, 2, 4, 8, 16} (relabel_prob = k / (k + 1)), highest and average success per run,
 mean and std over seeds; DDPG without HER as the dashed baseline.
 
-    python benchmarks/her_paper/strategies.py --quick
-    python benchmarks/her_paper/strategies.py --envs FetchPush-v4 --seeds 2 --minutes 2
+    python -m benchmarks.her_paper.strategies --quick
+    python -m benchmarks.her_paper.strategies --envs FetchPush-v4 --seeds 2 --minutes 2
 
 "Highest" is the best evaluation of a run, "average" the mean over all its evaluations (the
 area under its learning curve), each then averaged over seeds.
@@ -17,7 +17,8 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import runner
+
+from benchmarks.her_paper import runner
 
 STRATEGIES = ("final", "episode", "random", "future")
 KS = (1, 2, 4, 8, 16)
@@ -26,8 +27,8 @@ REDUCERS: tuple[tuple[str, Callable[..., Any]], ...] = (("highest", np.max), ("a
 
 FULL = """full budget (the default without --quick / --steps / --minutes):
   3 tasks x (4 strategies x 5 k + no HER) x 5 seeds = 315 runs of 200 epochs x 40,000 env
-  steps (8M steps); ~7 h per run on one core here.
-quick: FetchReach-v4, k in {1, 4, 16}, 2 seeds, 1,500 steps per run, ~4 minutes, 2 jobs."""
+  steps (8M steps); ~5 h per run on one core here.
+quick: FetchReach-v4, k in {1, 4, 16}, 2 seeds, 1,500 steps per run, ~5 minutes, 2 jobs."""
 
 
 def variants(ks: tuple[int, ...]) -> list[runner.Variant]:

@@ -1,0 +1,1 @@
+"""The HER paper's experiments (section 4): `python -m benchmarks.her_paper.NAME`."""
