@@ -29,8 +29,11 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threshold", type=float, default=0.9)
     parser.add_argument("--set", action="append", default=[], help="passed to hindsight train")
-    parser.add_argument("--summarize-only", action="store_true",
-                        help="skip training; summarise the existing run directory")
+    parser.add_argument(
+        "--summarize-only",
+        action="store_true",
+        help="skip training; summarise the existing run directory",
+    )
     args = parser.parse_args()
 
     name = args.env.split("-")[0].lower()

@@ -38,6 +38,14 @@ class RunResult:
     history: list[dict[str, float]] = field(default_factory=list)
 
 
+def derive_seed(seed: int, rank: int, stream: str) -> int:
+    """Independent 31-bit seeds per (run seed, rank, stream). gymnasium seeds env i of a vector
+    env with seed + i, so plain offsets such as seed + rank would make runs with neighbouring
+    seeds share env streams; hashing through SeedSequence keeps every run and rank apart."""
+    words = [seed, rank, *stream.encode()]
+    return int(np.random.SeedSequence(words).generate_state(1)[0] >> 1)
+
+
 def resolve_gamma(config: TrainConfig, horizon: int) -> float:
     """gamma = 1 - 1/T unless set (0.98 for the Fetch tasks' T = 50)."""
     return config.ddpg.gamma if config.ddpg.gamma is not None else 1.0 - 1.0 / horizon
@@ -88,9 +96,8 @@ class Trainer:
         self.config = config
         self.reducer = reducer or LocalReducer()
         torch.set_num_threads(config.torch_threads)
-        rank_seed = config.seed + 1000 * self.reducer.rank
-        torch.manual_seed(rank_seed)
-        self.rng = np.random.default_rng(rank_seed)
+        torch.manual_seed(derive_seed(config.seed, self.reducer.rank, "torch"))
+        self.rng = np.random.default_rng(derive_seed(config.seed, self.reducer.rank, "sampling"))
         probe = make_env(config.env_id, config.env_kwargs)
         self.env_info = inspect_goal_env(probe, config.horizon)
         unwrapped: Any = probe.unwrapped
@@ -144,7 +151,7 @@ class Trainer:
 
     def collect(self) -> RolloutStats:
         """One batch of episodes -> storage; normaliser updated from their relabeled samples."""
-        seed = None if self._seeded else self.config.seed + 1000 * self.reducer.rank
+        seed = None if self._seeded else derive_seed(self.config.seed, self.reducer.rank, "envs")
         self._seeded = True
         episodes, stats = collect_episodes(
             self.envs, self.learner, self.env_info, True, self.rng, seed
@@ -175,7 +182,9 @@ class Trainer:
             self.env_info,
             episodes or self.config.eval_episodes,
             self.rng,
-            seed=self.config.seed + 10_000 + 1000 * self.reducer.rank if self.epoch == 0 else None,
+            seed=derive_seed(self.config.seed, self.reducer.rank, "eval")
+            if self.epoch == 0
+            else None,
         )
 
     def run(self) -> RunResult:
@@ -312,7 +321,9 @@ class Trainer:
         for envs, key in ((self.envs, "envs"), (self.eval_envs, "eval_envs")):
             if not rng.get(key) or not restore_generator_states(envs, rng[key]):
                 # Envs in subprocesses can't be reached: reseed them from the epoch instead.
-                envs.reset(seed=self.config.seed + 7919 * self.epoch + 1000 * self.reducer.rank)
+                envs.reset(
+                    seed=derive_seed(self.config.seed, self.reducer.rank, f"resume{self.epoch}")
+                )
         if "sample_reward" in data and self.sample_reward is not None:
             self.sample_reward.load_state_dict(data["sample_reward"])  # type: ignore[attr-defined]
         if "storage" in data:

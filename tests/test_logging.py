@@ -8,8 +8,14 @@ from hindsight.config import TrainConfig
 from hindsight.logger import ProgressLogger
 from hindsight.train import train
 
-ROW = {"env_steps": 100, "wall_seconds": 1.0, "epoch": 1, "eval_success_rate": 0.5,
-       "eval_return": -20.0, "time_collect": 0.1}
+ROW = {
+    "env_steps": 100,
+    "wall_seconds": 1.0,
+    "epoch": 1,
+    "eval_success_rate": 0.5,
+    "eval_return": -20.0,
+    "time_collect": 0.1,
+}
 
 
 class FakeTerminal(io.StringIO):
@@ -40,9 +46,18 @@ def test_csv_rows_share_one_header(tmp_path):
 def test_tensorboard_event_files_hold_success_losses_and_timings(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    train(TrainConfig(env_id="FetchReach-v4", total_steps=200, cycles_per_epoch=2,
-                      updates_per_cycle=3, eval_episodes=2, tensorboard=True, progress="none",
-                      out=str(tmp_path)))
+    train(
+        TrainConfig(
+            env_id="FetchReach-v4",
+            total_steps=200,
+            cycles_per_epoch=2,
+            updates_per_cycle=3,
+            eval_episodes=2,
+            tensorboard=True,
+            progress="none",
+            out=str(tmp_path),
+        )
+    )
     events = EventAccumulator(str(tmp_path / "tensorboard"))
     events.Reload()
     tags = set(events.Tags()["scalars"])

@@ -53,3 +53,12 @@ def test_goal_input_normalizer_concatenates_observation_then_goal(rng):
     restored = GoalInputNormalizer(2, 3)
     restored.load_state_dict(norm.state_dict())
     np.testing.assert_array_equal(restored.encode(obs, goal), enc)
+
+
+def test_a_restored_empty_normalizer_is_the_identity_like_a_fresh_one():
+    fresh, restored = RunningNormalizer(2), RunningNormalizer(2)
+    restored.update(np.full((4, 2), 3.0))
+    restored.load_state_dict(fresh.state_dict())
+    x = np.array([[0.5, -2.0]])
+    np.testing.assert_array_equal(restored.normalize(x), fresh.normalize(x))
+    np.testing.assert_array_equal(fresh.normalize(x), x.astype(np.float32))

@@ -32,6 +32,8 @@ class RunningNormalizer:
         self.sum += stats[:n]
         self.sumsq += stats[n : 2 * n]
         self.count += float(stats[2 * n])
+        if self.count == 0:  # nothing seen yet: the identity, as when freshly built
+            return
         mean = self.sum / max(self.count, 1.0)
         var = np.maximum(self.config.eps**2, self.sumsq / max(self.count, 1.0) - mean**2)
         self.mean = mean.astype(np.float32)
@@ -55,6 +57,8 @@ class RunningNormalizer:
         self.sum = np.zeros(size)
         self.sumsq = np.zeros(size)
         self.count = 0.0
+        self.mean = np.zeros(size, np.float32)
+        self.std = np.ones(size, np.float32)
         self.merge(
             np.concatenate(
                 [np.asarray(state["sum"]), np.asarray(state["sumsq"]), [float(state["count"])]]  # type: ignore[list-item]

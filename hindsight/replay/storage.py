@@ -55,8 +55,12 @@ class EpisodeStorage:
         # A transition then reads two adjacent rows (t and t+1) instead of five scattered
         # arrays, which is what makes random minibatches cheap on a large buffer. The named
         # fields below are episode-major views into it ([C, T+1, dim] or [C, T, dim]).
-        widths = {"observation": obs_dim, "achieved_goal": goal_dim, "desired_goal": goal_dim,
-                  "action": action_dim}
+        widths = {
+            "observation": obs_dim,
+            "achieved_goal": goal_dim,
+            "desired_goal": goal_dim,
+            "action": action_dim,
+        }
         self.packed = np.zeros((capacity, T + 1, sum(widths.values())), np.float32)
         self.columns: dict[str, slice] = {}
         start = 0
