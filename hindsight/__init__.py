@@ -10,7 +10,7 @@ from hindsight.config import (
     TrainConfig,
 )
 from hindsight.policy import Policy, load
-from hindsight.train import RunResult, resume, train
+from hindsight.train import Run, resume, train
 
 __all__ = [
     "DDPGConfig",
@@ -18,7 +18,7 @@ __all__ = [
     "HerConfig",
     "NormalizerConfig",
     "Policy",
-    "RunResult",
+    "Run",
     "SACConfig",
     "TD3Config",
     "TrainConfig",

@@ -31,8 +31,8 @@ import torch.multiprocessing as mp
 
 from hindsight.config import ConfigError, TrainConfig, replace
 
-if TYPE_CHECKING:  # train imports this module; the annotation alone needs RunResult
-    from hindsight.train import RunResult
+if TYPE_CHECKING:  # train imports this module; the annotation alone needs Run
+    from hindsight.train import Run
 
 T = TypeVar("T")
 
@@ -244,7 +244,7 @@ def _to_cpu(value: Any) -> Any:
     return value
 
 
-def launch(fn: Callable[..., RunResult], config: TrainConfig) -> RunResult | None:
+def launch(fn: Callable[..., Run], config: TrainConfig) -> Run | None:
     """Run `fn(config, reducer=...)` the way this process was started: as one rank of a
     torchrun launch, as `config.workers` spawned ranks, or alone. Returns rank 0's result
     (None on the other torchrun ranks, which leave reporting to rank 0)."""

@@ -30,7 +30,7 @@ from hindsight.rollout import RolloutStats, collect_episodes
 
 
 @dataclass
-class RunResult:
+class Run:
     out: Path
     env_steps: int
     final_success_rate: float
@@ -187,7 +187,7 @@ class Trainer:
             else None,
         )
 
-    def run(self) -> RunResult:
+    def run(self) -> Run:
         cfg = self.config
         is_main = self.reducer.rank == 0
         if is_main:
@@ -233,7 +233,7 @@ class Trainer:
             )
         final = history[-1]["eval_success_rate"] if history else 0.0
         best = max((h["eval_success_rate"] for h in history), default=0.0)
-        return RunResult(self.out, self.env_steps, final, best, history)
+        return Run(self.out, self.env_steps, final, best, history)
 
     def run_epoch(self, logger: ProgressLogger) -> dict[str, float]:
         """cycles_per_epoch x (collect, updates, target update), then evaluate; one log row."""
@@ -318,6 +318,12 @@ class Trainer:
         if "numpy" in rng:
             self.rng.bit_generator.state = rng["numpy"]
             torch.set_rng_state(rng["torch"])
+        else:  # a rank other than 0: fresh streams, not a replay of this rank's first epochs
+            stream = f"resume{self.epoch}"
+            self.rng = np.random.default_rng(
+                derive_seed(self.config.seed, self.reducer.rank, stream)
+            )
+            torch.manual_seed(derive_seed(self.config.seed, self.reducer.rank, "torch" + stream))
         for envs, key in ((self.envs, "envs"), (self.eval_envs, "eval_envs")):
             if not rng.get(key) or not restore_generator_states(envs, rng[key]):
                 # Envs in subprocesses can't be reached: reseed them from the epoch instead.
@@ -354,7 +360,7 @@ def env_info_dict(info: GoalEnvInfo) -> dict[str, Any]:
     return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(info).items()}
 
 
-def train(config: TrainConfig, reducer: Reducer | None = None) -> RunResult:
+def train(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     """Train with `config`; outputs go to `config.out`."""
     return Trainer(config, reducer).run()
 
@@ -366,7 +372,7 @@ def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None)
     return replace(saved, {**(overrides or {}), "out": str(run_dir)})
 
 
-def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> RunResult:
+def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     """Continue the run in `config.out` from its latest checkpoint. Every rank loads rank 0's
     weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
     data = load_checkpoint(config.out)
@@ -377,7 +383,7 @@ def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> RunResu
 
 def resume(
     run_dir: str | Path, overrides: dict[str, Any] | None = None, reducer: Reducer | None = None
-) -> RunResult:
+) -> Run:
     """Continue a run from its latest checkpoint. With `save_storage` the result is bit for
     bit that of an uninterrupted run; without it the replay storage restarts empty."""
     return continue_run(resumed_config(run_dir, overrides), reducer)

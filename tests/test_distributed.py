@@ -16,7 +16,7 @@ from torch.distributed.elastic.utils.distributed import get_free_port
 
 from hindsight.config import TrainConfig, replace
 from hindsight.distributed import LocalReducer, Reducer, launch, spawn, step_accounting
-from hindsight.train import RunResult, Trainer, build_learner
+from hindsight.train import Run, Trainer, build_learner
 
 TINY = {
     "env_id": "FetchReach-v4",
@@ -144,9 +144,9 @@ def test_a_failing_rank_stops_the_others_and_names_itself():
         spawn(_fail_on_rank_one, 2)
 
 
-def _world_of(config: TrainConfig, *, reducer: Reducer) -> RunResult:
+def _world_of(config: TrainConfig, *, reducer: Reducer) -> Run:
     seen = {"workers": config.workers, "rank": reducer.rank, "world_size": reducer.world_size}
-    return RunResult(Path(config.out), 0, 0.0, 0.0, [seen])
+    return Run(Path(config.out), 0, 0.0, 0.0, [seen])
 
 
 def test_under_torchrun_the_launcher_decides_the_ranks(monkeypatch, capsys):
