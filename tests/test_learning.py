@@ -1,4 +1,5 @@
-"""Learning tier: DDPG+HER must actually learn FetchReach on a small, fixed-seed budget."""
+"""Learning tier: each continuous learner must learn FetchReach with HER on a small,
+fixed-seed budget, judged on 50 fresh deterministic episodes (not the noisy 10-episode eval)."""
 
 from __future__ import annotations
 
@@ -11,21 +12,21 @@ from hindsight.train import train
 
 
 @pytest.mark.learning
-def test_ddpg_her_reaches_90_percent_on_fetch_reach_within_10k_steps(tmp_path):
+@pytest.mark.parametrize(("algo", "steps"), [("ddpg", 6000), ("td3", 3000), ("sac", 3000)])
+def test_her_reaches_90_percent_on_fetch_reach_within_10k_steps(tmp_path, algo, steps):
     config = TrainConfig(
         env_id="FetchReach-v4",
+        algo=algo,
         seed=1,
-        total_steps=6000,
+        total_steps=steps,
         num_envs=2,
         cycles_per_epoch=10,
         out=str(tmp_path),
+        progress="none",
     )
     result = train(config)
     assert result.env_steps <= 10_000
-    # Judge the final policy on 50 fresh deterministic episodes, not the noisy 10-episode eval.
     stats = evaluate_run(tmp_path, episodes=50, seed=777)
-    assert stats.success_rate >= 0.9, (
-        stats.success_rate,
-        [h["eval_success_rate"] for h in result.history],
-    )
+    history = [h["eval_success_rate"] for h in result.history]
+    assert stats.success_rate >= 0.9, (algo, stats.success_rate, history)
     assert np.all(stats.lengths == 50)

@@ -11,9 +11,8 @@ import torch
 from hindsight.algos import SAC
 from hindsight.algos.sac import squashed_sample
 from hindsight.cli import build_parser, config_from_args
-from hindsight.config import ConfigError, SACConfig, TrainConfig
-from hindsight.policy import evaluate_run
-from hindsight.train import build_learner, train
+from hindsight.config import ConfigError, SACConfig
+from hindsight.train import build_learner
 from tests.test_td3 import INFO, constant, flat, random_batch
 
 
@@ -98,22 +97,3 @@ def test_config_cli_and_errors():
         SACConfig(init_alpha=0.0)
     with pytest.raises(ConfigError, match="log_std_bounds"):
         SACConfig(log_std_bounds=(2.0, -2.0))
-
-
-@pytest.mark.learning
-def test_sac_her_reaches_90_percent_on_fetch_reach_within_3000_steps(tmp_path):
-    config = TrainConfig(
-        env_id="FetchReach-v4",
-        algo="sac",
-        seed=1,
-        total_steps=3000,
-        num_envs=2,
-        cycles_per_epoch=10,
-        out=str(tmp_path),
-    )
-    result = train(config)
-    stats = evaluate_run(tmp_path, episodes=50, seed=777)
-    assert stats.success_rate >= 0.9, (
-        stats.success_rate,
-        [h["eval_success_rate"] for h in result.history],
-    )

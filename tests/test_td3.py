@@ -8,11 +8,10 @@ import torch
 
 from hindsight.algos import TD3
 from hindsight.cli import build_parser, config_from_args
-from hindsight.config import ConfigError, TD3Config, TrainConfig
+from hindsight.config import ConfigError, TD3Config
 from hindsight.envs import GoalEnvInfo
-from hindsight.policy import evaluate_run
 from hindsight.replay import TransitionBatch
-from hindsight.train import build_learner, train
+from hindsight.train import build_learner
 
 INFO = GoalEnvInfo(
     obs_dim=3,
@@ -128,22 +127,3 @@ def test_config_cli_and_errors():
     discrete = GoalEnvInfo(3, 2, 1, 10, np.zeros(1, np.float32), np.ones(1, np.float32), 2)
     with pytest.raises(ValueError, match="--algo dqn"):
         TD3(TD3Config(), discrete, 0.9)
-
-
-@pytest.mark.learning
-def test_td3_her_reaches_90_percent_on_fetch_reach_within_3000_steps(tmp_path):
-    config = TrainConfig(
-        env_id="FetchReach-v4",
-        algo="td3",
-        seed=1,
-        total_steps=3000,
-        num_envs=2,
-        cycles_per_epoch=10,
-        out=str(tmp_path),
-    )
-    result = train(config)
-    stats = evaluate_run(tmp_path, episodes=50, seed=777)
-    assert stats.success_rate >= 0.9, (
-        stats.success_rate,
-        [h["eval_success_rate"] for h in result.history],
-    )
