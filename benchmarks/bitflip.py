@@ -16,9 +16,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +24,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from benchmarks.common import RESULTS, write_result  # noqa: E402
+from benchmarks.common import RESULTS, evaluate, run_train, write_result  # noqa: E402
 
 LABELS = {"none": "DQN", "future": "DQN+HER (future, k=4)"}
 
@@ -37,20 +34,8 @@ def train_and_eval(
 ) -> tuple[list[dict[str, str]], float]:
     """One `hindsight train` run into `out` (log in out/train.log), then the final policy's
     success on `eval_episodes` fresh episodes. Returns (progress rows, final success)."""
-    shutil.rmtree(out, ignore_errors=True)
-    out.mkdir(parents=True)
-    base = [sys.executable, "-m", "hindsight"]
-    cmd = [*base, "train", "--preset", preset, "--out", str(out), "--progress", "lines", *args]
-    print(" ".join(cmd[2:]), flush=True)
-    with open(out / "train.log", "w") as log:
-        subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)
-    evaluation = subprocess.run(
-        [*base, "eval", str(out), "--episodes", str(eval_episodes), "--json"],
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    final = json.loads(evaluation.stdout.strip().splitlines()[-1])["success_rate"]
+    run_train(out, ["--preset", preset, "--progress", "lines", *args])
+    final = evaluate(out, eval_episodes)["success_rate"]
     with open(out / "progress.csv", newline="") as f:
         return list(csv.DictReader(f)), float(final)
 

@@ -1,12 +1,15 @@
-"""Shared bits of the benchmarks: timing and result files."""
+"""Shared bits of the benchmarks: the one launcher of `hindsight train`, timing, results."""
 
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -28,3 +31,40 @@ def write_result(name: str, figures: dict[str, Any]) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"{name}.json").write_text(json.dumps(figures, indent=2) + "\n")
     print(json.dumps(figures))
+
+
+def train_command(out: Path, args: Sequence[str]) -> list[str]:
+    """`python -m hindsight train --out OUT ARGS...` with this interpreter, so a benchmark
+    trains with the same install it runs from."""
+    return [sys.executable, "-m", "hindsight", "train", "--out", str(out), *args]
+
+
+def start_train(out: Path, args: Sequence[str], log: Path | None = None) -> subprocess.Popen[bytes]:
+    """Start one training run into a fresh `out`; its output goes to `log` (default
+    OUT/train.log, whose first line is the command), or to this console when log is False."""
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    cmd = train_command(out, args)
+    log = log or out / "train.log"
+    handle: IO[bytes] = open(log, "wb")  # noqa: SIM115 (closed with the process)
+    handle.write((" ".join(cmd) + "\n").encode())
+    handle.flush()
+    print(" ".join(cmd[2:]), flush=True)
+    return subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT)
+
+
+def run_train(out: Path, args: Sequence[str]) -> None:
+    """Train into a fresh `out` and wait; a failed run raises and names its log."""
+    code = start_train(out, args).wait()
+    if code != 0:
+        raise SystemExit(f"training failed (exit {code}); see {out / 'train.log'}")
+
+
+def evaluate(out: Path, episodes: int = 100, seed: int = 12345) -> dict[str, float]:
+    """`hindsight eval OUT --json`: the final policy's figures on fresh episodes."""
+    cmd = [sys.executable, "-m", "hindsight", "eval", str(out), "--episodes", str(episodes)]
+    proc = subprocess.run(
+        [*cmd, "--seed", str(seed), "--json"], check=True, capture_output=True, text=True
+    )
+    figures: dict[str, float] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return figures

@@ -14,9 +14,9 @@ import argparse
 import csv
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
+
+from benchmarks.common import run_train
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -39,27 +39,19 @@ def main() -> None:
     name = args.env.split("-")[0].lower()
     out = RESULTS / "runs" / f"fetch_{name}_s{args.seed}"
     cmd = [
-        sys.executable,
-        "-m",
-        "hindsight",
-        "train",
         "--preset",
         args.preset,
         "--env",
         args.env,
         "--seed",
         str(args.seed),
-        "--out",
-        str(out),
         "--set",
         f"time_limit_s={args.minutes * 60}",
     ]
     for item in args.set:
         cmd += ["--set", item]
     if not args.summarize_only:
-        shutil.rmtree(out, ignore_errors=True)
-        print(" ".join(cmd), flush=True)
-        subprocess.run(cmd, check=True)
+        run_train(out, cmd)
 
     with open(out / "progress.csv", newline="") as f:
         rows = list(csv.DictReader(f))

@@ -1,7 +1,7 @@
 """Microseconds per relabeled minibatch (future, k=4) from a full FetchPush-sized storage,
 ours against Stable-Baselines3's HerReplayBuffer.sample on the same data, in one run.
 
-    pip install -e '.[bench]' && python benchmarks/sampler.py
+    pip install -e '.[bench]' && python -m benchmarks.sampler
 
 SB3 returns torch tensors, so "ours" includes turning every field into a tensor; the bare
 numpy figure is reported too. Needs stable-baselines3 (a benchmark-only extra).
@@ -16,7 +16,8 @@ import torch
 
 from benchmarks.common import time_per_call, write_result
 from hindsight.envs import make_env
-from hindsight.replay import EpisodeBatch, EpisodeStorage, HerSampler
+from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.types import EpisodeBatch
 
 ENV_ID = "FetchPush-v4"
 
@@ -83,7 +84,7 @@ def main() -> None:
     actions = rng.uniform(-1, 1, (episodes, horizon, 4)).astype(np.float32)
 
     ours = fill_ours(achieved, desired, obs, actions)
-    sampler = HerSampler(env.unwrapped.compute_reward, "future", 4 / 5)
+    sampler = HerSampler(env.unwrapped.compute_reward, "future", 4 / 5, gamma=0.98)
     sb3 = fill_sb3(achieved, desired, obs, actions, DummyVecEnv([lambda: make_env(ENV_ID)]))
 
     def ours_torch(batch_size: int) -> None:

@@ -17,9 +17,6 @@ import argparse
 import csv
 import json
 import os
-import shutil
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -29,25 +26,23 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import torch  # noqa: E402
 
-from benchmarks.common import RESULTS, write_result  # noqa: E402
+from benchmarks.common import RESULTS, run_train, write_result  # noqa: E402
 from hindsight.algos.common import mlp  # noqa: E402
-from hindsight.distributed import Reducer, spawn  # noqa: E402
+from hindsight.distributed import spawn  # noqa: E402
 from hindsight.envs import inspect_goal_env, make_env  # noqa: E402
 from hindsight.plots import read_progress  # noqa: E402
+from hindsight.types import Reducer  # noqa: E402
 
 
 def train_run(ranks: int, args: argparse.Namespace) -> dict[str, list[float]]:
     """One `hindsight train --workers ranks` run under the wall-time budget; its progress."""
     out = RESULTS / "runs" / f"scaling_{ranks}rank"
-    shutil.rmtree(out, ignore_errors=True)
-    cmd = [sys.executable, "-m", "hindsight", "train", "--preset", args.preset]
-    cmd += ["--env", args.env, "--seed", str(args.seed), "--workers", str(ranks)]
-    cmd += ["--out", str(out), "--set", f"time_limit_s={args.minutes * 60}"]
+    cmd = ["--preset", args.preset, "--env", args.env, "--seed", str(args.seed)]
+    cmd += ["--workers", str(ranks), "--set", f"time_limit_s={args.minutes * 60}"]
     cmd += ["--set", "total_steps=1000000000"]  # the wall budget decides
     for item in args.set:
         cmd += ["--set", item]
-    print(" ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True)
+    run_train(out, cmd)
     return read_progress(out / "progress.csv")
 
 

@@ -1,7 +1,7 @@
 """Milliseconds per DDPG update (3x256, batch 256) through our learner against a bare torch
 loop doing the same math on the same batch, in one run.
 
-    python benchmarks/update.py [--batch-size 256] [--threads 1]
+    python -m benchmarks.update [--batch-size 256] [--threads 1]
 
 Both sides start from the numpy minibatch the sampler returns, normalise inputs, compute the
 clipped TD target with target networks, and take one Adam step for critic and actor.
@@ -18,10 +18,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from benchmarks.common import time_per_call, write_result
-from hindsight.algos import DDPG
-from hindsight.config import DDPGConfig
-from hindsight.envs.checks import GoalEnvInfo
-from hindsight.replay import TransitionBatch
+from hindsight.algos import build_learner
+from hindsight.config import TrainConfig
+from hindsight.types import GoalEnvInfo, TransitionBatch
 
 OBS, GOAL, ACT = 25, 3, 4  # FetchPush sizes
 
@@ -33,6 +32,7 @@ def random_batch(n: int, rng: np.random.Generator) -> TransitionBatch:
         action=rng.uniform(-1, 1, (n, ACT)).astype(np.float32),
         reward=-(rng.random(n) < 0.8).astype(np.float32),
         next_observation=rng.normal(size=(n, OBS)).astype(np.float32),
+        discount=np.full(n, 0.98, np.float32),
         terminated=np.zeros(n, bool),
         relabeled=rng.random(n) < 0.8,
     )
@@ -92,9 +92,9 @@ def main() -> None:
     info = GoalEnvInfo(
         OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), None
     )
-    ours, bare = DDPG(DDPGConfig(), info, gamma=0.98), BareDDPG()
-    ours.normalizer.merge(
-        ours.normalizer.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
+    ours, bare = build_learner(TrainConfig(), info), BareDDPG()
+    ours.encoder.merge(
+        ours.encoder.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
     )
     batch = random_batch(args.batch_size, rng)
     ours_ms, bare_ms = [], []

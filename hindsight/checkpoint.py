@@ -1,18 +1,115 @@
-"""Atomic checkpoints that load with `weights_only=True` and fail with a clear reason."""
+"""Checkpoints: atomic files that load with `weights_only=True` and fail with a clear reason,
+and the state of a run that goes into them (`run_payload`) and comes back (`restore_run`)."""
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
+from hindsight.config import TrainConfig, replace
+from hindsight.envs.state import generator_states, restore_generator_states
+from hindsight.seeding import derive_seed
+from hindsight.types import GoalEnvInfo
+
+if TYPE_CHECKING:  # acting from a checkpoint (policy.py) needs no builders
+    from hindsight.parts import Parts
+
 FORMAT = "hindsight-checkpoint"
-VERSION = 1
+VERSION = 2
+"""2: exploration state has its own entry (DQN's epsilon clock left the learner)."""
 CHECKPOINT_NAME = "checkpoint.pt"
+
+
+@dataclass
+class Counters:
+    """How far a run has come; saved with every checkpoint."""
+
+    env_steps: int = 0
+    epoch: int = 0
+    updates: int = 0
+    wall_seconds: float = 0.0
+    """Wall seconds spent before the latest checkpoint (a resumed run's clock starts here)."""
+    seeded: bool = False
+    """Whether the training envs have had their first, seeded reset."""
+
+
+def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[str, Any]:
+    """Everything a resume needs: weights, optimisers, normaliser, exploration, counters,
+    every generator, and (with `save_storage`) the replay storage."""
+    payload: dict[str, Any] = {
+        "config": json.loads(config.to_json()),
+        "env_info": env_info_dict(parts.env_info),
+        "learner": parts.learner.state_dict(),
+        "exploration": parts.exploration.state_dict(),
+        "counters": asdict(counters),
+        "rng": {
+            "numpy": parts.rng.bit_generator.state,
+            "torch": torch.get_rng_state(),
+            "envs": generator_states(parts.envs),
+            "eval_envs": generator_states(parts.eval_envs),
+        },
+    }
+    if parts.sample_reward is not None:
+        payload["sample_reward"] = parts.sample_reward.state_dict()
+    if config.save_storage:
+        payload["storage"] = parts.storage.state_dict()
+    return payload
+
+
+def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Counters:
+    """Put a checkpoint's state back into freshly built `parts`; returns its counters. Data
+    without generator states (what ranks other than 0 get) reseeds from the epoch instead."""
+    parts.learner.load_state_dict(data["learner"])
+    parts.exploration.load_state_dict(data["exploration"])
+    counters = Counters(**data["counters"])
+    rank = parts.reducer.rank
+    rng = data.get("rng", {})
+    stream = f"resume{counters.epoch}"
+    if "numpy" in rng:
+        parts.rng.bit_generator.state = rng["numpy"]
+        torch.set_rng_state(rng["torch"])
+    else:  # a rank other than 0: fresh streams, not a replay of this rank's first epochs
+        parts.rng = np.random.default_rng(derive_seed(config.seed, rank, stream))
+        torch.manual_seed(derive_seed(config.seed, rank, "torch" + stream))
+    for envs, key in ((parts.envs, "envs"), (parts.eval_envs, "eval_envs")):
+        if not rng.get(key) or not restore_generator_states(envs, rng[key]):
+            # Envs in subprocesses can't be reached: reseed them from the epoch instead.
+            envs.reset(seed=derive_seed(config.seed, rank, stream))
+    if "sample_reward" in data and parts.sample_reward is not None:
+        parts.sample_reward.load_state_dict(data["sample_reward"])
+    if "storage" in data:
+        parts.storage.load_state_dict(data["storage"])
+    return counters
+
+
+def weights_only(data: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint without its generators and storage: what ranks other than 0 resume from."""
+    return {k: v for k, v in data.items() if k not in ("rng", "storage")}
+
+
+def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None) -> TrainConfig:
+    """The saved config of the run in `run_dir`, with `overrides` (e.g. total_steps) on top."""
+    data = load_checkpoint(run_dir)
+    saved = TrainConfig.from_dict(data["config"])
+    return replace(saved, {**(overrides or {}), "out": str(run_dir)})
+
+
+def env_info_dict(info: GoalEnvInfo) -> dict[str, Any]:
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(info).items()}
+
+
+def env_info_from_dict(raw: dict[str, Any]) -> GoalEnvInfo:
+    fields = dict(raw)
+    for key in ("action_low", "action_high"):
+        fields[key] = np.asarray(fields[key], np.float32)
+    return GoalEnvInfo(**fields)
 
 
 class CheckpointError(RuntimeError):

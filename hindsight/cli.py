@@ -3,71 +3,41 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
+import types
+import typing
 from collections.abc import Sequence
 from typing import Any
 
 from hindsight import presets
-from hindsight.config import ConfigError, TrainConfig, replace
+from hindsight.config import ConfigError, HerConfig, TrainConfig, field_docs, replace
 
-# CLI flag -> config key; flags the user did not give leave preset / default values alone.
-FLAG_KEYS = {
-    "env": "env_id",
-    "algo": "algo",
-    "strategy": "her.strategy",
-    "replay_k": "her.replay_k",
-    "total_steps": "total_steps",
-    "seed": "seed",
-    "num_envs": "num_envs",
-    "out": "out",
-    "horizon": "horizon",
-    "batch_size": "batch_size",
-    "torch_threads": "torch_threads",
-    "device": "device",
-    "single_goal": "single_goal",
-    "reward": "reward.kind",
-    "workers": "workers",
-    "tensorboard": "tensorboard",
-    "progress": "progress",
+ALIASES = {"env": "env_id", "strategy": "her.strategy", "replay_k": "her.replay_k"}
+"""Short flags for config keys whose own name is longer or nested (--env, --strategy, ...)."""
+RUN_FLAGS = {
+    "reward": (
+        "reward.kind",
+        "env (default) | shaped: lambda*|g-ag|^p - |g-ag'|^p, with "
+        "--set reward.shaped_lambda / reward.shaped_p; add --set reward.count_bonus=B",
+    ),
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hindsight", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    train = sub.add_parser("train", help="train an agent; writes config, progress, checkpoint")
+    train = sub.add_parser(
+        "train",
+        help="train an agent; writes config, progress, checkpoint",
+        description="Train an agent. Flags set config fields (defaults < --preset < flags < "
+        "--set); every field is listed below the flags.",
+        epilog=_nested_fields_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     train.add_argument("--preset", help="start from a packaged recipe (see `hindsight presets`)")
-    train.add_argument("--env", help="gymnasium id or module:Class (default FetchReach-v4)")
-    train.add_argument("--env-kwargs", help="JSON object of keyword arguments for the env")
-    train.add_argument("--algo", help="learner: ddpg | td3 | sac | dqn")
-    train.add_argument("--strategy", help="future | final | episode | random | none")
-    train.add_argument("--replay-k", type=float, help="paper's k; relabel_prob = k/(k+1)")
-    train.add_argument("--total-steps", type=int, help="total env steps to train for")
-    train.add_argument("--seed", type=int)
-    train.add_argument("--num-envs", type=int, help="parallel envs (rollout batch)")
-    train.add_argument("--horizon", type=int, help="episode length T if the env has no limit")
-    train.add_argument("--batch-size", type=int)
-    train.add_argument("--torch-threads", type=int)
-    train.add_argument("--device", help="torch device, e.g. cpu or cuda")
-    train.add_argument(
-        "--single-goal",
-        action="store_true",
-        default=None,
-        help="same desired goal every episode (paper section 4.3)",
-    )
-    train.add_argument(
-        "--reward",
-        help="env (default) | shaped: lambda*|g-ag|^p - |g-ag'|^p, set reward.shaped_lambda "
-        "and reward.shaped_p with --set; add a count bonus with --set reward.count_bonus=B",
-    )
-    train.add_argument(
-        "--workers",
-        type=int,
-        help="ranks on this machine, each with its own envs (torch.distributed); "
-        "for several machines use torchrun instead (docs/distributed.md)",
-    )
-    train.add_argument("--out", help="run directory (default runs/default)")
+    _add_config_flags(train)
     train.add_argument(
         "--resume",
         metavar="RUN_DIR",
@@ -75,22 +45,11 @@ def build_parser() -> argparse.ArgumentParser:
         "flags given here (e.g. a larger --total-steps) override it",
     )
     train.add_argument(
-        "--tensorboard",
-        action="store_true",
-        default=None,
-        help="also write TensorBoard event files to OUT/tensorboard",
-    )
-    train.add_argument(
-        "--progress",
-        choices=["auto", "bar", "lines", "none"],
-        help="console output (auto: a live bar on a terminal, lines otherwise)",
-    )
-    train.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override any config field, e.g. --set ddpg.polyak=0.9 (JSON value)",
+        help="override any config field, e.g. --set ddpg.tau=0.1 (JSON value)",
     )
     ev = sub.add_parser("eval", help="evaluate a trained run's checkpoint")
     ev.add_argument("run_dir")
@@ -114,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
     overrides = overrides_from_args(args)
     if args.resume:
-        from hindsight.train import resumed_config
+        from hindsight.checkpoint import resumed_config
 
         overrides.pop("out", None)
         return resumed_config(args.resume, overrides)
@@ -126,12 +85,10 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     overrides: dict[str, Any] = {}
     if args.preset:
         overrides.update(_flatten(presets.load(args.preset)))
-    for flag, key in FLAG_KEYS.items():
-        value = getattr(args, flag)
+    for dest, key in _flag_keys().items():
+        value = getattr(args, dest)
         if value is not None:
-            overrides[key] = value
-    if args.env_kwargs:
-        overrides["env_kwargs"] = _json(args.env_kwargs, "--env-kwargs")
+            overrides[key] = _json(value, "--env-kwargs") if key == "env_kwargs" else value
     for item in args.set:
         key, sep, raw = item.partition("=")
         if not sep:
@@ -207,6 +164,61 @@ def _eval(args: argparse.Namespace) -> int:
         for name, value in rows:
             print(f"  {name:<20s} {value:>10s}")
     return 0
+
+
+def _flag_keys() -> dict[str, str]:
+    """argparse dest -> config key, for every generated flag."""
+    keys = {dest: key for dest, (key, _) in RUN_FLAGS.items()}
+    keys.update(ALIASES)
+    for f in dataclasses.fields(TrainConfig):
+        if f.name not in ALIASES.values() and not _is_section(f.name):
+            keys[f.name] = f.name
+    return keys
+
+
+def _is_section(name: str) -> bool:
+    return dataclasses.is_dataclass(typing.get_type_hints(TrainConfig)[name])
+
+
+def _add_config_flags(parser: argparse.ArgumentParser) -> None:
+    """One flag per top-level config field, typed from its annotation, helped by its docstring
+    (config.py is the single source of both)."""
+    hints = typing.get_type_hints(TrainConfig)
+    docs = {**field_docs(TrainConfig), **{f"her.{k}": v for k, v in field_docs(HerConfig).items()}}
+    for dest, key in _flag_keys().items():
+        if dest in RUN_FLAGS:
+            parser.add_argument("--" + dest, help=RUN_FLAGS[dest][1])
+            continue
+        hint = hints[key] if "." not in key else typing.get_type_hints(HerConfig)[key[4:]]
+        flag = "--" + dest.replace("_", "-")
+        kwargs: dict[str, Any] = {"help": docs.get(key, ""), "dest": dest}
+        inner = [a for a in typing.get_args(hint) if a is not type(None)]
+        base = inner[0] if typing.get_origin(hint) in (typing.Union, types.UnionType) else hint
+        if base is bool:
+            kwargs.update(action="store_true", default=None)
+        elif typing.get_origin(base) is typing.Literal:
+            # Shown, not enforced here: the config refuses other values in one line.
+            kwargs["metavar"] = "{" + ",".join(typing.get_args(base)) + "}"
+        elif base in (int, float):
+            kwargs["type"] = base
+        if key == "env_kwargs":
+            kwargs["metavar"] = "JSON"
+        parser.add_argument(flag, **kwargs)
+
+
+def _nested_fields_help() -> str:
+    """Every field of every section, as `--set` keys with their docstrings."""
+    lines = ["config sections (set with --set KEY=VALUE):"]
+    hints = typing.get_type_hints(TrainConfig)
+    for f in dataclasses.fields(TrainConfig):
+        if not _is_section(f.name):
+            continue
+        docs = field_docs(hints[f.name])
+        for sub in dataclasses.fields(hints[f.name]):
+            doc = docs.get(sub.name, "")
+            default = getattr(hints[f.name](), sub.name)
+            lines.append(f"  {f.name}.{sub.name} = {default!r}" + (f": {doc}" if doc else ""))
+    return "\n".join(lines)
 
 
 def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -7,15 +7,26 @@ paper / openai-baselines `her` defaults. The resolved config of every run is wri
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import inspect
 import json
+import textwrap
+import types
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from functools import cache
+from typing import Any, Literal, Union
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
+Algo = Literal["ddpg", "dqn", "td3", "sac"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
-ALGOS: tuple[str, ...] = ("ddpg", "dqn", "td3", "sac")
+ALGOS: tuple[str, ...] = typing.get_args(Algo)
+RENAMED = {
+    "ddpg.polyak": "ddpg.tau = 1 - polyak (the fraction moved toward the online net)",
+    "dqn.polyak": "dqn.tau = 1 - polyak (1 copies the online net)",
+}
+"""Keys of earlier versions: an override naming one is refused with its replacement."""
 
 
 class ConfigError(ValueError):
@@ -24,7 +35,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class HerConfig:
-    strategy: str = "future"
+    strategy: Strategy = "future"
     """Relabel strategy: future, final, episode, random or none (no HER)."""
     replay_k: float = 4.0
     """Paper's k: relabeled goals per real goal; relabel_prob = k / (k + 1)."""
@@ -56,11 +67,14 @@ class DDPGConfig:
     hidden_sizes: tuple[int, ...] = (256, 256, 256)
     """Hidden layer widths of actor and critic (ReLU)."""
     actor_lr: float = 1e-3
+    """Adam learning rate of the actor."""
     critic_lr: float = 1e-3
+    """Adam learning rate of the critic(s)."""
     gamma: float | None = None
     """Discount; None resolves to 1 - 1/horizon (0.98 for T = 50)."""
-    polyak: float = 0.95
-    """Target networks keep this fraction of their weights at each target update."""
+    tau: float = 0.05
+    """Target update rate: targets move this fraction toward the online nets at each target
+    update (once per cycle; baselines' polyak 0.95 is tau 0.05)."""
     action_l2: float = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
@@ -76,14 +90,15 @@ class DQNConfig:
     hidden_sizes: tuple[int, ...] = (256,)
     """Hidden layer widths of Q(o || g, .) (ReLU); the paper's bit-flipping net is one of 256."""
     lr: float = 1e-3
+    """Adam learning rate of the Q network."""
     gamma: float | None = None
     """Discount; None resolves to 1 - 1/horizon."""
-    polyak: float = 0.0
-    """The target keeps this fraction of its weights per target update (once per cycle); 0
-    copies the online net, DQN's periodic target. 0.95 learnt bit flipping n=50 far slower."""
+    tau: float = 1.0
+    """Target update rate per target update (once per cycle); 1 copies the online net, DQN's
+    periodic target. 0.05 learnt bit flipping n=50 far slower."""
     double: bool = True
     """Double DQN: the online net picks the next action and the target net values it."""
-    loss: str = "mse"
+    loss: Literal["mse", "huber"] = "mse"
     """TD loss: mse or huber (smooth L1, delta 1). Huber caps the gradient of the large early
     errors of -1/0 returns and was slower on bit flipping; it suits unbounded rewards."""
     clip_target: bool = True
@@ -96,13 +111,11 @@ class DQNConfig:
     """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
 
     def __post_init__(self) -> None:
-        if self.loss not in ("huber", "mse"):
-            raise ConfigError(f"dqn.loss must be 'huber' or 'mse', not {self.loss!r}")
         for name in ("epsilon_start", "epsilon_end"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"dqn.{name} must be in [0, 1] (got {getattr(self, name)})")
-        if not 0.0 <= self.polyak < 1.0:
-            raise ConfigError(f"dqn.polyak must be in [0, 1) (got {self.polyak}); 0 copies")
+        if not 0.0 < self.tau <= 1.0:
+            raise ConfigError(f"dqn.tau must be in (0, 1] (got {self.tau}); 1 copies")
         if self.epsilon_decay_steps < 0:
             raise ConfigError(f"dqn.epsilon_decay_steps must be >= 0 ({self.epsilon_decay_steps})")
 
@@ -112,7 +125,9 @@ class TD3Config:
     hidden_sizes: tuple[int, ...] = (256, 256, 256)
     """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
     actor_lr: float = 1e-3
+    """Adam learning rate of the actor."""
     critic_lr: float = 1e-3
+    """Adam learning rate of the critic(s)."""
     gamma: float | None = None
     """Discount; None resolves to 1 - 1/horizon."""
     tau: float = 0.005
@@ -144,7 +159,9 @@ class SACConfig:
     hidden_sizes: tuple[int, ...] = (256, 256, 256)
     """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
     actor_lr: float = 1e-3
+    """Adam learning rate of the actor."""
     critic_lr: float = 1e-3
+    """Adam learning rate of the critic(s)."""
     alpha_lr: float = 1e-3
     """Learning rate of log(alpha), the entropy temperature."""
     gamma: float | None = None
@@ -177,7 +194,7 @@ class RewardConfig:
     """Reward used when sampling (the sampler recomputes it for every, relabeled or not,
     transition, so relabeling always respects it)."""
 
-    kind: str = "env"
+    kind: Literal["env", "shaped"] = "env"
     """env: the env's own compute_reward; shaped: the paper's section 4.4 reward
     lambda*|g - ag_t|^p - |g - ag_t+1|^p on the achieved goals before and after the step."""
     shaped_lambda: float = 0.0
@@ -191,12 +208,14 @@ class RewardConfig:
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
 
     def __post_init__(self) -> None:
-        if self.kind not in ("env", "shaped"):
-            raise ConfigError(f"reward.kind must be 'env' or 'shaped', not {self.kind!r}")
         if self.shaped_p <= 0 or self.count_bonus < 0 or self.count_cell <= 0:
             raise ConfigError(
                 "reward.shaped_p and reward.count_cell must be > 0 and reward.count_bonus >= 0"
             )
+
+
+AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
+"""A learner's section; each has hidden_sizes, gamma and clip_target."""
 
 
 @dataclass(frozen=True)
@@ -204,18 +223,21 @@ class TrainConfig:
     env_id: str = "FetchReach-v4"
     """A registered gymnasium id or a `module:Class` entry point."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments for the env's constructor (a JSON object on the command line)."""
     single_goal: bool = False
     """Fix the desired goal of every episode (paper section 4.3) to the one the env draws on
     reset(seed=0); needs an env that keeps its goal in `unwrapped.goal` (gymnasium-robotics)."""
-    algo: str = "ddpg"
+    algo: Algo = "ddpg"
+    """Learner: ddpg, td3, sac (Box actions) or dqn (Discrete actions)."""
     seed: int = 0
+    """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
     total_steps: int = 100_000
     """Total env steps of training (summed over envs)."""
     time_limit_s: float | None = None
     """Stop after the first epoch that ends past this many wall seconds (None: no limit)."""
     num_envs: int = 2
     """Envs collecting in parallel; each collects one episode per cycle (rollout_batch_size)."""
-    vector_mode: str = "sync"
+    vector_mode: Literal["sync", "async"] = "sync"
     """gymnasium vector env kind: sync (one process) or async (one subprocess per env)."""
     horizon: int | None = None
     """Episode length T; None reads the env's time limit."""
@@ -226,6 +248,7 @@ class TrainConfig:
     updates_per_cycle: int = 40
     """Optimisation steps per cycle (baselines' n_batches)."""
     batch_size: int = 256
+    """Minibatch size of each update (per rank)."""
     buffer_size: int = 1_000_000
     """Replay capacity in transitions (rounded down to whole episodes)."""
     eval_episodes: int = 10
@@ -238,7 +261,8 @@ class TrainConfig:
     """Ranks training together (torch.distributed world size). `--workers P` starts P on this
     machine; under torchrun the launcher decides and this records its world size."""
     out: str = "runs/default"
-    progress: str = "auto"
+    """The run directory: config.json, progress.csv, checkpoint.pt, learning_curve.png."""
+    progress: Literal["auto", "bar", "lines", "none"] = "auto"
     """Console output: auto (a live bar on a terminal, one line per epoch otherwise), bar,
     lines, or none."""
     tensorboard: bool = False
@@ -256,7 +280,9 @@ class TrainConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
+        check_choices(self)
         validate(self)
+        check_sections_used(self)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -270,23 +296,13 @@ class TrainConfig:
 
 
 def validate(config: TrainConfig) -> None:
-    if config.her.strategy not in STRATEGIES:
-        raise ConfigError(
-            f"unknown strategy {config.her.strategy!r}: choose one of {', '.join(STRATEGIES)}"
-        )
     if config.her.replay_k < 0:
         raise ConfigError(
             f"replay_k must be >= 0 (got {config.her.replay_k}); use 0 or strategy 'none' "
             "to turn relabeling off"
         )
-    if config.algo not in ALGOS:
-        raise ConfigError(f"unknown algo {config.algo!r}: choose one of {', '.join(ALGOS)}")
-    if config.progress not in ("auto", "bar", "lines", "none"):
-        raise ConfigError(f"progress must be auto, bar, lines or none, not {config.progress!r}")
     if config.checkpoint_every < 0:
         raise ConfigError(f"checkpoint_every must be >= 0 (got {config.checkpoint_every})")
-    if config.vector_mode not in ("sync", "async"):
-        raise ConfigError(f"vector_mode must be 'sync' or 'async', not {config.vector_mode!r}")
     for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle", "workers"):
         if getattr(config, name) < 1:
             raise ConfigError(f"{name} must be >= 1 (got {getattr(config, name)})")
@@ -294,10 +310,64 @@ def validate(config: TrainConfig) -> None:
         raise ConfigError(f"total_steps must be >= 1 (got {config.total_steps})")
 
 
+def check_choices(obj: Any, prefix: str = "") -> None:
+    """Every Literal-typed field holds one of its choices; the one check of enum fields,
+    whether the config came from a file, the command line or a constructor."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        value, hint = getattr(obj, f.name), hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            check_choices(value, f"{prefix}{f.name}.")
+        elif typing.get_origin(hint) is Literal and value not in typing.get_args(hint):
+            name = (prefix + f.name).removeprefix("her.")
+            choices = ", ".join(typing.get_args(hint))
+            raise ConfigError(f"unknown {name} {value!r}: choose one of {choices}")
+
+
+LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac")
+
+
+def check_sections_used(config: TrainConfig) -> None:
+    """Refuse options of a learner section the chosen algo does not read (e.g. ddpg.clip_target
+    on a td3 run), which would otherwise be ignored without a word."""
+    for name in LEARNER_SECTIONS:
+        if name == config.algo:
+            continue
+        section = getattr(config, name)
+        default = type(section)()
+        for f in dataclasses.fields(section):
+            if getattr(section, f.name) != getattr(default, f.name):
+                raise ConfigError(
+                    f"{name}.{f.name} is set but algo is {config.algo}, which reads only "
+                    f"{config.algo}.*: set {config.algo}.{f.name} instead (if it has one) or "
+                    f"drop {name}.{f.name}"
+                )
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """The docstrings under a dataclass's fields (the string literal after each field), so
+    `--help` and the docs read them from one place."""
+    return dict(_field_docs(cls))
+
+
+@cache
+def _field_docs(cls: type) -> tuple[tuple[str, str], ...]:
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    docs = []
+    for node, following in zip(body, body[1:], strict=False):
+        is_doc = isinstance(following, ast.Expr) and isinstance(following.value, ast.Constant)
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and is_doc:
+            docs.append((node.target.id, " ".join(str(following.value.value).split())))
+    return tuple(docs)
+
+
 def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
-    """Return a copy with dotted-key overrides (`ddpg.polyak`) applied, type-checked."""
+    """Return a copy with dotted-key overrides (`ddpg.tau`) applied, type-checked."""
     data = config.to_dict()
     for key, value in overrides.items():
+        if key in RENAMED:
+            raise ConfigError(f"config key {key!r} was renamed: set {RENAMED[key]}")
         node = data
         parts = key.split(".")
         for part in parts[:-1]:
@@ -334,7 +404,14 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
     """Check `value` against the field type, accepting ints for floats and lists for tuples."""
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+    if origin is Literal:
+        if value not in args:
+            choices = ", ".join(map(str, args))
+            raise ConfigError(
+                f"unknown {key.removeprefix('her.')} {value!r}: choose one of {choices}"
+            )
+        return value
+    if origin in (Union, types.UnionType):
         if value is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]

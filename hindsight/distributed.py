@@ -1,10 +1,10 @@
 """The only place that knows about multiple processes (SPEC section 6).
 
-The trainer talks to a `Reducer`: gradients are averaged through the learner's gradient hook,
-normaliser sums and evaluation figures through `sum_stats` / `mean`, and rank 0's initial
-networks reach every rank through `broadcast_state`. A single process uses `LocalReducer`,
-which leaves everything as it is; `TorchReducer` does the same over a torch.distributed
-process group (gloo on CPU, nccl on GPU), as baselines does with MPI.
+The trainer talks to a `Reducer` (`hindsight.types`): gradients are averaged through the
+learner's gradient hook, normaliser sums and evaluation figures through `sum_stats` / `mean`,
+and rank 0's initial networks reach every rank through `broadcast_state`. A single process
+uses `LocalReducer`, which leaves everything as it is; `TorchReducer` does the same over a
+torch.distributed process group (gloo on CPU, nccl on GPU), as baselines does with MPI.
 
 Processes come from `torchrun` (`process_group` reads its environment) or, on one machine,
 from `spawn`, which `hindsight train --workers P` uses. No other module imports
@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -30,43 +30,9 @@ import torch.distributed as dist
 import torch.multiprocessing as mp
 
 from hindsight.config import ConfigError, TrainConfig, replace
-
-if TYPE_CHECKING:  # train imports this module; the annotation alone needs Run
-    from hindsight.train import Run
+from hindsight.types import LocalReducer, Run
 
 T = TypeVar("T")
-
-
-class Reducer(Protocol):
-    rank: int
-    world_size: int
-
-    def average_gradients(self, params: Sequence[torch.Tensor]) -> None: ...
-
-    def sum_stats(self, stats: np.ndarray) -> np.ndarray: ...
-
-    def mean(self, value: float) -> float: ...
-
-    def broadcast_state(self, state: dict[str, Any]) -> dict[str, Any]: ...
-
-
-class LocalReducer:
-    """One process: nothing to reduce."""
-
-    rank = 0
-    world_size = 1
-
-    def average_gradients(self, params: Sequence[torch.Tensor]) -> None:
-        return None
-
-    def sum_stats(self, stats: np.ndarray) -> np.ndarray:
-        return stats
-
-    def mean(self, value: float) -> float:
-        return value
-
-    def broadcast_state(self, state: dict[str, Any]) -> dict[str, Any]:
-        return state
 
 
 class TorchReducer:

@@ -8,41 +8,38 @@ from typing import Any
 import numpy as np
 import torch
 
-from hindsight.checkpoint import CheckpointError, load_checkpoint
+from hindsight.algos.factory import build_learner
+from hindsight.checkpoint import CheckpointError, env_info_from_dict, load_checkpoint
 from hindsight.config import TrainConfig
-from hindsight.envs import GoalEnvInfo, inspect_goal_env, make_env, make_vector_env
-from hindsight.rollout import RolloutStats
+from hindsight.envs import inspect_goal_env, make_env, make_vector_env
+from hindsight.rollout import evaluate
+from hindsight.types import Actor, GoalEnvInfo, RolloutStats
 
 
 class Policy:
     """The deterministic policy of a run: `act(obs_dict)` for one observation or a batch."""
 
-    def __init__(self, config: TrainConfig, env_info: GoalEnvInfo, learner: Any) -> None:
+    def __init__(self, config: TrainConfig, env_info: GoalEnvInfo, actor: Actor) -> None:
         self.config = config
         self.env_info = env_info
-        self.learner = learner
-        self._rng = np.random.default_rng(0)
+        self.actor = actor
 
     def act(self, obs: dict[str, Any]) -> np.ndarray:
         observation = np.asarray(obs["observation"], np.float32)
         goal = np.asarray(obs["desired_goal"], np.float32)
         single = observation.ndim == 1
-        action = self.learner.act(np.atleast_2d(observation), np.atleast_2d(goal), False, self._rng)
+        u = self.actor.act(np.atleast_2d(observation), np.atleast_2d(goal))
+        action = self.env_info.action_to_env(u)
         if self.env_info.discrete_actions is not None:
             action = action.reshape(-1).astype(np.int64)
         return action[0] if single else action
 
 
 def load(run_dir: str | Path) -> Policy:
-    from hindsight.train import build_learner
-
     data = load_checkpoint(run_dir)
     try:
         config = TrainConfig.from_dict(data["config"])
-        raw = dict(data["env_info"])
-        raw["action_low"] = np.asarray(raw["action_low"], np.float32)
-        raw["action_high"] = np.asarray(raw["action_high"], np.float32)
-        env_info = GoalEnvInfo(**raw)
+        env_info = env_info_from_dict(data["env_info"])
         learner = build_learner(config, env_info)
         learner.load_state_dict(data["learner"])
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
@@ -50,12 +47,10 @@ def load(run_dir: str | Path) -> Policy:
             f"checkpoint in {run_dir} does not match this hindsight version or its config "
             f"({type(exc).__name__}: {exc})"
         ) from exc
-    return Policy(config, env_info, learner)
+    return Policy(config, env_info, learner.policy())
 
 
 def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
-    from hindsight.train import evaluate
-
     policy = load(run_dir)
     cfg = policy.config
     torch.set_num_threads(cfg.torch_threads)
@@ -63,6 +58,5 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
     envs = make_vector_env(
         cfg.env_id, min(cfg.num_envs, episodes), cfg.env_kwargs, single_goal=cfg.single_goal
     )
-    return evaluate(
-        envs, policy.learner, policy.env_info, episodes, np.random.default_rng(seed), seed=seed
-    )
+    rng = np.random.default_rng(seed)
+    return evaluate(envs, policy.actor, policy.env_info, episodes, rng, seed=seed)

@@ -1,61 +1,33 @@
-"""Collect whole episodes from a gymnasium vector env with the current policy.
+"""Collect whole episodes from a gymnasium vector env with an actor, and evaluate one.
 
-The rollout never updates networks: it calls `learner.act` and returns an `EpisodeBatch`.
-All envs are reset together and stepped for T steps; an env whose episode terminates early
-(e.g. on success) is masked out for the rest of the batch, so gymnasium's autoreset output
-after a terminal step is never stored.
+The rollout never updates networks: it asks an `Actor` (through an `Exploration` when
+exploring) for actions and returns an `EpisodeBatch`. All envs are reset together and stepped
+for T steps; an env whose episode terminates early (e.g. on success) is masked out for the rest
+of the batch, so gymnasium's autoreset output after a terminal step is never stored.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import gymnasium as gym
 import numpy as np
 
-from hindsight.algos.common import Learner
-from hindsight.envs.checks import GoalEnvInfo
-from hindsight.replay.storage import EpisodeBatch
-
-
-@dataclass
-class RolloutStats:
-    """Per-episode figures of a batch of episodes, each [E]."""
-
-    success: np.ndarray
-    """info["is_success"] at each episode's last real step (the paper's test success)."""
-    returns: np.ndarray
-    lengths: np.ndarray
-
-    @property
-    def success_rate(self) -> float:
-        return float(np.mean(self.success, dtype=np.float64))
-
-    @property
-    def mean_return(self) -> float:
-        return float(np.mean(self.returns, dtype=np.float64))
-
-    @classmethod
-    def concat(cls, parts: list[RolloutStats], limit: int) -> RolloutStats:
-        return cls(
-            *(
-                np.concatenate([getattr(p, k) for p in parts])[:limit]
-                for k in ("success", "returns", "lengths")
-            )
-        )
+from hindsight.types import Actor, EpisodeBatch, Exploration, GoalEnvInfo, RolloutStats
 
 
 def collect_episodes(
     envs: gym.vector.VectorEnv,
-    learner: Learner,
+    actor: Actor,
     env_info: GoalEnvInfo,
-    explore: bool,
+    exploration: Exploration | None,
     rng: np.random.Generator,
     seed: int | None = None,
 ) -> tuple[EpisodeBatch, RolloutStats]:
-    """One episode per env. Shapes follow `EpisodeBatch`."""
+    """One episode per env; deterministic when `exploration` is None. Shapes follow
+    `EpisodeBatch`; stored actions are in env units."""
     E, T = envs.num_envs, env_info.horizon
     obs, _ = envs.reset(seed=seed)
+    if exploration is not None:
+        exploration.reset(np.ones(E, np.bool_))
     batch = EpisodeBatch(
         observation=np.zeros((E, T + 1, env_info.obs_dim), np.float32),
         achieved_goal=np.zeros((E, T + 1, env_info.goal_dim), np.float32),
@@ -70,7 +42,11 @@ def collect_episodes(
     returns = np.zeros(E)
     alive = np.ones(E, np.bool_)
     for t in range(T):
-        action = learner.act(obs["observation"], obs["desired_goal"], explore, rng)
+        if exploration is None:
+            u = actor.act(obs["observation"], obs["desired_goal"])
+        else:
+            u = exploration.select(actor, obs["observation"], obs["desired_goal"], rng)
+        action = env_info.action_to_env(u)
         batch.desired_goal[:, t] = obs["desired_goal"]
         batch.action[:, t] = action.reshape(E, -1)
         obs, reward, terminated, _, info = envs.step(_to_env(action, env_info))
@@ -90,6 +66,22 @@ def collect_episodes(
             break
     final_success = batch.success[np.arange(E), batch.length - 1]
     return batch, RolloutStats(final_success, returns, batch.length.copy())
+
+
+def evaluate(
+    envs: gym.vector.VectorEnv,
+    actor: Actor,
+    env_info: GoalEnvInfo,
+    episodes: int,
+    rng: np.random.Generator,
+    seed: int | None = None,
+) -> RolloutStats:
+    """`episodes` deterministic episodes, in rounds of `envs.num_envs`; success at the end."""
+    parts: list[RolloutStats] = []
+    while sum(len(p.success) for p in parts) < episodes:
+        parts.append(collect_episodes(envs, actor, env_info, None, rng, seed)[1])
+        seed = None
+    return RolloutStats.concat(parts, episodes)
 
 
 def _to_env(action: np.ndarray, env_info: GoalEnvInfo) -> np.ndarray:

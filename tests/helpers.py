@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import torch
 
-from hindsight.replay import EpisodeBatch, EpisodeStorage
+from hindsight.algos.encoder import InputEncoder
+from hindsight.replay import EpisodeStorage
+from hindsight.types import EpisodeBatch, GoalEnvInfo, TransitionBatch
 
 
 def tagged_storage(lengths: list[int], horizon: int, capacity: int | None = None) -> EpisodeStorage:
@@ -36,3 +39,58 @@ def tagged_storage(lengths: list[int], horizon: int, capacity: int | None = None
 def exact_match_reward(achieved: np.ndarray, desired: np.ndarray, info: object) -> np.ndarray:
     """0 when the goal equals the achieved goal, else -1 (vectorised, like Fetch's)."""
     return -(np.linalg.norm(achieved - desired, axis=-1) > 1e-6).astype(np.float32)
+
+
+def make_learner(cls, config, info, gamma: float = 0.9):
+    """A learner built as the factory builds it: a fresh encoder, and targets clipped to
+    [-1/(1-gamma), 0] when the section's clip_target is on."""
+    encoder = InputEncoder(info.obs_dim, info.goal_dim)
+    bounds = (-1.0 / (1.0 - gamma), 0.0) if config.clip_target else None
+    return cls(config, info, encoder, bounds)
+
+
+def with_discount(batch_fields: dict, gamma: float = 0.9) -> TransitionBatch:
+    """A TransitionBatch whose discount is gamma, or 0 where terminated (as the sampler's)."""
+    terminated = np.asarray(batch_fields["terminated"], np.bool_)
+    discount = np.where(terminated, 0.0, gamma).astype(np.float32)
+    return TransitionBatch(**batch_fields, discount=discount)
+
+
+BOX_INFO = GoalEnvInfo(
+    obs_dim=3,
+    goal_dim=2,
+    action_dim=2,
+    horizon=10,
+    action_low=np.array([-2.0, 0.0], np.float32),
+    action_high=np.array([2.0, 1.0], np.float32),
+    discrete_actions=None,
+)
+"""A small continuous-action goal env's dimensions, for learner unit tests."""
+
+
+def random_batch(rng: np.random.Generator, n: int = 32, gamma: float = 0.9) -> TransitionBatch:
+    """Random rows for BOX_INFO, half of them rewarded -1, none terminal."""
+    low, high = BOX_INFO.action_low, BOX_INFO.action_high
+    return with_discount(
+        dict(
+            observation=rng.normal(size=(n, 3)).astype(np.float32),
+            goal=rng.normal(size=(n, 2)).astype(np.float32),
+            action=rng.uniform(low, high, (n, 2)).astype(np.float32),
+            reward=-(rng.random(n) < 0.5).astype(np.float32),
+            next_observation=rng.normal(size=(n, 3)).astype(np.float32),
+            terminated=np.zeros(n, np.bool_),
+            relabeled=np.zeros(n, np.bool_),
+        ),
+        gamma,
+    )
+
+
+def flat(module: torch.nn.Module) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for p in module.parameters()]).clone()
+
+
+def constant(module: torch.nn.Sequential, value: float) -> None:
+    """Make an MLP output `value` everywhere (last layer zero weights, bias value)."""
+    with torch.no_grad():
+        module[-1].weight.zero_()
+        module[-1].bias.fill_(value)

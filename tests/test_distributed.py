@@ -14,9 +14,12 @@ import pytest
 import torch
 from torch.distributed.elastic.utils.distributed import get_free_port
 
+from hindsight.algos import build_learner
 from hindsight.config import TrainConfig, replace
-from hindsight.distributed import LocalReducer, Reducer, launch, spawn, step_accounting
-from hindsight.train import Run, Trainer, build_learner
+from hindsight.distributed import launch, spawn, step_accounting
+from hindsight.parts import build_parts
+from hindsight.train import Trainer
+from hindsight.types import LocalReducer, Reducer, Run
 
 TINY = {
     "env_id": "FetchReach-v4",
@@ -42,31 +45,32 @@ def _flat(state: Any, prefix: str = "") -> dict[str, np.ndarray]:
 def _two_rank_training(out: Path, *, reducer: Reducer) -> None:
     """Runs on each rank: a real Trainer, a gradient check on a fixed batch, a few updates."""
     config = replace(TrainConfig(), {**TINY, "out": str(out / "run")})
-    trainer = Trainer(config, reducer)
-    initial = _flat(trainer.learner.state_dict())
+    trainer = Trainer(config, build_parts(config, reducer))
+    parts = trainer.parts
+    initial = _flat(parts.learner.state_dict())
     trainer.collect()
 
     # Fixed batch of this rank's own data; the same weights on both ranks (broadcast).
-    batch = trainer.sampler.sample(trainer.storage, 32, np.random.default_rng(7))
-    alone = build_learner(config, trainer.env_info)  # no gradient sync
-    alone.load_state_dict(trainer.learner.state_dict())
+    batch = parts.sampler.sample(parts.storage, 32, np.random.default_rng(7))
+    alone = build_learner(config, parts.env_info)  # no gradient sync
+    alone.load_state_dict(parts.learner.state_dict())
     alone.update(batch)
-    trainer.learner.update(batch)
-    critic_grads = [p.grad for p in trainer.learner.critic.parameters()]  # type: ignore[attr-defined]
+    parts.learner.update(batch)
+    critic_grads = [p.grad for p in parts.learner.critic.parameters()]  # type: ignore[attr-defined]
     local_grads = [p.grad for p in alone.critic.parameters()]  # type: ignore[attr-defined]
 
     trainer.collect()
     for _ in range(3):
         trainer.train_step()
-    trainer.learner.update_targets()
+    parts.learner.update_targets()
     result = {
         "initial": initial,
-        "final": _flat(trainer.learner.state_dict()),
+        "final": _flat(parts.learner.state_dict()),
         "local_grads": [g.numpy().copy() for g in local_grads if g is not None],
         "averaged_grads": [g.numpy().copy() for g in critic_grads if g is not None],
-        "observations": trainer.storage.observation[: trainer.storage.size].copy(),
-        "normalizer_count": trainer.learner.normalizer.obs.count,
-        "local_samples": 2 * config.num_envs * trainer.env_info.horizon,
+        "observations": parts.storage.observation[: parts.storage.size].copy(),
+        "normalizer_count": parts.learner.normalizer.obs.count,  # type: ignore[attr-defined]
+        "local_samples": 2 * config.num_envs * parts.env_info.horizon,
     }
     torch.save(result, out / f"rank{reducer.rank}.pt")
 

@@ -9,11 +9,12 @@ import pytest
 import torch
 from torch import nn
 
-from hindsight.algos.dqn import DQN, linear_epsilon
+from hindsight.algos.dqn import DQN
 from hindsight.cli import main
 from hindsight.config import ConfigError, DQNConfig, TrainConfig, replace
-from hindsight.envs import GoalEnvInfo
-from hindsight.replay import TransitionBatch
+from hindsight.exploration import EpsilonGreedy
+from hindsight.types import GoalEnvInfo
+from tests.helpers import make_learner, with_discount
 
 GAMMA = 0.9
 
@@ -30,31 +31,33 @@ def discrete_info(n: int = 3, dim: int = 2) -> GoalEnvInfo:
     )
 
 
-def constant_net(values: list[float]) -> nn.Linear:
-    """A Q network that ignores its input and returns `values` for every row."""
-    net = nn.Linear(4, len(values))
+def set_constant(net: nn.Sequential, values: list[float]) -> None:
+    """Make a one-layer Q network ignore its input and return `values` for every row."""
     with torch.no_grad():
-        net.weight.zero_()
-        net.bias.copy_(torch.tensor(values))
-    return net
+        net[-1].weight.zero_()
+        net[-1].bias.copy_(torch.tensor(values))
 
 
 def learner_with(online: list[float], target: list[float], **cfg) -> DQN:
-    dqn = DQN(DQNConfig(**cfg), discrete_info(), GAMMA)
-    dqn.q, dqn.q_target = constant_net(online), constant_net(target)
+    dqn = make_learner(DQN, DQNConfig(hidden_sizes=(), **cfg), discrete_info(), GAMMA)
+    set_constant(dqn.q, online)
+    set_constant(dqn.q_target, target)
     dqn.optim = torch.optim.SGD(dqn.q.parameters(), lr=0.0)
     return dqn
 
 
 def one_transition(reward: float = -1.0, terminated: bool = False, action: int = 0):
-    return TransitionBatch(
-        observation=np.zeros((1, 2), np.float32),
-        goal=np.zeros((1, 2), np.float32),
-        action=np.array([[action]], np.float32),
-        reward=np.array([reward], np.float32),
-        next_observation=np.zeros((1, 2), np.float32),
-        terminated=np.array([terminated]),
-        relabeled=np.array([False]),
+    return with_discount(
+        dict(
+            observation=np.zeros((1, 2), np.float32),
+            goal=np.zeros((1, 2), np.float32),
+            action=np.array([[action]], np.float32),
+            reward=np.array([reward], np.float32),
+            next_observation=np.zeros((1, 2), np.float32),
+            terminated=np.array([terminated]),
+            relabeled=np.array([False]),
+        ),
+        GAMMA,
     )
 
 
@@ -92,57 +95,65 @@ def test_huber_loss_is_linear_for_large_errors():
 
 
 def test_a_gradient_step_moves_q_toward_the_target():
-    dqn = DQN(DQNConfig(hidden_sizes=(16,)), discrete_info(), GAMMA)
+    torch.manual_seed(0)
+    dqn = make_learner(DQN, DQNConfig(hidden_sizes=(16,)), discrete_info(), GAMMA)
     batch = one_transition(reward=0.0, terminated=True, action=1)
     before = dqn.update(batch)["q_loss"]
-    for _ in range(50):
+    for _ in range(100):
         after = dqn.update(batch)["q_loss"]
     assert after < 0.1 * before
 
 
-def test_update_targets_copies_with_polyak_zero_and_blends_otherwise():
+def test_update_targets_copies_with_tau_one_and_blends_otherwise():
     dqn = learner_with([1.0, 1.0, 1.0], [0.0, 0.0, 0.0])
     dqn.update_targets()
-    torch.testing.assert_close(dqn.q_target.bias, dqn.q.bias)
-    blend = learner_with([1.0, 1.0, 1.0], [0.0, 0.0, 0.0], polyak=0.75)
+    torch.testing.assert_close(dqn.q_target[-1].bias, dqn.q[-1].bias)
+    blend = learner_with([1.0, 1.0, 1.0], [0.0, 0.0, 0.0], tau=0.25)
     blend.update_targets()
-    torch.testing.assert_close(blend.q_target.bias, torch.full((3,), 0.25))
+    torch.testing.assert_close(blend.q_target[-1].bias, torch.full((3,), 0.25))
 
 
-def test_act_returns_index_rows_greedy_or_epsilon_greedy():
-    dqn = learner_with([0.0, 0.0, 1.0], [0.0] * 3, epsilon_start=1.0, epsilon_decay_steps=10**6)
+def test_policy_returns_index_rows_greedy_and_epsilon_greedy_explores():
+    dqn = learner_with([0.0, 0.0, 1.0], [0.0] * 3)
     obs, goal = np.zeros((500, 2), np.float32), np.zeros((500, 2), np.float32)
-    greedy = dqn.act(obs, goal, False, np.random.default_rng(0))
+    greedy = dqn.policy().act(obs, goal)
     assert greedy.shape == (500, 1) and np.all(greedy == 2.0)
-    assert dqn.explore_steps == 0  # evaluation does not advance the schedule
-    explored = dqn.act(obs, goal, True, np.random.default_rng(0))
+    explore = EpsilonGreedy(3, start=1.0, end=0.1, decay_steps=10**6)
+    explored = explore.select(dqn.policy(), obs, goal, np.random.default_rng(0))
     assert set(np.unique(explored).tolist()) == {0.0, 1.0, 2.0}
-    assert dqn.explore_steps == 500
+    assert explore.steps == 500
 
 
 def test_epsilon_falls_linearly_then_stays():
-    cfg = DQNConfig(epsilon_start=1.0, epsilon_end=0.2, epsilon_decay_steps=100)
-    assert [linear_epsilon(cfg, s) for s in (0, 50, 100, 10**6)] == pytest.approx(
+    def eps(start, end, decay, steps):
+        e = EpsilonGreedy(2, start, end, decay)
+        e.steps = steps
+        return e.epsilon
+
+    assert [eps(1.0, 0.2, 100, s) for s in (0, 50, 100, 10**6)] == pytest.approx(
         [1.0, 0.6, 0.2, 0.2]
     )
-    assert linear_epsilon(DQNConfig(epsilon_end=0.05, epsilon_decay_steps=0), 0) == 0.05
+    assert eps(1.0, 0.05, 0, 0) == 0.05
 
 
-def test_state_dict_round_trip_keeps_the_exploration_clock():
-    a = DQN(DQNConfig(hidden_sizes=(8,)), discrete_info(), GAMMA)
-    a.act(np.zeros((7, 2)), np.zeros((7, 2)), True, np.random.default_rng(0))
-    b = DQN(DQNConfig(hidden_sizes=(8,)), discrete_info(), GAMMA)
+def test_state_dict_round_trips_keep_the_weights_and_the_exploration_clock():
+    a = make_learner(DQN, DQNConfig(hidden_sizes=(8,)), discrete_info(), GAMMA)
+    b = make_learner(DQN, DQNConfig(hidden_sizes=(8,)), discrete_info(), GAMMA)
     b.load_state_dict(a.state_dict())
-    assert b.explore_steps == 7 and b.epsilon == a.epsilon
     x = torch.randn(5, 4)
     torch.testing.assert_close(b.q(x), a.q(x))
+    clock = EpsilonGreedy(3, 1.0, 0.1, 100)
+    clock.select(a.policy(), np.zeros((7, 2)), np.zeros((7, 2)), np.random.default_rng(0))
+    restored = EpsilonGreedy(3, 1.0, 0.1, 100)
+    restored.load_state_dict(clock.state_dict())
+    assert restored.steps == 7 and restored.epsilon == clock.epsilon
 
 
 def test_dqn_refuses_continuous_actions_and_bad_config():
     box = GoalEnvInfo(2, 2, 1, 10, np.array([-1.0]), np.array([1.0]), None)
     with pytest.raises(ValueError, match="--algo ddpg"):
-        DQN(DQNConfig(), box, GAMMA)
-    with pytest.raises(ConfigError, match="huber' or 'mse"):
+        make_learner(DQN, DQNConfig(), box, GAMMA)
+    with pytest.raises(ConfigError, match="unknown dqn.loss 'l1': choose one of mse, huber"):
         replace(TrainConfig(), {"algo": "dqn", "dqn.loss": "l1"})
     with pytest.raises(ConfigError, match="epsilon_end"):
         replace(TrainConfig(), {"dqn.epsilon_end": 1.5})

@@ -60,7 +60,9 @@ def test_overrides_reject_unknown_keys_and_wrong_types():
         replace(TrainConfig(), {"ddpg.polyakk": 0.9})
     with pytest.raises(ConfigError, match="batch_size must be of type int"):
         replace(TrainConfig(), {"batch_size": "big"})
-    assert replace(TrainConfig(), {"ddpg.polyak": 0.9}).ddpg.polyak == 0.9
+    assert replace(TrainConfig(), {"ddpg.tau": 0.1}).ddpg.tau == 0.1
+    with pytest.raises(ConfigError, match="renamed: set ddpg.tau = 1 - polyak"):
+        replace(TrainConfig(), {"ddpg.polyak": 0.9})
 
 
 def test_missing_checkpoint_names_the_path(tmp_path):

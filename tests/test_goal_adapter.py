@@ -8,11 +8,12 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from hindsight.algos import build_learner
 from hindsight.config import TrainConfig
 from hindsight.envs import GoalAdapter, at_least, inspect_goal_env, make_env, within_distance
+from hindsight.exploration import GaussianExploration
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.rollout import collect_episodes
-from hindsight.train import build_learner
 
 HORIZON = 8
 
@@ -51,7 +52,7 @@ def line_goal_env(goals=(3.0,), terminate_on_success=True, tolerance=0.5) -> Goa
 class GoRight:
     """A scripted 'learner' for the rollout: always action 2 (+1)."""
 
-    def act(self, observation, goal, explore, rng):
+    def act(self, observation, goal):
         return np.full((observation.shape[0], 1), 2.0, np.float32)
 
 
@@ -100,7 +101,7 @@ def collect_variable_length(seed: int = 0) -> tuple[EpisodeStorage, np.ndarray]:
     """Episodes that go right from 0 and stop at goals 2, 3 or 5: lengths 2, 3 or 5 of T=8."""
     envs = gym.vector.SyncVectorEnv([lambda: line_goal_env(goals=(2.0, 3.0, 5.0))] * 12)
     info = inspect_goal_env(line_goal_env(), horizon=HORIZON)
-    batch, _ = collect_episodes(envs, GoRight(), info, True, np.random.default_rng(seed), seed)
+    batch, _ = collect_episodes(envs, GoRight(), info, None, np.random.default_rng(seed), seed)
     storage = EpisodeStorage(12, HORIZON, 1, 1, 1)
     rows = storage.add(batch)
     return storage, rows
@@ -111,7 +112,7 @@ def test_variable_length_episodes_relabel_only_within_their_real_length():
     lengths = storage.length[rows]
     assert set(lengths.tolist()) == {2, 3, 5}
     np.testing.assert_array_equal(lengths, storage.desired_goal[rows, 0, 0])
-    sampler = HerSampler(line_goal_env().compute_reward, "future", 1.0)
+    sampler = HerSampler(line_goal_env().compute_reward, "future", 1.0, gamma=0.9)
     rng = np.random.default_rng(1)
     for row in rows:
         batch = sampler.sample(storage, 200, rng, episodes=np.array([row]))
@@ -125,7 +126,7 @@ def test_variable_length_episodes_relabel_only_within_their_real_length():
 def test_termination_is_recomputed_for_relabeled_goals():
     storage, _ = collect_variable_length()
     env = line_goal_env()
-    sampler = HerSampler(env.compute_reward, "future", 0.8, env.compute_terminated)
+    sampler = HerSampler(env.compute_reward, "future", 0.8, env.compute_terminated, gamma=0.9)
     batch = sampler.sample(storage, 2000, np.random.default_rng(2))
     reached = np.abs(batch.next_observation[:, 0] - batch.goal[:, 0]) <= 0.5
     # Terminal exactly where s_{t+1} reaches the goal in use, whether real or relabeled: a
@@ -203,7 +204,10 @@ def test_continuous_mountain_car_trains_with_ddpg_not_dqn():
     assert info.discrete_actions is None and info.horizon == 999
     assert env.reset(seed=0)[0]["desired_goal"][0] == pytest.approx(0.45)
     ddpg = build_learner(TrainConfig(env_id="MountainCarContinuousGoal-v0"), info)
-    action = ddpg.act(np.zeros((4, 2)), np.zeros((4, 1)), True, np.random.default_rng(0))
+    u = GaussianExploration(0.2, 0.3).select(
+        ddpg.policy(), np.zeros((4, 2)), np.zeros((4, 1)), np.random.default_rng(0)
+    )
+    action = info.action_to_env(u)
     assert action.shape == (4, 1) and np.all(np.abs(action) <= 1.0)
     with pytest.raises(ValueError, match="--algo ddpg"):
         build_learner(TrainConfig(env_id="MountainCarContinuousGoal-v0", algo="dqn"), info)

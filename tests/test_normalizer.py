@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hindsight.algos.encoder import GoalInputNormalizer, RunningNormalizer
 from hindsight.config import NormalizerConfig
-from hindsight.replay import GoalInputNormalizer, RunningNormalizer
 
 
 def test_mean_and_std_match_numpy_over_several_updates(rng):

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from hindsight.cli import build_parser, config_from_args
-from hindsight.config import ConfigError, RewardConfig
+from hindsight.config import ConfigError, RewardConfig, TrainConfig
 from hindsight.envs import EnvSpecError, make_vector_env
 from hindsight.envs.single_goal import SingleGoal
-from hindsight.replay import EpisodeBatch, HerSampler
+from hindsight.replay import HerSampler
 from hindsight.replay.rewards import CountBonus, SampleReward, build_sample_reward, shaped_reward
+from hindsight.types import EpisodeBatch
 from tests.helpers import exact_match_reward, tagged_storage
 from tests.toy_envs import PointGoalEnv
 
@@ -31,7 +32,7 @@ def test_sampler_gives_relabeled_transitions_the_shaped_reward_of_their_new_goal
         seen.update(achieved=achieved.copy(), next_achieved=next_achieved.copy())
         return shaped_reward(achieved, next_achieved, goal, 1.0, 2.0)
 
-    sampler = HerSampler(exact_match_reward, "future", 0.8, transition_reward=spy)
+    sampler = HerSampler(exact_match_reward, "future", 0.8, transition_reward=spy, gamma=0.98)
     batch = sampler.sample(storage, 500, rng)
     assert batch.relabeled.any() and not batch.relabeled.all()
     # The reward sees the achieved goals of s_t and s_t+1 of the very transition sampled
@@ -80,8 +81,8 @@ def test_sample_reward_adds_the_bonus_to_the_env_reward_and_default_is_untouched
     goal = np.zeros((2, 3))
     got = reward(np.zeros((2, 3)), np.array([[0.5, 0.5, 0.5], [5.0, 5.0, 5.0]]), goal)
     np.testing.assert_allclose(got, [-1.0 + 0.5, -1.0 + 1.0])
-    with pytest.raises(ConfigError, match="reward.kind"):
-        RewardConfig(kind="dense")
+    with pytest.raises(ConfigError, match="unknown reward.kind 'dense': choose one of env, shaped"):
+        TrainConfig(reward=RewardConfig(kind="dense"))
 
 
 def test_single_goal_fixes_the_goal_the_env_rewards_and_reports():

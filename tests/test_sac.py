@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 import torch
 
-from hindsight.algos import SAC
+from hindsight.algos import SAC, build_learner
 from hindsight.algos.sac import squashed_sample
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import ConfigError, SACConfig
-from hindsight.train import build_learner
-from tests.test_td3 import INFO, constant, flat, random_batch
+from hindsight.exploration import PolicySampling
+from tests.helpers import BOX_INFO as INFO
+from tests.helpers import constant, flat, make_learner, random_batch
 
 
 def test_squashed_log_prob_matches_torch_tanh_normal():
@@ -33,20 +34,22 @@ def test_squashed_log_prob_matches_torch_tanh_normal():
 
 
 def test_evaluation_acts_with_the_mean_and_exploration_samples_from_rng(rng):
-    learner = SAC(SACConfig(hidden_sizes=(16,)), INFO, gamma=0.9)
+    actor = make_learner(SAC, SACConfig(hidden_sizes=(16,)), INFO).policy()
+    sampling = PolicySampling()
     obs, goal = rng.normal(size=(64, 3)), rng.normal(size=(64, 2))
-    greedy = learner.act(obs, goal, False, rng)
-    np.testing.assert_array_equal(greedy, learner.act(obs, goal, False, rng))
-    a1 = learner.act(obs, goal, True, np.random.default_rng(3))
-    np.testing.assert_array_equal(a1, learner.act(obs, goal, True, np.random.default_rng(3)))
+    greedy = actor.act(obs, goal)
+    np.testing.assert_array_equal(greedy, actor.act(obs, goal))
+    a1 = sampling.select(actor, obs, goal, np.random.default_rng(3))
+    np.testing.assert_array_equal(a1, sampling.select(actor, obs, goal, np.random.default_rng(3)))
     assert not np.allclose(a1, greedy)
-    for a in (greedy, a1):
+    for u in (greedy, a1):
+        a = INFO.action_to_env(u)
         assert np.all(a >= INFO.action_low) and np.all(a <= INFO.action_high)
 
 
 @pytest.mark.parametrize(("target_entropy", "rises"), [(50.0, True), (-50.0, False)])
 def test_temperature_rises_when_entropy_is_below_target(rng, target_entropy, rises):
-    learner = SAC(SACConfig(hidden_sizes=(16,), target_entropy=target_entropy), INFO, 0.9)
+    learner = make_learner(SAC, SACConfig(hidden_sizes=(16,), target_entropy=target_entropy), INFO)
     before = learner.alpha
     metrics = learner.update(random_batch(rng))
     assert (learner.alpha > before) == rises
@@ -55,11 +58,12 @@ def test_temperature_rises_when_entropy_is_below_target(rng, target_entropy, ris
 
 def test_soft_target_uses_the_smaller_twin_and_clipping(rng):
     gamma = 0.5
-    batch = random_batch(rng)
+    batch = random_batch(rng, gamma=gamma)
     batch.reward[:] = -1.0
     # alpha tiny: the entropy term vanishes and the target is r + gamma * min(Q1', Q2').
     for clip, expected in ((False, -1.0 + gamma * -5.0), (True, -2.0)):
-        learner = SAC(SACConfig(hidden_sizes=(8,), clip_target=clip, init_alpha=1e-8), INFO, gamma)
+        config = SACConfig(hidden_sizes=(8,), clip_target=clip, init_alpha=1e-8)
+        learner = make_learner(SAC, config, INFO, gamma)
         constant(learner.critics_target[0], -1.0)
         constant(learner.critics_target[1], -5.0)
         constant(learner.critics[0], 0.0)
@@ -68,7 +72,7 @@ def test_soft_target_uses_the_smaller_twin_and_clipping(rng):
 
 
 def test_targets_follow_each_step_and_state_round_trips(rng):
-    learner = SAC(SACConfig(hidden_sizes=(16,)), INFO, gamma=0.9)
+    learner = make_learner(SAC, SACConfig(hidden_sizes=(16,)), INFO)
     target = flat(learner.critics_target)
     learner.update(random_batch(rng))
     assert not torch.equal(target, flat(learner.critics_target))
@@ -78,12 +82,10 @@ def test_targets_follow_each_step_and_state_round_trips(rng):
     learner.normalizer.merge(
         learner.normalizer.local_stats(rng.normal(size=(9, 3)), rng.normal(size=(9, 2)))
     )
-    other = SAC(SACConfig(hidden_sizes=(16,)), INFO, gamma=0.9)
+    other = make_learner(SAC, SACConfig(hidden_sizes=(16,)), INFO)
     other.load_state_dict(learner.state_dict())
     obs, goal = rng.normal(size=(8, 3)), rng.normal(size=(8, 2))
-    np.testing.assert_array_equal(
-        learner.act(obs, goal, False, rng), other.act(obs, goal, False, rng)
-    )
+    np.testing.assert_array_equal(learner.policy().act(obs, goal), other.policy().act(obs, goal))
     assert other.alpha == learner.alpha
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 def test_neighbouring_seeds_and_ranks_get_unrelated_env_seeds():
-    from hindsight.train import derive_seed
+    from hindsight.seeding import derive_seed
 
     # gymnasium seeds env i with seed + i: streams of 16 envs must not overlap across runs.
     starts = [derive_seed(s, r, "envs") for s in range(4) for r in range(4)]

@@ -10,7 +10,7 @@ from tests.helpers import tagged_storage
 
 
 def one_episode(storage: EpisodeStorage, value: float):
-    from hindsight.replay import EpisodeBatch
+    from hindsight.types import EpisodeBatch
 
     T = storage.horizon
     return EpisodeBatch(
@@ -62,7 +62,7 @@ def test_rejects_wrong_horizon_and_oversized_batches():
     with pytest.raises(ValueError, match="horizon"):
         storage.add(one_episode(EpisodeStorage(1, 5, 2, 3, 1), 0.0))
     two = tagged_storage([3, 3], 3)
-    from hindsight.replay import EpisodeBatch
+    from hindsight.types import EpisodeBatch
 
     batch = EpisodeBatch(**{k: v for k, v in two.state_dict().items() if isinstance(v, np.ndarray)})
     with pytest.raises(ValueError, match="capacity"):

@@ -6,63 +6,31 @@ import numpy as np
 import pytest
 import torch
 
-from hindsight.algos import TD3
+from hindsight.algos import TD3, build_learner
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import ConfigError, TD3Config
-from hindsight.envs import GoalEnvInfo
-from hindsight.replay import TransitionBatch
-from hindsight.train import build_learner
-
-INFO = GoalEnvInfo(
-    obs_dim=3,
-    goal_dim=2,
-    action_dim=2,
-    horizon=10,
-    action_low=np.array([-2.0, 0.0], np.float32),
-    action_high=np.array([2.0, 1.0], np.float32),
-    discrete_actions=None,
-)
-
-
-def random_batch(rng: np.random.Generator, n: int = 32) -> TransitionBatch:
-    return TransitionBatch(
-        observation=rng.normal(size=(n, 3)).astype(np.float32),
-        goal=rng.normal(size=(n, 2)).astype(np.float32),
-        action=rng.uniform(INFO.action_low, INFO.action_high, (n, 2)).astype(np.float32),
-        reward=-(rng.random(n) < 0.5).astype(np.float32),
-        next_observation=rng.normal(size=(n, 3)).astype(np.float32),
-        terminated=np.zeros(n, np.bool_),
-        relabeled=np.zeros(n, np.bool_),
-    )
-
-
-def flat(module: torch.nn.Module) -> torch.Tensor:
-    return torch.cat([p.detach().flatten() for p in module.parameters()]).clone()
-
-
-def constant(module: torch.nn.Sequential, value: float) -> None:
-    """Make an MLP output `value` everywhere (last layer zero weights, bias value)."""
-    with torch.no_grad():
-        module[-1].weight.zero_()
-        module[-1].bias.fill_(value)
+from hindsight.exploration import GaussianExploration
+from hindsight.types import GoalEnvInfo
+from tests.helpers import BOX_INFO as INFO
+from tests.helpers import constant, flat, make_learner, random_batch
 
 
 def test_actions_lie_in_the_env_range_and_exploration_uses_the_given_rng(rng):
-    learner = TD3(TD3Config(hidden_sizes=(16,)), INFO, gamma=0.9)
+    learner = make_learner(TD3, TD3Config(hidden_sizes=(16,)), INFO)
+    actor, noise = learner.policy(), GaussianExploration(0.2, 0.3)
     obs, goal = rng.normal(size=(64, 3)), rng.normal(size=(64, 2))
-    for explore in (False, True):
-        a = learner.act(obs, goal, explore, rng)
+    for u in (actor.act(obs, goal), noise.select(actor, obs, goal, rng)):
+        a = INFO.action_to_env(u)
         assert a.shape == (64, 2) and a.dtype == np.float32
         assert np.all(a >= INFO.action_low) and np.all(a <= INFO.action_high)
-    a1 = learner.act(obs, goal, True, np.random.default_rng(5))
-    a2 = learner.act(obs, goal, True, np.random.default_rng(5))
+    a1 = noise.select(actor, obs, goal, np.random.default_rng(5))
+    a2 = noise.select(actor, obs, goal, np.random.default_rng(5))
     np.testing.assert_array_equal(a1, a2)
-    greedy = learner.act(obs, goal, False, rng)
-    np.testing.assert_array_equal(greedy, learner.act(obs, goal, False, np.random.default_rng(9)))
+    np.testing.assert_array_equal(actor.act(obs, goal), actor.act(obs, goal))
 
 
 def test_actor_and_targets_move_only_every_policy_delay_steps(rng):
-    learner = TD3(TD3Config(hidden_sizes=(16,), policy_delay=3), INFO, gamma=0.9)
+    learner = make_learner(TD3, TD3Config(hidden_sizes=(16,), policy_delay=3), INFO)
     actor, actor_t, critic_t = (
         flat(learner.actor),
         flat(learner.actor_target),
@@ -87,10 +55,10 @@ def test_actor_and_targets_move_only_every_policy_delay_steps(rng):
 
 def test_critic_target_takes_the_smaller_twin_and_is_clipped(rng):
     gamma = 0.5
-    batch = random_batch(rng)
+    batch = random_batch(rng, gamma=gamma)
     batch.reward[:] = -1.0
     for clip, low_twin, expected in ((False, -5.0, -1.0 + gamma * -5.0), (True, -5.0, -2.0)):
-        learner = TD3(TD3Config(hidden_sizes=(8,), clip_target=clip), INFO, gamma)
+        learner = make_learner(TD3, TD3Config(hidden_sizes=(8,), clip_target=clip), INFO, gamma)
         constant(learner.critics_target[0], -1.0)
         constant(learner.critics_target[1], low_twin)
         constant(learner.critics[0], 0.0)
@@ -101,18 +69,16 @@ def test_critic_target_takes_the_smaller_twin_and_is_clipped(rng):
 
 
 def test_state_dict_round_trip_restores_actions_and_step_counter(rng):
-    learner = TD3(TD3Config(hidden_sizes=(16,)), INFO, gamma=0.9)
+    learner = make_learner(TD3, TD3Config(hidden_sizes=(16,)), INFO)
     learner.normalizer.merge(
         learner.normalizer.local_stats(rng.normal(size=(50, 3)), rng.normal(size=(50, 2)))
     )
     for _ in range(3):
         learner.update(random_batch(rng))
-    other = TD3(TD3Config(hidden_sizes=(16,)), INFO, gamma=0.9)
+    other = make_learner(TD3, TD3Config(hidden_sizes=(16,)), INFO)
     other.load_state_dict(learner.state_dict())
     obs, goal = rng.normal(size=(8, 3)), rng.normal(size=(8, 2))
-    np.testing.assert_array_equal(
-        learner.act(obs, goal, False, rng), other.act(obs, goal, False, rng)
-    )
+    np.testing.assert_array_equal(learner.policy().act(obs, goal), other.policy().act(obs, goal))
     assert other.steps == 3
 
 
@@ -126,4 +92,4 @@ def test_config_cli_and_errors():
         TD3Config(policy_delay=0)
     discrete = GoalEnvInfo(3, 2, 1, 10, np.zeros(1, np.float32), np.ones(1, np.float32), 2)
     with pytest.raises(ValueError, match="--algo dqn"):
-        TD3(TD3Config(), discrete, 0.9)
+        make_learner(TD3, TD3Config(), discrete)

@@ -14,15 +14,15 @@ from __future__ import annotations
 
 import argparse
 import csv
-import shutil
 import subprocess
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from benchmarks.common import start_train
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "her_paper"
 PAPER_TASKS = ("FetchPush-v4", "FetchSlide-v4", "FetchPickAndPlace-v4")
@@ -145,14 +145,8 @@ def execute(runs: Sequence[Run], common: Sequence[str], jobs: int, skip_existing
 
 
 def _launch(run: Run, common: Sequence[str]) -> subprocess.Popen[bytes]:
-    shutil.rmtree(run.run_dir, ignore_errors=True)
-    run.run_dir.mkdir(parents=True)
-    cmd = [sys.executable, "-m", "hindsight", "train", "--env", run.env, "--seed", str(run.seed)]
-    cmd += ["--out", str(run.run_dir), *common, *run.variant.args]
-    log = open(run.run_dir / "train.log", "wb")  # noqa: SIM115 (closed with the process)
-    log.write((" ".join(cmd) + "\n").encode())
-    log.flush()
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    args = ["--env", run.env, "--seed", str(run.seed), *common, *run.variant.args]
+    return start_train(run.run_dir, args)
 
 
 def _copy_csv(run: Run) -> list[dict[str, str]]:

@@ -1,16 +1,12 @@
-"""Small pure helpers shared by learners, and the Learner protocol the trainer relies on."""
+"""Small pure helpers shared by the learners."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any, NamedTuple, Protocol
+from typing import Any
 
-import numpy as np
 import torch
 from torch import nn
-
-from hindsight.replay.normalizer import GoalInputNormalizer
-from hindsight.replay.sampler import TransitionBatch
 
 GradientHook = Callable[[Sequence[torch.Tensor]], None]
 """Called between backward() and step() with the parameters; distributed training plugs its
@@ -19,22 +15,6 @@ gradient all-reduce in here, so no learner knows about processes."""
 
 def no_gradient_sync(params: Sequence[torch.Tensor]) -> None:
     """The single-process gradient hook: gradients are already what they should be."""
-
-
-class Learner(Protocol):
-    normalizer: GoalInputNormalizer
-
-    def act(
-        self, observation: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
-    ) -> np.ndarray: ...
-
-    def update(self, batch: TransitionBatch) -> dict[str, float]: ...
-
-    def update_targets(self) -> None: ...
-
-    def state_dict(self) -> dict[str, Any]: ...
-
-    def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
 
 def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
@@ -47,26 +27,26 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
 
 
 @torch.no_grad()
-def polyak_update(target: nn.Module, source: nn.Module, polyak: float) -> None:
-    """target <- polyak * target + (1 - polyak) * source."""
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """target <- (1 - tau) * target + tau * source; tau = 1 copies."""
     t_params: list[torch.Tensor] = list(target.parameters())
     s_params: list[torch.Tensor] = list(source.parameters())
-    torch._foreach_mul_(t_params, polyak)
-    torch._foreach_add_(t_params, s_params, alpha=1.0 - polyak)
+    torch._foreach_mul_(t_params, 1.0 - tau)
+    torch._foreach_add_(t_params, s_params, alpha=tau)
 
 
 def td_target(
     reward: torch.Tensor,
-    terminated: torch.Tensor,
+    discount: torch.Tensor,
     next_value: torch.Tensor,
-    gamma: float,
-    clip: bool,
+    bounds: tuple[float, float] | None,
 ) -> torch.Tensor:
-    """r + gamma (1 - terminated) Q'; optionally clipped to [-1/(1-gamma), 0], the range of
-    discounted sums of -1/0 rewards (baselines' clip_return with clip_pos_returns)."""
-    target = reward + gamma * (1.0 - terminated) * next_value
-    if clip:
-        target = target.clamp(-1.0 / (1.0 - gamma), 0.0)
+    """r + discount * V'; clipped to `bounds` when given (for -1/0 rewards baselines'
+    [-1/(1-gamma), 0], the range of their discounted sums: clip_return with clip_pos_returns).
+    The discount is data: gamma^n, or 0 where the goal's episode ended."""
+    target = reward + discount * next_value
+    if bounds is not None:
+        target = target.clamp(*bounds)
     return target
 
 
@@ -83,69 +63,6 @@ def optimizer_step(
         param.grad = grad
     grad_hook(params)
     optimizer.step()
-
-
-def as_tensor(x: np.ndarray, device: torch.device) -> torch.Tensor:
-    return torch.as_tensor(np.ascontiguousarray(x, dtype=np.float32), device=device)
-
-
-class BatchTensors(NamedTuple):
-    """A TransitionBatch as network-ready tensors: UVFA inputs for t and t+1, [B, 1] columns."""
-
-    inputs: torch.Tensor
-    next_inputs: torch.Tensor
-    action: torch.Tensor
-    reward: torch.Tensor
-    terminated: torch.Tensor
-
-
-def batch_tensors(
-    normalizer: GoalInputNormalizer, batch: TransitionBatch, device: torch.device
-) -> BatchTensors:
-    """Normalise observation and next observation with the batch's (maybe relabeled) goal in
-    one call, so both halves see the same statistics; actions are left in env units."""
-    n = len(batch)
-    both = as_tensor(
-        normalizer.encode(
-            np.concatenate([batch.observation, batch.next_observation]),
-            np.concatenate([batch.goal, batch.goal]),
-        ),
-        device,
-    )
-    return BatchTensors(
-        both[:n],
-        both[n:],
-        as_tensor(batch.action, device),
-        as_tensor(batch.reward, device).unsqueeze(-1),
-        as_tensor(batch.terminated, device).unsqueeze(-1),
-    )
-
-
-class ActionScale:
-    """Maps env actions in [low, high] to the [-1, 1] units that tanh policies produce."""
-
-    def __init__(self, low: np.ndarray, high: np.ndarray, device: torch.device) -> None:
-        self.center = (high + low) / 2.0
-        self.scale = (high - low) / 2.0
-        self._center_t = as_tensor(self.center, device)
-        self._scale_t = as_tensor(self.scale, device)
-
-    def to_unit(self, action: torch.Tensor) -> torch.Tensor:
-        return (action - self._center_t) / self._scale_t
-
-    def to_env(self, u: np.ndarray) -> np.ndarray:
-        return (self.center + self.scale * u).astype(np.float32)
-
-
-def gaussian_exploration(
-    u: np.ndarray, noise_eps: float, random_eps: float, rng: np.random.Generator
-) -> np.ndarray:
-    """Baselines' recipe in [-1, 1] units: add N(0, noise_eps) noise and clip; then, with
-    probability random_eps per row, replace the action by a uniform random one."""
-    u = np.clip(u + noise_eps * rng.standard_normal(u.shape), -1.0, 1.0)
-    random_u = rng.uniform(-1.0, 1.0, size=u.shape)
-    take_random = rng.random((u.shape[0], 1)) < random_eps
-    return np.where(take_random, random_u, u)
 
 
 def gather_state(owner: object, names: Sequence[str]) -> dict[str, Any]:

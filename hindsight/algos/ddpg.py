@@ -1,7 +1,7 @@
 """DDPG as the HER paper and openai-baselines run it (SPEC section 2).
 
-Actor  pi(o || g) = center + scale * tanh(net(o || g));  critic Q(o || g, a_scaled), with
-actions seen by the critic rescaled to [-1, 1]. Targets come from polyak-averaged copies that
+Actor  pi(o || g) = tanh(net(o || g)) in [-1, 1] units;  critic Q(o || g, a_scaled), with
+actions seen by the critic rescaled to [-1, 1]. Targets come from soft-updated copies that
 the trainer updates once per cycle (`update_targets`), not after every gradient step.
 """
 
@@ -10,28 +10,23 @@ from __future__ import annotations
 import copy
 from typing import Any
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
+from hindsight.algos.actors import TanhActor
 from hindsight.algos.common import (
-    ActionScale,
     GradientHook,
-    as_tensor,
-    batch_tensors,
     gather_state,
-    gaussian_exploration,
     mlp,
     no_gradient_sync,
     optimizer_step,
-    polyak_update,
     scatter_state,
+    soft_update,
     td_target,
 )
-from hindsight.config import DDPGConfig, NormalizerConfig
-from hindsight.envs.checks import GoalEnvInfo
-from hindsight.replay.normalizer import GoalInputNormalizer
-from hindsight.replay.sampler import TransitionBatch
+from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
+from hindsight.config import DDPGConfig
+from hindsight.types import GoalEnvInfo, TransitionBatch
 
 STATE = (
     "actor",
@@ -49,49 +44,42 @@ class DDPG:
         self,
         config: DDPGConfig,
         env_info: GoalEnvInfo,
-        gamma: float,
-        normalizer_config: NormalizerConfig | None = None,
-        device: str = "cpu",
+        encoder: InputEncoder,
+        target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("DDPG needs a continuous (Box) action space; use --algo dqn")
         self.config = config
-        self.gamma = gamma
-        self.device = torch.device(device)
+        self.encoder = encoder
+        self.target_bounds = target_bounds
         self.grad_hook = grad_hook
-        self.normalizer = GoalInputNormalizer(
-            env_info.obs_dim, env_info.goal_dim, normalizer_config
-        )
-        self.actions = ActionScale(env_info.action_low, env_info.action_high, self.device)
-        in_dim = env_info.obs_dim + env_info.goal_dim
-        act_dim = env_info.action_dim
-        self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(self.device)
-        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1).to(self.device)
+        device = encoder.device
+        self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
+        in_dim, act_dim = encoder.out_dim, env_info.action_dim
+        self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(device)
+        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1).to(device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        self._policy = TanhActor(encoder, self.actor)
 
-    @torch.no_grad()
-    def act(
-        self, observation: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
-    ) -> np.ndarray:
-        """Actions [B, action_dim] in env units; with `explore`, baselines' noise recipe."""
-        inputs = as_tensor(self.normalizer.encode(observation, goal), self.device)
-        u = torch.tanh(self.actor(inputs)).cpu().numpy()
-        if explore:
-            u = gaussian_exploration(u, self.config.noise_eps, self.config.random_eps, rng)
-        return self.actions.to_env(u)
+    @property
+    def normalizer(self) -> GoalInputNormalizer:
+        return self.encoder.normalizer
+
+    def policy(self) -> TanhActor:
+        return self._policy
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
-        b = batch_tensors(self.normalizer, batch, self.device)
+        b = self.encoder.encode_batch(batch)
         action = self.actions.to_unit(b.action)
         with torch.no_grad():
             next_action = torch.tanh(self.actor_target(b.next_inputs))
             next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
-            target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.discount, next_q, self.target_bounds)
         q = self.critic(torch.cat([b.inputs, action], -1))
         critic_loss = F.mse_loss(q, target)
         critic_params = list(self.critic.parameters())
@@ -108,8 +96,8 @@ class DDPG:
         }
 
     def update_targets(self) -> None:
-        polyak_update(self.actor_target, self.actor, self.config.polyak)
-        polyak_update(self.critic_target, self.critic, self.config.polyak)
+        soft_update(self.actor_target, self.actor, self.config.tau)
+        soft_update(self.critic_target, self.critic, self.config.tau)
 
     def state_dict(self) -> dict[str, Any]:
         return gather_state(self, STATE)

@@ -1,7 +1,7 @@
 """SAC (Haarnoja et al. 2018, with automatic temperature) over UVFA inputs.
 
 A tanh-squashed Gaussian actor, twin critics with the soft target
-`r + gamma (1 - terminated) (min Q'(s', a') - alpha log pi(a'|s'))`, and alpha tuned so the
+`r + discount * (min Q'(s', a') - alpha log pi(a'|s'))`, and alpha tuned so the
 policy's entropy stays near `target_entropy`. Normaliser, target clipping and action L2 are the
 same options as DDPG's; exploration is the stochastic policy itself, evaluation its mean.
 
@@ -17,27 +17,23 @@ import copy
 import math
 from typing import Any
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
+from hindsight.algos.actors import SquashedGaussianActor
 from hindsight.algos.common import (
-    ActionScale,
     GradientHook,
-    as_tensor,
-    batch_tensors,
     gather_state,
     mlp,
     no_gradient_sync,
     optimizer_step,
-    polyak_update,
     scatter_state,
+    soft_update,
     td_target,
 )
-from hindsight.config import NormalizerConfig, SACConfig
-from hindsight.envs.checks import GoalEnvInfo
-from hindsight.replay.normalizer import GoalInputNormalizer
-from hindsight.replay.sampler import TransitionBatch
+from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
+from hindsight.config import SACConfig
+from hindsight.types import GoalEnvInfo, TransitionBatch
 
 STATE = (
     "actor",
@@ -69,31 +65,27 @@ class SAC:
         self,
         config: SACConfig,
         env_info: GoalEnvInfo,
-        gamma: float,
-        normalizer_config: NormalizerConfig | None = None,
-        device: str = "cpu",
+        encoder: InputEncoder,
+        target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("SAC needs a continuous (Box) action space; use --algo dqn")
         self.config = config
-        self.gamma = gamma
-        self.device = torch.device(device)
+        self.encoder = encoder
+        self.target_bounds = target_bounds
         self.grad_hook = grad_hook
-        self.normalizer = GoalInputNormalizer(
-            env_info.obs_dim, env_info.goal_dim, normalizer_config
-        )
-        self.actions = ActionScale(env_info.action_low, env_info.action_high, self.device)
-        in_dim = env_info.obs_dim + env_info.goal_dim
-        act_dim = env_info.action_dim
+        device = encoder.device
+        self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
+        in_dim, act_dim = encoder.out_dim, env_info.action_dim
         # One head: the first act_dim outputs are the mean, the rest the log std.
-        self.actor = mlp(in_dim, config.hidden_sizes, 2 * act_dim).to(self.device)
+        self.actor = mlp(in_dim, config.hidden_sizes, 2 * act_dim).to(device)
         self.critics = torch.nn.ModuleList(
             [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
-        ).to(self.device)
+        ).to(device)
         self.critics_target = copy.deepcopy(self.critics)
         self.log_alpha = torch.tensor(
-            math.log(config.init_alpha), device=self.device, requires_grad=True
+            math.log(config.init_alpha), device=device, requires_grad=True
         )
         self.target_entropy = (
             -float(act_dim) if config.target_entropy is None else config.target_entropy
@@ -101,26 +93,14 @@ class SAC:
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
         self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
+        self._policy = SquashedGaussianActor(encoder, self.actor, config.log_std_bounds)
 
-    def _policy(self, inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        mean, log_std = self.actor(inputs).chunk(2, dim=-1)
-        low, high = self.config.log_std_bounds
-        return mean, log_std.clamp(low, high)
+    @property
+    def normalizer(self) -> GoalInputNormalizer:
+        return self.encoder.normalizer
 
-    @torch.no_grad()
-    def act(
-        self, observation: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
-    ) -> np.ndarray:
-        """Actions [B, action_dim] in env units: a policy sample when exploring, else the mean.
-
-        The Gaussian draw comes from `rng`, so rollouts are reproducible like DDPG's.
-        """
-        inputs = as_tensor(self.normalizer.encode(observation, goal), self.device)
-        mean, log_std = self._policy(inputs)
-        x = mean.cpu().numpy()
-        if explore:
-            x = x + np.exp(log_std.cpu().numpy()) * rng.standard_normal(x.shape)
-        return self.actions.to_env(np.tanh(x))
+    def policy(self) -> SquashedGaussianActor:
+        return self._policy
 
     @property
     def alpha(self) -> float:
@@ -128,17 +108,17 @@ class SAC:
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
-        b = batch_tensors(self.normalizer, batch, self.device)
+        b = self.encoder.encode_batch(batch)
         inputs, next_inputs = b.inputs, b.next_inputs
         action = self.actions.to_unit(b.action)
         alpha = self.log_alpha.detach().exp()
 
         with torch.no_grad():
-            next_u, next_logp = squashed_sample(*self._policy(next_inputs))
+            next_u, next_logp = squashed_sample(*self._policy.distribution(next_inputs))
             next_sa = torch.cat([next_inputs, next_u], -1)
             next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
             soft_next = next_q - alpha * next_logp
-            target = td_target(b.reward, b.terminated, soft_next, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.discount, soft_next, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
@@ -146,7 +126,7 @@ class SAC:
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
         )
 
-        u, logp = squashed_sample(*self._policy(inputs))
+        u, logp = squashed_sample(*self._policy.distribution(inputs))
         pi_sa = torch.cat([inputs, u], -1)
         q_pi = torch.min(self.critics[0](pi_sa), self.critics[1](pi_sa))
         actor_loss = (alpha * logp - q_pi).mean() + cfg.action_l2 * u.pow(2).mean()
@@ -155,7 +135,7 @@ class SAC:
         # Temperature: raise alpha when entropy (-log pi) falls below the target, lower it above.
         alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
         optimizer_step(alpha_loss, self.alpha_optim, [self.log_alpha], self.grad_hook)
-        polyak_update(self.critics_target, self.critics, 1.0 - cfg.tau)
+        soft_update(self.critics_target, self.critics, cfg.tau)
         return {
             "critic_loss": critic_loss.item(),
             "actor_loss": actor_loss.item(),

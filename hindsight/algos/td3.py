@@ -14,28 +14,23 @@ from __future__ import annotations
 import copy
 from typing import Any
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
+from hindsight.algos.actors import TanhActor
 from hindsight.algos.common import (
-    ActionScale,
     GradientHook,
-    as_tensor,
-    batch_tensors,
     gather_state,
-    gaussian_exploration,
     mlp,
     no_gradient_sync,
     optimizer_step,
-    polyak_update,
     scatter_state,
+    soft_update,
     td_target,
 )
-from hindsight.config import NormalizerConfig, TD3Config
-from hindsight.envs.checks import GoalEnvInfo
-from hindsight.replay.normalizer import GoalInputNormalizer
-from hindsight.replay.sampler import TransitionBatch
+from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
+from hindsight.config import TD3Config
+from hindsight.types import GoalEnvInfo, TransitionBatch
 
 STATE = (
     "actor",
@@ -53,27 +48,23 @@ class TD3:
         self,
         config: TD3Config,
         env_info: GoalEnvInfo,
-        gamma: float,
-        normalizer_config: NormalizerConfig | None = None,
-        device: str = "cpu",
+        encoder: InputEncoder,
+        target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("TD3 needs a continuous (Box) action space; use --algo dqn")
         self.config = config
-        self.gamma = gamma
-        self.device = torch.device(device)
+        self.encoder = encoder
+        self.target_bounds = target_bounds
         self.grad_hook = grad_hook
-        self.normalizer = GoalInputNormalizer(
-            env_info.obs_dim, env_info.goal_dim, normalizer_config
-        )
-        self.actions = ActionScale(env_info.action_low, env_info.action_high, self.device)
-        in_dim = env_info.obs_dim + env_info.goal_dim
-        act_dim = env_info.action_dim
-        self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(self.device)
+        device = encoder.device
+        self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
+        in_dim, act_dim = encoder.out_dim, env_info.action_dim
+        self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(device)
         self.critics = torch.nn.ModuleList(
             [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
-        ).to(self.device)
+        ).to(device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critics_target = copy.deepcopy(self.critics)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
@@ -81,21 +72,18 @@ class TD3:
         self.steps = 0
         """Critic gradient steps so far; the actor and targets move every `policy_delay`."""
         self._last_actor_loss = 0.0
+        self._policy = TanhActor(encoder, self.actor)
 
-    @torch.no_grad()
-    def act(
-        self, observation: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
-    ) -> np.ndarray:
-        """Actions [B, action_dim] in env units; with `explore`, the DDPG noise recipe."""
-        inputs = as_tensor(self.normalizer.encode(observation, goal), self.device)
-        u = torch.tanh(self.actor(inputs)).cpu().numpy()
-        if explore:
-            u = gaussian_exploration(u, self.config.noise_eps, self.config.random_eps, rng)
-        return self.actions.to_env(u)
+    @property
+    def normalizer(self) -> GoalInputNormalizer:
+        return self.encoder.normalizer
+
+    def policy(self) -> TanhActor:
+        return self._policy
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
-        b = batch_tensors(self.normalizer, batch, self.device)
+        b = self.encoder.encode_batch(batch)
         inputs, next_inputs = b.inputs, b.next_inputs
         action = self.actions.to_unit(b.action)
 
@@ -107,7 +95,7 @@ class TD3:
             next_action = (next_action + noise).clamp(-1.0, 1.0)
             next_sa = torch.cat([next_inputs, next_action], -1)
             next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
-            target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.discount, next_q, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
@@ -124,8 +112,8 @@ class TD3:
                 actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook
             )
             self._last_actor_loss = actor_loss.item()
-            polyak_update(self.actor_target, self.actor, 1.0 - cfg.tau)
-            polyak_update(self.critics_target, self.critics, 1.0 - cfg.tau)
+            soft_update(self.actor_target, self.actor, cfg.tau)
+            soft_update(self.critics_target, self.critics, cfg.tau)
         return {
             "critic_loss": critic_loss.item(),
             "actor_loss": self._last_actor_loss,

@@ -2,31 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from hindsight.types import GoalEnvInfo
 
 GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
 
 
 class EnvSpecError(ValueError):
     """The environment cannot be trained with HER as it is; the message says why and how."""
-
-
-@dataclass(frozen=True)
-class GoalEnvInfo:
-    """What storage and learners need to know about a goal env."""
-
-    obs_dim: int
-    goal_dim: int
-    action_dim: int
-    horizon: int
-    action_low: np.ndarray
-    action_high: np.ndarray
-    discrete_actions: int | None
-    """Number of discrete actions, or None for a Box action space."""
 
 
 def inspect_goal_env(env: gym.Env, horizon: int | None = None) -> GoalEnvInfo:

@@ -1,14 +1,7 @@
-"""Episode storage, pure relabel strategies, the HER sampler and the running normaliser."""
+"""Episode storage, pure relabel strategies, the HER sampler and sample-time rewards.
+Nothing here imports torch: replay is numpy from the rollout's episodes to the learner's batch."""
 
-from hindsight.replay.normalizer import GoalInputNormalizer, RunningNormalizer
-from hindsight.replay.sampler import HerSampler, TransitionBatch
-from hindsight.replay.storage import EpisodeBatch, EpisodeStorage
+from hindsight.replay.sampler import HerSampler
+from hindsight.replay.storage import EpisodeStorage
 
-__all__ = [
-    "EpisodeBatch",
-    "EpisodeStorage",
-    "GoalInputNormalizer",
-    "HerSampler",
-    "RunningNormalizer",
-    "TransitionBatch",
-]
+__all__ = ["EpisodeStorage", "HerSampler"]

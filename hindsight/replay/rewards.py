@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from hindsight.config import RewardConfig
-from hindsight.replay.storage import EpisodeBatch
+from hindsight.types import EpisodeBatch
 
 EnvReward = Callable[[np.ndarray, np.ndarray, Any], Any]
 

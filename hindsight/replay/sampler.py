@@ -8,34 +8,18 @@ k / (k + 1) of each minibatch swaps its goal for an achieved goal chosen by the 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from hindsight.replay import relabel
 from hindsight.replay.storage import EpisodeStorage
+from hindsight.types import TransitionBatch
 
 _PAIR = np.arange(2)
 RewardFn = Callable[[np.ndarray, np.ndarray, Any], Any]
 TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""
-
-
-@dataclass
-class TransitionBatch:
-    """A minibatch for a learner. B rows; `goal` is the (maybe relabeled) desired goal."""
-
-    observation: np.ndarray  # [B, obs_dim]
-    goal: np.ndarray  # [B, goal_dim]
-    action: np.ndarray  # [B, action_dim]
-    reward: np.ndarray  # [B]
-    next_observation: np.ndarray  # [B, obs_dim]
-    terminated: np.ndarray  # [B] bool: a true terminal for `goal` (never a time limit)
-    relabeled: np.ndarray  # [B] bool
-
-    def __len__(self) -> int:
-        return int(self.reward.shape[0])
 
 
 class HerSampler:
@@ -46,6 +30,7 @@ class HerSampler:
     relabeled transition never inherits a terminal flag that belonged to the original goal.
     `transition_reward`, when given, replaces `compute_reward` for rewards that also need the
     achieved goal before the step (the paper's shaped rewards; see `replay.rewards`).
+    Each sample's discount is `gamma`, or 0 where its goal is reached for good (terminated).
     """
 
     def __init__(
@@ -55,9 +40,14 @@ class HerSampler:
         relabel_prob: float,
         compute_terminated: RewardFn | None = None,
         transition_reward: TransitionRewardFn | None = None,
+        *,
+        gamma: float,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        self.gamma = gamma
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
@@ -101,13 +91,15 @@ class HerSampler:
             reward = np.asarray(self.transition_reward(achieved, next_achieved, goal), np.float32)
         else:
             reward = np.asarray(self.compute_reward(next_achieved, goal, {}), dtype=np.float32)
+        terminated = self._terminated(storage, ep, steps, next_achieved, goal, relabeled)
         return TransitionBatch(
             observation=current[:, cols["observation"]],
             goal=goal,
             action=current[:, cols["action"]],
             reward=reward.reshape(batch_size),
             next_observation=following[:, cols["observation"]],
-            terminated=self._terminated(storage, ep, steps, next_achieved, goal, relabeled),
+            discount=np.where(terminated, 0.0, self.gamma).astype(np.float32),
+            terminated=terminated,
             relabeled=relabeled,
         )
 

@@ -7,37 +7,11 @@ Next observations are never stored twice: they are `observation[:, 1:]`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import fields
 
 import numpy as np
 
-
-@dataclass
-class EpisodeBatch:
-    """Whole episodes as collected by the rollout. Shapes for E episodes, horizon T:
-
-    observation [E, T+1, obs_dim], achieved_goal [E, T+1, goal_dim],
-    desired_goal [E, T, goal_dim], action [E, T, action_dim],
-    success [E, T] (info["is_success"] after step t), terminated [E, T],
-    length [E]: real steps of each episode (< T when it terminated early; rows past it are
-    padding that sampling never reads).
-    """
-
-    observation: np.ndarray
-    achieved_goal: np.ndarray
-    desired_goal: np.ndarray
-    action: np.ndarray
-    success: np.ndarray
-    terminated: np.ndarray
-    length: np.ndarray
-
-    @property
-    def num_episodes(self) -> int:
-        return int(self.length.shape[0])
-
-    @property
-    def num_steps(self) -> int:
-        return int(self.length.sum())
+from hindsight.types import EpisodeBatch
 
 
 class EpisodeStorage:

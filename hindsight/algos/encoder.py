@@ -1,14 +1,23 @@
-"""Running mean / std normaliser for observations and goals (baselines' recipe).
+"""The learners' inputs: running normalisers, the input encoder and the action scale.
 
-Statistics are kept as sums (count, sum, sum of squares) so that several processes can add
-theirs together exactly: `local_stats` -> (all-reduce elsewhere) -> `merge`.
+Every learner reads (observation, goal) through one `InputEncoder`: the observation is
+encoded (today: normalised; a stacking or recurrent encoder plugs in here, once), then the
+normalised goal is concatenated after it, so a relabeled goal never invalidates the
+observation's encoding (UVFA, paper section 2).
+
+Normaliser statistics are kept as sums (count, sum, sum of squares) so that several processes
+can add theirs together exactly: `local_stats` -> (all-reduce elsewhere) -> `merge`.
 """
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numpy as np
+import torch
 
 from hindsight.config import NormalizerConfig
+from hindsight.types import TransitionBatch
 
 
 class RunningNormalizer:
@@ -92,3 +101,80 @@ class GoalInputNormalizer:
     def load_state_dict(self, state: dict[str, dict[str, np.ndarray | float]]) -> None:
         self.obs.load_state_dict(state["obs"])
         self.goal.load_state_dict(state["goal"])
+
+
+def as_tensor(x: np.ndarray, device: torch.device) -> torch.Tensor:
+    return torch.as_tensor(np.ascontiguousarray(x, dtype=np.float32), device=device)
+
+
+class EncodedBatch(NamedTuple):
+    """A TransitionBatch as network-ready tensors: encoded inputs for t and t+1, [B, 1]
+    columns for reward and discount; actions are left in env units."""
+
+    inputs: torch.Tensor
+    next_inputs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    discount: torch.Tensor
+
+
+class InputEncoder:
+    """(observation, goal) -> the network input `encode(observation) || normalise(goal)`.
+
+    Owns the normalisers, so a learner's preamble is one object: `out_dim` sizes the first
+    layer, `encode` feeds acting, `encode_batch` feeds updates.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        goal_dim: int,
+        config: NormalizerConfig | None = None,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        self.normalizer = GoalInputNormalizer(obs_dim, goal_dim, config)
+        self.device = torch.device(device)
+        self.out_dim = obs_dim + goal_dim
+
+    def encode(self, observation: np.ndarray, goal: np.ndarray) -> torch.Tensor:
+        """[B, out_dim] float32 tensor on the learner's device."""
+        return as_tensor(self.normalizer.encode(observation, goal), self.device)
+
+    def encode_batch(self, batch: TransitionBatch) -> EncodedBatch:
+        """Observation and next observation with the batch's (maybe relabeled) goal in one
+        call, so both halves see the same statistics."""
+        n = len(batch)
+        both = self.encode(
+            np.concatenate([batch.observation, batch.next_observation]),
+            np.concatenate([batch.goal, batch.goal]),
+        )
+        return EncodedBatch(
+            both[:n],
+            both[n:],
+            as_tensor(batch.action, self.device),
+            as_tensor(batch.reward, self.device).unsqueeze(-1),
+            as_tensor(batch.discount, self.device).unsqueeze(-1),
+        )
+
+    def local_stats(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        return self.normalizer.local_stats(observation, goal)
+
+    def merge(self, stats: np.ndarray) -> None:
+        self.normalizer.merge(stats)
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.normalizer.state_dict()
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.normalizer.load_state_dict(state)
+
+
+class ActionScale:
+    """Env actions in [low, high] -> the [-1, 1] units that tanh policies produce."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, device: torch.device) -> None:
+        self._center = as_tensor((high + low) / 2.0, device)
+        self._scale = as_tensor((high - low) / 2.0, device)
+
+    def to_unit(self, action: torch.Tensor) -> torch.Tensor:
+        return (action - self._center) / self._scale

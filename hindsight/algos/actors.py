@@ -1,0 +1,92 @@
+"""Actors: a policy network and its input encoder, able to act without the learner.
+
+A learner's `policy()` shares its live modules (acting in the training process sees every
+update at once). `snapshot()` is a CPU copy that shares nothing and pickles: it is what goes
+to another process to act there, and `load_state_dict` refreshes it with newer weights.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from hindsight.algos.encoder import InputEncoder
+
+
+class _NetActor:
+    def __init__(self, encoder: InputEncoder, net: nn.Module) -> None:
+        self.encoder = encoder
+        self.net = net
+
+    @torch.no_grad()
+    def _forward(self, observation: np.ndarray, goal: np.ndarray) -> torch.Tensor:
+        return self.net(self.encoder.encode(observation, goal))
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"net": self.net.state_dict(), "normalizer": self.encoder.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.net.load_state_dict(state["net"])
+        self.encoder.load_state_dict(state["normalizer"])
+
+    def snapshot(self) -> Any:
+        """A detached CPU copy of this actor (weights and normaliser), safe to pickle."""
+        clone = copy.copy(self)
+        clone.net = copy.deepcopy(self.net).cpu()
+        clone.encoder = copy.deepcopy(self.encoder)
+        clone.encoder.device = torch.device("cpu")
+        return clone
+
+
+class TanhActor(_NetActor):
+    """Deterministic policy tanh(net(o || g)) in [-1, 1] units (DDPG, TD3)."""
+
+    def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        return torch.tanh(self._forward(observation, goal)).cpu().numpy()
+
+
+class SquashedGaussianActor(_NetActor):
+    """tanh(x), x ~ N(mean, std) from one head of 2 * action_dim outputs (SAC). Acting
+    deterministically takes the mean; `sample` draws from `rng` so rollouts reproduce."""
+
+    def __init__(
+        self, encoder: InputEncoder, net: nn.Module, log_std_bounds: tuple[float, ...]
+    ) -> None:
+        super().__init__(encoder, net)
+        self.log_std_bounds = log_std_bounds
+
+    def distribution(self, inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(mean, clamped log std) of x for encoded inputs; used by updates too."""
+        mean, log_std = self.net(inputs).chunk(2, dim=-1)
+        low, high = self.log_std_bounds
+        return mean, log_std.clamp(low, high)
+
+    @torch.no_grad()
+    def _mean_log_std(self, observation: np.ndarray, goal: np.ndarray) -> tuple[Any, Any]:
+        mean, log_std = self.distribution(self.encoder.encode(observation, goal))
+        return mean.cpu().numpy(), log_std.cpu().numpy()
+
+    def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        return np.tanh(self._mean_log_std(observation, goal)[0])
+
+    def sample(
+        self, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        mean, log_std = self._mean_log_std(observation, goal)
+        return np.tanh(mean + np.exp(log_std) * rng.standard_normal(mean.shape))
+
+
+class GreedyQActor(_NetActor):
+    """argmax_a Q(o || g, a), as float rows [B, 1] holding the action index (DQN)."""
+
+    def __init__(self, encoder: InputEncoder, net: nn.Module, num_actions: int) -> None:
+        super().__init__(encoder, net)
+        self.num_actions = num_actions
+
+    def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        index = self._forward(observation, goal).argmax(-1).cpu().numpy()
+        return index.astype(np.float32).reshape(-1, 1)

@@ -1,0 +1,68 @@
+"""Build the learner and its exploration from a run's config: the one place that knows which
+config section feeds which learner, and the discount rule gamma = 1 - 1/T."""
+
+from __future__ import annotations
+
+from hindsight.algos.common import GradientHook, no_gradient_sync
+from hindsight.algos.ddpg import DDPG
+from hindsight.algos.dqn import DQN
+from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.sac import SAC
+from hindsight.algos.td3 import TD3
+from hindsight.config import AlgoConfig, TrainConfig
+from hindsight.exploration import EpsilonGreedy, GaussianExploration, PolicySampling
+from hindsight.types import Exploration, GoalEnvInfo, Learner
+
+
+def algo_section(config: TrainConfig) -> AlgoConfig:
+    """The config section the chosen learner reads (`config.ddpg` for algo ddpg, ...)."""
+    section: AlgoConfig = getattr(config, config.algo)
+    return section
+
+
+def resolve_gamma(config: TrainConfig, horizon: int) -> float:
+    """The section's gamma, or 1 - 1/T when unset (0.98 for the Fetch tasks' T = 50)."""
+    gamma = algo_section(config).gamma
+    return gamma if gamma is not None else 1.0 - 1.0 / horizon
+
+
+def target_bounds(config: TrainConfig, gamma: float) -> tuple[float, float] | None:
+    """Where TD targets are clipped: [-1/(1-gamma), 0], the range of discounted sums of the
+    sparse -1/0 rewards (baselines' clip_return), or nowhere when clip_target is off."""
+    if not algo_section(config).clip_target:
+        return None
+    return (-1.0 / (1.0 - gamma), 0.0)
+
+
+def build_learner(
+    config: TrainConfig, env_info: GoalEnvInfo, grad_hook: GradientHook = no_gradient_sync
+) -> Learner:
+    encoder = InputEncoder(env_info.obs_dim, env_info.goal_dim, config.normalizer, config.device)
+    bounds = target_bounds(config, resolve_gamma(config, env_info.horizon))
+    args = (env_info, encoder, bounds, grad_hook)
+    match config.algo:
+        case "ddpg":
+            return DDPG(config.ddpg, *args)
+        case "td3":
+            return TD3(config.td3, *args)
+        case "sac":
+            return SAC(config.sac, *args)
+        case "dqn":
+            return DQN(config.dqn, *args)
+    raise ValueError(f"unknown algo {config.algo!r}")
+
+
+def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration:
+    """DDPG and TD3: Gaussian noise plus random actions; SAC: its own policy's samples;
+    DQN: epsilon-greedy with a linear schedule."""
+    if config.algo == "dqn":
+        dqn = config.dqn
+        if env_info.discrete_actions is None:
+            raise ValueError("DQN needs a Discrete action space; for a Box one use --algo ddpg")
+        return EpsilonGreedy(
+            env_info.discrete_actions, dqn.epsilon_start, dqn.epsilon_end, dqn.epsilon_decay_steps
+        )
+    if config.algo == "sac":
+        return PolicySampling()
+    section = config.td3 if config.algo == "td3" else config.ddpg
+    return GaussianExploration(section.noise_eps, section.random_eps)

@@ -1,0 +1,222 @@
+"""The values that travel between the parts of a run, and the protocols of those parts.
+
+Data flows one way: env -> rollout (an `Actor` and an `Exploration`) -> `EpisodeBatch` ->
+storage -> sampler -> `TransitionBatch` -> `Learner.update` -> metrics. This module imports
+nothing else from the package (and no torch), so every part can depend on it alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class GoalEnvInfo:
+    """What storage and learners need to know about a goal env."""
+
+    obs_dim: int
+    goal_dim: int
+    action_dim: int
+    horizon: int
+    action_low: np.ndarray
+    action_high: np.ndarray
+    discrete_actions: int | None
+    """Number of discrete actions, or None for a Box action space."""
+
+    def action_to_env(self, u: np.ndarray) -> np.ndarray:
+        """Policy outputs -> env actions [B, action_dim] float32: [-1, 1] units are scaled to
+        [low, high] for a Box space; discrete action indices pass unchanged."""
+        if self.discrete_actions is not None:
+            return np.asarray(u, np.float32)
+        center = (self.action_high + self.action_low) / 2.0
+        scale = (self.action_high - self.action_low) / 2.0
+        return (center + scale * u).astype(np.float32)
+
+
+@dataclass
+class EpisodeBatch:
+    """Whole episodes as collected by the rollout. Shapes for E episodes, horizon T:
+
+    observation [E, T+1, obs_dim], achieved_goal [E, T+1, goal_dim],
+    desired_goal [E, T, goal_dim], action [E, T, action_dim],
+    success [E, T] (info["is_success"] after step t), terminated [E, T],
+    length [E]: real steps of each episode (< T when it terminated early; rows past it are
+    padding that sampling never reads).
+    """
+
+    observation: np.ndarray
+    achieved_goal: np.ndarray
+    desired_goal: np.ndarray
+    action: np.ndarray
+    success: np.ndarray
+    terminated: np.ndarray
+    length: np.ndarray
+
+    @property
+    def num_episodes(self) -> int:
+        return int(self.length.shape[0])
+
+    @property
+    def num_steps(self) -> int:
+        return int(self.length.sum())
+
+
+@dataclass
+class TransitionBatch:
+    """A minibatch for a learner. B rows; `goal` is the (maybe relabeled) desired goal.
+
+    The learner's TD target is `reward + discount * V(next_observation, goal)`: the discount
+    arrives as data (gamma^n for a pair n steps apart, 0 where the goal's episode ended), so
+    no learner needs to know how far apart the pair is or why it stopped.
+    """
+
+    observation: np.ndarray  # [B, obs_dim]
+    goal: np.ndarray  # [B, goal_dim]
+    action: np.ndarray  # [B, action_dim]
+    reward: np.ndarray  # [B] float32
+    next_observation: np.ndarray  # [B, obs_dim]
+    discount: np.ndarray  # [B] float32
+    terminated: np.ndarray  # [B] bool: a true terminal for `goal` (never a time limit)
+    relabeled: np.ndarray  # [B] bool
+
+    def __len__(self) -> int:
+        return int(self.reward.shape[0])
+
+
+@dataclass
+class RolloutStats:
+    """Per-episode figures of a batch of episodes, each [E]."""
+
+    success: np.ndarray
+    """info["is_success"] at each episode's last real step (the paper's test success)."""
+    returns: np.ndarray
+    lengths: np.ndarray
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success, dtype=np.float64))
+
+    @property
+    def mean_return(self) -> float:
+        return float(np.mean(self.returns, dtype=np.float64))
+
+    @classmethod
+    def concat(cls, parts: Sequence[RolloutStats], limit: int) -> RolloutStats:
+        return cls(
+            *(
+                np.concatenate([getattr(p, k) for p in parts])[:limit]
+                for k in ("success", "returns", "lengths")
+            )
+        )
+
+
+@dataclass
+class Run:
+    """What `train` returns: where the outputs are and how the run ended."""
+
+    out: Path
+    env_steps: int
+    final_success_rate: float
+    best_success_rate: float
+    history: list[dict[str, float]] = field(default_factory=list)
+
+
+class Actor(Protocol):
+    """A policy that acts: deterministic outputs for a batch of (observation, goal) rows, in
+    [-1, 1] units for Box actions (`GoalEnvInfo.action_to_env` scales them) or as action
+    indices [B, 1] for discrete ones. `state_dict` holds its weights and normaliser."""
+
+    def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class StochasticActor(Actor, Protocol):
+    """An actor whose exploration is its own distribution (SAC)."""
+
+    def sample(
+        self, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray: ...
+
+
+class Exploration(Protocol):
+    """Turns an actor's choices into exploring ones. The rollout calls `select` once per step
+    for all envs and `reset` when episodes start (`mask` [E]: the envs whose episode does)."""
+
+    def select(
+        self, actor: Any, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray: ...
+
+    def reset(self, mask: np.ndarray) -> None: ...
+
+    def metrics(self) -> dict[str, float]: ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class InputStatistics(Protocol):
+    """The learner's running input statistics, summed across ranks as flat vectors."""
+
+    def local_stats(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
+
+    def merge(self, stats: np.ndarray) -> None: ...
+
+
+class Learner(Protocol):
+    """A batch in, metrics out. It never sees HER, storage or processes."""
+
+    @property
+    def encoder(self) -> InputStatistics: ...
+
+    def policy(self) -> Actor: ...
+
+    def update(self, batch: TransitionBatch) -> dict[str, float]: ...
+
+    def update_targets(self) -> None: ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class Reducer(Protocol):
+    """How a rank combines its numbers with the other ranks' (identity in one process)."""
+
+    rank: int
+    world_size: int
+
+    def average_gradients(self, params: Sequence[Any]) -> None: ...
+
+    def sum_stats(self, stats: np.ndarray) -> np.ndarray: ...
+
+    def mean(self, value: float) -> float: ...
+
+    def broadcast_state(self, state: dict[str, Any]) -> dict[str, Any]: ...
+
+
+class LocalReducer:
+    """One process: nothing to reduce."""
+
+    rank = 0
+    world_size = 1
+
+    def average_gradients(self, params: Sequence[Any]) -> None:
+        return None
+
+    def sum_stats(self, stats: np.ndarray) -> np.ndarray:
+        return stats
+
+    def mean(self, value: float) -> float:
+        return value
+
+    def broadcast_state(self, state: dict[str, Any]) -> dict[str, Any]:
+        return state

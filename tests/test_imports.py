@@ -1,0 +1,143 @@
+"""The package's import contract: which parts may know about which (STYLE.md, "the shape").
+
+Imports are read from the source with `ast`, so the test sees what each module asks for, not
+what happens to be loaded. Imports under `if TYPE_CHECKING:` are annotations only and do not
+count. The top-level `hindsight` package is the API facade and is left out of the graph.
+"""
+
+from __future__ import annotations
+
+import ast
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "hindsight"
+LEARNERS = (
+    "hindsight.algos.ddpg",
+    "hindsight.algos.dqn",
+    "hindsight.algos.td3",
+    "hindsight.algos.sac",
+)
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
+
+
+def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
+    """Every node except those under `if TYPE_CHECKING:`."""
+    nodes: list[ast.AST] = []
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            stack.extend(node.orelse)
+            continue
+        nodes.append(node)
+        stack.extend(ast.iter_child_nodes(node))
+    return nodes
+
+
+@cache
+def imports_of(name: str, top_level_only: bool = False) -> frozenset[str]:
+    """Absolute names a module imports (`from a import b` yields a and, if a module, a.b)."""
+    tree = ast.parse(MODULES[name].read_text())
+    nodes = tree.body if top_level_only else _runtime_nodes(tree)
+    found: set[str] = set()
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+    return frozenset(found)
+
+
+def internal_edges(name: str, top_level_only: bool) -> set[str]:
+    """Package modules that importing `name` runs: each imported module and the packages above
+    it, except the packages `name` itself lives in (a package importing its own modules is
+    not a cycle) and the top-level facade."""
+    edges = set()
+    for imported in imports_of(name, top_level_only):
+        if imported not in MODULES:
+            continue
+        parts = imported.split(".")
+        for depth in range(2, len(parts) + 1):
+            target = ".".join(parts[:depth])
+            if target in MODULES and not name.startswith(target + ".") and target != name:
+                edges.add(target)
+    return edges
+
+
+def closure(name: str) -> set[str]:
+    seen, todo = set(), [name]
+    while todo:
+        for nxt in internal_edges(todo.pop(), top_level_only=False) - seen:
+            seen.add(nxt)
+            todo.append(nxt)
+    return seen
+
+
+def external_imports(names: set[str]) -> set[str]:
+    return {i.split(".")[0] for n in names for i in imports_of(n) if not i.startswith("hindsight")}
+
+
+def test_the_graph_covers_the_whole_package():
+    assert {"hindsight.types", "hindsight.train", "hindsight.replay.sampler"} <= set(MODULES)
+
+
+def test_the_shared_types_import_nothing_else_from_the_package():
+    assert internal_edges("hindsight.types", top_level_only=False) == set()
+
+
+@pytest.mark.parametrize("learner", LEARNERS)
+def test_learners_import_neither_replay_nor_distributed(learner):
+    reached = closure(learner)
+    assert not {m for m in reached if m.startswith("hindsight.replay")}, reached
+    assert "hindsight.distributed" not in reached
+
+
+def test_replay_imports_no_torch_even_indirectly():
+    replay = {m for m in MODULES if m.startswith("hindsight.replay")}
+    reached = replay | set().union(*(closure(m) for m in replay))
+    assert "torch" not in external_imports(reached), sorted(reached)
+
+
+def test_rollout_imports_no_learner():
+    assert not {m for m in closure("hindsight.rollout") if m.startswith("hindsight.algos")}
+
+
+def test_policy_imports_no_trainer():
+    reached = closure("hindsight.policy")
+    assert "hindsight.train" not in reached and "hindsight.parts" not in reached
+
+
+def test_only_distributed_imports_torch_distributed():
+    users = {n for n in MODULES if any(i.startswith("torch.distributed") for i in imports_of(n))}
+    assert users == {"hindsight.distributed"}
+
+
+def test_there_are_no_import_cycles():
+    """Module-level imports only: an import inside a function runs after all modules load."""
+    graph = {n: internal_edges(n, top_level_only=True) for n in MODULES if n != "hindsight"}
+    state: dict[str, int] = {}  # 1 visiting, 2 done
+
+    def visit(node: str, path: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if nxt == "hindsight":
+                continue
+            assert state.get(nxt) != 1, "import cycle: " + " -> ".join([*path, node, nxt])
+            if nxt not in state:
+                visit(nxt, [*path, node])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [])
