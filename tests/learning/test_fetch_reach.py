@@ -13,7 +13,7 @@ from hindsight.train import train
 
 @pytest.mark.learning
 @pytest.mark.parametrize(("algo", "steps"), [("ddpg", 6000), ("td3", 3000), ("sac", 3000)])
-def test_her_reaches_90_percent_on_fetch_reach_within_10k_steps(tmp_path, algo, steps):
+def test_her_reaches_90_percent_on_fetch_reach_within_a_small_budget(tmp_path, algo, steps):
     config = TrainConfig(
         env_id="FetchReach-v4",
         algo=algo,
@@ -25,7 +25,7 @@ def test_her_reaches_90_percent_on_fetch_reach_within_10k_steps(tmp_path, algo, 
         progress="none",
     )
     result = train(config)
-    assert result.env_steps <= 10_000
+    assert result.env_steps == steps  # trained its whole budget, not a cycle more
     stats = evaluate_run(tmp_path, episodes=50, seed=777)
     history = [h["eval_success_rate"] for h in result.history]
     assert stats.success_rate >= 0.9, (algo, stats.success_rate, history)
