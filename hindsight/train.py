@@ -190,9 +190,11 @@ def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     """Continue the run in `config.out` from its latest checkpoint. Every rank loads rank 0's
     weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
     data = load_checkpoint(config.out)
-    parts = build_parts(config, reducer)
-    counters = restore_run(data if parts.reducer.rank == 0 else weights_only(data), parts, config)
-    return Trainer(config, parts, counters).run()
+    trainer = Trainer(config, build_parts(config, reducer))
+    trainer.counters = restore_run(
+        data if trainer.is_main else weights_only(data), trainer.parts, config
+    )
+    return trainer.run()
 
 
 def resume(

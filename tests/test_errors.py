@@ -84,3 +84,22 @@ def test_foreign_file_is_not_a_checkpoint(tmp_path):
     torch.save({"weights": torch.zeros(1)}, tmp_path / "checkpoint.pt")
     with pytest.raises(CheckpointError, match="not a hindsight checkpoint"):
         load_checkpoint(tmp_path)
+
+
+def test_options_of_a_learner_the_run_does_not_use_are_refused_not_ignored():
+    with pytest.raises(
+        ConfigError, match="ddpg.clip_target is set but algo is td3.*td3.clip_target"
+    ):
+        replace(TrainConfig(), {"algo": "td3", "ddpg.clip_target": False})
+    assert (
+        replace(TrainConfig(), {"algo": "td3", "td3.clip_target": False}).td3.clip_target is False
+    )
+
+
+def test_enum_fields_name_their_choices_however_the_config_is_made():
+    with pytest.raises(
+        ConfigError, match="unknown vector_mode 'threads': choose one of sync, async"
+    ):
+        TrainConfig(vector_mode="threads")
+    with pytest.raises(ConfigError, match="unknown progress 'fancy'"):
+        replace(TrainConfig(), {"progress": "fancy"})
