@@ -214,6 +214,38 @@ class RewardConfig:
             )
 
 
+@dataclass(frozen=True)
+class ExplorationConfig:
+    """How DDPG and TD3 explore (issue 14); DQN keeps epsilon-greedy and SAC its own samples."""
+
+    kind: Literal["gaussian", "ou", "noisy"] = "gaussian"
+    """gaussian: N(0, noise_eps) plus random_eps uniform actions (the paper); ou: one
+    Ornstein-Uhlenbeck process per env, restarted at each episode, added to the action; noisy:
+    a factorised-Gaussian NoisyLinear actor (Fortunato et al.) with one noise sample (head) per
+    env, evaluation and the target actor noise-free (DDPG only)."""
+    ou_theta: float = 0.15
+    """OU mean reversion per unit time: x += theta (0 - x) dt + sigma sqrt(dt) N(0, 1)."""
+    ou_sigma: float = 0.3
+    """OU noise scale, in [-1, 1] action units."""
+    ou_dt: float = 1.0
+    """OU time step per env step; the stationary std is sigma sqrt(dt / (2 theta dt -
+    theta^2 dt^2)), sigma / sqrt(2 theta) as dt -> 0."""
+    noisy_sigma0: float = 0.5
+    """NoisyLinear init: sigma = noisy_sigma0 / sqrt(fan_in) (Fortunato et al.'s 0.5)."""
+    noisy_renoise: Literal["all", "one_layer"] = "one_layer"
+    """At each episode start re-draw the env's head noise in every layer (all) or in one layer
+    only, cycling through the layers (one_layer: the seed's partial re-noise)."""
+
+    def __post_init__(self) -> None:
+        if self.ou_theta <= 0 or self.ou_dt <= 0 or self.ou_theta * self.ou_dt >= 2:
+            raise ConfigError(
+                "exploration.ou_theta and ou_dt must be > 0 with ou_theta * ou_dt < 2 "
+                f"(got {self.ou_theta}, {self.ou_dt}); the process diverges otherwise"
+            )
+        if self.ou_sigma < 0 or self.noisy_sigma0 < 0:
+            raise ConfigError("exploration.ou_sigma and noisy_sigma0 must be >= 0")
+
+
 AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
 """A learner's section; each has hidden_sizes, gamma and clip_target."""
 
@@ -278,6 +310,7 @@ class TrainConfig:
     td3: TD3Config = field(default_factory=TD3Config)
     sac: SACConfig = field(default_factory=SACConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
 
     def __post_init__(self) -> None:
         check_choices(self)

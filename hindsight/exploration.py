@@ -8,7 +8,7 @@ for Box actions, indices for discrete ones. Evaluation calls `actor.act` and no 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -107,3 +107,101 @@ class EpsilonGreedy:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.steps = int(state["steps"])
+
+
+class OrnsteinUhlenbeck:
+    """Temporally correlated action noise, one process per env (Lillicrap et al.'s DDPG):
+    x <- x + theta (0 - x) dt + sigma sqrt(dt) N(0, 1), added to the actor's action and
+    clipped to [-1, 1]. `reset(mask)` restarts the processes of the envs whose episode starts
+    at 0, so no episode inherits another's drift.
+
+    With a = 1 - theta dt the stationary variance is sigma^2 dt / (1 - a^2), which tends to the
+    continuous process's sigma^2 / (2 theta) as dt -> 0. The drift lasts about 1 / (theta dt)
+    steps: long pushes in one direction, which random per-step noise almost never produces
+    (the seed's MountainCar argument).
+    """
+
+    def __init__(self, theta: float, sigma: float, dt: float = 1.0) -> None:
+        self.theta, self.sigma, self.dt = theta, sigma, dt
+        self.state: np.ndarray | None = None
+        """[E, action_dim] current noise; None until the first select (sized from it)."""
+
+    @property
+    def stationary_std(self) -> float:
+        a = 1.0 - self.theta * self.dt
+        return float(self.sigma * np.sqrt(self.dt / (1.0 - a * a)))
+
+    def step(self, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
+        """Advance every process one step and return the new noise [E, action_dim]."""
+        if self.state is None or self.state.shape != shape:
+            self.state = np.zeros(shape)
+        drift = -self.theta * self.state * self.dt
+        self.state = self.state + drift + self.sigma * np.sqrt(self.dt) * rng.standard_normal(shape)
+        return self.state
+
+    def select(
+        self, actor: Actor, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        u = actor.act(observation, goal)
+        return np.clip(u + self.step(u.shape, rng), -1.0, 1.0)
+
+    def reset(self, mask: np.ndarray) -> None:
+        if self.state is not None and self.state.shape[0] == mask.shape[0]:
+            self.state[mask] = 0.0
+
+    def metrics(self) -> dict[str, float]:
+        return {}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"state": None if self.state is None else self.state.copy()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.state = None if state["state"] is None else np.array(state["state"])
+
+
+class HeadActor(Actor, Protocol):
+    """An actor with stored noise samples, one per env (`NoisyTanhActor`)."""
+
+    num_layers: int
+
+    def act_noisy(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
+
+    def renoise(self, heads: np.ndarray, rng: np.random.Generator, layer: int | None) -> None: ...
+
+
+class NoisyHeads:
+    """Explore with the actor's own parameter noise: env i acts with noise head i, which is
+    re-drawn when its episode starts, in every layer (`all`) or in one layer at a time, the
+    layer cycling from one reset to the next (`one_layer`, the seed's partial re-noise). The
+    first episode draws every layer. `reset` only records the mask (it has no rng or actor);
+    the next `select` applies it."""
+
+    def __init__(self, renoise: str = "one_layer") -> None:
+        self.renoise = renoise
+        self.resets = 0
+        """Episode starts seen so far: the clock that picks the layer to re-draw."""
+        self.pending: np.ndarray | None = None
+        self.drawn = False
+
+    def select(
+        self, actor: HeadActor, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        if self.pending is not None:
+            first = not self.drawn
+            layer = None if first or self.renoise == "all" else self.resets % actor.num_layers
+            actor.renoise(self.pending, rng, layer)
+            self.resets += 0 if first else 1
+            self.pending, self.drawn = None, True
+        return actor.act_noisy(observation, goal)
+
+    def reset(self, mask: np.ndarray) -> None:
+        self.pending = mask.copy() if self.pending is None else self.pending | mask
+
+    def metrics(self) -> dict[str, float]:
+        return {}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"resets": self.resets, "drawn": self.drawn}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.resets, self.drawn = int(state["resets"]), bool(state["drawn"])

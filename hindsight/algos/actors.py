@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.noisy import NoisyMLP
 
 
 class _NetActor:
@@ -90,3 +91,27 @@ class GreedyQActor(_NetActor):
     def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         index = self._forward(observation, goal).argmax(-1).cpu().numpy()
         return index.astype(np.float32).reshape(-1, 1)
+
+
+class NoisyTanhActor(TanhActor):
+    """tanh(net(o || g)) with a `NoisyMLP`: `act` is noise-free (evaluation), `act_noisy`
+    gives row i the stored noise of head i mod heads (exploration), `renoise` re-draws it."""
+
+    net: NoisyMLP
+
+    @torch.no_grad()
+    def _forward(self, observation: np.ndarray, goal: np.ndarray) -> torch.Tensor:
+        return self.net.noise_free(self.encoder.encode(observation, goal))
+
+    @torch.no_grad()
+    def act_noisy(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        inputs = self.encoder.encode(observation, goal)
+        heads = torch.arange(inputs.shape[0], device=inputs.device) % self.net.heads
+        return torch.tanh(self.net.forward_heads(inputs, heads)).cpu().numpy()
+
+    @property
+    def num_layers(self) -> int:
+        return len(self.net.noisy)
+
+    def renoise(self, heads: np.ndarray, rng: np.random.Generator, layer: int | None) -> None:
+        self.net.renoise(heads, rng, layer)

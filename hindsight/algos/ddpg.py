@@ -13,7 +13,7 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 
-from hindsight.algos.actors import TanhActor
+from hindsight.algos.actors import NoisyTanhActor, TanhActor
 from hindsight.algos.common import (
     GradientHook,
     gather_state,
@@ -25,6 +25,7 @@ from hindsight.algos.common import (
     td_target,
 )
 from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
+from hindsight.algos.noisy import NoisyMLP
 from hindsight.config import DDPGConfig
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
@@ -47,7 +48,9 @@ class DDPG:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        actor: NoisyMLP | None = None,
     ) -> None:
+        """`actor`: a noisy actor network (exploration.kind=noisy) instead of the plain MLP."""
         if env_info.discrete_actions is not None:
             raise ValueError("DDPG needs a continuous (Box) action space; use --algo dqn")
         self.config = config
@@ -57,13 +60,19 @@ class DDPG:
         device = encoder.device
         self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
         in_dim, act_dim = encoder.out_dim, env_info.action_dim
-        self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(device)
+        self.actor: torch.nn.Module = (actor or mlp(in_dim, config.hidden_sizes, act_dim)).to(
+            device
+        )
         self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1).to(device)
-        self.actor_target = copy.deepcopy(self.actor)
+        self.actor_target = copy.deepcopy(self.actor).eval()  # eval: a noisy actor's is noise-free
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
-        self._policy = TanhActor(encoder, self.actor)
+        self._policy = (
+            NoisyTanhActor(encoder, self.actor)
+            if actor is not None
+            else TanhActor(encoder, self.actor)
+        )
 
     @property
     def normalizer(self) -> GoalInputNormalizer:

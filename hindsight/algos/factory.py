@@ -7,10 +7,17 @@ from hindsight.algos.common import GradientHook, no_gradient_sync
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.noisy import NoisyMLP
 from hindsight.algos.sac import SAC
 from hindsight.algos.td3 import TD3
 from hindsight.config import AlgoConfig, TrainConfig
-from hindsight.exploration import EpsilonGreedy, GaussianExploration, PolicySampling
+from hindsight.exploration import (
+    EpsilonGreedy,
+    GaussianExploration,
+    NoisyHeads,
+    OrnsteinUhlenbeck,
+    PolicySampling,
+)
 from hindsight.types import Exploration, GoalEnvInfo, Learner
 
 
@@ -42,7 +49,7 @@ def build_learner(
     args = (env_info, encoder, bounds, grad_hook)
     match config.algo:
         case "ddpg":
-            return DDPG(config.ddpg, *args)
+            return DDPG(config.ddpg, *args, actor=noisy_actor(config, encoder, env_info))
         case "td3":
             return TD3(config.td3, *args)
         case "sac":
@@ -52,9 +59,36 @@ def build_learner(
     raise ValueError(f"unknown algo {config.algo!r}")
 
 
+def noisy_actor(
+    config: TrainConfig, encoder: InputEncoder, env_info: GoalEnvInfo
+) -> NoisyMLP | None:
+    """The NoisyLinear actor of exploration.kind=noisy, one noise head per env; else None."""
+    if config.exploration.kind != "noisy":
+        return None
+    return NoisyMLP(
+        encoder.out_dim,
+        config.ddpg.hidden_sizes,
+        env_info.action_dim,
+        heads=config.num_envs,
+        sigma0=config.exploration.noisy_sigma0,
+    )
+
+
 def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration:
-    """DDPG and TD3: Gaussian noise plus random actions; SAC: its own policy's samples;
-    DQN: epsilon-greedy with a linear schedule."""
+    """DDPG and TD3: Gaussian noise plus random actions, or `exploration.kind` ou / noisy;
+    SAC: its own policy's samples; DQN: epsilon-greedy with a linear schedule."""
+    explore = config.exploration
+    if explore.kind != "gaussian" and config.algo not in ("ddpg", "td3"):
+        raise ValueError(
+            f"exploration.kind={explore.kind} needs --algo ddpg or td3 ({config.algo} explores "
+            "its own way); drop exploration.kind"
+        )
+    if explore.kind == "noisy" and config.algo != "ddpg":
+        raise ValueError("exploration.kind=noisy has a noisy actor for ddpg only; use --algo ddpg")
+    if explore.kind == "ou":
+        return OrnsteinUhlenbeck(explore.ou_theta, explore.ou_sigma, explore.ou_dt)
+    if explore.kind == "noisy":
+        return NoisyHeads(explore.noisy_renoise)
     if config.algo == "dqn":
         dqn = config.dqn
         if env_info.discrete_actions is None:
