@@ -246,6 +246,19 @@ class ExplorationConfig:
             raise ConfigError("exploration.ou_sigma and noisy_sigma0 must be >= 0")
 
 
+@dataclass(frozen=True)
+class EncoderConfig:
+    """How observations reach the networks (issue 14)."""
+
+    stack: int = 1
+    """Feed the last N observations (then the goal) to every network; stacks are rebuilt from
+    storage indices when sampling and episode starts repeat the first observation. 1: off."""
+
+    def __post_init__(self) -> None:
+        if self.stack < 1:
+            raise ConfigError(f"encoder.stack must be >= 1 (got {self.stack}); 1 turns it off")
+
+
 AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
 """A learner's section; each has hidden_sizes, gamma and clip_target."""
 
@@ -311,6 +324,7 @@ class TrainConfig:
     sac: SACConfig = field(default_factory=SACConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
 
     def __post_init__(self) -> None:
         check_choices(self)

@@ -78,6 +78,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             getattr(unwrapped, "compute_terminated", None),
             transition_reward=sample_reward,
             gamma=resolve_gamma(config, T),
+            stack=config.encoder.stack,
         ),
         sample_reward=sample_reward,
         learner=learner,

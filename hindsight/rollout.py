@@ -11,7 +11,14 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from hindsight.types import Actor, EpisodeBatch, Exploration, GoalEnvInfo, RolloutStats
+from hindsight.types import (
+    Actor,
+    EpisodeBatch,
+    EpisodicActor,
+    Exploration,
+    GoalEnvInfo,
+    RolloutStats,
+)
 
 
 def collect_episodes(
@@ -26,6 +33,8 @@ def collect_episodes(
     `EpisodeBatch`; stored actions are in env units."""
     E, T = envs.num_envs, env_info.horizon
     obs, _ = envs.reset(seed=seed)
+    if isinstance(actor, EpisodicActor):
+        actor.begin_episodes(np.ones(E, np.bool_))
     if exploration is not None:
         exploration.reset(np.ones(E, np.bool_))
     batch = EpisodeBatch(

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -83,6 +83,11 @@ class TransitionBatch:
     discount: np.ndarray  # [B] float32
     terminated: np.ndarray  # [B] bool: a true terminal for `goal` (never a time limit)
     relabeled: np.ndarray  # [B] bool
+    history: np.ndarray | None = None
+    """[B, N-1, obs_dim] the N-1 observations before `observation`, oldest first, when the
+    sampler stacks N (encoder.stack); steps before the episode start repeat its first one."""
+    next_history: np.ndarray | None = None
+    """The same for `next_observation`."""
 
     def __len__(self) -> int:
         return int(self.reward.shape[0])
@@ -136,6 +141,14 @@ class Actor(Protocol):
     def state_dict(self) -> dict[str, Any]: ...
 
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+@runtime_checkable
+class EpisodicActor(Actor, Protocol):
+    """An actor with per-env memory (a stack of past observations, a hidden state): the
+    rollout calls `begin_episodes(mask)` [E] when the masked envs start an episode."""
+
+    def begin_episodes(self, mask: np.ndarray) -> None: ...
 
 
 class StochasticActor(Actor, Protocol):

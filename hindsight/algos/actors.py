@@ -27,6 +27,10 @@ class _NetActor:
     def _forward(self, observation: np.ndarray, goal: np.ndarray) -> torch.Tensor:
         return self.net(self.encoder.encode(observation, goal))
 
+    def begin_episodes(self, mask: np.ndarray) -> None:
+        """The encoder's acting memory (a stack encoder's frames) restarts in masked rows."""
+        self.encoder.begin_episodes(mask)
+
     def state_dict(self) -> dict[str, Any]:
         return {"net": self.net.state_dict(), "normalizer": self.encoder.state_dict()}
 

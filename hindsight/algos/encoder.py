@@ -156,6 +156,9 @@ class InputEncoder:
             as_tensor(batch.discount, self.device).unsqueeze(-1),
         )
 
+    def begin_episodes(self, mask: np.ndarray) -> None:
+        """Acting starts new episodes in the masked rows; a plain encoder keeps no memory."""
+
     def local_stats(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         return self.normalizer.local_stats(observation, goal)
 

@@ -9,6 +9,7 @@ from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.noisy import NoisyMLP
 from hindsight.algos.sac import SAC
+from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
 from hindsight.config import AlgoConfig, TrainConfig
 from hindsight.exploration import (
@@ -41,10 +42,18 @@ def target_bounds(config: TrainConfig, gamma: float) -> tuple[float, float] | No
     return (-1.0 / (1.0 - gamma), 0.0)
 
 
+def build_encoder(config: TrainConfig, env_info: GoalEnvInfo) -> InputEncoder:
+    """The plain encoder, or the stacking one for encoder.stack > 1."""
+    dims = (env_info.obs_dim, env_info.goal_dim)
+    if config.encoder.stack > 1:
+        return StackEncoder(*dims, config.encoder.stack, config.normalizer, config.device)
+    return InputEncoder(*dims, config.normalizer, config.device)
+
+
 def build_learner(
     config: TrainConfig, env_info: GoalEnvInfo, grad_hook: GradientHook = no_gradient_sync
 ) -> Learner:
-    encoder = InputEncoder(env_info.obs_dim, env_info.goal_dim, config.normalizer, config.device)
+    encoder = build_encoder(config, env_info)
     bounds = target_bounds(config, resolve_gamma(config, env_info.horizon))
     args = (env_info, encoder, bounds, grad_hook)
     match config.algo:

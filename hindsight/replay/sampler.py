@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from hindsight.replay import relabel
+from hindsight.replay.stack import add_history
 from hindsight.replay.storage import EpisodeStorage
 from hindsight.types import TransitionBatch
 
@@ -42,12 +43,15 @@ class HerSampler:
         transition_reward: TransitionRewardFn | None = None,
         *,
         gamma: float,
+        stack: int = 1,
     ) -> None:
+        """`stack` N > 1 adds each sample's N-1 previous observations (`replay.stack`)."""
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         self.gamma = gamma
+        self.stack = stack
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
@@ -92,7 +96,7 @@ class HerSampler:
         else:
             reward = np.asarray(self.compute_reward(next_achieved, goal, {}), dtype=np.float32)
         terminated = self._terminated(storage, ep, steps, next_achieved, goal, relabeled)
-        return TransitionBatch(
+        batch = TransitionBatch(
             observation=current[:, cols["observation"]],
             goal=goal,
             action=current[:, cols["action"]],
@@ -102,6 +106,9 @@ class HerSampler:
             terminated=terminated,
             relabeled=relabeled,
         )
+        if self.stack > 1:
+            add_history(batch, storage, ep, steps, self.stack)
+        return batch
 
     def _terminated(
         self,

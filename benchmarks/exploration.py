@@ -1,0 +1,116 @@
+"""Issue 14's measurements: each feature against plain HER, run back to back, >= 3 seeds.
+
+    python -m benchmarks.exploration mountaincar              # DDPG+HER: gaussian vs ou vs noisy
+    python -m benchmarks.exploration mountaincar --seeds 0 --arms ou
+    python -m benchmarks.exploration NAME --steps 20000 --set ddpg.tau=0.1
+
+Each arm of an experiment is one `hindsight train` command line; every arm runs for every seed,
+one run at a time, arms interleaved per seed (so slow drift in machine load hits all arms
+alike). Per run: final success on fresh episodes (`hindsight eval`), best eval success, the
+env steps of the first eval >= 0.9, wall seconds. Writes benchmarks/results/exploration_NAME.json
+(every run plus the per-arm medians) and prints one JSON line per run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+from pathlib import Path
+from typing import Any
+
+from benchmarks.common import evaluate, run_train, write_result
+
+RUNS = Path("runs") / "exploration"
+
+MOUNTAINCAR = [
+    *("--env", "MountainCarContinuousGoal-v0", "--algo", "ddpg", "--num-envs", "4"),
+    *("--set", "cycles_per_epoch=2", "--set", "updates_per_cycle=200"),
+    *(
+        "--set",
+        "eval_episodes=8",
+        "--set",
+        "ddpg.gamma=0.99",
+        "--set",
+        "ddpg.hidden_sizes=[128,128]",
+    ),
+    *("--set", "buffer_size=200000"),
+]
+"""One epoch = 2 cycles of 4 episodes (<= 8k env steps), 200 updates per cycle."""
+
+EXPERIMENTS: dict[str, dict[str, Any]] = {
+    "mountaincar": {
+        "steps": 64_000,
+        "eval_episodes": 50,
+        "arms": {
+            "gaussian": [*MOUNTAINCAR, "--set", "exploration.kind=gaussian"],
+            "ou": [*MOUNTAINCAR, "--set", "exploration.kind=ou"],
+            "noisy": [*MOUNTAINCAR, "--set", "exploration.kind=noisy"],
+        },
+    },
+}
+
+
+def run_arm(name: str, arm: str, args: list[str], seed: int, steps: int, episodes: int) -> dict:
+    out = RUNS / f"{name}_{arm}_s{seed}"
+    run_train(out, [*args, "--total-steps", str(steps), "--seed", str(seed), "--progress", "lines"])
+    with open(out / "progress.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    hit = next((r for r in rows if float(r["eval_success_rate"]) >= 0.9), None)
+    return {
+        "arm": arm,
+        "seed": seed,
+        "final_success": evaluate(out, episodes)["success_rate"],
+        "best_eval_success": max(float(r["eval_success_rate"]) for r in rows),
+        "steps_to_0.9": int(hit["env_steps"]) if hit else None,
+        "env_steps": int(rows[-1]["env_steps"]),
+        "wall_seconds": float(rows[-1]["wall_seconds"]),
+    }
+
+
+def medians(runs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    table: dict[str, dict[str, Any]] = {}
+    for arm in dict.fromkeys(r["arm"] for r in runs):
+        mine = [r for r in runs if r["arm"] == arm]
+        hits = [r["steps_to_0.9"] for r in mine]
+        table[arm] = {
+            "seeds": len(mine),
+            "median_final_success": statistics.median(r["final_success"] for r in mine),
+            "median_steps_to_0.9": None
+            if sum(h is None for h in hits) * 2 >= len(hits)
+            else statistics.median(h if h is not None else float("inf") for h in hits),
+            "reached_0.9": f"{sum(h is not None for h in hits)}/{len(hits)}",
+            "median_wall_seconds": statistics.median(r["wall_seconds"] for r in mine),
+        }
+    return table
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("name", choices=sorted(EXPERIMENTS))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--arms", nargs="+", help="a subset of the experiment's arms")
+    parser.add_argument("--steps", type=int, help="env steps per run (default: the experiment's)")
+    parser.add_argument("--set", action="append", default=[], help="passed to hindsight train")
+    opts = parser.parse_args()
+    spec = EXPERIMENTS[opts.name]
+    steps = opts.steps or spec["steps"]
+    extra = [item for value in opts.set for item in ("--set", value)]
+    arms = {k: v for k, v in spec["arms"].items() if not opts.arms or k in opts.arms}
+    runs = []
+    for seed in opts.seeds:
+        for arm, args in arms.items():
+            runs.append(
+                run_arm(opts.name, arm, [*args, *extra], seed, steps, spec["eval_episodes"])
+            )
+            print(json.dumps(runs[-1]), flush=True)
+    suffix = "" if not opts.arms else "_" + "_".join(opts.arms)
+    write_result(
+        f"exploration_{opts.name}{suffix}",
+        {"steps_per_run": steps, "extra": opts.set, "medians": medians(runs), "runs": runs},
+    )
+
+
+if __name__ == "__main__":
+    main()
