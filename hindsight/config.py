@@ -19,7 +19,7 @@ from functools import cache
 from typing import Any, Literal, Union
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
-Algo = Literal["ddpg", "dqn", "td3", "sac"]
+Algo = Literal["ddpg", "dqn", "td3", "sac", "gcsl"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
 ALGOS: tuple[str, ...] = typing.get_args(Algo)
 RENAMED = {
@@ -259,7 +259,33 @@ class EncoderConfig:
             raise ConfigError(f"encoder.stack must be >= 1 (got {self.stack}); 1 turns it off")
 
 
-AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
+@dataclass(frozen=True)
+class GCSLConfig:
+    """Goal-conditioned supervised learning (Ghosh et al. 2021): (s_t, a_t) relabeled with a
+    goal achieved later in the same episode (the sampler's `future` goals), the policy fit by
+    maximum likelihood; no critic, no reward."""
+
+    hidden_sizes: tuple[int, ...] = (256, 256)
+    """Hidden layer widths of the policy (ReLU)."""
+    lr: float = 1e-3
+    """Adam learning rate of the policy."""
+    gamma: float | None = None
+    """Only the discount the sampler attaches to samples; GCSL's loss has none."""
+    clip_target: bool = False
+    """GCSL has no TD target: must stay false (kept so every learner section has it)."""
+    random_eps: float = 0.3
+    """Exploration: probability of a uniform random action (discrete and Box actions)."""
+    noise_eps: float = 0.2
+    """Exploration (Box actions): std of Gaussian action noise, in [-1, 1] units."""
+
+    def __post_init__(self) -> None:
+        if self.clip_target:
+            raise ConfigError("gcsl.clip_target must be false: GCSL has no TD target to clip")
+        if not 0.0 <= self.random_eps <= 1.0:
+            raise ConfigError(f"gcsl.random_eps must be in [0, 1] (got {self.random_eps})")
+
+
+AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig
 """A learner's section; each has hidden_sizes, gamma and clip_target."""
 
 
@@ -273,7 +299,7 @@ class TrainConfig:
     """Fix the desired goal of every episode (paper section 4.3) to the one the env draws on
     reset(seed=0); needs an env that keeps its goal in `unwrapped.goal` (gymnasium-robotics)."""
     algo: Algo = "ddpg"
-    """Learner: ddpg, td3, sac (Box actions) or dqn (Discrete actions)."""
+    """Learner: ddpg, td3, sac (Box actions), dqn (Discrete actions) or gcsl (either)."""
     seed: int = 0
     """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
     total_steps: int = 100_000
@@ -325,6 +351,7 @@ class TrainConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    gcsl: GCSLConfig = field(default_factory=GCSLConfig)
 
     def __post_init__(self) -> None:
         check_choices(self)
@@ -371,7 +398,7 @@ def check_choices(obj: Any, prefix: str = "") -> None:
             raise ConfigError(f"unknown {name} {value!r}: choose one of {choices}")
 
 
-LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac")
+LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "gcsl")
 
 
 def check_sections_used(config: TrainConfig) -> None:

@@ -7,6 +7,7 @@ from hindsight.algos.common import GradientHook, no_gradient_sync
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.gcsl import GCSL
 from hindsight.algos.noisy import NoisyMLP
 from hindsight.algos.sac import SAC
 from hindsight.algos.stack import StackEncoder
@@ -65,6 +66,8 @@ def build_learner(
             return SAC(config.sac, *args)
         case "dqn":
             return DQN(config.dqn, *args)
+        case "gcsl":
+            return GCSL(config.gcsl, *args)
     raise ValueError(f"unknown algo {config.algo!r}")
 
 
@@ -107,5 +110,10 @@ def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration
         )
     if config.algo == "sac":
         return PolicySampling()
+    if config.algo == "gcsl":
+        gcsl = config.gcsl
+        if env_info.discrete_actions is not None:
+            return EpsilonGreedy(env_info.discrete_actions, gcsl.random_eps, gcsl.random_eps, 0)
+        return GaussianExploration(gcsl.noise_eps, gcsl.random_eps)
     section = config.td3 if config.algo == "td3" else config.ddpg
     return GaussianExploration(section.noise_eps, section.random_eps)
