@@ -39,7 +39,44 @@ MOUNTAINCAR = [
 ]
 """One epoch = 2 cycles of 4 episodes (<= 8k env steps), 200 updates per cycle."""
 
+BITFLIP = [
+    *("--env", "BitFlipping-v0", "--env-kwargs", '{"n_bits": 10}', "--num-envs", "16"),
+    *("--set", "batch_size=128", "--set", "cycles_per_epoch=5", "--set", "eval_episodes=16"),
+]
+"""The learning test's DQN+HER recipe on 10 bits; GCSL takes the same env, envs and batches."""
+
+POINT = [
+    *("--env", "benchmarks.memory_envs:point_mass", "--algo", "ddpg", "--num-envs", "2"),
+    *(
+        "--set",
+        "cycles_per_epoch=10",
+        "--set",
+        "ddpg.hidden_sizes=[128,128]",
+        "--set",
+        "horizon=50",
+    ),
+]
+"""PointMass (benchmarks.memory_envs), T = 50: one epoch = 10 cycles = 1000 env steps."""
+HIDDEN = ["--env-kwargs", '{"hide_velocity": true}']
+
 EXPERIMENTS: dict[str, dict[str, Any]] = {
+    "memory": {
+        "steps": 30_000,
+        "eval_episodes": 100,
+        "arms": {
+            "full_state": POINT,
+            "hidden": [*POINT, *HIDDEN],
+            "hidden_stack3": [*POINT, *HIDDEN, "--set", "encoder.stack=3"],
+        },
+    },
+    "bitflip": {
+        "steps": 8_000,
+        "eval_episodes": 100,
+        "arms": {
+            "dqn_her": [*BITFLIP, "--algo", "dqn", "--set", "dqn.epsilon_decay_steps=5000"],
+            "gcsl": [*BITFLIP, "--algo", "gcsl"],
+        },
+    },
     "mountaincar": {
         "steps": 64_000,
         "eval_episodes": 50,
