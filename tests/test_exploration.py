@@ -5,11 +5,15 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
+from hindsight.algos.factory import build_exploration
+from hindsight.config import TrainConfig, replace
 from hindsight.envs import inspect_goal_env
 from hindsight.exploration import GaussianExploration, OrnsteinUhlenbeck
 from hindsight.rollout import collect_episodes, evaluate
 from tests.envs.test_goal_adapter import HORIZON, GoRight, line_goal_env
+from tests.helpers import BOX_INFO
 from tests.toy_envs import PointGoalEnv
 
 
@@ -116,3 +120,12 @@ def test_the_rollout_restarts_ou_at_every_episode(rng):
     ou.step = spy  # type: ignore[method-assign]
     collect_episodes(envs, Still(), info, ou, rng, seed=1)
     assert np.all(first_noise[0] == 0.0)  # the next episodes start from zero noise
+
+
+def test_ou_and_noisy_are_refused_for_learners_that_explore_their_own_way():
+    for algo, kind in (("sac", "ou"), ("td3", "noisy")):
+        config = replace(TrainConfig(), {"algo": algo, "exploration.kind": kind})
+        with pytest.raises(ValueError, match=f"exploration.kind={kind}"):
+            build_exploration(config, BOX_INFO)
+    config = replace(TrainConfig(), {"algo": "td3", "exploration.kind": "ou"})
+    assert isinstance(build_exploration(config, BOX_INFO), OrnsteinUhlenbeck)
