@@ -3,6 +3,7 @@
     python -m benchmarks.exploration mountaincar              # DDPG+HER: gaussian vs ou vs noisy
     python -m benchmarks.exploration mountaincar --seeds 0 --arms ou
     python -m benchmarks.exploration NAME --steps 20000 --set ddpg.tau=0.1
+    python -m benchmarks.exploration probe                    # noise alone on MountainCar
 
 Each arm of an experiment is one `hindsight train` command line; every arm runs for every seed,
 one run at a time, arms interleaved per seed (so slow drift in machine load hits all arms
@@ -47,21 +48,15 @@ BITFLIP = [
 
 POINT = [
     *("--env", "benchmarks.memory_envs:point_mass", "--algo", "ddpg", "--num-envs", "2"),
-    *(
-        "--set",
-        "cycles_per_epoch=10",
-        "--set",
-        "ddpg.hidden_sizes=[128,128]",
-        "--set",
-        "horizon=50",
-    ),
+    *("--set", "cycles_per_epoch=10", "--set", "horizon=50"),
+    *("--set", "ddpg.hidden_sizes=[128,128]"),
 ]
 """PointMass (benchmarks.memory_envs), T = 50: one epoch = 10 cycles = 1000 env steps."""
 HIDDEN = ["--env-kwargs", '{"hide_velocity": true}']
 
 EXPERIMENTS: dict[str, dict[str, Any]] = {
     "memory": {
-        "steps": 30_000,
+        "steps": 25_000,
         "eval_episodes": 100,
         "arms": {
             "full_state": POINT,
@@ -123,14 +118,53 @@ def medians(runs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return table
 
 
+def noise_probe(episodes: int = 40, seed: int = 0) -> None:
+    """No learning: an actor that always outputs 0, explored by each noise, on
+    MountainCarContinuousGoal-v0. The fraction of episodes that reach the goal is what HER
+    gets to learn from (the seed's argument for OU noise)."""
+    import gymnasium as gym
+    import numpy as np
+
+    from hindsight.envs import inspect_goal_env, make_env
+    from hindsight.exploration import GaussianExploration, OrnsteinUhlenbeck
+    from hindsight.rollout import collect_episodes
+
+    class Zero:
+        def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+            return np.zeros((observation.shape[0], 1))
+
+    env_id = "MountainCarContinuousGoal-v0"
+    info = inspect_goal_env(make_env(env_id), None)
+    noises: dict[str, Any] = {
+        "gaussian 0.2 + random 0.3": GaussianExploration(0.2, 0.3),
+        **{
+            f"ou theta {t} sigma {s}": OrnsteinUhlenbeck(t, s)
+            for t, s in ((0.15, 0.2), (0.15, 0.3), (0.05, 0.3))
+        },
+    }
+    figures = {}
+    for label, noise in noises.items():
+        envs = gym.vector.SyncVectorEnv([lambda: make_env(env_id)] * 8)
+        rng = np.random.default_rng(seed)
+        reached = [
+            collect_episodes(envs, Zero(), info, noise, rng, seed=seed + i)[1].success
+            for i in range(episodes // 8)
+        ]
+        figures[label] = float(np.mean(np.concatenate(reached)))
+        print(label, figures[label], flush=True)
+    write_result("exploration_noise_probe", {"episodes": episodes, "reach_rate": figures})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("name", choices=sorted(EXPERIMENTS))
+    parser.add_argument("name", choices=sorted([*EXPERIMENTS, "probe"]))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--arms", nargs="+", help="a subset of the experiment's arms")
     parser.add_argument("--steps", type=int, help="env steps per run (default: the experiment's)")
     parser.add_argument("--set", action="append", default=[], help="passed to hindsight train")
     opts = parser.parse_args()
+    if opts.name == "probe":
+        return noise_probe()
     spec = EXPERIMENTS[opts.name]
     steps = opts.steps or spec["steps"]
     extra = [item for value in opts.set for item in ("--set", value)]
