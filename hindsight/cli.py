@@ -6,10 +6,12 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from hindsight import presets
 from hindsight.config import ConfigError, TrainConfig, replace
+from hindsight.guards import NonFiniteError
+from hindsight.rundir import check_out_dir
 
 # CLI flag -> config key; flags the user did not give leave preset / default values alone.
 FLAG_KEYS = {
@@ -33,8 +35,15 @@ FLAG_KEYS = {
 }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (problem and where to look), exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"hindsight: error: {message}; see `{self.prog} --help`\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hindsight", description=__doc__)
+    parser = OneLineParser(prog="hindsight", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     train = sub.add_parser("train", help="train an agent; writes config, progress, checkpoint")
     train.add_argument("--preset", help="start from a packaged recipe (see `hindsight presets`)")
@@ -140,32 +149,58 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     return overrides
 
 
+BAD_INPUT = 2
+"""Exit status of a refused input (as argparse's usage errors)."""
+STOPPED = 3
+"""Exit status of a run stopped by a non-finite number (guards.NonFiniteError)."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.command == "train":
-            return _train(args)
-        if args.command == "eval":
-            return _eval(args)
-        if args.command == "plot":
-            from hindsight.plots import plot_runs
-
-            print(f"wrote {plot_runs(args.run_dirs, args.output, x=args.x)}")
-            return 0
-        if args.command == "video":
-            from hindsight.video import record_video
-
-            path, frames = record_video(
-                args.run_dir, args.output, args.episodes, args.seed, args.fps
-            )
-            print(f"wrote {path} ({frames} frames, {args.episodes} episodes)")
-            return 0
-        for name, line in presets.available().items():
-            print(f"{name:16s} {line}")
-        return 0
+        return _command(args)
+    except NonFiniteError as exc:
+        return _fail(exc, STOPPED)
     except (ConfigError, ValueError, RuntimeError) as exc:
-        print(f"hindsight: error: {exc}", file=sys.stderr)
-        return 2
+        return _fail(exc, BAD_INPUT)
+    except OSError as exc:  # a path that cannot be read or written
+        where = f" {exc.filename}" if exc.filename else ""
+        reason = f"{exc.strerror or exc}"
+        return _fail(f"cannot use{where}: {reason}; check the path and its permissions", BAD_INPUT)
+
+
+def _fail(problem: object, status: int) -> int:
+    """One line on stderr, whatever the message held (env errors may span lines)."""
+    print(f"hindsight: error: {' '.join(str(problem).split())}", file=sys.stderr)
+    return status
+
+
+def _command(args: argparse.Namespace) -> int:
+    if args.command == "train":
+        return _train(args)
+    if args.command == "eval":
+        return _eval(args)
+    if args.command == "plot":
+        from hindsight.plots import plot_runs
+
+        print(f"wrote {plot_runs(args.run_dirs, args.output, x=args.x)}")
+        return 0
+    if args.command == "video":
+        from hindsight.video import record_video
+
+        _at_least_one(episodes=args.episodes, fps=args.fps)
+        path, frames = record_video(args.run_dir, args.output, args.episodes, args.seed, args.fps)
+        print(f"wrote {path} ({frames} frames, {args.episodes} episodes)")
+        return 0
+    for name, line in presets.available().items():
+        print(f"{name:16s} {line}")
+    return 0
+
+
+def _at_least_one(**values: int) -> None:
+    for flag, value in values.items():
+        if value < 1:
+            raise ConfigError(f"--{flag} must be >= 1 (got {value}); e.g. --{flag} 10")
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -173,6 +208,7 @@ def _train(args: argparse.Namespace) -> int:
     from hindsight.train import continue_run, train
 
     config = config_from_args(args)
+    check_out_dir(config.out)  # before any env is built: a bad --out fails in a second
     result = launch(continue_run if args.resume else train, config)
     if result is None:  # a torchrun rank other than 0: rank 0 reports
         return 0
@@ -187,6 +223,7 @@ def _train(args: argparse.Namespace) -> int:
 def _eval(args: argparse.Namespace) -> int:
     from hindsight.policy import evaluate_run
 
+    _at_least_one(episodes=args.episodes)
     stats = evaluate_run(args.run_dir, args.episodes, args.seed)
     figures = {
         "episodes": args.episodes,

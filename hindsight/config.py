@@ -7,9 +7,12 @@ paper / openai-baselines `her` defaults. The resolved config of every run is wri
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
+import math
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -95,17 +98,6 @@ class DQNConfig:
     epsilon_decay_steps: int = 10_000
     """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
 
-    def __post_init__(self) -> None:
-        if self.loss not in ("huber", "mse"):
-            raise ConfigError(f"dqn.loss must be 'huber' or 'mse', not {self.loss!r}")
-        for name in ("epsilon_start", "epsilon_end"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"dqn.{name} must be in [0, 1] (got {getattr(self, name)})")
-        if not 0.0 <= self.polyak < 1.0:
-            raise ConfigError(f"dqn.polyak must be in [0, 1) (got {self.polyak}); 0 copies")
-        if self.epsilon_decay_steps < 0:
-            raise ConfigError(f"dqn.epsilon_decay_steps must be >= 0 ({self.epsilon_decay_steps})")
-
 
 @dataclass(frozen=True)
 class TD3Config:
@@ -132,12 +124,6 @@ class TD3Config:
     noise_eps: float = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
 
-    def __post_init__(self) -> None:
-        if self.policy_delay < 1:
-            raise ConfigError(f"td3.policy_delay must be >= 1 (got {self.policy_delay})")
-        if not 0.0 < self.tau <= 1.0:
-            raise ConfigError(f"td3.tau must be in (0, 1] (got {self.tau})")
-
 
 @dataclass(frozen=True)
 class SACConfig:
@@ -163,14 +149,6 @@ class SACConfig:
     clip_target: bool = True
     """Clip the soft target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
 
-    def __post_init__(self) -> None:
-        if self.init_alpha <= 0:
-            raise ConfigError(f"sac.init_alpha must be > 0 (got {self.init_alpha})")
-        if not 0.0 < self.tau <= 1.0:
-            raise ConfigError(f"sac.tau must be in (0, 1] (got {self.tau})")
-        if len(self.log_std_bounds) != 2 or self.log_std_bounds[0] >= self.log_std_bounds[1]:
-            raise ConfigError("sac.log_std_bounds must be [low, high] with low < high")
-
 
 @dataclass(frozen=True)
 class RewardConfig:
@@ -189,14 +167,6 @@ class RewardConfig:
     cell (the object position on Fetch); 0 turns it off."""
     count_cell: float = 0.05
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("env", "shaped"):
-            raise ConfigError(f"reward.kind must be 'env' or 'shaped', not {self.kind!r}")
-        if self.shaped_p <= 0 or self.count_bonus < 0 or self.count_cell <= 0:
-            raise ConfigError(
-                "reward.shaped_p and reward.count_cell must be > 0 and reward.count_bonus >= 0"
-            )
 
 
 @dataclass(frozen=True)
@@ -270,44 +240,217 @@ class TrainConfig:
 
 
 def validate(config: TrainConfig) -> None:
-    if config.her.strategy not in STRATEGIES:
+    """Every field's range, checked in this one place; a ConfigError names field and fix.
+
+    Checks that need the env (a buffer of at least one episode) live in `check_horizon`."""
+    _check_numbers_finite(config, "")
+    for key, ok, need in _RULES:
+        value = _get(config, key)
+        if not ok(value) and need.startswith("one of"):
+            where = f" for {key}" if "." in key else ""
+            raise ConfigError(f"unknown {key.rsplit('.')[-1]} {value!r}{where}: choose {need}")
+        if not ok(value):
+            raise ConfigError(f"{key} must be {need} (got {value!r}); {_how_to_set(key)}")
+    for algo in ALGOS:
+        section = getattr(config, algo)
+        if any(w < 1 for w in section.hidden_sizes):
+            raise ConfigError(
+                f"{algo}.hidden_sizes must be positive layer widths (got "
+                f"{list(section.hidden_sizes)}); e.g. --set {algo}.hidden_sizes=[256,256]"
+            )
+        if section.gamma == 1.0 and section.clip_target:
+            raise ConfigError(
+                f"{algo}.gamma 1 makes the target clip -1/(1-gamma) infinite; use a gamma < 1 "
+                f"or --set {algo}.clip_target=false"
+            )
+    low, high = (config.sac.log_std_bounds + (0.0, 0.0))[:2]
+    if len(config.sac.log_std_bounds) != 2 or low >= high:
         raise ConfigError(
-            f"unknown strategy {config.her.strategy!r}: choose one of {', '.join(STRATEGIES)}"
+            f"sac.log_std_bounds must be [low, high] with low < high (got "
+            f"{list(config.sac.log_std_bounds)}); e.g. --set sac.log_std_bounds=[-20,2]"
         )
-    if config.her.replay_k < 0:
+    check_device(config.device)
+    if config.horizon is not None:
+        check_horizon(config, config.horizon)
+
+
+def check_horizon(config: TrainConfig, horizon: int) -> None:
+    """Ranges that depend on the episode length T (known once the env is built)."""
+    if config.buffer_size < horizon:
         raise ConfigError(
-            f"replay_k must be >= 0 (got {config.her.replay_k}); use 0 or strategy 'none' "
-            "to turn relabeling off"
+            f"buffer_size {config.buffer_size} holds less than one episode of {horizon} steps; "
+            f"use --set buffer_size=N with N >= {horizon} (the default is 1000000)"
         )
-    if config.algo not in ALGOS:
-        raise ConfigError(f"unknown algo {config.algo!r}: choose one of {', '.join(ALGOS)}")
-    if config.progress not in ("auto", "bar", "lines", "none"):
-        raise ConfigError(f"progress must be auto, bar, lines or none, not {config.progress!r}")
-    if config.checkpoint_every < 0:
-        raise ConfigError(f"checkpoint_every must be >= 0 (got {config.checkpoint_every})")
-    if config.vector_mode not in ("sync", "async"):
-        raise ConfigError(f"vector_mode must be 'sync' or 'async', not {config.vector_mode!r}")
-    for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle", "workers"):
-        if getattr(config, name) < 1:
-            raise ConfigError(f"{name} must be >= 1 (got {getattr(config, name)})")
-    if config.total_steps < 1:
-        raise ConfigError(f"total_steps must be >= 1 (got {config.total_steps})")
+
+
+def check_device(name: str) -> None:
+    """`name` must be a torch device that this machine has."""
+    import torch
+
+    try:
+        device = torch.device(name)
+    except (RuntimeError, TypeError, ValueError):
+        raise ConfigError(
+            f"device {name!r} is not a torch device; use cpu, cuda or cuda:N"
+        ) from None
+    if device.type == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0:
+            raise ConfigError(
+                f"device {name!r} is not available: this torch {torch.__version__} sees no CUDA "
+                "GPU; use --device cpu or install a CUDA build of torch"
+            )
+        if device.index is not None and device.index >= count:
+            raise ConfigError(
+                f"device {name!r} is not available: {count} CUDA GPU(s) seen; use cuda:0 to "
+                f"cuda:{count - 1}"
+            )
+    elif device.type == "mps" and not torch.backends.mps.is_available():
+        raise ConfigError(f"device {name!r} is not available on this machine; use --device cpu")
+    elif device.type not in ("cpu", "cuda", "mps"):
+        raise ConfigError(f"device {name!r} is not supported; use cpu or cuda")
+
+
+def usable_device(name: str) -> str:
+    """`name` if this machine has it, else cpu: for loading runs trained elsewhere."""
+    try:
+        check_device(name)
+    except ConfigError:
+        return "cpu"
+    return name
+
+
+def _positive(v: Any) -> bool:
+    return v > 0
+
+
+def _at_least(n: int) -> Callable[[Any], bool]:
+    return lambda v: v >= n
+
+
+def _unit(v: Any) -> bool:
+    return 0.0 <= v <= 1.0
+
+
+def _discount(v: Any) -> bool:
+    return v is None or 0.0 < v <= 1.0
+
+
+def _one_of(*choices: str) -> tuple[Callable[[Any], bool], str]:
+    return (lambda v: v in choices), "one of " + ", ".join(choices)
+
+
+_DISCOUNT = "in (0, 1] or null (1 - 1/horizon)"
+_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
+    ("env_id", lambda v: bool(v.strip()), "a gymnasium id or module:Class"),
+    ("algo", *_one_of(*ALGOS)),
+    ("her.strategy", *_one_of(*STRATEGIES)),
+    ("her.replay_k", _at_least(0), ">= 0 (0 or strategy none turns relabeling off)"),
+    ("progress", *_one_of("auto", "bar", "lines", "none")),
+    ("vector_mode", *_one_of("sync", "async")),
+    ("reward.kind", *_one_of("env", "shaped")),
+    ("dqn.loss", *_one_of("mse", "huber")),
+    ("out", lambda v: bool(v.strip()), "a directory path"),
+    ("seed", _at_least(0), ">= 0"),
+    ("total_steps", _at_least(1), ">= 1"),
+    ("time_limit_s", lambda v: v is None or v > 0, "> 0 seconds or null (no limit)"),
+    ("num_envs", _at_least(1), ">= 1"),
+    ("horizon", lambda v: v is None or v >= 1, ">= 1 steps or null (the env's time limit)"),
+    ("cycles_per_epoch", _at_least(1), ">= 1"),
+    ("episodes_per_cycle", _at_least(1), ">= 1"),
+    ("updates_per_cycle", _at_least(0), ">= 0 (0 collects without learning)"),
+    ("batch_size", _at_least(1), ">= 1"),
+    ("buffer_size", _at_least(1), ">= 1 transitions"),
+    ("eval_episodes", _at_least(1), ">= 1"),
+    ("torch_threads", _at_least(1), ">= 1"),
+    ("workers", _at_least(1), ">= 1"),
+    ("checkpoint_every", _at_least(0), ">= 0 (0 keeps only the latest)"),
+    ("normalizer.eps", _positive, "> 0"),
+    ("normalizer.clip", _positive, "> 0"),
+    ("normalizer.clip_obs", _positive, "> 0"),
+    ("ddpg.actor_lr", _positive, "> 0"),
+    ("ddpg.critic_lr", _positive, "> 0"),
+    ("ddpg.gamma", _discount, _DISCOUNT),
+    ("ddpg.polyak", _unit, "in [0, 1]"),
+    ("ddpg.action_l2", _at_least(0), ">= 0"),
+    ("ddpg.random_eps", _unit, "a probability in [0, 1]"),
+    ("ddpg.noise_eps", _at_least(0), ">= 0"),
+    ("dqn.lr", _positive, "> 0"),
+    ("dqn.gamma", _discount, _DISCOUNT),
+    ("dqn.polyak", lambda v: 0.0 <= v < 1.0, "in [0, 1) (0 copies the online net)"),
+    ("dqn.epsilon_start", _unit, "a probability in [0, 1]"),
+    ("dqn.epsilon_end", _unit, "a probability in [0, 1]"),
+    ("dqn.epsilon_decay_steps", _at_least(0), ">= 0"),
+    ("td3.actor_lr", _positive, "> 0"),
+    ("td3.critic_lr", _positive, "> 0"),
+    ("td3.gamma", _discount, _DISCOUNT),
+    ("td3.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
+    ("td3.policy_delay", _at_least(1), ">= 1"),
+    ("td3.target_noise", _at_least(0), ">= 0"),
+    ("td3.target_noise_clip", _at_least(0), ">= 0"),
+    ("td3.action_l2", _at_least(0), ">= 0"),
+    ("td3.random_eps", _unit, "a probability in [0, 1]"),
+    ("td3.noise_eps", _at_least(0), ">= 0"),
+    ("sac.actor_lr", _positive, "> 0"),
+    ("sac.critic_lr", _positive, "> 0"),
+    ("sac.alpha_lr", _positive, "> 0"),
+    ("sac.gamma", _discount, _DISCOUNT),
+    ("sac.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
+    ("sac.init_alpha", _positive, "> 0"),
+    ("sac.action_l2", _at_least(0), ">= 0"),
+    ("reward.shaped_p", _positive, "> 0"),
+    ("reward.count_bonus", _at_least(0), ">= 0 (0 turns it off)"),
+    ("reward.count_cell", _positive, "> 0"),
+)
+
+
+def _get(config: Any, key: str) -> Any:
+    for part in key.split("."):
+        config = getattr(config, part)
+    return config
+
+
+def _how_to_set(key: str) -> str:
+    return f"give a value in range (--set {key}=VALUE or its flag) or leave it out for the default"
+
+
+def _check_numbers_finite(node: Any, prefix: str) -> None:
+    """NaN or infinity in any float field (JSON accepts both) is refused up front."""
+    for f in dataclasses.fields(node):
+        value = getattr(node, f.name)
+        if dataclasses.is_dataclass(value):
+            _check_numbers_finite(value, f"{prefix}{f.name}.")
+            continue
+        values = value if isinstance(value, tuple) else (value,)
+        if any(isinstance(v, float) and not math.isfinite(v) for v in values):
+            raise ConfigError(
+                f"{prefix}{f.name} must be a finite number (got {value!r}); give a finite value"
+            )
 
 
 def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
     """Return a copy with dotted-key overrides (`ddpg.polyak`) applied, type-checked."""
-    data = config.to_dict()
+    return with_overrides(config.to_dict(), overrides)
+
+
+def with_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> TrainConfig:
+    """The config of the nested dict `data` (a saved config.json) with dotted-key overrides
+    applied before anything is validated, so an override can fix a saved value."""
+    data = copy.deepcopy(data)
     for key, value in overrides.items():
         node = data
         parts = key.split(".")
         for part in parts[:-1]:
             if not isinstance(node.get(part), dict):
-                raise ConfigError(f"unknown config key {key!r}")
+                raise ConfigError(f"unknown config key {key!r}; {_KEYS_HINT}")
             node = node[part]
         if parts[-1] not in node:
-            raise ConfigError(f"unknown config key {key!r}")
+            raise ConfigError(f"unknown config key {key!r}; {_KEYS_HINT}")
         node[parts[-1]] = value
     return TrainConfig.from_dict(data)
+
+
+_KEYS_HINT = "the keys are those of a run's config.json (e.g. ddpg.actor_lr); check the spelling"
 
 
 def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
@@ -316,14 +459,18 @@ def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
     unknown = set(data) - names
     if unknown:
         raise ConfigError(
-            f"unknown config key(s): {', '.join(prefix + u for u in sorted(unknown))}"
+            f"unknown config key(s): {', '.join(prefix + u for u in sorted(unknown))}; "
+            + _KEYS_HINT
         )
     kwargs = {}
     for name, value in data.items():
         hint = hints[name]
         if dataclasses.is_dataclass(hint):
             if not isinstance(value, dict):
-                raise ConfigError(f"{prefix}{name} must be a table of fields")
+                raise ConfigError(
+                    f"{prefix}{name} must be a table of fields, got {value!r}; e.g. "
+                    f"--set {prefix}{name}.FIELD=VALUE"
+                )
             kwargs[name] = _build(hint, value, f"{prefix}{name}.")  # type: ignore[arg-type]
         else:
             kwargs[name] = _coerce(hint, value, prefix + name)
@@ -341,17 +488,17 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
         return _coerce(inner[0], value, key)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key} must be a list, got {value!r}")
+            raise ConfigError(f"{key} must be a list, got {value!r}; e.g. --set {key}=[256,256]")
         return tuple(_coerce(args[0], v, key) for v in value)
     if origin is dict:
         if not isinstance(value, dict):
-            raise ConfigError(f"{key} must be a JSON object, got {value!r}")
+            raise ConfigError(f'{key} must be a JSON object, got {value!r}; e.g. {{"n_bits": 8}}')
         return dict(value)
     if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
     if hint is Any or (isinstance(hint, type) and isinstance(value, hint)):
         if hint is int and isinstance(value, bool):
-            raise ConfigError(f"{key} must be an integer, got {value!r}")
+            raise ConfigError(f"{key} must be an integer, got {value!r}; give a whole number")
         return value
     name = getattr(hint, "__name__", str(hint))
-    raise ConfigError(f"{key} must be of type {name}, got {value!r}")
+    raise ConfigError(f"{key} must be of type {name}, got {value!r}; give a {name} value")

@@ -8,9 +8,12 @@ hold no carriage returns or escape codes.
 from __future__ import annotations
 
 import csv
+import io
 import sys
 from pathlib import Path
 from typing import Any, TextIO
+
+from hindsight.rundir import atomic_write_text, crash_point
 
 
 class ProgressLogger:
@@ -89,26 +92,50 @@ class ProgressLogger:
         new_file = self._fields is None
         if self._fields is None:
             self._fields = list(row)
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=self._fields, extrasaction="ignore")
+        if new_file:
+            writer.writeheader()
+        writer.writerow(row)
+        line = text.getvalue()
         with open(self.path, "w" if new_file else "a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=self._fields, extrasaction="ignore")
-            if new_file:
-                writer.writeheader()
-            writer.writerow(row)
+            # A kill mid-row leaves a short last line; resume drops it (`_truncate_after`).
+            f.write(line[: len(line) // 2])
+            f.flush()
+            crash_point("progress-append")
+            f.write(line[len(line) // 2 :])
 
 
 def _truncate_after(path: Path, epoch: int) -> list[str] | None:
-    """Drop rows logged after the checkpoint being resumed (a crash between log and save)."""
+    """Keep the rows of epochs 1..`epoch` (the checkpoint being resumed), each once; rows
+    logged after it (a kill between log and save) and rows cut short by a kill are dropped.
+    The file is replaced atomically, so a kill here loses nothing."""
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
         fields = list(reader.fieldnames or [])
-        rows = [r for r in reader if int(float(r["epoch"])) <= epoch]
-    if not fields:
+        by_epoch: dict[int, dict[str, str]] = {}
+        for r in reader:
+            kept = _epoch_of(r, fields)
+            if kept is not None and kept <= epoch:
+                by_epoch.setdefault(kept, r)
+    if not fields or "epoch" not in fields:
         return None
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows(rows)
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=fields)
+    writer.writeheader()
+    writer.writerows(by_epoch[e] for e in sorted(by_epoch))
+    atomic_write_text(path, text.getvalue(), crash_name="progress-rewrite")
     return fields
+
+
+def _epoch_of(row: dict[str, str | None], fields: list[str]) -> int | None:
+    """The epoch of a complete row, or None for a row a kill cut short."""
+    if None in row or any(row.get(k) in (None, "") for k in fields[-1:]):
+        return None
+    try:
+        return int(float(row["epoch"] or ""))
+    except (KeyError, ValueError):
+        return None
 
 
 def _tb_tag(key: str) -> str:

@@ -6,6 +6,7 @@ import csv
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -13,20 +14,77 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+FEW_POINTS = 20
+"""Curves with at most this many points are drawn with markers, so one point still shows."""
+NEEDED = ("env_steps", "wall_seconds", "eval_success_rate")
+
+
+class PlotError(ValueError):
+    """A run directory cannot be plotted; the message names the file and the fix."""
+
 
 def read_progress(path: str | Path) -> dict[str, list[float]]:
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
+    """Columns of a progress.csv as floats; {} for a file without rows."""
+    try:
+        with open(path, newline="") as f:
+            # A row cut short (a run killed mid-write) has None for its missing values.
+            rows = [r for r in csv.DictReader(f) if None not in r.values()]
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise PlotError(f"{path} is not a CSV file ({exc}); {_RETRAIN}") from None
     if not rows:
         return {}
-    return {key: [float(r[key]) for r in rows if r[key] != ""] for key in rows[0]}
+    data: dict[str, list[float]] = {}
+    for key in rows[0]:
+        if key is None:
+            raise PlotError(f"{path} has rows with more values than columns; {_RETRAIN}")
+        try:
+            data[key] = [float(r[key]) for r in rows if r[key] not in ("", None)]
+        except ValueError:
+            bad = next(r[key] for r in rows if not _is_number(r[key]))
+            raise PlotError(
+                f"{path} has a non-number {bad!r} in column {key!r}; fix or delete that row"
+            ) from None
+    return data
+
+
+def read_curves(path: Path, x: str) -> dict[str, list[float]]:
+    """A progress.csv that can be plotted against `x`: its columns, rows and numbers."""
+    if not path.exists():
+        raise PlotError(f"{path.parent} has no progress.csv: is it a hindsight run directory?")
+    data = read_progress(path)
+    if not data:
+        raise PlotError(f"{path} holds no rows yet; plot it after the first epoch has ended")
+    missing = [k for k in (*NEEDED, x) if k not in data]
+    if missing:
+        raise PlotError(
+            f"{path} lacks the column(s) {', '.join(dict.fromkeys(missing))}; it is not a "
+            f"hindsight progress.csv ({_RETRAIN})"
+        )
+    if len(data[x]) != len(data["eval_success_rate"]):
+        raise PlotError(f"{path} has rows with empty {x} or eval_success_rate; {_RETRAIN}")
+    return data
+
+
+_RETRAIN = "give the directory of a hindsight run, or rerun its training"
+
+
+def _is_number(value: str | None) -> bool:
+    try:
+        float(value or "")
+    except ValueError:
+        return False
+    return True
+
+
+def _marker(points: int) -> dict[str, Any]:
+    return {"marker": "o", "ms": 3} if points <= FEW_POINTS else {}
 
 
 def plot_learning_curve(progress_csv: str | Path, out_png: str | Path, title: str = "") -> Path:
     data = read_progress(progress_csv)
     fig, ax = plt.subplots(figsize=(6, 4))
     if data:
-        ax.plot(data["env_steps"], data["eval_success_rate"], marker="o", ms=3)
+        ax.plot(data["env_steps"], data["eval_success_rate"], **_marker(len(data["env_steps"])))
     ax.set_xlabel("env steps")
     ax.set_ylabel("eval success rate")
     ax.set_ylim(-0.02, 1.02)
@@ -62,7 +120,7 @@ def _flat_keys(config: dict, prefix: str = "") -> dict[str, object]:
 
 def group_runs(run_dirs: Sequence[str | Path]) -> dict[str, list[Path]]:
     """Runs whose configs differ only in seed and out are seeds of one config: one group."""
-    configs = {Path(d): json.loads((Path(d) / "config.json").read_text()) for d in run_dirs}
+    configs = {Path(d): read_config(Path(d)) for d in run_dirs}
     ignored = {"seed", "out", "time_limit_s", "progress", "tensorboard"}
     flat = {
         d: {k: v for k, v in _flat_keys(c).items() if k not in ignored} for d, c in configs.items()
@@ -75,22 +133,37 @@ def group_runs(run_dirs: Sequence[str | Path]) -> dict[str, list[Path]]:
     return groups
 
 
+def read_config(run_dir: Path) -> dict:
+    path = run_dir / "config.json"
+    if not path.exists():
+        raise PlotError(f"{run_dir} has no config.json: is it a hindsight run directory?")
+    try:
+        config = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise PlotError(f"{path} is not valid JSON ({exc}); restore it or rerun training") from None
+    if not isinstance(config, dict):
+        raise PlotError(
+            f"{path} holds a JSON {type(config).__name__}, not a config object; restore it or "
+            "rerun training"
+        )
+    return config
+
+
 def plot_runs(run_dirs: Sequence[str | Path], out_png: str | Path, x: str = "env_steps") -> Path:
     """Overlay runs; each group of seeds is drawn as its mean with a +-1 std band."""
     for d in run_dirs:
-        if not (Path(d) / "progress.csv").exists():
-            raise ValueError(f"{d} has no progress.csv: is it a hindsight run directory?")
+        if not Path(d).is_dir():
+            raise PlotError(f"{d} is not a directory; give hindsight run directories")
+    curves_of = {Path(d): read_curves(Path(d) / "progress.csv", x) for d in run_dirs}
+    groups = group_runs(run_dirs)
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for label, dirs in group_runs(run_dirs).items():
-        curves = [read_progress(Path(d) / "progress.csv") for d in dirs]
-        curves = [c for c in curves if c]
-        if not curves:
-            continue
+    for label, dirs in groups.items():
+        curves = [curves_of[Path(d)] for d in dirs]
         grid = np.unique(np.concatenate([c[x] for c in curves]))
         # Each seed is held at its last value past its end, so bands stay defined.
         ys = np.stack([np.interp(grid, c[x], c["eval_success_rate"]) for c in curves])
         mean, std = ys.mean(0), ys.std(0)
-        (line,) = ax.plot(grid, mean, label=f"{label} (n={len(curves)})")
+        (line,) = ax.plot(grid, mean, label=f"{label} (n={len(curves)})", **_marker(len(grid)))
         if len(curves) > 1:
             ax.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
     ax.set_xlabel(x.replace("_", " "))

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from hindsight.checkpoint import CheckpointError, load_checkpoint
-from hindsight.config import TrainConfig
+from hindsight.config import TrainConfig, usable_device, with_overrides
 from hindsight.envs import GoalEnvInfo, inspect_goal_env, make_env, make_vector_env
 from hindsight.rollout import RolloutStats
 
@@ -38,7 +38,8 @@ def load(run_dir: str | Path) -> Policy:
 
     data = load_checkpoint(run_dir)
     try:
-        config = TrainConfig.from_dict(data["config"])
+        saved = data["config"]
+        config = with_overrides(saved, {"device": usable_device(saved.get("device", "cpu"))})
         raw = dict(data["env_info"])
         raw["action_low"] = np.asarray(raw["action_low"], np.float32)
         raw["action_high"] = np.asarray(raw["action_high"], np.float32)

@@ -16,9 +16,10 @@ from typing import Any
 import numpy as np
 import torch
 
+from hindsight import guards, rundir
 from hindsight.algos import DDPG, DQN, SAC, TD3, Learner
-from hindsight.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
-from hindsight.config import TrainConfig, replace
+from hindsight.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoints
+from hindsight.config import TrainConfig, check_horizon, with_overrides
 from hindsight.distributed import LocalReducer, Reducer, step_accounting
 from hindsight.envs import GoalEnvInfo, inspect_goal_env, make_env, make_vector_env
 from hindsight.envs.state import generator_states, restore_generator_states
@@ -100,6 +101,7 @@ class Trainer:
         self.rng = np.random.default_rng(derive_seed(config.seed, self.reducer.rank, "sampling"))
         probe = make_env(config.env_id, config.env_kwargs)
         self.env_info = inspect_goal_env(probe, config.horizon)
+        check_horizon(config, self.env_info.horizon)
         unwrapped: Any = probe.unwrapped
         self.envs = make_vector_env(
             config.env_id,
@@ -156,6 +158,7 @@ class Trainer:
         episodes, stats = collect_episodes(
             self.envs, self.learner, self.env_info, True, self.rng, seed
         )
+        guards.check_episodes(episodes, self.env_steps)
         rows = self.storage.add(episodes)
         if self.sample_reward is not None:
             self.sample_reward.observe(episodes)
@@ -170,6 +173,7 @@ class Trainer:
         batch = self.sampler.sample(self.storage, self.config.batch_size, self.rng)
         t1 = time.perf_counter()
         metrics = self.learner.update(batch)
+        guards.check_update(batch, metrics, self.env_steps)
         self.timings["sample"] += t1 - t0
         self.timings["update"] += time.perf_counter() - t1
         self.updates += 1
@@ -192,7 +196,8 @@ class Trainer:
         is_main = self.reducer.rank == 0
         if is_main:
             self.out.mkdir(parents=True, exist_ok=True)
-            (self.out / "config.json").write_text(cfg.to_json())
+            rundir.remove_orphans(self.out)
+            rundir.atomic_write_text(self.out / "config.json", cfg.to_json())
         logger = ProgressLogger(
             self.out / "progress.csv",
             cfg.total_steps,
@@ -249,6 +254,7 @@ class Trainer:
             for _ in range(cfg.updates_per_cycle):
                 metrics = self.train_step()
             self.learner.update_targets()
+            guards.check_learner(self.learner, self.env_steps)
             logger.steps(self.env_steps)
             if self.env_steps >= cfg.total_steps:
                 break
@@ -299,11 +305,10 @@ class Trainer:
             payload["sample_reward"] = self.sample_reward.state_dict()
         if self.config.save_storage:
             payload["storage"] = self.storage.state_dict()
-        path = save_checkpoint(self.out / CHECKPOINT_NAME, payload)
         every = self.config.checkpoint_every
-        if every and self.epoch % every == 0:
-            save_checkpoint(self.out / "checkpoints" / f"epoch_{self.epoch:04d}.pt", payload)
-        return path
+        numbered = self.out / "checkpoints" / f"epoch_{self.epoch:04d}.pt"
+        keep = every and self.epoch % every == 0
+        return save_checkpoints(self.out / CHECKPOINT_NAME, payload, numbered if keep else None)
 
     def restore(self, data: dict[str, Any]) -> None:
         """Continue from a checkpoint's state (see `resume`)."""
@@ -368,8 +373,11 @@ def train(config: TrainConfig, reducer: Reducer | None = None) -> Run:
 def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None) -> TrainConfig:
     """The saved config of the run in `run_dir`, with `overrides` (e.g. total_steps) on top."""
     data = load_checkpoint(run_dir)
-    saved = TrainConfig.from_dict(data["config"])
-    return replace(saved, {**(overrides or {}), "out": str(run_dir)})
+    rundir.check_resume(run_dir, data["config"], overrides or {})
+    rundir.check_progress(
+        run_dir, int(data["counters"]["epoch"]), int(data["counters"]["env_steps"])
+    )
+    return with_overrides(data["config"], {**(overrides or {}), "out": str(run_dir)})
 
 
 def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
@@ -377,6 +385,7 @@ def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
     data = load_checkpoint(config.out)
     trainer = Trainer(config, reducer)
+    rundir.check_spaces(config.out, data["env_info"], trainer.env_info)
     trainer.restore(data if trainer.reducer.rank == 0 else _weights_only(data))
     return trainer.run()
 

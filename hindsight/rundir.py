@@ -1,0 +1,168 @@
+"""A run directory's safety rules: writable before any env is built, no orphaned temp files,
+files replaced atomically, and a checkpoint resumed only into the run it came from.
+
+`crash_point` is a test hook: with HINDSIGHT_CRASH_POINT=NAME[:N] in the environment, the N-th
+time (default 1) a writer reaches the point NAME it creates the file named by
+HINDSIGHT_CRASH_MARKER and sleeps, so a kill harness can land a kill exactly there.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from hindsight.config import ConfigError
+
+TEMP_SUFFIX = ".tmp"
+IDENTITY_KEYS = ("algo", "env_id", "horizon")
+"""Fields a resumed run may not change: its checkpoint only fits the run it came from."""
+_crash_hits: Counter[str] = Counter()
+_umask = os.umask(0o022)
+os.umask(_umask)
+_FILE_MODE = 0o666 & ~_umask
+
+
+def check_out_dir(out: str | Path) -> None:
+    """`out` must be a directory (or not exist yet) under a writable directory. Nothing is
+    created: a probe file is written in the nearest existing folder and removed again."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"--out {out} is an existing file, not a directory; give a directory")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(
+            f"--out {out} lies under the file {probe}, which cannot hold a directory; "
+            "give a path under a directory"
+        )
+    try:
+        fd, name = tempfile.mkstemp(prefix=".hindsight-probe-", dir=probe)
+    except OSError as exc:
+        raise ConfigError(
+            f"--out {out} is not writable ({exc.strerror} in {probe}); give a directory you "
+            "can write to"
+        ) from None
+    os.close(fd)
+    os.unlink(name)
+
+
+def remove_orphans(out: str | Path) -> list[Path]:
+    """Delete temp files that a killed writer left in `out` and `out/checkpoints`."""
+    removed = []
+    for folder in (Path(out), Path(out) / "checkpoints"):
+        if folder.is_dir():
+            for tmp in folder.glob(f"*{TEMP_SUFFIX}"):
+                tmp.unlink(missing_ok=True)
+                removed.append(tmp)
+    return removed
+
+
+def atomic_write_text(path: str | Path, text: str, crash_name: str | None = None) -> Path:
+    """Write a temp file beside `path`, fsync it, then rename it over `path`."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=TEMP_SUFFIX, dir=path.parent)
+    try:
+        os.chmod(tmp, _FILE_MODE)  # mkstemp's 0600 would hide logs from other users
+        with os.fdopen(fd, "w", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        if crash_name:
+            crash_point(crash_name)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def crash_point(name: str) -> None:
+    """Pause here for a kill when HINDSIGHT_CRASH_POINT names this point (tests only)."""
+    wanted = os.environ.get("HINDSIGHT_CRASH_POINT")
+    if not wanted or wanted.partition(":")[0] != name:
+        return
+    _crash_hits[name] += 1
+    if _crash_hits[name] != int(wanted.partition(":")[2] or 1):
+        return
+    marker = os.environ.get("HINDSIGHT_CRASH_MARKER")
+    if marker:
+        Path(marker).write_text(name)
+    time.sleep(float(os.environ.get("HINDSIGHT_CRASH_SLEEP", "60")))
+
+
+def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str, Any]) -> None:
+    """The checkpoint's config `saved` must be the run in `run_dir`, and `overrides` may not
+    turn it into another run (algo, env, horizon or network sizes)."""
+    run = f"{saved.get('algo')} on {saved.get('env_id')}"
+    for key, value in overrides.items():
+        part = key.split(".")
+        if key in IDENTITY_KEYS or part[-1] == "hidden_sizes":
+            old = saved.get(part[0]) if len(part) == 1 else saved.get(part[0], {}).get(part[1])
+            if _same(old, value):
+                continue
+            raise ConfigError(
+                f"cannot resume {run_dir} ({run}) with {key}={value!r}: its checkpoint holds "
+                f"{key}={old!r}; drop that flag, or start a new run with a fresh --out"
+            )
+    config_json = Path(run_dir) / "config.json"
+    if config_json.exists():
+        try:
+            on_disk = json.loads(config_json.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            on_disk = None
+        if not isinstance(on_disk, dict):
+            raise ConfigError(
+                f"{config_json} is not a JSON config; restore it, or delete it to resume from "
+                "the checkpoint's own config"
+            )
+        for key in IDENTITY_KEYS:
+            if key in on_disk and not _same(on_disk[key], saved.get(key)):
+                raise ConfigError(
+                    f"checkpoint.pt in {run_dir} is a {run} run but its config.json says "
+                    f"{key}={on_disk[key]!r}: the checkpoint was copied from another run; "
+                    "put back this run's checkpoint or resume the run it came from"
+                )
+
+
+def check_progress(run_dir: str | Path, epoch: int, env_steps: int) -> None:
+    """progress.csv's row for the checkpoint's epoch must have the checkpoint's env steps."""
+    path = Path(run_dir) / "progress.csv"
+    if not path.exists():
+        return
+    for row in _rows(path):
+        if row.get("epoch") == str(epoch) and row.get("env_steps") not in (str(env_steps), None):
+            raise ConfigError(
+                f"{path} logs epoch {epoch} at {row['env_steps']} env steps but checkpoint.pt "
+                f"was saved at {env_steps}: they come from different runs; put back this "
+                "run's files or start a new run with a fresh --out"
+            )
+
+
+def check_spaces(run_dir: str | Path, saved: dict[str, Any], built: Any) -> None:
+    """The env built for a resumed run must have the spaces the checkpoint was trained on."""
+    for key in ("obs_dim", "goal_dim", "action_dim", "horizon", "discrete_actions"):
+        if key in saved and saved[key] != getattr(built, key):
+            raise ConfigError(
+                f"the env built to resume {run_dir} has {key}={getattr(built, key)} but its "
+                f"checkpoint was trained with {key}={saved[key]}; resume with the env and "
+                "env_kwargs it was trained on"
+            )
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    try:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return []
+
+
+def _same(a: Any, b: Any) -> bool:
+    return json.dumps(a) == json.dumps(b)
