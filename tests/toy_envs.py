@@ -66,3 +66,31 @@ class MissingGoalKeyEnv(PointGoalEnv):
         super().__init__()
         box = gym.spaces.Box(-np.inf, np.inf, (2,), np.float64)
         self.observation_space = gym.spaces.Dict({"observation": box, "desired_goal": box})
+
+
+class NanObservationEnv(PointGoalEnv):
+    """Returns a NaN observation at its 25th step (the third episode): a broken sensor."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.steps = 0
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        self.steps += 1
+        if self.steps == 25:
+            obs["observation"][0] = np.nan
+        return obs, reward, terminated, truncated, info
+
+
+class NanRewardEnv(PointGoalEnv):
+    """compute_reward turns NaN after its first 20 calls: a reward with a 0/0 in it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.reward_calls = 0
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        self.reward_calls += 1
+        reward = super().compute_reward(achieved_goal, desired_goal, info)
+        return reward * np.nan if self.reward_calls > 20 else reward
