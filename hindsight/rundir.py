@@ -103,6 +103,11 @@ def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str
     run = f"{saved.get('algo')} on {saved.get('env_id')}"
     for key, value in overrides.items():
         part = key.split(".")
+        if part[-1].endswith("lr"):
+            raise ConfigError(
+                f"cannot change {key} when resuming {run_dir}: learning rates are restored with "
+                "the optimiser state; start a new run with a fresh --out to use another"
+            )
         if key in IDENTITY_KEYS or part[-1] == "hidden_sizes":
             old = saved.get(part[0]) if len(part) == 1 else saved.get(part[0], {}).get(part[1])
             if _same(old, value):

@@ -125,6 +125,7 @@ RESUME_CASES = [
     ("resume-other-net", "dqn", None, ["--set", "dqn.hidden_sizes=[8]"], "hidden_sizes", "drop"),
     ("resume-horizon", "dqn", None, ["--horizon", "9"], "with horizon=9", "drop that flag"),
     ("resume-other-spaces", "dqn", None, ["--env-kwargs", '{"n_bits": 5}'], "obs_dim", "env_kw"),
+    ("resume-lr", "ddpg", None, ["--set", "ddpg.actor_lr=1e6"], "learning rates", "fresh --out"),
     ("resume-bad-value", "dqn", None, ["--total-steps", "-5"], "total_steps must be", "give"),
     ("resume-cuda", "dqn", None, ["--device", "gpu0"], "not a torch device", "use cpu"),
     ("resume-no-checkpoint", "dqn", "no-checkpoint", [], "no checkpoint at", "train first"),
