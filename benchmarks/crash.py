@@ -1,0 +1,222 @@
+"""Kill harness: kill -9 a training run over and over, resume after each kill, and check that
+the result is that of an uninterrupted run with the same seed.
+
+    python -m benchmarks.crash [--kills 12] [--seed 0] [--workdir runs/crash]
+
+Kills land at random moments and, through the HINDSIGHT_CRASH_POINT test hook
+(hindsight/rundir.py), exactly while a checkpoint is being written, between a numbered copy
+and the latest checkpoint, while progress.csv is rewritten on resume and while a row is
+appended to it. At the end the final checkpoint's weights, optimiser state, normaliser,
+replay storage, counters and generator states must equal the uninterrupted run's, every
+numbered copy must exist and equal its counterpart, progress.csv must hold every epoch
+exactly once with the same figures, and no temp file may be left.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from benchmarks.common import write_result
+
+FLAGS = [
+    "--env", "BitFlipping-v0", "--env-kwargs", '{"n_bits": 6}', "--algo", "dqn",
+    "--seed", "7", "--num-envs", "2", "--batch-size", "64", "--progress", "lines",
+    "--set", "cycles_per_epoch=5", "--set", "updates_per_cycle=5", "--set", "eval_episodes=2",
+    "--set", "dqn.hidden_sizes=[32]", "--set", "save_storage=true",
+    "--set", "checkpoint_every=1", "--set", "buffer_size=3000",
+]  # fmt: skip
+MODES = ("checkpoint", "random", "progress-rewrite", "numbered", "progress-append")
+TIMING_COLUMNS = ("wall_seconds", "time_collect", "time_sample", "time_update", "time_eval")
+
+
+def train_cmd(out: Path, total_steps: int, resume: bool) -> list[str]:
+    where = ["--resume", str(out)] if resume else ["--out", str(out)]
+    return [
+        sys.executable,
+        "-m",
+        "hindsight",
+        "train",
+        *FLAGS,
+        "--total-steps",
+        str(total_steps),
+        *where,
+    ]
+
+
+def run_to_end(cmd: list[str], log: Path) -> None:
+    with open(log, "a") as f:
+        subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, check=True, timeout=600)
+
+
+def kill_once(out: Path, total_steps: int, mode: str, rng: random.Random) -> bool:
+    """Start (or resume) the run and kill it as `mode` says; True if a kill landed."""
+    resume = (out / "checkpoint.pt").exists()
+    if mode == "progress-rewrite" and not resume:
+        mode = "checkpoint"  # progress.csv is only rewritten on resume
+    marker = out.parent / f"{out.name}.marker"
+    marker.unlink(missing_ok=True)
+    env = dict(os.environ)
+    if mode != "random":
+        nth = 1 if mode == "progress-rewrite" else rng.randint(1, 3)
+        env.update(HINDSIGHT_CRASH_POINT=f"{mode}:{nth}", HINDSIGHT_CRASH_MARKER=str(marker))
+    started = time.time()
+    with open(out.parent / f"{out.name}.log", "a") as log:
+        proc = subprocess.Popen(
+            train_cmd(out, total_steps, resume), stdout=log, stderr=subprocess.STDOUT, env=env
+        )
+        if mode == "random":
+            # Wait until training has begun (config.json is rewritten at the start of a run),
+            # then kill at a random moment of the next couple of seconds.
+            config = out / "config.json"
+            while proc.poll() is None and not (
+                config.exists() and config.stat().st_mtime >= started
+            ):
+                time.sleep(0.02)
+            time.sleep(rng.uniform(0.0, 2.0))
+        else:
+            while proc.poll() is None and not marker.exists():
+                time.sleep(0.01)
+        landed = proc.poll() is None
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    if not landed and proc.returncode != 0:
+        raise RuntimeError(f"the run failed by itself (exit {proc.returncode}); see its log")
+    return landed
+
+
+def compare(a: Any, b: Any, where: str = "") -> list[str]:
+    """Paths at which two checkpoint payloads differ (tensors bit for bit)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{where}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a for d in compare(a[k], b[k], f"{where}.{k}")]
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            return [f"{where}: lengths {len(a)} != {len(b)}"]
+        return [
+            d
+            for i, (x, y) in enumerate(zip(a, b, strict=True))
+            for d in compare(x, y, f"{where}[{i}]")
+        ]
+    if torch.is_tensor(a) and torch.is_tensor(b):
+        same = a.shape == b.shape and a.dtype == b.dtype and torch.equal(a, b)
+        return [] if same else [where]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def checkpoint_state(path: Path) -> dict[str, Any]:
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    data["counters"].pop("wall_seconds", None)
+    data.pop("config", None)  # holds `out`, which differs by design
+    return data
+
+
+def progress_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
+
+
+def verify(killed: Path, whole: Path) -> dict[str, Any]:
+    differences = compare(
+        checkpoint_state(whole / "checkpoint.pt"),
+        checkpoint_state(killed / "checkpoint.pt"),
+        "checkpoint",
+    )
+    copies = sorted(p.name for p in (whole / "checkpoints").glob("epoch_*.pt"))
+    missing = [n for n in copies if not (killed / "checkpoints" / n).exists()]
+    for name in sorted(set(copies) - set(missing)):
+        differences += compare(
+            checkpoint_state(whole / "checkpoints" / name),
+            checkpoint_state(killed / "checkpoints" / name),
+            name,
+        )
+    rows, reference = progress_rows(killed / "progress.csv"), progress_rows(whole / "progress.csv")
+    epochs = [int(r["epoch"]) for r in rows]
+    return {
+        "epochs": len(reference),
+        "checkpoint_differences": differences,
+        "missing_numbered_copies": missing,
+        "every_epoch_once": epochs == list(range(1, len(reference) + 1)),
+        "progress_rows_equal": rows == reference,
+        "temp_files_left": sorted(str(p.relative_to(killed)) for p in killed.rglob("*.tmp")),
+    }
+
+
+def run_harness(
+    workdir: Path,
+    kills: int,
+    seed: int = 0,
+    total_steps: int = 1500,
+    modes: tuple[str, ...] = MODES,
+) -> dict[str, Any]:
+    """`kills` kills of one run (modes in turn), then the checks against a whole run."""
+    shutil.rmtree(workdir, ignore_errors=True)
+    workdir.mkdir(parents=True)
+    rng = random.Random(seed)
+    start = time.perf_counter()
+    whole, killed = workdir / "whole", workdir / "killed"
+    run_to_end(train_cmd(whole, total_steps, False), workdir / "whole.log")
+    landed: dict[str, int] = {}
+    attempts = 0
+    while sum(landed.values()) < kills:
+        attempts += 1
+        if attempts > 4 * kills:
+            raise RuntimeError(f"only {sum(landed.values())} of {kills} kills landed")
+        mode = modes[(attempts - 1) % len(modes)]
+        if kill_once(killed, total_steps, mode, rng):
+            landed[mode] = landed.get(mode, 0) + 1
+        elif (killed / "progress.csv").exists() and _finished(killed, total_steps):
+            raise RuntimeError(
+                f"the run ended after {sum(landed.values())} kills; raise total_steps"
+            )
+    run_to_end(train_cmd(killed, total_steps, True), workdir / "killed.log")
+    result = verify(killed, whole)
+    result.update(
+        kills=sum(landed.values()),
+        kills_by_mode=landed,
+        seconds=round(time.perf_counter() - start, 1),
+    )
+    result["passed"] = (
+        not (
+            result["checkpoint_differences"]
+            or result["missing_numbered_copies"]
+            or result["temp_files_left"]
+        )
+        and result["every_epoch_once"]
+        and result["progress_rows_equal"]
+    )
+    return result
+
+
+def _finished(out: Path, total_steps: int) -> bool:
+    rows = progress_rows(out / "progress.csv")
+    return bool(rows) and int(rows[-1]["env_steps"]) >= total_steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--kills", type=int, default=12)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--total-steps", type=int, default=3000)
+    parser.add_argument("--workdir", default="runs/crash")
+    args = parser.parse_args()
+    result = run_harness(Path(args.workdir), args.kills, args.seed, args.total_steps)
+    write_result("crash", result)
+    if not result["passed"]:
+        raise SystemExit("kill harness: the killed run differs from the uninterrupted one")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+"""Kills at the worst moments lose nothing: a run killed while writing its checkpoint, while
+rewriting progress.csv and at a random moment, then resumed, ends exactly like a run that was
+never interrupted (the short version of `python -m benchmarks.crash`)."""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks.crash import run_harness
+
+
+@pytest.mark.slow
+def test_a_run_killed_three_times_ends_bit_for_bit_like_an_uninterrupted_one(tmp_path):
+    result = run_harness(
+        tmp_path / "crash",
+        kills=3,
+        total_steps=600,
+        modes=("checkpoint", "progress-rewrite", "random"),
+    )
+    assert result["kills"] == 3
+    assert result["kills_by_mode"]["progress-rewrite"] == 1  # a kill mid-rewrite, on resume
+    assert result["checkpoint_differences"] == []  # weights, optimisers, storage, generators
+    assert result["missing_numbered_copies"] == []
+    assert result["every_epoch_once"] and result["progress_rows_equal"]
+    assert result["temp_files_left"] == []
+    assert result["passed"]
