@@ -7,18 +7,30 @@ paper / openai-baselines `her` defaults. The resolved config of every run is wri
 
 from __future__ import annotations
 
+import ast
 import copy
 import dataclasses
+import inspect
 import json
 import math
+import re
+import textwrap
+import types
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from functools import cache
+from typing import Any, Literal, Union
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
+Algo = Literal["ddpg", "dqn", "td3", "sac"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
-ALGOS: tuple[str, ...] = ("ddpg", "dqn", "td3", "sac")
+ALGOS: tuple[str, ...] = typing.get_args(Algo)
+RENAMED = {
+    "ddpg.polyak": "ddpg.tau = 1 - polyak (the fraction moved toward the online net)",
+    "dqn.polyak": "dqn.tau = 1 - polyak (1 copies the online net)",
+}
+"""Keys of earlier versions: an override naming one is refused with its replacement."""
 
 
 class ConfigError(ValueError):
@@ -27,7 +39,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class HerConfig:
-    strategy: str = "future"
+    strategy: Strategy = "future"
     """Relabel strategy: future, final, episode, random or none (no HER)."""
     replay_k: float = 4.0
     """Paper's k: relabeled goals per real goal; relabel_prob = k / (k + 1)."""
@@ -59,11 +71,14 @@ class DDPGConfig:
     hidden_sizes: tuple[int, ...] = (256, 256, 256)
     """Hidden layer widths of actor and critic (ReLU)."""
     actor_lr: float = 1e-3
+    """Adam learning rate of the actor."""
     critic_lr: float = 1e-3
+    """Adam learning rate of the critic(s)."""
     gamma: float | None = None
     """Discount; None resolves to 1 - 1/horizon (0.98 for T = 50)."""
-    polyak: float = 0.95
-    """Target networks keep this fraction of their weights at each target update."""
+    tau: float = 0.05
+    """Target update rate: targets move this fraction toward the online nets at each target
+    update (once per cycle; baselines' polyak 0.95 is tau 0.05)."""
     action_l2: float = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
@@ -79,14 +94,15 @@ class DQNConfig:
     hidden_sizes: tuple[int, ...] = (256,)
     """Hidden layer widths of Q(o || g, .) (ReLU); the paper's bit-flipping net is one of 256."""
     lr: float = 1e-3
+    """Adam learning rate of the Q network."""
     gamma: float | None = None
     """Discount; None resolves to 1 - 1/horizon."""
-    polyak: float = 0.0
-    """The target keeps this fraction of its weights per target update (once per cycle); 0
-    copies the online net, DQN's periodic target. 0.95 learnt bit flipping n=50 far slower."""
+    tau: float = 1.0
+    """Target update rate per target update (once per cycle); 1 copies the online net, DQN's
+    periodic target. 0.05 learnt bit flipping n=50 far slower."""
     double: bool = True
     """Double DQN: the online net picks the next action and the target net values it."""
-    loss: str = "mse"
+    loss: Literal["mse", "huber"] = "mse"
     """TD loss: mse or huber (smooth L1, delta 1). Huber caps the gradient of the large early
     errors of -1/0 returns and was slower on bit flipping; it suits unbounded rewards."""
     clip_target: bool = True
@@ -104,7 +120,9 @@ class TD3Config:
     hidden_sizes: tuple[int, ...] = (256, 256, 256)
     """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
     actor_lr: float = 1e-3
+    """Adam learning rate of the actor."""
     critic_lr: float = 1e-3
+    """Adam learning rate of the critic(s)."""
     gamma: float | None = None
     """Discount; None resolves to 1 - 1/horizon."""
     tau: float = 0.005
@@ -130,7 +148,9 @@ class SACConfig:
     hidden_sizes: tuple[int, ...] = (256, 256, 256)
     """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
     actor_lr: float = 1e-3
+    """Adam learning rate of the actor."""
     critic_lr: float = 1e-3
+    """Adam learning rate of the critic(s)."""
     alpha_lr: float = 1e-3
     """Learning rate of log(alpha), the entropy temperature."""
     gamma: float | None = None
@@ -155,7 +175,7 @@ class RewardConfig:
     """Reward used when sampling (the sampler recomputes it for every, relabeled or not,
     transition, so relabeling always respects it)."""
 
-    kind: str = "env"
+    kind: Literal["env", "shaped"] = "env"
     """env: the env's own compute_reward; shaped: the paper's section 4.4 reward
     lambda*|g - ag_t|^p - |g - ag_t+1|^p on the achieved goals before and after the step."""
     shaped_lambda: float = 0.0
@@ -169,23 +189,30 @@ class RewardConfig:
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
 
 
+AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
+"""A learner's section; each has hidden_sizes, gamma and clip_target."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     env_id: str = "FetchReach-v4"
     """A registered gymnasium id or a `module:Class` entry point."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments for the env's constructor (a JSON object on the command line)."""
     single_goal: bool = False
     """Fix the desired goal of every episode (paper section 4.3) to the one the env draws on
     reset(seed=0); needs an env that keeps its goal in `unwrapped.goal` (gymnasium-robotics)."""
-    algo: str = "ddpg"
+    algo: Algo = "ddpg"
+    """Learner: ddpg, td3, sac (Box actions) or dqn (Discrete actions)."""
     seed: int = 0
+    """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
     total_steps: int = 100_000
     """Total env steps of training (summed over envs)."""
     time_limit_s: float | None = None
     """Stop after the first epoch that ends past this many wall seconds (None: no limit)."""
     num_envs: int = 2
     """Envs collecting in parallel; each collects one episode per cycle (rollout_batch_size)."""
-    vector_mode: str = "sync"
+    vector_mode: Literal["sync", "async"] = "sync"
     """gymnasium vector env kind: sync (one process) or async (one subprocess per env)."""
     horizon: int | None = None
     """Episode length T; None reads the env's time limit."""
@@ -196,6 +223,7 @@ class TrainConfig:
     updates_per_cycle: int = 40
     """Optimisation steps per cycle (baselines' n_batches)."""
     batch_size: int = 256
+    """Minibatch size of each update (per rank)."""
     buffer_size: int = 1_000_000
     """Replay capacity in transitions (rounded down to whole episodes)."""
     eval_episodes: int = 10
@@ -208,7 +236,8 @@ class TrainConfig:
     """Ranks training together (torch.distributed world size). `--workers P` starts P on this
     machine; under torchrun the launcher decides and this records its world size."""
     out: str = "runs/default"
-    progress: str = "auto"
+    """The run directory: config.json, progress.csv, checkpoint.pt, learning_curve.png."""
+    progress: Literal["auto", "bar", "lines", "none"] = "auto"
     """Console output: auto (a live bar on a terminal, one line per epoch otherwise), bar,
     lines, or none."""
     tensorboard: bool = False
@@ -226,7 +255,9 @@ class TrainConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
+        check_choices(self)
         validate(self)
+        check_sections_used(self)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -241,14 +272,12 @@ class TrainConfig:
 
 def validate(config: TrainConfig) -> None:
     """Every field's range, checked in this one place; a ConfigError names field and fix.
+    Enum (Literal) fields are checked by `check_choices`, which runs first.
 
     Checks that need the env (a buffer of at least one episode) live in `check_horizon`."""
     _check_numbers_finite(config, "")
     for key, ok, need in _RULES:
         value = _get(config, key)
-        if not ok(value) and need.startswith("one of"):
-            where = f" for {key}" if "." in key else ""
-            raise ConfigError(f"unknown {key.rsplit('.')[-1]} {value!r}{where}: choose {need}")
         if not ok(value):
             raise ConfigError(f"{key} must be {need} (got {value!r}); {_how_to_set(key)}")
     for algo in ALGOS:
@@ -269,7 +298,7 @@ def validate(config: TrainConfig) -> None:
             f"sac.log_std_bounds must be [low, high] with low < high (got "
             f"{list(config.sac.log_std_bounds)}); e.g. --set sac.log_std_bounds=[-20,2]"
         )
-    check_device(config.device)
+    check_device_name(config.device)
     if config.horizon is not None:
         check_horizon(config, config.horizon)
 
@@ -283,41 +312,11 @@ def check_horizon(config: TrainConfig, horizon: int) -> None:
         )
 
 
-def check_device(name: str) -> None:
-    """`name` must be a torch device that this machine has."""
-    import torch
-
-    try:
-        device = torch.device(name)
-    except (RuntimeError, TypeError, ValueError):
-        raise ConfigError(
-            f"device {name!r} is not a torch device; use cpu, cuda or cuda:N"
-        ) from None
-    if device.type == "cuda":
-        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
-        if count == 0:
-            raise ConfigError(
-                f"device {name!r} is not available: this torch {torch.__version__} sees no CUDA "
-                "GPU; use --device cpu or install a CUDA build of torch"
-            )
-        if device.index is not None and device.index >= count:
-            raise ConfigError(
-                f"device {name!r} is not available: {count} CUDA GPU(s) seen; use cuda:0 to "
-                f"cuda:{count - 1}"
-            )
-    elif device.type == "mps" and not torch.backends.mps.is_available():
-        raise ConfigError(f"device {name!r} is not available on this machine; use --device cpu")
-    elif device.type not in ("cpu", "cuda", "mps"):
-        raise ConfigError(f"device {name!r} is not supported; use cpu or cuda")
-
-
-def usable_device(name: str) -> str:
-    """`name` if this machine has it, else cpu: for loading runs trained elsewhere."""
-    try:
-        check_device(name)
-    except ConfigError:
-        return "cpu"
-    return name
+def check_device_name(name: str) -> None:
+    """`name` must spell a torch device; whether this machine has it is checked when the
+    learner is built (`hindsight.device.check_device`), so this module needs no torch."""
+    if not re.fullmatch(r"cpu|cuda(:\d+)?|mps", name):
+        raise ConfigError(f"device {name!r} is not a torch device; use cpu, cuda, cuda:N or mps")
 
 
 def _positive(v: Any) -> bool:
@@ -336,20 +335,10 @@ def _discount(v: Any) -> bool:
     return v is None or 0.0 < v <= 1.0
 
 
-def _one_of(*choices: str) -> tuple[Callable[[Any], bool], str]:
-    return (lambda v: v in choices), "one of " + ", ".join(choices)
-
-
 _DISCOUNT = "in (0, 1] or null (1 - 1/horizon)"
 _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("env_id", lambda v: bool(v.strip()), "a gymnasium id or module:Class"),
-    ("algo", *_one_of(*ALGOS)),
-    ("her.strategy", *_one_of(*STRATEGIES)),
     ("her.replay_k", _at_least(0), ">= 0 (0 or strategy none turns relabeling off)"),
-    ("progress", *_one_of("auto", "bar", "lines", "none")),
-    ("vector_mode", *_one_of("sync", "async")),
-    ("reward.kind", *_one_of("env", "shaped")),
-    ("dqn.loss", *_one_of("mse", "huber")),
     ("out", lambda v: bool(v.strip()), "a directory path"),
     ("seed", _at_least(0), ">= 0"),
     ("total_steps", _at_least(1), ">= 1"),
@@ -371,13 +360,13 @@ _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("ddpg.actor_lr", _positive, "> 0"),
     ("ddpg.critic_lr", _positive, "> 0"),
     ("ddpg.gamma", _discount, _DISCOUNT),
-    ("ddpg.polyak", _unit, "in [0, 1]"),
+    ("ddpg.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
     ("ddpg.action_l2", _at_least(0), ">= 0"),
     ("ddpg.random_eps", _unit, "a probability in [0, 1]"),
     ("ddpg.noise_eps", _at_least(0), ">= 0"),
     ("dqn.lr", _positive, "> 0"),
     ("dqn.gamma", _discount, _DISCOUNT),
-    ("dqn.polyak", lambda v: 0.0 <= v < 1.0, "in [0, 1) (0 copies the online net)"),
+    ("dqn.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1] (1 copies the online net)"),
     ("dqn.epsilon_start", _unit, "a probability in [0, 1]"),
     ("dqn.epsilon_end", _unit, "a probability in [0, 1]"),
     ("dqn.epsilon_decay_steps", _at_least(0), ">= 0"),
@@ -428,8 +417,60 @@ def _check_numbers_finite(node: Any, prefix: str) -> None:
             )
 
 
+def check_choices(obj: Any, prefix: str = "") -> None:
+    """Every Literal-typed field holds one of its choices; the one check of enum fields,
+    whether the config came from a file, the command line or a constructor."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        value, hint = getattr(obj, f.name), hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            check_choices(value, f"{prefix}{f.name}.")
+        elif typing.get_origin(hint) is Literal and value not in typing.get_args(hint):
+            name = (prefix + f.name).removeprefix("her.")
+            choices = ", ".join(typing.get_args(hint))
+            raise ConfigError(f"unknown {name} {value!r}: choose one of {choices}")
+
+
+LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac")
+
+
+def check_sections_used(config: TrainConfig) -> None:
+    """Refuse options of a learner section the chosen algo does not read (e.g. ddpg.clip_target
+    on a td3 run), which would otherwise be ignored without a word."""
+    for name in LEARNER_SECTIONS:
+        if name == config.algo:
+            continue
+        section = getattr(config, name)
+        default = type(section)()
+        for f in dataclasses.fields(section):
+            if getattr(section, f.name) != getattr(default, f.name):
+                raise ConfigError(
+                    f"{name}.{f.name} is set but algo is {config.algo}, which reads only "
+                    f"{config.algo}.*: set {config.algo}.{f.name} instead (if it has one) or "
+                    f"drop {name}.{f.name}"
+                )
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """The docstrings under a dataclass's fields (the string literal after each field), so
+    `--help` and the docs read them from one place."""
+    return dict(_field_docs(cls))
+
+
+@cache
+def _field_docs(cls: type) -> tuple[tuple[str, str], ...]:
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    docs = []
+    for node, following in zip(body, body[1:], strict=False):
+        is_doc = isinstance(following, ast.Expr) and isinstance(following.value, ast.Constant)
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and is_doc:
+            docs.append((node.target.id, " ".join(str(following.value.value).split())))
+    return tuple(docs)
+
+
 def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
-    """Return a copy with dotted-key overrides (`ddpg.polyak`) applied, type-checked."""
+    """Return a copy with dotted-key overrides (`ddpg.tau`) applied, type-checked."""
     return with_overrides(config.to_dict(), overrides)
 
 
@@ -438,6 +479,8 @@ def with_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> TrainConf
     applied before anything is validated, so an override can fix a saved value."""
     data = copy.deepcopy(data)
     for key, value in overrides.items():
+        if key in RENAMED:
+            raise ConfigError(f"config key {key!r} was renamed: set {RENAMED[key]}")
         node = data
         parts = key.split(".")
         for part in parts[:-1]:
@@ -481,7 +524,14 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
     """Check `value` against the field type, accepting ints for floats and lists for tuples."""
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+    if origin is Literal:
+        if value not in args:
+            choices = ", ".join(map(str, args))
+            raise ConfigError(
+                f"unknown {key.removeprefix('her.')} {value!r}: choose one of {choices}"
+            )
+        return value
+    if origin in (Union, types.UnionType):
         if value is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]

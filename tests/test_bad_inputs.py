@@ -76,9 +76,9 @@ TRAIN_CASES = [
     ("env-kwargs-not-json", ["--env-kwargs", "{n_bits: 4}"], "must be a JSON object", "JSON"),
     ("env-kwargs-list", ["--env-kwargs", "[4]"], "env_kwargs must be a JSON object", "e.g."),
     ("vector-mode", ["--set", "vector_mode=threads"], "unknown vector_mode", "choose one of"),
-    ("reward-kind", ["--reward", "dense"], "unknown kind 'dense' for reward.kind", "choose"),
-    ("dqn-loss", ["--set", "dqn.loss=l1"], "unknown loss 'l1' for dqn.loss", "choose one of"),
-    ("progress-choice", ["--progress", "fancy"], "invalid choice: 'fancy'", "--help"),
+    ("reward-kind", ["--reward", "dense"], "unknown reward.kind 'dense'", "choose"),
+    ("dqn-loss", ["--set", "dqn.loss=l1"], "unknown dqn.loss 'l1'", "choose one of"),
+    ("progress-choice", ["--progress", "fancy"], "unknown progress 'fancy'", "choose one of"),
     ("unknown-flag", ["--epochs", "3"], "unrecognized arguments: --epochs", "--help"),
     ("preset-unknown", ["--preset", "fetch-rech"], "unknown preset 'fetch-rech'", "available"),
     (
@@ -262,7 +262,7 @@ def test_an_unusable_out_is_refused_before_any_env_is_built(
     def no_envs(*args, **kwargs):
         raise AssertionError("an env was built before --out was checked")
 
-    monkeypatch.setattr(sys.modules["hindsight.train"], "make_env", no_envs)
+    monkeypatch.setattr(sys.modules["hindsight.parts"], "make_env", no_envs)
     argv = ["train", *BIT, "--total-steps", "16", "--out", str(out)]
     assert_refused(capsys, argv, problem, fix, tmp_path)
 
