@@ -55,6 +55,9 @@ class HerConfig:
             return 0.0
         return self.replay_k / (self.replay_k + 1.0)
 
+    def __post_init__(self) -> None:
+        validate_section(self, "her")
+
 
 @dataclass(frozen=True)
 class NormalizerConfig:
@@ -64,6 +67,9 @@ class NormalizerConfig:
     """Normalised values are clipped to +-clip."""
     clip_obs: float = 200.0
     """Raw observations and goals are clipped to +-clip_obs before normalising."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "normalizer")
 
 
 @dataclass(frozen=True)
@@ -87,6 +93,9 @@ class DDPGConfig:
     """Exploration: probability of a uniform random action."""
     noise_eps: float = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "ddpg")
 
 
 @dataclass(frozen=True)
@@ -113,6 +122,9 @@ class DQNConfig:
     """Epsilon after the decay; kept from then on."""
     epsilon_decay_steps: int = 10_000
     """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "dqn")
 
 
 @dataclass(frozen=True)
@@ -142,6 +154,9 @@ class TD3Config:
     noise_eps: float = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
 
+    def __post_init__(self) -> None:
+        validate_section(self, "td3")
+
 
 @dataclass(frozen=True)
 class SACConfig:
@@ -169,6 +184,9 @@ class SACConfig:
     clip_target: bool = True
     """Clip the soft target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
 
+    def __post_init__(self) -> None:
+        validate_section(self, "sac")
+
 
 @dataclass(frozen=True)
 class RewardConfig:
@@ -187,6 +205,9 @@ class RewardConfig:
     cell (the object position on Fetch); 0 turns it off."""
     count_cell: float = 0.05
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "reward")
 
 
 AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
@@ -271,36 +292,45 @@ class TrainConfig:
 
 
 def validate(config: TrainConfig) -> None:
-    """Every field's range, checked in this one place; a ConfigError names field and fix.
-    Enum (Literal) fields are checked by `check_choices`, which runs first.
-
-    Checks that need the env (a buffer of at least one episode) live in `check_horizon`."""
-    _check_numbers_finite(config, "")
-    for key, ok, need in _RULES:
-        value = _get(config, key)
-        if not ok(value):
-            raise ConfigError(f"{key} must be {need} (got {value!r}); {_how_to_set(key)}")
-    for algo in ALGOS:
-        section = getattr(config, algo)
-        if any(w < 1 for w in section.hidden_sizes):
-            raise ConfigError(
-                f"{algo}.hidden_sizes must be positive layer widths (got "
-                f"{list(section.hidden_sizes)}); e.g. --set {algo}.hidden_sizes=[256,256]"
-            )
-        if section.gamma == 1.0 and section.clip_target:
-            raise ConfigError(
-                f"{algo}.gamma 1 makes the target clip -1/(1-gamma) infinite; use a gamma < 1 "
-                f"or --set {algo}.clip_target=false"
-            )
-    low, high = (config.sac.log_std_bounds + (0.0, 0.0))[:2]
-    if len(config.sac.log_std_bounds) != 2 or low >= high:
-        raise ConfigError(
-            f"sac.log_std_bounds must be [low, high] with low < high (got "
-            f"{list(config.sac.log_std_bounds)}); e.g. --set sac.log_std_bounds=[-20,2]"
-        )
+    """The ranges of the top-level fields; each section checks its own fields when it is
+    built (`validate_section`). Both read `_RULES`, the one table of every field's range;
+    enum (Literal) fields are checked by `check_choices`. The buffer-vs-episode check needs
+    the horizon and lives in `check_horizon`."""
+    validate_section(config, "")
     check_device_name(config.device)
     if config.horizon is not None:
         check_horizon(config, config.horizon)
+
+
+def validate_section(section: Any, prefix: str) -> None:
+    """Every field of one section (`prefix` "ddpg", ...; "" for the top level) in range;
+    a ConfigError names the field and the fix."""
+    _check_numbers_finite(section, f"{prefix}." if prefix else "")
+    for key, ok, need in _RULES:
+        head, _, name = key.rpartition(".")
+        if head != prefix:
+            continue
+        value = getattr(section, name)
+        if not ok(value):
+            raise ConfigError(f"{key} must be {need} (got {value!r}); {_how_to_set(key)}")
+    if prefix in ALGOS:
+        if any(w < 1 for w in section.hidden_sizes):
+            raise ConfigError(
+                f"{prefix}.hidden_sizes must be positive layer widths (got "
+                f"{list(section.hidden_sizes)}); e.g. --set {prefix}.hidden_sizes=[256,256]"
+            )
+        if section.gamma == 1.0 and section.clip_target:
+            raise ConfigError(
+                f"{prefix}.gamma 1 makes the target clip -1/(1-gamma) infinite; use a gamma < 1 "
+                f"or --set {prefix}.clip_target=false"
+            )
+    if prefix == "sac":
+        bounds = section.log_std_bounds
+        if len(bounds) != 2 or bounds[0] >= bounds[1]:
+            raise ConfigError(
+                f"sac.log_std_bounds must be [low, high] with low < high (got {list(bounds)}); "
+                "e.g. --set sac.log_std_bounds=[-20,2]"
+            )
 
 
 def check_horizon(config: TrainConfig, horizon: int) -> None:
@@ -393,12 +423,6 @@ _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
 )
 
 
-def _get(config: Any, key: str) -> Any:
-    for part in key.split("."):
-        config = getattr(config, part)
-    return config
-
-
 def _how_to_set(key: str) -> str:
     return f"give a value in range (--set {key}=VALUE or its flag) or leave it out for the default"
 
@@ -408,8 +432,7 @@ def _check_numbers_finite(node: Any, prefix: str) -> None:
     for f in dataclasses.fields(node):
         value = getattr(node, f.name)
         if dataclasses.is_dataclass(value):
-            _check_numbers_finite(value, f"{prefix}{f.name}.")
-            continue
+            continue  # a section, checked when it was built
         values = value if isinstance(value, tuple) else (value,)
         if any(isinstance(v, float) and not math.isfinite(v) for v in values):
             raise ConfigError(
