@@ -64,7 +64,8 @@ class DDPGConfig:
     action_l2: float = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
-    """Clip the critic target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the critic target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
     random_eps: float = 0.3
     """Exploration: probability of a uniform random action."""
     noise_eps: float = 0.2
@@ -87,7 +88,8 @@ class DQNConfig:
     """TD loss: mse or huber (smooth L1, delta 1). Huber caps the gradient of the large early
     errors of -1/0 returns and was slower on bit flipping; it suits unbounded rewards."""
     clip_target: bool = True
-    """Clip the TD target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the TD target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
     epsilon_start: float = 1.0
     """Epsilon-greedy: probability of a uniform random action at the first step."""
     epsilon_end: float = 0.1
@@ -126,7 +128,8 @@ class TD3Config:
     action_l2: float = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
-    """Clip the critic target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the critic target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
     random_eps: float = 0.3
     """Exploration: probability of a uniform random action."""
     noise_eps: float = 0.2
@@ -161,7 +164,8 @@ class SACConfig:
     """L2 penalty on the squashed (pre-scaled) action; 0 by default as entropy already
     regularises the policy."""
     clip_target: bool = True
-    """Clip the soft target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the soft target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
 
     def __post_init__(self) -> None:
         if self.init_alpha <= 0:
@@ -218,7 +222,14 @@ class TrainConfig:
     vector_mode: str = "sync"
     """gymnasium vector env kind: sync (one process) or async (one subprocess per env)."""
     horizon: int | None = None
-    """Episode length T; None reads the env's time limit."""
+    """Episode length T; None reads the env's time limit. Above the env's own time limit,
+    episodes end at that limit (truncated) and are stored with their real length."""
+    reward_range: tuple[float, ...] | None = None
+    """Declared [low, high] of the env's compute_reward; None probes it at start-up (exact for
+    sparse rewards; unknown for shaped ones, which turns TD-target clipping off)."""
+    terminate_on_success: bool | None = None
+    """For envs without compute_terminated: whether reaching the goal ends an episode (then
+    relabeled transitions terminate when they reach their new goal). None detects it."""
     cycles_per_epoch: int = 50
     """Cycles between evaluations."""
     episodes_per_cycle: int = 1
@@ -290,6 +301,12 @@ def validate(config: TrainConfig) -> None:
     for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle", "workers"):
         if getattr(config, name) < 1:
             raise ConfigError(f"{name} must be >= 1 (got {getattr(config, name)})")
+    if config.reward_range is not None and (
+        len(config.reward_range) != 2 or config.reward_range[0] > config.reward_range[1]
+    ):
+        raise ConfigError(
+            f"reward_range must be [low, high] with low <= high (got {list(config.reward_range)})"
+        )
     if config.total_steps < 1:
         raise ConfigError(f"total_steps must be >= 1 (got {config.total_steps})")
 

@@ -42,6 +42,8 @@ def load(run_dir: str | Path) -> Policy:
         raw = dict(data["env_info"])
         raw["action_low"] = np.asarray(raw["action_low"], np.float32)
         raw["action_high"] = np.asarray(raw["action_high"], np.float32)
+        if raw.get("reward_range") is not None:
+            raw["reward_range"] = tuple(float(v) for v in raw["reward_range"])
         env_info = GoalEnvInfo(**raw)
         learner = build_learner(config, env_info)
         learner.load_state_dict(data["learner"])
@@ -59,9 +61,18 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
     policy = load(run_dir)
     cfg = policy.config
     torch.set_num_threads(cfg.torch_threads)
-    inspect_goal_env(make_env(cfg.env_id, cfg.env_kwargs), cfg.horizon)
+    inspect_goal_env(
+        make_env(cfg.env_id, cfg.env_kwargs),
+        cfg.horizon,
+        cfg.reward_range,
+        cfg.terminate_on_success,
+    )
     envs = make_vector_env(
-        cfg.env_id, min(cfg.num_envs, episodes), cfg.env_kwargs, single_goal=cfg.single_goal
+        cfg.env_id,
+        min(cfg.num_envs, episodes),
+        cfg.env_kwargs,
+        single_goal=cfg.single_goal,
+        info=policy.env_info,
     )
     return evaluate(
         envs, policy.learner, policy.env_info, episodes, np.random.default_rng(seed), seed=seed

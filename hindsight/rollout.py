@@ -1,9 +1,11 @@
 """Collect whole episodes from a gymnasium vector env with the current policy.
 
 The rollout never updates networks: it calls `learner.act` and returns an `EpisodeBatch`.
-All envs are reset together and stepped for T steps; an env whose episode terminates early
-(e.g. on success) is masked out for the rest of the batch, so gymnasium's autoreset output
-after a terminal step is never stored.
+All envs are reset together and stepped for T steps; an env whose episode ends early is
+masked out for the rest of the batch, so gymnasium's autoreset output after it is never
+stored. An episode ends early when it terminates (e.g. on success) or when the env's own time
+limit truncates it (a horizon above that limit): a truncated episode is stored with its real
+length and terminated False. An episode still going at T is cut there, also as truncation.
 """
 
 from __future__ import annotations
@@ -73,7 +75,7 @@ def collect_episodes(
         action = learner.act(obs["observation"], obs["desired_goal"], explore, rng)
         batch.desired_goal[:, t] = obs["desired_goal"]
         batch.action[:, t] = action.reshape(E, -1)
-        obs, reward, terminated, _, info = envs.step(_to_env(action, env_info))
+        obs, reward, terminated, truncated, info = envs.step(_to_env(action, env_info))
         # Rows of envs that already ended keep their last values (padding, never sampled).
         keep = alive[:, None]
         batch.observation[:, t + 1] = np.where(keep, obs["observation"], batch.observation[:, t])
@@ -83,9 +85,9 @@ def collect_episodes(
         batch.success[:, t] = np.where(alive, _success(info, E), batch.success[:, t - 1])
         batch.terminated[:, t] = terminated & alive
         returns += np.where(alive, reward, 0.0)
-        ended = alive & terminated
+        ended = alive & (terminated | truncated)
         batch.length[ended] = t + 1
-        alive &= ~terminated
+        alive &= ~ended
         if not alive.any():
             break
     final_success = batch.success[np.arange(E), batch.length - 1]
@@ -99,6 +101,10 @@ def _to_env(action: np.ndarray, env_info: GoalEnvInfo) -> np.ndarray:
 
 
 def _success(info: dict, num_envs: int) -> np.ndarray:
+    """info["is_success"], which `FlatGoalEnv` writes from the env's own success source."""
     if "is_success" not in info:
-        return np.zeros(num_envs, np.float32)
+        raise KeyError(
+            "step info has no 'is_success': build the vector env with make_vector_env, whose "
+            "FlatGoalEnv writes it from the env's success source"
+        )
     return np.asarray(info["is_success"], np.float32).reshape(num_envs)

@@ -17,10 +17,12 @@ import numpy as np
 import torch
 
 from hindsight.algos import DDPG, DQN, SAC, TD3, Learner
+from hindsight.algos.common import TargetBounds, target_bounds
 from hindsight.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from hindsight.config import TrainConfig, replace
 from hindsight.distributed import LocalReducer, Reducer, step_accounting
-from hindsight.envs import GoalEnvInfo, inspect_goal_env, make_env, make_vector_env
+from hindsight.envs import GoalEnvInfo, TerminationRule, make_vector_env
+from hindsight.envs.setup import open_goal_env
 from hindsight.envs.state import generator_states, restore_generator_states
 from hindsight.logger import ProgressLogger
 from hindsight.plots import plot_learning_curve
@@ -51,11 +53,23 @@ def resolve_gamma(config: TrainConfig, horizon: int) -> float:
     return config.ddpg.gamma if config.ddpg.gamma is not None else 1.0 - 1.0 / horizon
 
 
+def learner_target_bounds(config: TrainConfig, env_info: GoalEnvInfo) -> TargetBounds:
+    """The TD-target clip of the configured learner: from the env's reward range, or None when
+    clipping is off or that range is unknown."""
+    section = getattr(config, config.algo)
+    if not section.clip_target:
+        return None
+    horizon = env_info.horizon
+    gamma = 1.0 - 1.0 / horizon if section.gamma is None else section.gamma
+    return target_bounds(env_info.reward_range, gamma)
+
+
 def build_learner(
     config: TrainConfig, env_info: GoalEnvInfo, reducer: Reducer | None = None
 ) -> Learner:
     reducer = reducer or LocalReducer()
     gamma = resolve_gamma(config, env_info.horizon)
+    bounds = learner_target_bounds(config, env_info)
     if config.algo == "ddpg":
         return DDPG(
             config.ddpg,
@@ -64,6 +78,7 @@ def build_learner(
             config.normalizer,
             config.device,
             grad_hook=reducer.average_gradients,
+            target_bounds=bounds,
         )
     if config.algo == "dqn":
         dqn_gamma = 1.0 - 1.0 / env_info.horizon if config.dqn.gamma is None else config.dqn.gamma
@@ -74,6 +89,7 @@ def build_learner(
             config.normalizer,
             config.device,
             grad_hook=reducer.average_gradients,
+            target_bounds=bounds,
         )
     if config.algo in ("td3", "sac"):
         # Each learner has its own section (and discount); no shared base class.
@@ -87,6 +103,7 @@ def build_learner(
             config.normalizer,
             config.device,
             grad_hook=reducer.average_gradients,
+            target_bounds=bounds,
         )
     raise ValueError(f"unknown algo {config.algo!r}")
 
@@ -98,15 +115,15 @@ class Trainer:
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(derive_seed(config.seed, self.reducer.rank, "torch"))
         self.rng = np.random.default_rng(derive_seed(config.seed, self.reducer.rank, "sampling"))
-        probe = make_env(config.env_id, config.env_kwargs)
-        self.env_info = inspect_goal_env(probe, config.horizon)
-        unwrapped: Any = probe.unwrapped
+        self.env_info, goal_env = open_goal_env(config)
+        self.termination = TerminationRule(goal_env, self.env_info)
         self.envs = make_vector_env(
             config.env_id,
             config.num_envs,
             config.env_kwargs,
             config.vector_mode,
             config.single_goal,
+            self.env_info,
         )
         self.eval_envs = make_vector_env(
             config.env_id,
@@ -114,6 +131,7 @@ class Trainer:
             config.env_kwargs,
             config.vector_mode,
             config.single_goal,
+            self.env_info,
         )
         T = self.env_info.horizon
         self.storage = EpisodeStorage(
@@ -124,13 +142,14 @@ class Trainer:
             self.env_info.action_dim,
         )
         # None keeps the env's own reward; else shaped rewards / count bonus (config.reward).
-        self.sample_reward = build_sample_reward(config.reward, unwrapped.compute_reward)
+        # Replay holds flat goals; goal_env decodes them for the env's own compute_reward.
+        self.sample_reward = build_sample_reward(config.reward, goal_env.compute_reward)
         self.sampler = HerSampler(
-            unwrapped.compute_reward,
+            goal_env.compute_reward,
             config.her.strategy,
             config.her.relabel_prob,
-            getattr(unwrapped, "compute_terminated", None),
             transition_reward=self.sample_reward,
+            termination=self.termination,
         )
         self.learner = build_learner(config, self.env_info, self.reducer)
         if self.reducer.world_size > 1:
@@ -144,6 +163,8 @@ class Trainer:
         """Wall seconds already spent before a resume."""
         self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
         """Seconds per phase in the current epoch."""
+        self._notes: list[str] = []
+        """Messages for the log from inside a cycle (termination detected from rollouts)."""
 
     @property
     def out(self) -> Path:
@@ -157,6 +178,9 @@ class Trainer:
             self.envs, self.learner, self.env_info, True, self.rng, seed
         )
         rows = self.storage.add(episodes)
+        note = self.termination.observe(episodes.terminated, episodes.success, episodes.length)
+        if note:
+            self._notes.append(note)
         if self.sample_reward is not None:
             self.sample_reward.observe(episodes)
         self.env_steps += episodes.num_steps * self.reducer.world_size
@@ -193,6 +217,7 @@ class Trainer:
         if is_main:
             self.out.mkdir(parents=True, exist_ok=True)
             (self.out / "config.json").write_text(cfg.to_json())
+            self._write_env_json()
         logger = ProgressLogger(
             self.out / "progress.csv",
             cfg.total_steps,
@@ -210,6 +235,7 @@ class Trainer:
                 cfg.batch_size,
             )
         )
+        logger.message(self.startup_line())
         if self.epoch:
             logger.message(f"resuming at epoch {self.epoch}, {self.env_steps} env steps")
         start = time.perf_counter() - self._wall_offset
@@ -252,6 +278,11 @@ class Trainer:
             logger.steps(self.env_steps)
             if self.env_steps >= cfg.total_steps:
                 break
+        for note in self._notes:
+            logger.message(note)
+        if self._notes and self.reducer.rank == 0:
+            self._write_env_json()
+        self._notes.clear()
         t2 = time.perf_counter()
         stats = self.evaluate()
         self.timings["eval"] = time.perf_counter() - t2
@@ -267,6 +298,21 @@ class Trainer:
             **{k: round(v, 6) for k, v in metrics.items()},
             **{f"time_{k}": round(v, 3) for k, v in self.timings.items()},
         }
+
+    def startup_line(self) -> str:
+        """What start-up decided about the env, with the learner's TD-target clip."""
+        bounds = learner_target_bounds(self.config, self.env_info)
+        clip = "off" if bounds is None else "[{:g}, {:g}]".format(*bounds)
+        return f"env {self.config.env_id}: {self.env_info.describe()}; TD-target clip {clip}"
+
+    def _write_env_json(self) -> None:
+        """env.json beside config.json: start-up decisions, the clip, the rule in force."""
+        data = {
+            **env_info_dict(self.env_info),
+            "target_bounds": learner_target_bounds(self.config, self.env_info),
+            "termination_in_force": self.termination.active,
+        }
+        (self.out / "env.json").write_text(json.dumps(data, indent=2, sort_keys=True))
 
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s
@@ -295,6 +341,7 @@ class Trainer:
                 "eval_envs": generator_states(self.eval_envs),
             },
         }
+        payload["termination"] = self.termination.state_dict()
         if self.sample_reward is not None and hasattr(self.sample_reward, "state_dict"):
             payload["sample_reward"] = self.sample_reward.state_dict()
         if self.config.save_storage:
@@ -330,6 +377,7 @@ class Trainer:
                 envs.reset(
                     seed=derive_seed(self.config.seed, self.reducer.rank, f"resume{self.epoch}")
                 )
+        self.termination.load_state_dict(data.get("termination", {}))
         if "sample_reward" in data and self.sample_reward is not None:
             self.sample_reward.load_state_dict(data["sample_reward"])  # type: ignore[attr-defined]
         if "storage" in data:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from hindsight.envs import make_env
+from hindsight.envs import FlatGoalEnv, make_env
 from hindsight.policy import load
 
 CELL = 24
@@ -50,9 +50,10 @@ def _render_env(env_id: str, env_kwargs: dict[str, Any], single_goal: bool) -> t
     try:
         env = make_env(env_id, env_kwargs, render_mode="rgb_array")
         native = "rgb_array" in (env.metadata.get("render_modes") or [])
-    except TypeError:  # an entry point or env that takes no render_mode
+    except (TypeError, ValueError):  # an entry point or env that takes no render_mode
         env, native = make_env(env_id, env_kwargs), False
-    return (SingleGoal(env) if single_goal else env), native
+    # The policy reads flat observations, as they were stored in training.
+    return FlatGoalEnv(SingleGoal(env) if single_goal else env), native
 
 
 def _frame(env: Any, obs: dict[str, np.ndarray], native: bool) -> np.ndarray:

@@ -9,6 +9,7 @@ import pytest
 import torch
 from torch import nn
 
+from hindsight.algos.common import target_bounds
 from hindsight.algos.dqn import DQN, linear_epsilon
 from hindsight.cli import main
 from hindsight.config import ConfigError, DQNConfig, TrainConfig, replace
@@ -39,8 +40,10 @@ def constant_net(values: list[float]) -> nn.Linear:
     return net
 
 
-def learner_with(online: list[float], target: list[float], **cfg) -> DQN:
-    dqn = DQN(DQNConfig(**cfg), discrete_info(), GAMMA)
+def learner_with(online: list[float], target: list[float], clip: bool = True, **cfg) -> DQN:
+    """Clipped, by default, to the bounds of -1/0 rewards (what the trainer derives for them)."""
+    bounds = target_bounds((-1.0, 0.0), GAMMA) if clip else None
+    dqn = DQN(DQNConfig(**cfg), discrete_info(), GAMMA, target_bounds=bounds)
     dqn.q, dqn.q_target = constant_net(online), constant_net(target)
     dqn.optim = torch.optim.SGD(dqn.q.parameters(), lr=0.0)
     return dqn
@@ -78,7 +81,7 @@ def test_terminal_transitions_do_not_bootstrap():
 def test_target_is_clipped_to_the_range_of_sparse_returns():
     low = -1.0 / (1.0 - GAMMA)
     clipped = learner_with([0.0] * 3, [-100.0] * 3).update(one_transition())
-    raw = learner_with([0.0] * 3, [-100.0] * 3, clip_target=False).update(one_transition())
+    raw = learner_with([0.0] * 3, [-100.0] * 3, clip=False).update(one_transition())
     assert clipped["q_loss"] == pytest.approx(low**2)
     assert raw["q_loss"] == pytest.approx((-1.0 + GAMMA * -100.0) ** 2)
     positive = learner_with([0.0] * 3, [5.0] * 3).update(one_transition(reward=0.0))

@@ -36,8 +36,10 @@ def test_a_user_goal_env_is_accepted():
 def test_unknown_env_ids_and_entry_points_say_what_to_give():
     with pytest.raises(ValueError, match="not registered"):
         make_env("NoSuchEnv-v9")
-    with pytest.raises(ValueError, match="cannot load env entry point"):
+    with pytest.raises(ValueError, match="has no env class and registers no env id 'Nope'"):
         make_env("tests.toy_envs:Nope")
+    with pytest.raises(ValueError, match="cannot import 'no_such_pkg'"):
+        make_env("no_such_pkg:Env")
 
 
 def test_unknown_strategy_lists_the_choices():

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from hindsight.algos import TD3
+from hindsight.algos.common import target_bounds
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import ConfigError, TD3Config
 from hindsight.envs import GoalEnvInfo
@@ -90,7 +91,8 @@ def test_critic_target_takes_the_smaller_twin_and_is_clipped(rng):
     batch = random_batch(rng)
     batch.reward[:] = -1.0
     for clip, low_twin, expected in ((False, -5.0, -1.0 + gamma * -5.0), (True, -5.0, -2.0)):
-        learner = TD3(TD3Config(hidden_sizes=(8,), clip_target=clip), INFO, gamma)
+        bounds = target_bounds((-1.0, 0.0), gamma) if clip else None
+        learner = TD3(TD3Config(hidden_sizes=(8,)), INFO, gamma, target_bounds=bounds)
         constant(learner.critics_target[0], -1.0)
         constant(learner.critics_target[1], low_twin)
         constant(learner.critics[0], 0.0)

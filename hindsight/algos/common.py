@@ -55,18 +55,32 @@ def polyak_update(target: nn.Module, source: nn.Module, polyak: float) -> None:
     torch._foreach_add_(t_params, s_params, alpha=1.0 - polyak)
 
 
+TargetBounds = tuple[float, float] | None
+"""[low, high] of TD targets, or None for no clipping."""
+
+
+def target_bounds(reward_range: tuple[float, float] | None, gamma: float) -> TargetBounds:
+    """The range of discounted returns of rewards in [r_min, r_max]: episodes may end after
+    one step or never, so [min(r_min, r_min/(1-gamma)), max(r_max, r_max/(1-gamma))]. For -1/0
+    rewards this is baselines' clip_return [-1/(1-gamma), 0]; None when the range is unknown."""
+    if reward_range is None:
+        return None
+    low, high = reward_range
+    horizon = 1.0 / (1.0 - gamma)
+    return min(low, low * horizon), max(high, high * horizon)
+
+
 def td_target(
     reward: torch.Tensor,
     terminated: torch.Tensor,
     next_value: torch.Tensor,
     gamma: float,
-    clip: bool,
+    bounds: TargetBounds,
 ) -> torch.Tensor:
-    """r + gamma (1 - terminated) Q'; optionally clipped to [-1/(1-gamma), 0], the range of
-    discounted sums of -1/0 rewards (baselines' clip_return with clip_pos_returns)."""
+    """r + gamma (1 - terminated) Q', clipped to `bounds` (see `target_bounds`) if given."""
     target = reward + gamma * (1.0 - terminated) * next_value
-    if clip:
-        target = target.clamp(-1.0 / (1.0 - gamma), 0.0)
+    if bounds is not None:
+        target = target.clamp(bounds[0], bounds[1])
     return target
 
 

@@ -17,6 +17,7 @@ import torch.nn.functional as F
 from hindsight.algos.common import (
     ActionScale,
     GradientHook,
+    TargetBounds,
     as_tensor,
     batch_tensors,
     gather_state,
@@ -53,11 +54,14 @@ class DDPG:
         normalizer_config: NormalizerConfig | None = None,
         device: str = "cpu",
         grad_hook: GradientHook = no_gradient_sync,
+        target_bounds: TargetBounds = None,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("DDPG needs a continuous (Box) action space; use --algo dqn")
         self.config = config
         self.gamma = gamma
+        self.target_bounds = target_bounds
+        """TD-target clip from the env's reward range (`common.target_bounds`); None: off."""
         self.device = torch.device(device)
         self.grad_hook = grad_hook
         self.normalizer = GoalInputNormalizer(
@@ -91,7 +95,7 @@ class DDPG:
         with torch.no_grad():
             next_action = torch.tanh(self.actor_target(b.next_inputs))
             next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
-            target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.terminated, next_q, self.gamma, self.target_bounds)
         q = self.critic(torch.cat([b.inputs, action], -1))
         critic_loss = F.mse_loss(q, target)
         critic_params = list(self.critic.parameters())

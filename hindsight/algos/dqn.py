@@ -16,6 +16,7 @@ import torch.nn.functional as F
 
 from hindsight.algos.common import (
     GradientHook,
+    TargetBounds,
     as_tensor,
     batch_tensors,
     gather_state,
@@ -51,6 +52,7 @@ class DQN:
         normalizer_config: NormalizerConfig | None = None,
         device: str = "cpu",
         grad_hook: GradientHook = no_gradient_sync,
+        target_bounds: TargetBounds = None,
     ) -> None:
         if env_info.discrete_actions is None:
             raise ValueError(
@@ -58,6 +60,8 @@ class DQN:
             )
         self.config = config
         self.gamma = gamma
+        self.target_bounds = target_bounds
+        """TD-target clip from the env's reward range (`common.target_bounds`); None: off."""
         self.num_actions = env_info.discrete_actions
         self.device = torch.device(device)
         self.grad_hook = grad_hook
@@ -105,7 +109,7 @@ class DQN:
                 next_q = next_q_target.gather(-1, next_action)
             else:
                 next_q = next_q_target.max(-1, keepdim=True).values
-            target = td_target(reward, terminated, next_q, self.gamma, cfg.clip_target)
+            target = td_target(reward, terminated, next_q, self.gamma, self.target_bounds)
         q = self.q(inputs).gather(-1, action)
         loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
         loss = loss_fn(q, target)

@@ -24,6 +24,7 @@ import torch.nn.functional as F
 from hindsight.algos.common import (
     ActionScale,
     GradientHook,
+    TargetBounds,
     as_tensor,
     batch_tensors,
     gather_state,
@@ -73,11 +74,14 @@ class SAC:
         normalizer_config: NormalizerConfig | None = None,
         device: str = "cpu",
         grad_hook: GradientHook = no_gradient_sync,
+        target_bounds: TargetBounds = None,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("SAC needs a continuous (Box) action space; use --algo dqn")
         self.config = config
         self.gamma = gamma
+        self.target_bounds = target_bounds
+        """TD-target clip from the env's reward range (`common.target_bounds`); None: off."""
         self.device = torch.device(device)
         self.grad_hook = grad_hook
         self.normalizer = GoalInputNormalizer(
@@ -138,7 +142,7 @@ class SAC:
             next_sa = torch.cat([next_inputs, next_u], -1)
             next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
             soft_next = next_q - alpha * next_logp
-            target = td_target(b.reward, b.terminated, soft_next, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.terminated, soft_next, self.gamma, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)

@@ -21,6 +21,7 @@ import torch.nn.functional as F
 from hindsight.algos.common import (
     ActionScale,
     GradientHook,
+    TargetBounds,
     as_tensor,
     batch_tensors,
     gather_state,
@@ -57,11 +58,14 @@ class TD3:
         normalizer_config: NormalizerConfig | None = None,
         device: str = "cpu",
         grad_hook: GradientHook = no_gradient_sync,
+        target_bounds: TargetBounds = None,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("TD3 needs a continuous (Box) action space; use --algo dqn")
         self.config = config
         self.gamma = gamma
+        self.target_bounds = target_bounds
+        """TD-target clip from the env's reward range (`common.target_bounds`); None: off."""
         self.device = torch.device(device)
         self.grad_hook = grad_hook
         self.normalizer = GoalInputNormalizer(
@@ -107,7 +111,7 @@ class TD3:
             next_action = (next_action + noise).clamp(-1.0, 1.0)
             next_sa = torch.cat([next_inputs, next_action], -1)
             next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
-            target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
+            target = td_target(b.reward, b.terminated, next_q, self.gamma, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)

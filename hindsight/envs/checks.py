@@ -8,7 +8,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
+from hindsight.envs.goal_env import GOAL_KEYS, goal_codecs
+from hindsight.envs.probes import (
+    ProbeError,
+    probe_goals,
+    probe_reward,
+    probe_success_source,
+    probe_terminated,
+)
+from hindsight.envs.spaces import SpaceError
 
 
 class EnvSpecError(ValueError):
@@ -17,7 +25,8 @@ class EnvSpecError(ValueError):
 
 @dataclass(frozen=True)
 class GoalEnvInfo:
-    """What storage and learners need to know about a goal env."""
+    """What storage and learners need to know about a goal env, and what the start-up
+    checks decided about it (shown in the start-up line and written to env.json)."""
 
     obs_dim: int
     goal_dim: int
@@ -27,10 +36,56 @@ class GoalEnvInfo:
     action_high: np.ndarray
     discrete_actions: int | None
     """Number of discrete actions, or None for a Box action space."""
+    reward_range: tuple[float, float] | None = None
+    """[low, high] of the rewards the learner is trained on (the env's, or shaped, plus any
+    count bonus); None when unknown: TD targets are then not clipped."""
+    reward_note: str = ""
+    """How `reward_range` was found (probed, declared, or why it is unknown)."""
+    success_reward: float | None = None
+    """The reward value that means success, for a sparse compute_reward; else None."""
+    success_source: str = "is_success"
+    """Where success is read: info "is_success", info "success", or "reward"."""
+    termination: str = "env"
+    """How replay decides `terminated` for a goal: env (compute_terminated), env_rowwise (the
+    same, called per row), success (reaching the goal ends the episode), stored (the stored
+    flag for real goals; relabeled never terminate), detect (stored until rollouts show that
+    episodes end exactly on success, then success)."""
+    termination_note: str = ""
+    time_limit: int | None = None
+    """The env's own time limit, if it has one."""
+    observation_encoding: str = ""
+    goal_encoding: str = ""
+    goal_diameter: float | None = None
+    """Largest distance between two encoded goals (bounds shaped rewards); None: unbounded."""
+
+    def describe(self) -> str:
+        """The start-up line's account of the env."""
+        low_high = (
+            "unknown" if self.reward_range is None else "[{:g}, {:g}]".format(*self.reward_range)
+        )
+        success = self.success_source
+        success = (
+            f"info[{success!r}]" if success != "reward" else (f"reward == {self.success_reward:g}")
+        )
+        limit = "none" if self.time_limit is None else str(self.time_limit)
+        return (
+            f"reward range {low_high} ({self.reward_note}); success from {success}; "
+            f"termination: {self.termination} ({self.termination_note}); horizon {self.horizon}"
+            f" (env time limit {limit}); observation {self.observation_encoding}; "
+            f"goal {self.goal_encoding}"
+        )
 
 
-def inspect_goal_env(env: gym.Env, horizon: int | None = None) -> GoalEnvInfo:
-    """Validate `env` and return its dimensions. Runs `compute_reward` once on a batch."""
+def inspect_goal_env(
+    env: gym.Env,
+    horizon: int | None = None,
+    reward_range: tuple[float, ...] | None = None,
+    terminate_on_success: bool | None = None,
+) -> GoalEnvInfo:
+    """Validate `env`, probe its functions on batches and return what was found.
+
+    `reward_range` and `terminate_on_success` are the user's declarations (config fields of
+    the same names); None means detect."""
     space = env.observation_space
     if not isinstance(space, gym.spaces.Dict):
         raise EnvSpecError(
@@ -44,38 +99,49 @@ def inspect_goal_env(env: gym.Env, horizon: int | None = None) -> GoalEnvInfo:
             f"{_name(env)} observations lack the key(s) {', '.join(missing)}; a goal env must "
             f"provide {', '.join(GOAL_KEYS)}"
         )
-    shapes: dict[str, tuple[int, ...]] = {}
-    for key in GOAL_KEYS:
-        sub = space[key]
-        if not isinstance(sub, gym.spaces.Box) or len(sub.shape) != 1:
-            raise EnvSpecError(f"observation[{key!r}] must be a flat Box space, got {sub}")
-        shapes[key] = sub.shape
-    goal_shape = shapes["achieved_goal"]
-    if shapes["desired_goal"] != goal_shape:
+    try:
+        codecs = goal_codecs(space)
+    except SpaceError as exc:
+        raise EnvSpecError(f"{_name(env)}: {exc}") from exc
+    if space["achieved_goal"] != space["desired_goal"]:
         raise EnvSpecError(
-            f"achieved_goal {goal_shape} and desired_goal {shapes['desired_goal']} "
-            "must have the same shape"
+            f"achieved_goal {space['achieved_goal']} and desired_goal {space['desired_goal']} "
+            "must have the same space"
         )
-    check_compute_reward(env.unwrapped, goal_shape[0])
+    unwrapped = env.unwrapped
+    goal_space = space["achieved_goal"]
+    check_compute_reward(unwrapped, goal_space)
+    goals = probe_goals(goal_space, codecs["achieved_goal"])
+    rewards = _reward_fields(unwrapped, goals, reward_range)
+    source = _success_source(env, rewards)
+    time_limit, steps = _horizon(env, horizon)
     return GoalEnvInfo(
-        obs_dim=shapes["observation"][0],
-        goal_dim=goal_shape[0],
+        obs_dim=codecs["observation"].dim,
+        goal_dim=codecs["achieved_goal"].dim,
         **_action_fields(env),
-        horizon=_horizon(env, horizon),
+        horizon=steps,
+        **rewards,
+        success_source=source,
+        **_termination(unwrapped, goals, terminate_on_success, rewards["success_reward"]),
+        time_limit=time_limit,
+        observation_encoding=codecs["observation"].describe(),
+        goal_encoding=codecs["achieved_goal"].describe(),
+        goal_diameter=codecs["achieved_goal"].diameter(),
     )
 
 
-def check_compute_reward(env: Any, goal_dim: int, batch: int = 7) -> None:
-    """`compute_reward` must exist and map [B, goal_dim] goals to B rewards in one call."""
+def check_compute_reward(env: Any, goal_space: gym.Space, batch: int = 7) -> None:
+    """`compute_reward` must exist and map a batch of B goals to B rewards in one call."""
     fn = getattr(env, "compute_reward", None)
     if not callable(fn):
         raise EnvSpecError(
             f"{type(env).__name__} has no compute_reward(achieved_goal, desired_goal, info); "
             "HER recomputes rewards for new goals with it. Add a vectorised compute_reward"
         )
-    goals = np.zeros((batch, goal_dim))
+    goal_space.seed(1)
+    goals = np.stack([np.asarray(goal_space.sample()) for _ in range(batch)])
     try:
-        reward = np.asarray(fn(goals, goals + 1.0, {}))
+        reward = np.asarray(fn(goals, np.roll(goals, 1, axis=0), {}))
     except Exception as exc:
         raise EnvSpecError(
             f"{type(env).__name__}.compute_reward failed on a batch of {batch} goals "
@@ -87,6 +153,84 @@ def check_compute_reward(env: Any, goal_dim: int, batch: int = 7) -> None:
             f"{type(env).__name__}.compute_reward returned shape {reward.shape} for a batch of "
             f"{batch} goals; it must be vectorised and return one reward per row, shape ({batch},)"
         )
+
+
+def _reward_fields(
+    env: Any, goals: tuple[np.ndarray, ...], declared: tuple[float, ...] | None
+) -> dict[str, Any]:
+    probed, success, values = probe_reward(env.compute_reward, goals)
+    env_declared = getattr(env, "reward_range", None)
+    if declared is None and _finite_pair(env_declared):
+        declared, who = tuple(env_declared), "declared by the env"  # type: ignore[arg-type]
+    else:
+        who = "declared: reward_range"
+    if declared is not None:
+        low, high = float(declared[0]), float(declared[1])
+        return {"reward_range": (low, high), "reward_note": who, "success_reward": success}
+    if success is not None:
+        note = f"probed: sparse, {probed[0]:g} or {probed[1]:g} on success"
+        return {"reward_range": probed, "reward_note": note, "success_reward": success}
+    note = (
+        f"compute_reward took {values} values on probe goals (not sparse), so its range is "
+        "unknown and TD targets are not clipped; declare reward_range [low, high] to clip"
+    )
+    return {"reward_range": None, "reward_note": note, "success_reward": None}
+
+
+def _success_source(env: gym.Env, rewards: dict[str, Any]) -> str:
+    source = probe_success_source(env)
+    if source == "reward" and rewards["success_reward"] is None:
+        raise EnvSpecError(
+            f"{_name(env)} reports neither info['is_success'] nor info['success'], and its "
+            "compute_reward is not sparse, so success cannot be told from the reward; return "
+            "info['is_success'] from step()"
+        )
+    return source
+
+
+def _termination(
+    env: Any,
+    goals: tuple[np.ndarray, ...],
+    declared: bool | None,
+    success_reward: float | None,
+) -> dict[str, Any]:
+    fn = getattr(env, "compute_terminated", None)
+    if declared and success_reward is None:
+        raise EnvSpecError(
+            "terminate_on_success needs to know when a relabeled goal is reached, and "
+            f"{type(env).__name__}.compute_reward is not sparse; add a vectorised "
+            "compute_terminated(achieved_goal, desired_goal, info) to the env instead"
+        )
+    if declared is not None:
+        mode = "success" if declared else "stored"
+        note = f"declared terminate_on_success={str(declared).lower()}"
+        return {"termination": mode, "termination_note": note}
+    if callable(fn):
+        try:
+            mode, warning = probe_terminated(fn, goals)
+        except ProbeError as exc:
+            raise EnvSpecError(f"{type(env).__name__}.{exc}") from exc
+        note = warning or "compute_terminated, vectorised"
+        return {"termination": mode, "termination_note": note}
+    if success_reward is not None:
+        note = (
+            "no compute_terminated: detected from rollouts; relabeled transitions terminate on "
+            "reaching their goal once episodes are seen to end exactly on success"
+        )
+        return {"termination": "detect", "termination_note": note}
+    note = (
+        "no compute_terminated and a shaped reward: relabeled transitions never terminate "
+        "(declare terminate_on_success or add compute_terminated if success ends episodes)"
+    )
+    return {"termination": "stored", "termination_note": note}
+
+
+def _finite_pair(value: Any) -> bool:
+    try:
+        pair = np.asarray(value, np.float64)
+    except (TypeError, ValueError):
+        return False
+    return pair.shape == (2,) and bool(np.isfinite(pair).all()) and pair[0] <= pair[1]
 
 
 def _action_fields(env: gym.Env) -> dict[str, Any]:
@@ -108,17 +252,19 @@ def _action_fields(env: gym.Env) -> dict[str, Any]:
     raise EnvSpecError(f"unsupported action space {space}; use Box or Discrete")
 
 
-def _horizon(env: gym.Env, horizon: int | None) -> int:
-    if horizon is not None:
-        return int(horizon)
+def _horizon(env: gym.Env, horizon: int | None) -> tuple[int | None, int]:
+    """(the env's own time limit or None, the horizon T). Above the time limit, episodes end
+    at the limit (truncated) and are stored with their real length."""
     spec_steps = env.spec.max_episode_steps if env.spec is not None else None
-    steps = spec_steps or getattr(env.unwrapped, "max_episode_steps", None)
-    if not steps:
+    limit = spec_steps or getattr(env.unwrapped, "max_episode_steps", None)
+    if horizon is not None:
+        return (int(limit) if limit else None), int(horizon)
+    if not limit:
         raise EnvSpecError(
             f"{_name(env)} has no time limit, so the episode horizon T is unknown; register it "
             "with max_episode_steps or pass --horizon T (config field horizon)"
         )
-    return int(steps)
+    return int(limit), int(limit)
 
 
 def _name(env: gym.Env) -> str:

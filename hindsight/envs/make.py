@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import importlib.util
+import inspect
 import io
+import types
 import warnings
 from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.envs.registration import load_env_creator
+
+from hindsight.envs.checks import GoalEnvInfo
+from hindsight.envs.goal_env import FlatGoalEnv
 
 _registered = False
 
@@ -45,27 +52,116 @@ def _register_builtin() -> None:
 
 
 def make_env(env_id: str, env_kwargs: dict[str, Any] | None = None, **make_kwargs: Any) -> gym.Env:
-    """One env. `env_id` is a registered id or `package.module:ClassName`."""
+    """One env. `env_id` is a registered id, `module:EnvId` (imports the module, which
+    registers the id, then makes it, as gymnasium.make does) or `package.module:ClassName`.
+
+    Bad ids and env_kwargs the env does not take raise a one-line ValueError."""
     _register_builtin()
     kwargs = dict(env_kwargs or {})
     if ":" in env_id and env_id not in gym.registry:
-        module_name, _, class_name = env_id.partition(":")
+        module_name, _, name = env_id.partition(":")
         try:
-            cls = getattr(importlib.import_module(module_name), class_name)
-        except (ImportError, AttributeError) as exc:
+            module = importlib.import_module(module_name)
+        except ImportError as exc:
             raise ValueError(
-                f"cannot load env entry point {env_id!r} ({exc}); give a registered gymnasium "
-                "id or 'package.module:ClassName' importable from the current environment"
+                f"cannot import {module_name!r} of env entry point {env_id!r} ({exc}); give a "
+                "registered gymnasium id, 'module:EnvId' or 'package.module:ClassName' "
+                "importable from the current environment"
             ) from exc
-        return cls(**kwargs)
+        if name in gym.registry:
+            return _make_registered(name, kwargs, make_kwargs)
+        target = getattr(module, name, None)
+        if target is None:
+            raise ValueError(
+                f"{module_name!r} has no env class and registers no env id {name!r}; give "
+                f"'{module_name}:ClassName' or '{module_name}:EnvId'"
+            )
+        if isinstance(target, types.ModuleType) or not callable(target):
+            kind = "a module" if isinstance(target, types.ModuleType) else "not callable"
+            raise ValueError(
+                f"env entry point {env_id!r} names {kind}, not an env class; give "
+                f"'{target.__name__ if isinstance(target, types.ModuleType) else module_name}"
+                ":ClassName' for a class inside it"
+            )
+        return _construct(env_id, target, kwargs)
     if env_id not in gym.registry:
+        if importlib.util.find_spec(env_id.split(".")[0]) is not None and "." in env_id:
+            raise ValueError(
+                f"env id {env_id!r} looks like a module, not an env: give "
+                f"'{env_id}:ClassName' or '{env_id}:EnvId'"
+            )
         raise ValueError(
             f"unknown env id {env_id!r}: not registered with gymnasium. Give a registered id "
-            "(e.g. FetchReach-v4) or a 'package.module:ClassName' entry point"
+            "(e.g. FetchReach-v4), 'module:EnvId' or a 'package.module:ClassName' entry point"
         )
+    return _make_registered(env_id, kwargs, make_kwargs)
+
+
+def _make_registered(env_id: str, kwargs: dict[str, Any], make_kwargs: dict[str, Any]) -> gym.Env:
+    entry = gym.spec(env_id).entry_point
+    creator = load_env_creator(entry) if isinstance(entry, str) else entry
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return gym.make(env_id, **kwargs, **make_kwargs)
+        return _construct(env_id, lambda **kw: gym.make(env_id, **kw), kwargs, creator, make_kwargs)
+
+
+def _construct(
+    env_id: str,
+    build: Callable[..., gym.Env],
+    kwargs: dict[str, Any],
+    creator: Any = None,
+    make_kwargs: dict[str, Any] | None = None,
+) -> gym.Env:
+    """Call `build(**kwargs)`; a TypeError (unknown or wrong-typed keyword) becomes one line
+    that lists the keywords the env's constructor accepts."""
+    accepted, open_ended = accepted_keywords(creator or build)
+    unknown = sorted(set(kwargs) - set(accepted) - set(_MAKE_KEYWORDS))
+    if unknown and not open_ended:
+        raise ValueError(
+            f"env {env_id} does not take env_kwargs {', '.join(map(repr, unknown))}; it accepts: "
+            f"{', '.join(accepted) or 'no keywords'}"
+        )
+    try:
+        return build(**kwargs, **(make_kwargs or {}))
+    except TypeError as exc:
+        reason = str(exc).split(" was raised from the environment creator")[0]
+        raise ValueError(
+            f"env {env_id} rejected env_kwargs {kwargs} (TypeError: {reason}); it accepts: "
+            f"{', '.join(accepted) or 'no keywords'}"
+        ) from exc
+
+
+_MAKE_KEYWORDS = ("max_episode_steps", "disable_env_checker", "render_mode")
+"""Keywords gymnasium.make takes itself."""
+
+
+def accepted_keywords(target: Any) -> tuple[list[str], bool]:
+    """(keyword names, whether more may pass through a **kwargs that cannot be followed).
+
+    For a class, **kwargs are followed up the __init__ methods of its MRO (gymnasium-robotics
+    envs pass them on to their base classes) until one takes no **kwargs."""
+    if isinstance(target, type):
+        chain = [
+            vars(c)["__init__"] for c in target.__mro__ if c is not object and "__init__" in vars(c)
+        ]
+    else:
+        chain = [target]
+    names: list[str] = []
+    for fn in chain:
+        try:
+            params = list(inspect.signature(fn).parameters.values())
+        except (TypeError, ValueError):
+            return names, True
+        names += [
+            p.name
+            for p in params
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+            and p.name != "self"
+            and p.name not in names
+        ]
+        if not any(p.kind == p.VAR_KEYWORD for p in params):
+            return names, False
+    return names, not isinstance(target, type)
 
 
 def make_vector_env(
@@ -74,15 +170,21 @@ def make_vector_env(
     env_kwargs: dict[str, Any] | None = None,
     mode: str = "sync",
     single_goal: bool = False,
+    info: GoalEnvInfo | None = None,
 ) -> gym.vector.VectorEnv:
     """`num_envs` copies in one vector env; autoreset is never relied on (we reset per batch).
 
-    `single_goal` wraps each copy in `SingleGoal` (the same desired goal every episode)."""
+    Each copy is a `FlatGoalEnv`: flat float32 entries and `info["is_success"]` from the
+    success source in `info` (None: found per step). `single_goal` wraps each raw copy in
+    `SingleGoal` first (the same desired goal every episode)."""
     from hindsight.envs.single_goal import SingleGoal
+
+    source = None if info is None else info.success_source
+    success_reward = None if info is None else info.success_reward
 
     def one() -> gym.Env:
         env = make_env(env_id, env_kwargs)
-        return SingleGoal(env) if single_goal else env
+        return FlatGoalEnv(SingleGoal(env) if single_goal else env, source, success_reward)
 
     fns: list[Callable[[], gym.Env]] = [one] * num_envs
     if mode == "async":

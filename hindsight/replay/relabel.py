@@ -13,10 +13,21 @@ import numpy as np
 def sample_steps(
     lengths: np.ndarray, batch_size: int, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Uniform transitions over stored episodes: (episode rows, steps t in [0, length))."""
-    episodes = (rng.random(batch_size) * lengths.shape[0]).astype(np.int64)
-    steps = (rng.random(batch_size) * lengths[episodes]).astype(np.int64)
-    return episodes, steps
+    """Transitions uniform over all stored transitions (the paper's buffer R): (episode rows,
+    steps t in [0, length)). Drawing an episode first would give a step of a short episode
+    more weight than a step of a long one."""
+    return _uniform_over(lengths, batch_size, rng)
+
+
+def _uniform_over(
+    counts: np.ndarray, batch_size: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """(row, index < counts[row]) uniform over the sum(counts) items, by one draw of flat
+    item numbers mapped to rows through the cumulative counts."""
+    ends = np.cumsum(counts)
+    flat = (rng.random(batch_size) * ends[-1]).astype(np.int64)
+    rows = np.searchsorted(ends, flat, side="right")
+    return rows, flat - (ends[rows] - counts[rows])
 
 
 def future_steps(steps: np.ndarray, ep_lengths: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -51,9 +62,9 @@ def goal_indices(
     if strategy == "episode":
         return episodes, episode_steps(ep_lengths, rng)
     if strategy == "random":
-        # Any stored state of any stored episode (rows past an episode's length don't exist).
-        other = (rng.random(episodes.shape[0]) * lengths.shape[0]).astype(np.int64)
-        return other, episode_steps(lengths[other], rng)
+        # Uniform over all stored states, s_0..s_length of every episode (rows past an
+        # episode's length don't exist).
+        return _uniform_over(lengths + 1, episodes.shape[0], rng)
     raise ValueError(f"strategy {strategy!r} has no relabel goals")
 
 

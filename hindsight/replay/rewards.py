@@ -125,3 +125,26 @@ def build_sample_reward(config: RewardConfig, compute_reward: EnvReward) -> Samp
     if config.kind == "env" and config.count_bonus == 0:
         return None
     return SampleReward(config, compute_reward)
+
+
+def sample_reward_range(
+    config: RewardConfig, env_range: tuple[float, float] | None, goal_diameter: float | None
+) -> tuple[tuple[float, float] | None, str]:
+    """(range of the rewards the sampler hands out, how it was found), for TD-target clips.
+
+    Shaped rewards lie in [-D^p, lam * D^p] for goals at most D apart (unknown on an unbounded
+    goal space); the count bonus beta / sqrt(N), N >= 1, adds [0, beta]."""
+    low_high, note = env_range, "the env's compute_reward"
+    if config.kind == "shaped":
+        if goal_diameter is None:
+            return None, (
+                "shaped reward on an unbounded goal space: its range is unknown, so TD targets "
+                "are not clipped"
+            )
+        reach = goal_diameter**config.shaped_p
+        low_high = (-reach, config.shaped_lambda * reach)
+        note = f"shaped reward, goals at most {goal_diameter:g} apart"
+    if low_high is not None and config.count_bonus > 0:
+        low_high = (low_high[0], low_high[1] + config.count_bonus)
+        note += f", plus count bonus up to {config.count_bonus:g}"
+    return low_high, note

@@ -20,6 +20,9 @@ _PAIR = np.arange(2)
 RewardFn = Callable[[np.ndarray, np.ndarray, Any], Any]
 TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""
+TerminationFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(next achieved goal, goal, stored flag, relabeled) -> terminated [B]; see
+`hindsight.envs.termination.TerminationRule`."""
 
 
 @dataclass
@@ -46,6 +49,8 @@ class HerSampler:
     relabeled transition never inherits a terminal flag that belonged to the original goal.
     `transition_reward`, when given, replaces `compute_reward` for rewards that also need the
     achieved goal before the step (the paper's shaped rewards; see `replay.rewards`).
+    `termination`, when given, decides instead of `compute_terminated` (the trainer passes
+    the env's `TerminationRule`).
     """
 
     def __init__(
@@ -55,12 +60,14 @@ class HerSampler:
         relabel_prob: float,
         compute_terminated: RewardFn | None = None,
         transition_reward: TransitionRewardFn | None = None,
+        termination: TerminationFn | None = None,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
+        self.termination = termination
         self.strategy = strategy
         self.relabel_prob = 0.0 if strategy == "none" else relabel_prob
 
@@ -120,6 +127,9 @@ class HerSampler:
         goal: np.ndarray,
         relabeled: np.ndarray,
     ) -> np.ndarray:
+        if self.termination is not None:
+            stored = storage.terminated[ep, steps]
+            return self.termination(next_achieved, goal, stored, relabeled)
         if self.compute_terminated is not None:
             done = np.asarray(self.compute_terminated(next_achieved, goal, {}), dtype=np.bool_)
             if done.ndim == 0:  # a continuing task's constant answer (Fetch returns False)

@@ -1,0 +1,89 @@
+"""The goal env as storage and learners see it: flat float32 entries and `info["is_success"]`.
+
+`FlatGoalEnv` wraps any goal env that `inspect_goal_env` accepted. It encodes the three
+observation entries with their `Codec`s before anything is stored, and writes
+`info["is_success"]` from the success source found at start-up, so a missing key can never
+read as failure. Its `compute_reward` / `reached` take flat goals (what replay holds) and
+decode them before calling the env's own `compute_reward`, which therefore always sees the
+env's own goal format.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from hindsight.envs.spaces import Codec, codec_for
+
+GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
+SUCCESS_KEYS = ("is_success", "success")
+"""Info keys read for success, in this order; without either, success is the reward."""
+
+
+def goal_codecs(space: gym.spaces.Dict) -> dict[str, Codec]:
+    return {key: codec_for(space[key], key) for key in GOAL_KEYS}
+
+
+def success_source(info: dict[str, Any]) -> str:
+    """`is_success`, then `success`, else "reward" (compute_reward returned its success value)."""
+    return next((key for key in SUCCESS_KEYS if key in info), "reward")
+
+
+class FlatGoalEnv(gym.Wrapper):
+    """`env` with flat float32 observation entries and a guaranteed `info["is_success"]`.
+
+    `source`: the success source decided at start-up (None: decided per step by
+    `success_source`). `success_reward`: the reward value meaning success (sparse rewards).
+    """
+
+    def __init__(
+        self, env: gym.Env, source: str | None = None, success_reward: float | None = None
+    ) -> None:
+        super().__init__(env)
+        self.codecs = goal_codecs(env.observation_space)  # type: ignore[arg-type]
+        self.observation_space = gym.spaces.Dict(
+            {key: codec.flat_space() for key, codec in self.codecs.items()}
+        )
+        self.source = source
+        self.success_reward = success_reward
+        self._env_reward = env.unwrapped.compute_reward  # type: ignore[attr-defined]
+
+    def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        return self.encode(obs), self._with_success(obs, info)
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self.encode(obs), reward, terminated, truncated, self._with_success(obs, info)
+
+    def encode(self, obs: dict[str, Any]) -> dict[str, np.ndarray]:
+        return {key: codec.encode(obs[key]) for key, codec in self.codecs.items()}
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> Any:
+        """The env's reward for flat goals [B, goal_dim], decoded to the env's format first."""
+        codec = self.codecs["achieved_goal"]
+        if codec.identity:
+            return self._env_reward(achieved_goal, desired_goal, info)
+        return self._env_reward(codec.decode(achieved_goal), codec.decode(desired_goal), info)
+
+    def reached(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        """Success for flat goals [B, goal_dim]: the reward equals its success value."""
+        if self.success_reward is None:
+            raise ValueError("reached() needs the success reward of a sparse compute_reward")
+        reward = np.asarray(self.compute_reward(achieved_goal, desired_goal, {}), np.float64)
+        return reward.reshape(achieved_goal.shape[0]) == self.success_reward
+
+    def _with_success(self, obs: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
+        source = self.source or success_source(info)
+        if source == "reward":
+            ag = self.codecs["achieved_goal"].encode(obs["achieved_goal"])[None]
+            dg = self.codecs["desired_goal"].encode(obs["desired_goal"])[None]
+            target = self.success_reward
+            if target is None:  # reward at the goal itself: the success value of a sparse reward
+                target = float(np.asarray(self.compute_reward(dg, dg, {})).reshape(-1)[0])
+            success = float(np.asarray(self.compute_reward(ag, dg, {})).reshape(-1)[0]) == target
+        else:
+            success = bool(np.asarray(info.get(source, 0.0)).reshape(-1)[0])
+        return {**info, "is_success": float(success)}

@@ -1,0 +1,115 @@
+"""Start-up probes of a goal env's functions: reward range and success value, success
+source, and whether `compute_terminated` is vectorised. Each returns plain values and a note
+for the start-up line; `checks.inspect_goal_env` turns them into `GoalEnvInfo`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from hindsight.envs.goal_env import Codec, success_source
+
+PROBE_BATCH = 16
+SPARSE_VALUES = 2
+"""A reward taking exactly this many values on the probe goals is sparse: fail and success."""
+
+
+class ProbeError(ValueError):
+    """A probe found a function unusable as it is; the message says the fix."""
+
+
+def probe_goals(space: gym.Space, codec: Codec, rng_seed: int = 0) -> tuple[np.ndarray, ...]:
+    """(goals, other goals, same goals + far offsets) in the env's own format, [B, ...] each.
+
+    Goals come from the goal space; "far" goals are other samples, and for Boxes also the
+    opposite corner or a point 100 units away, so that a sparse reward shows its fail value."""
+    space.seed(rng_seed)
+    goals = np.stack([np.asarray(space.sample()) for _ in range(PROBE_BATCH)])
+    others = np.roll(goals, 1, axis=0)
+    far = goals
+    if codec.kind == "box" and isinstance(space, gym.spaces.Box):
+        low = np.broadcast_to(space.low, space.shape).astype(np.float64)
+        high = np.broadcast_to(space.high, space.shape).astype(np.float64)
+        bounded = np.isfinite(low) & np.isfinite(high)
+        mirrored = np.where(bounded, low + high - goals, goals + 100.0)
+        far = codec.decode(codec.encode(mirrored.astype(space.dtype)))
+    return goals, others, far
+
+
+def probe_reward(
+    compute_reward: Callable[..., Any], goals: tuple[np.ndarray, ...]
+) -> tuple[tuple[float, float], float | None, int]:
+    """(probed range, success value or None, number of distinct values) of `compute_reward`.
+
+    The success value is the reward at achieved == desired when the reward is sparse (at
+    two values, the one at the goal being the max); None for shaped rewards."""
+    same_goals, others, far = goals
+    at_goal = np.asarray(compute_reward(same_goals, same_goals, {}), np.float64).reshape(-1)
+    away = np.concatenate(
+        [
+            np.asarray(compute_reward(same_goals, others, {}), np.float64).reshape(-1),
+            np.asarray(compute_reward(same_goals, far, {}), np.float64).reshape(-1),
+        ]
+    )
+    values = np.unique(np.concatenate([at_goal, away]))
+    probed = (float(values.min()), float(values.max()))
+    sparse = values.size == SPARSE_VALUES and np.unique(at_goal).size == 1
+    success = float(at_goal[0]) if sparse and at_goal[0] == probed[1] else None
+    return probed, success, int(values.size)
+
+
+def probe_success_source(env: gym.Env) -> str:
+    """Reset and take one random step; the keys the env's info dicts carry decide."""
+    _, info = env.reset(seed=0)
+    env.action_space.seed(0)
+    step_info = env.step(env.action_space.sample())[-1]
+    return success_source({**info, **step_info})
+
+
+def probe_terminated(
+    fn: Callable[..., Any], goals: tuple[np.ndarray, ...]
+) -> tuple[str, str | None]:
+    """("env" | "env_rowwise", warning) for a compute_terminated probed on a mixed batch.
+
+    Half the rows reach their goal, half do not. A [B] answer is vectorised; one scalar that
+    each row's own call agrees with is a constant (Fetch answers False); a scalar that the
+    rows contradict comes from a reduction over the whole batch (a norm without an axis):
+    then replay calls it row by row, with a warning."""
+    same, others, _ = goals
+    half = PROBE_BATCH // 2
+    achieved = np.concatenate([same[:half], others[half:]])
+    desired = same
+    try:
+        batch = np.asarray(fn(achieved, desired, {}))
+    except Exception as exc:
+        raise ProbeError(
+            f"compute_terminated failed on a batch of {PROBE_BATCH} goals ({type(exc).__name__}:"
+            f" {exc}); it must accept arrays [B, goal_dim] and return [B] flags"
+        ) from exc
+    if batch.shape == (PROBE_BATCH,):
+        return "env", None
+    if batch.ndim != 0:
+        raise ProbeError(
+            f"compute_terminated returned shape {batch.shape} for a batch of {PROBE_BATCH} goals;"
+            f" it must return one flag per row, shape ({PROBE_BATCH},)"
+        )
+    rows = np.array([bool(fn(a, d, {})) for a, d in zip(achieved, desired, strict=True)])
+    if (rows == bool(batch)).all():
+        return "env", None
+    return "env_rowwise", (
+        f"compute_terminated returned one scalar for a batch of {PROBE_BATCH} goals, and "
+        f"{int((rows != bool(batch)).sum())} rows disagree with it: it is not vectorised, so "
+        "replay calls it once per row (slow); vectorise it (reduce with axis=-1) to fix"
+    )
+
+
+def rowwise(fn: Callable[..., Any]) -> Callable[..., np.ndarray]:
+    """A batch call made of one call per row: for a compute_terminated that is not vectorised."""
+
+    def call(achieved: np.ndarray, desired: np.ndarray, info: Any) -> np.ndarray:
+        return np.array([bool(fn(a, d, info)) for a, d in zip(achieved, desired, strict=True)])
+
+    return call
