@@ -61,7 +61,9 @@ def test_soft_target_uses_the_smaller_twin_and_clipping(rng):
     # alpha tiny: the entropy term vanishes and the target is r + gamma * min(Q1', Q2').
     for clip, expected in ((False, -1.0 + gamma * -5.0), (True, -2.0)):
         bounds = target_bounds((-1.0, 0.0), gamma) if clip else None
-        learner = SAC(SACConfig(hidden_sizes=(8,), init_alpha=1e-8), INFO, gamma, target_bounds=bounds)
+        learner = SAC(
+            SACConfig(hidden_sizes=(8,), init_alpha=1e-8), INFO, gamma, target_bounds=bounds
+        )
         constant(learner.critics_target[0], -1.0)
         constant(learner.critics_target[1], -5.0)
         constant(learner.critics[0], 0.0)

@@ -34,7 +34,8 @@ def probe_goals(space: gym.Space, codec: Codec, rng_seed: int = 0) -> tuple[np.n
         low = np.broadcast_to(space.low, space.shape).astype(np.float64)
         high = np.broadcast_to(space.high, space.shape).astype(np.float64)
         bounded = np.isfinite(low) & np.isfinite(high)
-        mirrored = np.where(bounded, low + high - goals, goals + 100.0)
+        with np.errstate(invalid="ignore"):  # inf - inf where unbounded: not selected
+            mirrored = np.where(bounded, low + high - goals, goals + 100.0)
         far = codec.decode(codec.encode(mirrored.astype(space.dtype)))
     return goals, others, far
 
@@ -54,7 +55,7 @@ def probe_reward(
             np.asarray(compute_reward(same_goals, far, {}), np.float64).reshape(-1),
         ]
     )
-    values = np.unique(np.concatenate([at_goal, away]))
+    values = np.unique(np.concatenate([at_goal, away])) + 0.0  # no -0 in the start-up line
     probed = (float(values.min()), float(values.max()))
     sparse = values.size == SPARSE_VALUES and np.unique(at_goal).size == 1
     success = float(at_goal[0]) if sparse and at_goal[0] == probed[1] else None

@@ -45,6 +45,8 @@ class Codec:
 
     def encode(self, x: np.ndarray) -> np.ndarray:
         """[..., *space.shape] (or [...] ints for Discrete) -> [..., dim] float32."""
+        if self.identity:
+            return np.asarray(x, np.float32)
         x = np.asarray(x)
         if self.kind == "box":
             lead = x.shape[: x.ndim - len(self.space.shape)]  # type: ignore[arg-type]

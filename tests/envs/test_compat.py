@@ -16,8 +16,8 @@ from hindsight.train import Trainer
 ENTRY = "tests.envs.synthetic:LineGoalEnv"
 
 
-def trainer(env_kwargs: dict[str, Any], out: str, steps: int = 2400, **fields: Any) -> Trainer:
-    """DQN on the line task: small net, 8 envs, an update every 5 env steps per env."""
+def trainer(env_kwargs: dict[str, Any], out: str, steps: int = 3000, **fields: Any) -> Trainer:
+    """DQN on the line task: a small net, 8 envs, 4 updates per cycle."""
     config = replace(
         TrainConfig(),
         {
@@ -29,10 +29,11 @@ def trainer(env_kwargs: dict[str, Any], out: str, steps: int = 2400, **fields: A
             "num_envs": 8,
             "batch_size": 64,
             "cycles_per_epoch": 25,
-            "updates_per_cycle": 8,
+            "updates_per_cycle": 4,
             "eval_episodes": 8,
             "buffer_size": 20_000,
             "dqn.hidden_sizes": [64],
+            "dqn.lr": 3e-3,
             "dqn.epsilon_decay_steps": 1000,
             "progress": "none",
             "out": out,
@@ -48,19 +49,23 @@ def trained_success(t: Trainer) -> tuple[float, float]:
     return t.evaluate(100).success_rate, max(h["train_success_rate"] for h in history)
 
 
+ENDS = {"terminate_on_success": True}
+SHORT = {"steps": 900}
+"""Episodes that end on success are short: fewer env steps make as many updates."""
+
 LEARNS = {
-    # reward conventions
+    # reward conventions (0/1 starts pessimistic, Q = 0, so it explores longer)
     "reward -1/0": ({}, {}),
-    "reward 0/1": ({"reward": "binary"}, {}),
+    "reward 0/1": ({"reward": "binary"}, {"steps": 6000}),
     "reward shaped": ({"reward": "shaped"}, {}),
     # success sources
     "success key 'success'": ({"success_key": "success"}, {}),
     "no success key": ({"success_key": None}, {}),
     # termination rules
-    "compute_terminated vectorised": ({"terminated_fn": "vector", "terminate_on_success": True}, {}),
-    "compute_terminated scalar": ({"terminated_fn": "scalar", "terminate_on_success": True}, {}),
-    "ends on success, detected": ({"terminate_on_success": True}, {}),
-    "ends on success, declared": ({"terminate_on_success": True}, {"terminate_on_success": True}),
+    "compute_terminated vectorised": ({"terminated_fn": "vector", **ENDS}, SHORT),
+    "compute_terminated scalar": ({"terminated_fn": "scalar", **ENDS}, SHORT),
+    "ends on success, detected": (ENDS, SHORT),
+    "ends on success, declared": (ENDS, {**ENDS, **SHORT}),
     # time limits
     "horizon above the time limit": ({"time_limit": 6}, {"horizon": 12}),
     "no time limit, no termination": ({"time_limit": None}, {"horizon": 6}),
@@ -109,6 +114,53 @@ def test_variant_learns_its_tiny_task(variant, tmp_path):
     print(f"\n{variant}: eval success {success:.2f}; {t.startup_line()}")
     assert success >= 0.9, (variant, success)
     assert train_success > 0.5  # training reads success too: never 0 for a missing key
+    STORED.get(variant, lambda t: None)(t)
+
+
+def episodes_end_at_the_time_limit_with_one_goal_each(t: Trainer) -> None:
+    """Horizon 12 over a time limit of 6: no auto-reset step is stored."""
+    s = t.storage
+    lengths = s.length[: s.size]
+    assert lengths.max() == 6 and not s.terminated[: s.size].any()
+    for row, n in enumerate(lengths):
+        goals = s.desired_goal[row, :n]
+        assert (goals == goals[0]).all()  # the goal never changes mid-episode
+
+
+def episodes_are_cut_at_the_horizon_as_truncation(t: Trainer) -> None:
+    s = t.storage
+    assert (s.length[: s.size] == 6).all() and not s.terminated[: s.size].any()
+
+
+def relabeled_goals_terminate_when_reached(t: Trainer) -> None:
+    """Every sampled row, relabeled or not, is terminal exactly when it reaches its goal (a
+    scalar compute_terminated broadcast to the batch marked none of them)."""
+    assert t.termination.active in ("success", "env", "env_rowwise")  # detect has resolved
+    batch = t.sampler.sample(t.storage, 512, np.random.default_rng(0))
+    reached = t.sampler.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
+    np.testing.assert_array_equal(batch.terminated, reached)
+    assert (batch.terminated & batch.relabeled).any()
+
+
+STORED = {
+    "horizon above the time limit": episodes_end_at_the_time_limit_with_one_goal_each,
+    "no time limit, no termination": episodes_are_cut_at_the_horizon_as_truncation,
+    "ends on success, detected": relabeled_goals_terminate_when_reached,
+    "ends on success, declared": relabeled_goals_terminate_when_reached,
+    "compute_terminated vectorised": relabeled_goals_terminate_when_reached,
+    "compute_terminated scalar": relabeled_goals_terminate_when_reached,
+}
+
+
+def test_bit_flipping_with_a_horizon_above_its_limit_stores_no_auto_reset_step(tmp_path):
+    """The issue's measurement: n = 4, horizon 8 stored 60 corrupt steps before."""
+    t = trainer({"n_bits": 4}, str(tmp_path), env_id="BitFlipping-v0", horizon=8)
+    for _ in range(4):
+        t.collect()
+    s = t.storage
+    for row, n in enumerate(s.length[: s.size]):
+        assert 1 <= n <= 4
+        assert (s.desired_goal[row, :n] == s.desired_goal[row, 0]).all()
 
 
 REFUSED = {

@@ -1,0 +1,46 @@
+"""Env ids as gymnasium spells them, and env_kwargs errors that list the accepted keywords."""
+
+from __future__ import annotations
+
+import pytest
+
+from hindsight.envs import make_env
+
+LINE = "tests.envs.synthetic:LineGoalEnv"
+
+
+def test_module_colon_id_imports_the_module_then_makes_the_registered_id():
+    env = make_env("tests.envs.registering:LineGoalRegistered-v0", {"reward": "binary"})
+    assert env.spec.id == "LineGoalRegistered-v0" and env.unwrapped.reward_kind == "binary"
+
+
+def test_an_entry_point_naming_a_module_says_to_name_a_class():
+    with pytest.raises(ValueError, match="names a module, not an env class; give 'tests.envs.s"):
+        make_env("tests.envs:synthetic")
+    with pytest.raises(ValueError, match="looks like a module, not an env: give 'tests.envs.syn"):
+        make_env("tests.envs.synthetic")
+
+
+def test_an_unknown_keyword_lists_the_accepted_ones_on_one_line():
+    with pytest.raises(ValueError) as err:
+        make_env(LINE, {"rewards": "binary"})
+    message = str(err.value)
+    assert "does not take env_kwargs 'rewards'; it accepts: reward, success_key" in message
+    assert "\n" not in message
+
+
+def test_gymnasium_robotics_keywords_are_followed_through_base_classes():
+    with pytest.raises(ValueError) as err:
+        make_env("FetchReach-v4", {"reward": "dense"})
+    message = str(err.value)
+    assert "does not take env_kwargs 'reward'" in message and "reward_type" in message
+    assert "\n" not in message
+    assert make_env("FetchReach-v4", {"reward_type": "dense"}).unwrapped.reward_type == "dense"
+
+
+def test_a_wrong_typed_keyword_is_one_line_too():
+    with pytest.raises(ValueError) as err:
+        make_env("BitFlipping-v0", {"n_bits": "ten"})
+    message = str(err.value)
+    assert message.startswith("env BitFlipping-v0 rejected env_kwargs {'n_bits': 'ten'} (TypeErr")
+    assert "it accepts: n_bits, terminate_on_success" in message and "\n" not in message

@@ -1,0 +1,92 @@
+"""Every goal env gymnasium-robotics registers starts, trains one short cycle and evaluates,
+with success read from the source the family reports (issue 10). Tiny budgets: horizon 10,
+one cycle of two updates, one evaluation episode.
+
+The mujoco-py versions (class names MujocoPy*: Fetch v1, Hand v0) cannot be built without the
+mujoco_py package, which this project does not install (mujoco-py needs MuJoCo 2.1 binaries);
+they are skipped with that reason, never silently. Two kinds are refused at start-up, as they
+should be: Franka Kitchen (its goals are nested Dicts of task names) and AntMaze v3 Dense (it
+reports no success key and its reward is shaped, so success cannot be read at all).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+import gymnasium as gym
+import pytest
+
+from hindsight.config import TrainConfig, replace
+from hindsight.envs import EnvSpecError
+from hindsight.envs.make import _register_builtin
+from hindsight.train import Trainer
+
+GOAL_FAMILIES = {
+    "gymnasium_robotics.envs.fetch": "is_success",
+    "gymnasium_robotics.envs.shadow_dexterous_hand": "is_success",
+    "gymnasium_robotics.envs.maze.ant_maze_v3": "reward",  # v3 has no success key; 0/1 reward
+    "gymnasium_robotics.envs.maze": "success",
+    "gymnasium_robotics.envs.franka_kitchen": "refused: which this tool cannot flatten",
+}
+"""Entry-point packages of the goal envs (dict obs with the three keys) -> the success source
+start-up must find, or the refusal it must give (first match wins)."""
+
+
+def expected(env_id: str, entry: str) -> str:
+    source = next(s for package, s in GOAL_FAMILIES.items() if entry.startswith(package))
+    if source == "reward" and "Dense" in env_id:
+        return "refused: reports neither info['is_success'] nor info['success']"
+    return source
+
+
+def goal_env_ids() -> list[tuple[str, str, str]]:
+    _register_builtin()
+    found = []
+    for env_id, spec in sorted(gym.registry.items()):
+        entry = spec.entry_point if isinstance(spec.entry_point, str) else ""
+        if any(entry.startswith(package) for package in GOAL_FAMILIES):
+            found.append((env_id, expected(env_id, entry), entry))
+    return found
+
+
+IDS = goal_env_ids()
+MUJOCO_PY = importlib.util.find_spec("mujoco_py") is not None
+
+
+def test_the_smoke_list_covers_every_goal_family():
+    assert len(IDS) > 100  # 209 ids in gymnasium-robotics 1.4.2
+    kinds = {source.split(":")[0] for _, source, _ in IDS}
+    assert kinds == {"is_success", "success", "reward", "refused"}
+
+
+@pytest.mark.parametrize(("env_id", "source", "entry"), IDS, ids=[i for i, _, _ in IDS])
+def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path):
+    if ":MujocoPy" in entry and not MUJOCO_PY:
+        pytest.skip(f"{env_id} cannot be built here: it is a mujoco-py env, mujoco_py is absent")
+    config = replace(
+        TrainConfig(),
+        {
+            "env_id": env_id,
+            "horizon": 10,
+            "num_envs": 1,
+            "total_steps": 10,
+            "cycles_per_epoch": 1,
+            "updates_per_cycle": 2,
+            "batch_size": 8,
+            "buffer_size": 100,
+            "eval_episodes": 1,
+            "ddpg.hidden_sizes": [8],
+            "progress": "none",
+            "out": str(tmp_path),
+        },
+    )
+    if source.startswith("refused: "):
+        message = source.removeprefix("refused: ")
+        with pytest.raises(EnvSpecError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            Trainer(config)
+        return
+    trainer = Trainer(config)
+    assert trainer.env_info.success_source == source
+    run = trainer.run()
+    assert run.env_steps == 10 and len(run.history) == 1
+    assert 0.0 <= run.history[0]["eval_success_rate"] <= 1.0
