@@ -19,6 +19,7 @@ from torch import nn
 
 from benchmarks.common import time_per_call, write_result
 from hindsight.algos import DDPG
+from hindsight.algos.common import target_bounds
 from hindsight.config import DDPGConfig
 from hindsight.envs.checks import GoalEnvInfo
 from hindsight.replay import TransitionBatch
@@ -92,7 +93,9 @@ def main() -> None:
     info = GoalEnvInfo(
         OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), None
     )
-    ours, bare = DDPG(DDPGConfig(), info, gamma=0.98), BareDDPG()
+    # The clip the trainer derives for Fetch's -1/0 rewards, as before.
+    bounds = target_bounds((-1.0, 0.0), 0.98)
+    ours, bare = DDPG(DDPGConfig(), info, gamma=0.98, target_bounds=bounds), BareDDPG()
     ours.normalizer.merge(
         ours.normalizer.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
     )
