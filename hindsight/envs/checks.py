@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -17,63 +16,11 @@ from hindsight.envs.probes import (
     probe_terminated,
 )
 from hindsight.envs.spaces import SpaceError
+from hindsight.types import GoalEnvInfo
 
 
 class EnvSpecError(ValueError):
     """The environment cannot be trained with HER as it is; the message says why and how."""
-
-
-@dataclass(frozen=True)
-class GoalEnvInfo:
-    """What storage and learners need to know about a goal env, and what the start-up
-    checks decided about it (shown in the start-up line and written to env.json)."""
-
-    obs_dim: int
-    goal_dim: int
-    action_dim: int
-    horizon: int
-    action_low: np.ndarray
-    action_high: np.ndarray
-    discrete_actions: int | None
-    """Number of discrete actions, or None for a Box action space."""
-    reward_range: tuple[float, float] | None = None
-    """[low, high] of the rewards the learner is trained on (the env's, or shaped, plus any
-    count bonus); None when unknown: TD targets are then not clipped."""
-    reward_note: str = ""
-    """How `reward_range` was found (probed, declared, or why it is unknown)."""
-    success_reward: float | None = None
-    """The reward value that means success, for a sparse compute_reward; else None."""
-    success_source: str = "is_success"
-    """Where success is read: info "is_success", info "success", or "reward"."""
-    termination: str = "env"
-    """How replay decides `terminated` for a goal: env (compute_terminated), env_rowwise (the
-    same, called per row), success (reaching the goal ends the episode), stored (the stored
-    flag for real goals; relabeled never terminate), detect (stored until rollouts show that
-    episodes end exactly on success, then success)."""
-    termination_note: str = ""
-    time_limit: int | None = None
-    """The env's own time limit, if it has one."""
-    observation_encoding: str = ""
-    goal_encoding: str = ""
-    goal_diameter: float | None = None
-    """Largest distance between two encoded goals (bounds shaped rewards); None: unbounded."""
-
-    def describe(self) -> str:
-        """The start-up line's account of the env."""
-        low_high = (
-            "unknown" if self.reward_range is None else "[{:g}, {:g}]".format(*self.reward_range)
-        )
-        success = self.success_source
-        success = (
-            f"info[{success!r}]" if success != "reward" else (f"reward == {self.success_reward:g}")
-        )
-        limit = "none" if self.time_limit is None else str(self.time_limit)
-        return (
-            f"reward range {low_high} ({self.reward_note}); success from {success}; "
-            f"termination: {self.termination} ({self.termination_note}); horizon {self.horizon}"
-            f" (env time limit {limit}); observation {self.observation_encoding}; "
-            f"goal {self.goal_encoding}"
-        )
 
 
 def inspect_goal_env(
@@ -127,6 +74,22 @@ def inspect_goal_env(
         observation_encoding=codecs["observation"].describe(),
         goal_encoding=codecs["achieved_goal"].describe(),
         goal_diameter=codecs["achieved_goal"].diameter(),
+    )
+
+
+def describe_env(info: GoalEnvInfo) -> str:
+    """The start-up line's account of the env: what start-up found or was told."""
+    low_high = "unknown" if info.reward_range is None else "[{:g}, {:g}]".format(*info.reward_range)
+    success = info.success_source
+    success = (
+        f"info[{success!r}]" if success != "reward" else (f"reward == {info.success_reward:g}")
+    )
+    limit = "none" if info.time_limit is None else str(info.time_limit)
+    return (
+        f"reward range {low_high} ({info.reward_note}); success from {success}; "
+        f"termination: {info.termination} ({info.termination_note}); horizon {info.horizon}"
+        f" (env time limit {limit}); observation {info.observation_encoding}; "
+        f"goal {info.goal_encoding}"
     )
 
 

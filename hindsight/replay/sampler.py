@@ -8,13 +8,13 @@ k / (k + 1) of each minibatch swaps its goal for an achieved goal chosen by the 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from hindsight.replay import relabel
 from hindsight.replay.storage import EpisodeStorage
+from hindsight.types import TransitionBatch
 
 _PAIR = np.arange(2)
 RewardFn = Callable[[np.ndarray, np.ndarray, Any], Any]
@@ -25,22 +25,6 @@ TerminationFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.nd
 `hindsight.envs.termination.TerminationRule`."""
 
 
-@dataclass
-class TransitionBatch:
-    """A minibatch for a learner. B rows; `goal` is the (maybe relabeled) desired goal."""
-
-    observation: np.ndarray  # [B, obs_dim]
-    goal: np.ndarray  # [B, goal_dim]
-    action: np.ndarray  # [B, action_dim]
-    reward: np.ndarray  # [B]
-    next_observation: np.ndarray  # [B, obs_dim]
-    terminated: np.ndarray  # [B] bool: a true terminal for `goal` (never a time limit)
-    relabeled: np.ndarray  # [B] bool
-
-    def __len__(self) -> int:
-        return int(self.reward.shape[0])
-
-
 class HerSampler:
     """Draws relabeled minibatches from an `EpisodeStorage`.
 
@@ -49,8 +33,7 @@ class HerSampler:
     relabeled transition never inherits a terminal flag that belonged to the original goal.
     `transition_reward`, when given, replaces `compute_reward` for rewards that also need the
     achieved goal before the step (the paper's shaped rewards; see `replay.rewards`).
-    `termination`, when given, decides instead of `compute_terminated` (the trainer passes
-    the env's `TerminationRule`).
+    Each sample's discount is `gamma`, or 0 where its goal is reached for good (terminated).
     """
 
     def __init__(
@@ -60,14 +43,20 @@ class HerSampler:
         relabel_prob: float,
         compute_terminated: RewardFn | None = None,
         transition_reward: TransitionRewardFn | None = None,
+        *,
+        gamma: float,
         termination: TerminationFn | None = None,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        self.gamma = gamma
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
         self.termination = termination
+        """Decides instead of `compute_terminated` when given (the env's TerminationRule)."""
         self.strategy = strategy
         self.relabel_prob = 0.0 if strategy == "none" else relabel_prob
 
@@ -108,13 +97,15 @@ class HerSampler:
             reward = np.asarray(self.transition_reward(achieved, next_achieved, goal), np.float32)
         else:
             reward = np.asarray(self.compute_reward(next_achieved, goal, {}), dtype=np.float32)
+        terminated = self._terminated(storage, ep, steps, next_achieved, goal, relabeled)
         return TransitionBatch(
             observation=current[:, cols["observation"]],
             goal=goal,
             action=current[:, cols["action"]],
             reward=reward.reshape(batch_size),
             next_observation=following[:, cols["observation"]],
-            terminated=self._terminated(storage, ep, steps, next_achieved, goal, relabeled),
+            discount=np.where(terminated, 0.0, self.gamma).astype(np.float32),
+            terminated=terminated,
             relabeled=relabeled,
         )
 

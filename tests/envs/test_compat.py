@@ -11,6 +11,7 @@ import pytest
 
 from hindsight.config import TrainConfig, replace
 from hindsight.envs import EnvSpecError
+from hindsight.parts import build_parts, startup_line
 from hindsight.train import Trainer
 
 ENTRY = "tests.envs.synthetic:LineGoalEnv"
@@ -40,7 +41,7 @@ def trainer(env_kwargs: dict[str, Any], out: str, steps: int = 3000, **fields: A
             **fields,
         },
     )
-    return Trainer(config)
+    return Trainer(config, build_parts(config))
 
 
 def trained_success(t: Trainer) -> tuple[float, float]:
@@ -109,9 +110,9 @@ def test_variant_learns_its_tiny_task(variant, tmp_path):
     env_kwargs, fields = LEARNS[variant]
     t = trainer(env_kwargs, str(tmp_path), **fields)
     for name, value in DECIDED.get(variant, {}).items():
-        assert getattr(t.env_info, name) == value, (name, t.env_info.describe())
+        assert getattr(t.parts.env_info, name) == value, (name, startup_line(t.config, t.parts))
     success, train_success = trained_success(t)
-    print(f"\n{variant}: eval success {success:.2f}; {t.startup_line()}")
+    print(f"\n{variant}: eval success {success:.2f}; {startup_line(t.config, t.parts)}")
     assert success >= 0.9, (variant, success)
     assert train_success > 0.5  # training reads success too: never 0 for a missing key
     STORED.get(variant, lambda t: None)(t)
@@ -119,7 +120,7 @@ def test_variant_learns_its_tiny_task(variant, tmp_path):
 
 def episodes_end_at_the_time_limit_with_one_goal_each(t: Trainer) -> None:
     """Horizon 12 over a time limit of 6: no auto-reset step is stored."""
-    s = t.storage
+    s = t.parts.storage
     lengths = s.length[: s.size]
     assert lengths.max() == 6 and not s.terminated[: s.size].any()
     for row, n in enumerate(lengths):
@@ -128,16 +129,16 @@ def episodes_end_at_the_time_limit_with_one_goal_each(t: Trainer) -> None:
 
 
 def episodes_are_cut_at_the_horizon_as_truncation(t: Trainer) -> None:
-    s = t.storage
+    s = t.parts.storage
     assert (s.length[: s.size] == 6).all() and not s.terminated[: s.size].any()
 
 
 def relabeled_goals_terminate_when_reached(t: Trainer) -> None:
     """Every sampled row, relabeled or not, is terminal exactly when it reaches its goal (a
     scalar compute_terminated broadcast to the batch marked none of them)."""
-    assert t.termination.active in ("success", "env", "env_rowwise")  # detect has resolved
-    batch = t.sampler.sample(t.storage, 512, np.random.default_rng(0))
-    reached = t.sampler.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
+    assert t.parts.termination.active in ("success", "env", "env_rowwise")  # detect has resolved
+    batch = t.parts.sampler.sample(t.parts.storage, 512, np.random.default_rng(0))
+    reached = t.parts.sampler.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
     np.testing.assert_array_equal(batch.terminated, reached)
     assert (batch.terminated & batch.relabeled).any()
 
@@ -157,7 +158,7 @@ def test_bit_flipping_with_a_horizon_above_its_limit_stores_no_auto_reset_step(t
     t = trainer({"n_bits": 4}, str(tmp_path), env_id="BitFlipping-v0", horizon=8)
     for _ in range(4):
         t.collect()
-    s = t.storage
+    s = t.parts.storage
     for row, n in enumerate(s.length[: s.size]):
         assert 1 <= n <= 4
         assert (s.desired_goal[row, :n] == s.desired_goal[row, 0]).all()

@@ -19,6 +19,7 @@ import pytest
 from hindsight.config import TrainConfig, replace
 from hindsight.envs import EnvSpecError
 from hindsight.envs.make import _register_builtin
+from hindsight.parts import build_parts
 from hindsight.train import Trainer
 
 GOAL_FAMILIES = {
@@ -83,10 +84,10 @@ def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path
     if source.startswith("refused: "):
         message = source.removeprefix("refused: ")
         with pytest.raises(EnvSpecError, match=message.replace("[", r"\[").replace("]", r"\]")):
-            Trainer(config)
+            build_parts(config)
         return
-    trainer = Trainer(config)
-    assert trainer.env_info.success_source == source
+    trainer = Trainer(config, build_parts(config))
+    assert trainer.parts.env_info.success_source == source
     run = trainer.run()
     assert run.env_steps == 10 and len(run.history) == 1
     assert 0.0 <= run.history[0]["eval_success_rate"] <= 1.0
