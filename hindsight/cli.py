@@ -201,6 +201,8 @@ def _add_config_flags(parser: argparse.ArgumentParser) -> None:
             kwargs["metavar"] = "{" + ",".join(typing.get_args(base)) + "}"
         elif base in (int, float):
             kwargs["type"] = base
+        elif typing.get_origin(base) is tuple:
+            kwargs.update(type=_parse_value, metavar="JSON")  # a list such as [0, 1]
         if key == "env_kwargs":
             kwargs["metavar"] = "JSON"
         parser.add_argument(flag, **kwargs)

@@ -59,33 +59,9 @@ def make_env(env_id: str, env_kwargs: dict[str, Any] | None = None, **make_kwarg
     _register_builtin()
     kwargs = dict(env_kwargs or {})
     if ":" in env_id and env_id not in gym.registry:
-        module_name, _, name = env_id.partition(":")
-        try:
-            module = importlib.import_module(module_name)
-        except ImportError as exc:
-            raise ValueError(
-                f"cannot import {module_name!r} of env entry point {env_id!r} ({exc}); give a "
-                "registered gymnasium id, 'module:EnvId' or 'package.module:ClassName' "
-                "importable from the current environment"
-            ) from exc
-        if name in gym.registry:
-            return _make_registered(name, kwargs, make_kwargs)
-        target = getattr(module, name, None)
-        if target is None:
-            raise ValueError(
-                f"{module_name!r} has no env class and registers no env id {name!r}; give "
-                f"'{module_name}:ClassName' or '{module_name}:EnvId'"
-            )
-        if isinstance(target, types.ModuleType) or not callable(target):
-            kind = "a module" if isinstance(target, types.ModuleType) else "not callable"
-            raise ValueError(
-                f"env entry point {env_id!r} names {kind}, not an env class; give "
-                f"'{target.__name__ if isinstance(target, types.ModuleType) else module_name}"
-                ":ClassName' for a class inside it"
-            )
-        return _construct(env_id, target, kwargs)
+        return _from_entry_point(env_id, kwargs, make_kwargs)
     if env_id not in gym.registry:
-        if importlib.util.find_spec(env_id.split(".")[0]) is not None and "." in env_id:
+        if "." in env_id and importlib.util.find_spec(env_id.split(".")[0]) is not None:
             raise ValueError(
                 f"env id {env_id!r} looks like a module, not an env: give "
                 f"'{env_id}:ClassName' or '{env_id}:EnvId'"
@@ -95,6 +71,35 @@ def make_env(env_id: str, env_kwargs: dict[str, Any] | None = None, **make_kwarg
             "(e.g. FetchReach-v4), 'module:EnvId' or a 'package.module:ClassName' entry point"
         )
     return _make_registered(env_id, kwargs, make_kwargs)
+
+
+def _from_entry_point(env_id: str, kwargs: dict[str, Any], make_kwargs: dict[str, Any]) -> gym.Env:
+    """`module:EnvId` (the module registers the id) or `module:ClassName` (any callable)."""
+    module_name, _, name = env_id.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(
+            f"cannot import {module_name!r} of env entry point {env_id!r} ({exc}); give a "
+            "registered gymnasium id, 'module:EnvId' or 'package.module:ClassName' "
+            "importable from the current environment"
+        ) from exc
+    if name in gym.registry:
+        return _make_registered(name, kwargs, make_kwargs)
+    target = getattr(module, name, None)
+    if target is None:
+        raise ValueError(
+            f"{module_name!r} has no env class and registers no env id {name!r}; give "
+            f"'{module_name}:ClassName' or '{module_name}:EnvId'"
+        )
+    if isinstance(target, types.ModuleType) or not callable(target):
+        kind = "a module" if isinstance(target, types.ModuleType) else "not callable"
+        raise ValueError(
+            f"env entry point {env_id!r} names {kind}, not an env class; give "
+            f"'{target.__name__ if isinstance(target, types.ModuleType) else module_name}"
+            ":ClassName' for a class inside it"
+        )
+    return _construct(env_id, target, kwargs)
 
 
 def _make_registered(env_id: str, kwargs: dict[str, Any], make_kwargs: dict[str, Any]) -> gym.Env:

@@ -185,3 +185,14 @@ def test_variant_is_refused_at_start_up_with_the_fix(variant, tmp_path):
     env_kwargs, fields, message = REFUSED[variant]
     with pytest.raises(EnvSpecError, match=message.replace("[", r"\[").replace("]", r"\]")):
         trainer(env_kwargs, str(tmp_path), **fields)
+
+
+def test_a_declared_reward_range_sets_the_clip_and_is_reported(tmp_path):
+    from hindsight.cli import build_parser, config_from_args
+
+    args = ["train", "--env", ENTRY, "--algo", "dqn", "--reward-range", "[-2, 0]"]
+    config = replace(config_from_args(build_parser().parse_args(args)), {"out": str(tmp_path)})
+    parts = build_parts(config)
+    assert parts.env_info.reward_range == (-2.0, 0.0)
+    assert "reward range [-2, 0] (declared: reward_range)" in startup_line(config, parts)
+    assert "TD-target clip [-12, 0]" in startup_line(config, parts)  # T = 6, gamma = 5/6
