@@ -7,26 +7,60 @@ achieved goals of its states are rows 0..length of `achieved_goal[e]`.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 
+@dataclass(frozen=True)
+class Layout:
+    """How a flat transition number (0 .. total-1, episode after episode) maps to (episode,
+    step). `EpisodeStorage.layout()` caches it between adds, so a minibatch needs no pass
+    over every stored episode."""
+
+    ends: np.ndarray
+    """Cumulative lengths [E]."""
+    common: int
+    """The length every episode has, or 0 when they differ."""
+    rows: np.ndarray | None
+    """Episode of each flat transition [total] when lengths differ (a lookup, cheaper per
+    draw than a binary search); None when `common` makes it a division."""
+
+
+def layout_of(lengths: np.ndarray, table: bool = True) -> Layout:
+    common = int(lengths[0]) if lengths.size and (lengths == lengths[0]).all() else 0
+    rows = None if common or not table else np.repeat(np.arange(lengths.shape[0]), lengths)
+    return Layout(np.cumsum(lengths), common, rows)
+
+
 def sample_steps(
-    lengths: np.ndarray, batch_size: int, rng: np.random.Generator
+    lengths: np.ndarray,
+    batch_size: int,
+    rng: np.random.Generator,
+    layout: Layout | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Transitions uniform over all stored transitions (the paper's buffer R): (episode rows,
     steps t in [0, length)). Drawing an episode first would give a step of a short episode
-    more weight than a step of a long one."""
-    return _uniform_over(lengths, batch_size, rng)
+    more weight than a step of a long one (5.8x for a length-1 episode among length-50 ones).
+    `layout` is `layout_of(lengths)`, precomputed."""
+    return _uniform_over(lengths, batch_size, rng, layout or layout_of(lengths, table=False))
 
 
 def _uniform_over(
-    counts: np.ndarray, batch_size: int, rng: np.random.Generator
+    counts: np.ndarray, batch_size: int, rng: np.random.Generator, layout: Layout
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(row, index < counts[row]) uniform over the sum(counts) items, by one draw of flat
-    item numbers mapped to rows through the cumulative counts."""
-    ends = np.cumsum(counts)
+    """(row, index < counts[row]) uniform over the sum(counts) items: one draw of flat item
+    numbers, mapped to rows by division when all counts are equal, else by the layout's
+    lookup table or a binary search in the cumulative counts."""
+    ends = layout.ends
     flat = (rng.random(batch_size) * ends[-1]).astype(np.int64)
-    rows = np.searchsorted(ends, flat, side="right")
+    if layout.common:
+        rows = flat // layout.common
+        return rows, flat - rows * layout.common
+    if layout.rows is not None:
+        rows = layout.rows[flat]
+    else:
+        rows = np.searchsorted(ends, flat, side="right")
     return rows, flat - (ends[rows] - counts[rows])
 
 
@@ -52,8 +86,10 @@ def goal_indices(
     steps: np.ndarray,
     lengths: np.ndarray,
     rng: np.random.Generator,
+    layout: Layout | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(episode rows, state indices) whose achieved goals become the new goals."""
+    """(episode rows, state indices) whose achieved goals become the new goals. `layout` is
+    that of `lengths` (used by `random`)."""
     ep_lengths = lengths[episodes]
     if strategy == "future":
         return episodes, future_steps(steps, ep_lengths, rng)
@@ -64,7 +100,10 @@ def goal_indices(
     if strategy == "random":
         # Uniform over all stored states, s_0..s_length of every episode (rows past an
         # episode's length don't exist).
-        return _uniform_over(lengths + 1, episodes.shape[0], rng)
+        base = layout or layout_of(lengths, table=False)
+        common = base.common + 1 if base.common else 0
+        states = Layout(base.ends + np.arange(1, lengths.shape[0] + 1), common, None)
+        return _uniform_over(lengths + 1, episodes.shape[0], rng, states)
     raise ValueError(f"strategy {strategy!r} has no relabel goals")
 
 

@@ -71,7 +71,8 @@ class HerSampler:
         if storage.size == 0:
             raise ValueError("cannot sample from an empty storage")
         lengths = storage.length[: storage.size] if episodes is None else storage.length[episodes]
-        local_ep, steps = relabel.sample_steps(lengths, batch_size, rng)
+        layout = storage.layout() if episodes is None else None
+        local_ep, steps = relabel.sample_steps(lengths, batch_size, rng, layout)
         ep = local_ep if episodes is None else np.asarray(episodes)[local_ep]
         # Rows t and t+1 of each sampled transition in one gather: [B, 2, width]. `take` on
         # flat row numbers is about twice as fast as tuple fancy indexing here.
@@ -85,7 +86,12 @@ class HerSampler:
         if relabeled.any():
             idx = np.flatnonzero(relabeled)
             goal_ep, goal_step = relabel.goal_indices(
-                self.strategy, ep[idx], steps[idx], storage.length[: storage.size], rng
+                self.strategy,
+                ep[idx],
+                steps[idx],
+                storage.length[: storage.size],
+                rng,
+                storage.layout(),
             )
             # Whole rows, then the column: `take` on a strided view would copy the buffer.
             goal_rows = flat_rows.take(goal_ep * (storage.horizon + 1) + goal_step, axis=0)

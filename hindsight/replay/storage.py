@@ -11,6 +11,7 @@ from dataclasses import fields
 
 import numpy as np
 
+from hindsight.replay.relabel import Layout, layout_of
 from hindsight.types import EpisodeBatch
 
 
@@ -51,6 +52,8 @@ class EpisodeStorage:
         self.size = 0
         """Episodes currently stored."""
         self.next_index = 0
+        self._layout: Layout | None = None
+        """Cached `relabel.layout_of` the stored lengths; reset whenever they change."""
         """Row the next episode is written to."""
 
     def add(self, batch: EpisodeBatch) -> np.ndarray:
@@ -68,11 +71,19 @@ class EpisodeStorage:
             getattr(self, f.name)[rows] = getattr(batch, f.name)
         self.next_index = int((self.next_index + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
+        self._layout = None
         return rows
 
     @property
     def num_transitions(self) -> int:
         return int(self.length[: self.size].sum())
+
+    def layout(self) -> Layout:
+        """Cumulative lengths of the stored episodes and their common length (see
+        `relabel.Layout`), computed once per change of storage, not per minibatch."""
+        if self._layout is None:
+            self._layout = layout_of(self.length[: self.size])
+        return self._layout
 
     def state_dict(self) -> dict[str, np.ndarray | int]:
         arrays = {f.name: getattr(self, f.name)[: self.size] for f in fields(EpisodeBatch)}
@@ -85,4 +96,5 @@ class EpisodeStorage:
         for f in fields(EpisodeBatch):
             getattr(self, f.name)[:size] = state[f.name]
         self.size = size
+        self._layout = None
         self.next_index = int(state["next_index"])
