@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib.util
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from hindsight.config import TrainConfig, replace
@@ -88,6 +89,11 @@ def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path
         return
     trainer = Trainer(config, build_parts(config))
     assert trainer.parts.env_info.success_source == source
-    run = trainer.run()
-    assert run.env_steps == 10 and len(run.history) == 1
-    assert 0.0 <= run.history[0]["eval_success_rate"] <= 1.0
+    # One cycle (collect, updates, target update) and an evaluation, without the epoch's
+    # checkpoint and plot: those are the same code for every env and cost most of the time.
+    train_success = trainer.collect().success_rate
+    metrics = [trainer.train_step() for _ in range(config.updates_per_cycle)][-1]
+    trainer.parts.learner.update_targets()
+    stats = trainer.evaluate(1)
+    assert trainer.counters.env_steps == 10 and np.isfinite(list(metrics.values())).all()
+    assert 0.0 <= train_success <= 1.0 and stats.success.shape == (1,)
