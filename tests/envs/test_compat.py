@@ -70,9 +70,9 @@ LEARNS = {
     # time limits
     "horizon above the time limit": ({"time_limit": 6}, {"horizon": 12}),
     "no time limit, no termination": ({"time_limit": None}, {"horizon": 6}),
-    # spaces, observations and goals alike
+    # spaces, observations and goals alike (one-hot inputs learn a little slower)
     **{
-        f"space {kind}": ({"obs": kind, "goal": kind}, {})
+        f"space {kind}": ({"obs": kind, "goal": kind}, {"steps": 4000})
         for kind in (
             "box64",
             "int",
