@@ -61,6 +61,7 @@ def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[s
     }
     if parts.sample_reward is not None:
         payload["sample_reward"] = parts.sample_reward.state_dict()
+    payload["termination"] = parts.termination.state_dict()
     if config.save_storage:
         payload["storage"] = parts.storage.state_dict()
     return payload
@@ -87,6 +88,7 @@ def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Coun
             envs.reset(seed=derive_seed(config.seed, rank, stream))
     if "sample_reward" in data and parts.sample_reward is not None:
         parts.sample_reward.load_state_dict(data["sample_reward"])
+    parts.termination.load_state_dict(data.get("termination", {}))
     if "storage" in data:
         parts.storage.load_state_dict(data["storage"])
     return counters
@@ -114,6 +116,8 @@ def env_info_from_dict(raw: dict[str, Any]) -> GoalEnvInfo:
     fields = dict(raw)
     for key in ("action_low", "action_high"):
         fields[key] = np.asarray(fields[key], np.float32)
+    if fields.get("reward_range") is not None:
+        fields["reward_range"] = tuple(float(v) for v in fields["reward_range"])
     return GoalEnvInfo(**fields)
 
 

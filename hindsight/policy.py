@@ -56,9 +56,14 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
     policy = load(run_dir)
     cfg = policy.config
     torch.set_num_threads(cfg.torch_threads)
-    inspect_goal_env(make_env(cfg.env_id, cfg.env_kwargs), cfg.horizon)
+    probe = make_env(cfg.env_id, cfg.env_kwargs)
+    inspect_goal_env(probe, cfg.horizon, cfg.reward_range, cfg.terminate_on_success)
     envs = make_vector_env(
-        cfg.env_id, min(cfg.num_envs, episodes), cfg.env_kwargs, single_goal=cfg.single_goal
+        cfg.env_id,
+        min(cfg.num_envs, episodes),
+        cfg.env_kwargs,
+        single_goal=cfg.single_goal,
+        info=policy.env_info,
     )
     rng = np.random.default_rng(seed)
     return evaluate(envs, policy.actor, policy.env_info, episodes, rng, seed=seed)

@@ -8,6 +8,7 @@ module only decides when each is called.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -27,7 +28,7 @@ from hindsight.checkpoint import (
 from hindsight.config import TrainConfig
 from hindsight.distributed import step_accounting
 from hindsight.logger import ProgressLogger
-from hindsight.parts import Parts, build_parts
+from hindsight.parts import Parts, build_parts, env_report, startup_line
 from hindsight.plots import plot_learning_curve
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
@@ -41,6 +42,8 @@ class Trainer:
         self.counters = counters or Counters()
         self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
         """Seconds per phase in the current epoch."""
+        self.notes: list[str] = []
+        """Messages from inside a cycle for the log (termination detected from rollouts)."""
 
     @property
     def out(self) -> Path:
@@ -63,6 +66,9 @@ class Trainer:
         episodes, stats = collect_episodes(p.envs, actor, p.env_info, p.exploration, p.rng, seed)
         guards.check_episodes(episodes, c.env_steps)
         rows = p.storage.add(episodes)
+        note = p.termination.observe(episodes.terminated, episodes.success, episodes.length)
+        if note:
+            self.notes.append(note)
         if p.sample_reward is not None:
             p.sample_reward.observe(episodes)
         c.env_steps += episodes.num_steps * p.reducer.world_size
@@ -97,6 +103,7 @@ class Trainer:
             self.out.mkdir(parents=True, exist_ok=True)
             rundir.remove_orphans(self.out)
             rundir.atomic_write_text(self.out / "config.json", cfg.to_json())
+            self._write_env_report()
         logger = ProgressLogger(
             self.out / "progress.csv",
             cfg.total_steps,
@@ -109,6 +116,7 @@ class Trainer:
         logger.message(
             step_accounting(world, cfg.num_envs, cfg.episodes_per_cycle, horizon, cfg.batch_size)
         )
+        logger.message(startup_line(cfg, self.parts))
         if c.epoch:
             logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
         start = time.perf_counter() - c.wall_seconds
@@ -152,6 +160,11 @@ class Trainer:
             logger.steps(c.env_steps)
             if c.env_steps >= cfg.total_steps:
                 break
+        for note in self.notes:
+            logger.message(note)
+        if self.notes and self.is_main:
+            self._write_env_report()
+        self.notes.clear()
         t2 = time.perf_counter()
         stats = self.evaluate()
         self.timings["eval"] = time.perf_counter() - t2
@@ -168,6 +181,10 @@ class Trainer:
             **{k: round(v, 6) for k, v in {**metrics, **p.exploration.metrics()}.items()},
             **{f"time_{k}": round(v, 3) for k, v in self.timings.items()},
         }
+
+    def _write_env_report(self) -> None:
+        report = env_report(self.config, self.parts)
+        (self.out / "env.json").write_text(json.dumps(report, indent=2, sort_keys=True))
 
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s

@@ -20,6 +20,9 @@ _PAIR = np.arange(2)
 RewardFn = Callable[[np.ndarray, np.ndarray, Any], Any]
 TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""
+TerminationFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(next achieved goal, goal, stored flag, relabeled) -> terminated [B]; see
+`hindsight.envs.termination.TerminationRule`."""
 
 
 class HerSampler:
@@ -42,6 +45,7 @@ class HerSampler:
         transition_reward: TransitionRewardFn | None = None,
         *,
         gamma: float,
+        termination: TerminationFn | None = None,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
@@ -51,6 +55,8 @@ class HerSampler:
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
+        self.termination = termination
+        """Decides instead of `compute_terminated` when given (the env's TerminationRule)."""
         self.strategy = strategy
         self.relabel_prob = 0.0 if strategy == "none" else relabel_prob
 
@@ -65,7 +71,8 @@ class HerSampler:
         if storage.size == 0:
             raise ValueError("cannot sample from an empty storage")
         lengths = storage.length[: storage.size] if episodes is None else storage.length[episodes]
-        local_ep, steps = relabel.sample_steps(lengths, batch_size, rng)
+        layout = storage.layout() if episodes is None else None
+        local_ep, steps = relabel.sample_steps(lengths, batch_size, rng, layout)
         ep = local_ep if episodes is None else np.asarray(episodes)[local_ep]
         # Rows t and t+1 of each sampled transition in one gather: [B, 2, width]. `take` on
         # flat row numbers is about twice as fast as tuple fancy indexing here.
@@ -79,7 +86,12 @@ class HerSampler:
         if relabeled.any():
             idx = np.flatnonzero(relabeled)
             goal_ep, goal_step = relabel.goal_indices(
-                self.strategy, ep[idx], steps[idx], storage.length[: storage.size], rng
+                self.strategy,
+                ep[idx],
+                steps[idx],
+                storage.length[: storage.size],
+                rng,
+                storage.layout(),
             )
             # Whole rows, then the column: `take` on a strided view would copy the buffer.
             goal_rows = flat_rows.take(goal_ep * (storage.horizon + 1) + goal_step, axis=0)
@@ -112,6 +124,9 @@ class HerSampler:
         goal: np.ndarray,
         relabeled: np.ndarray,
     ) -> np.ndarray:
+        if self.termination is not None:
+            stored = storage.terminated[ep, steps]
+            return self.termination(next_achieved, goal, stored, relabeled)
         if self.compute_terminated is not None:
             done = np.asarray(self.compute_terminated(next_achieved, goal, {}), dtype=np.bool_)
             if done.ndim == 0:  # a continuing task's constant answer (Fetch returns False)
