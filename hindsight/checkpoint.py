@@ -13,8 +13,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from hindsight.config import TrainConfig, replace
+from hindsight import rundir
+from hindsight.config import TrainConfig, with_overrides
 from hindsight.envs.state import generator_states, restore_generator_states
+from hindsight.guards import check_finite_state
+from hindsight.rundir import TEMP_SUFFIX, crash_point
 from hindsight.seeding import derive_seed
 from hindsight.types import GoalEnvInfo
 
@@ -58,6 +61,7 @@ def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[s
     }
     if parts.sample_reward is not None:
         payload["sample_reward"] = parts.sample_reward.state_dict()
+    payload["termination"] = parts.termination.state_dict()
     if config.save_storage:
         payload["storage"] = parts.storage.state_dict()
     return payload
@@ -84,6 +88,7 @@ def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Coun
             envs.reset(seed=derive_seed(config.seed, rank, stream))
     if "sample_reward" in data and parts.sample_reward is not None:
         parts.sample_reward.load_state_dict(data["sample_reward"])
+    parts.termination.load_state_dict(data.get("termination", {}))
     if "storage" in data:
         parts.storage.load_state_dict(data["storage"])
     return counters
@@ -97,8 +102,10 @@ def weights_only(data: dict[str, Any]) -> dict[str, Any]:
 def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None) -> TrainConfig:
     """The saved config of the run in `run_dir`, with `overrides` (e.g. total_steps) on top."""
     data = load_checkpoint(run_dir)
-    saved = TrainConfig.from_dict(data["config"])
-    return replace(saved, {**(overrides or {}), "out": str(run_dir)})
+    rundir.check_resume(run_dir, data["config"], overrides or {})
+    counters = data["counters"]
+    rundir.check_progress(run_dir, int(counters["epoch"]), int(counters["env_steps"]))
+    return with_overrides(data["config"], {**(overrides or {}), "out": str(run_dir)})
 
 
 def env_info_dict(info: GoalEnvInfo) -> dict[str, Any]:
@@ -109,6 +116,8 @@ def env_info_from_dict(raw: dict[str, Any]) -> GoalEnvInfo:
     fields = dict(raw)
     for key in ("action_low", "action_high"):
         fields[key] = np.asarray(fields[key], np.float32)
+    if fields.get("reward_range") is not None:
+        fields["reward_range"] = tuple(float(v) for v in fields["reward_range"])
     return GoalEnvInfo(**fields)
 
 
@@ -118,21 +127,42 @@ class CheckpointError(RuntimeError):
 
 def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> Path:
     """Write to a temp file in the same folder, fsync, then rename over `path`: a crash
-    mid-save leaves the previous checkpoint intact."""
+    mid-save leaves the previous checkpoint intact. Non-finite weights are never saved."""
     path = Path(path)
+    check_finite_state({k: v for k, v in payload.items() if k != "storage"}, f"saving {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"format": FORMAT, "version": VERSION, **_to_tensors(payload)}
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=TEMP_SUFFIX, dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             torch.save(data, f)
             f.flush()
             os.fsync(f.fileno())
+        crash_point("checkpoint")
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def save_checkpoints(latest: Path, payload: dict[str, Any], numbered: Path | None) -> Path:
+    """The latest checkpoint and, if `numbered`, a numbered copy. The copy is written first
+    and hard-linked into place as the latest, so a kill at any moment leaves the latest
+    checkpoint valid and never loses a numbered copy of an epoch the latest has reached."""
+    if numbered is None:
+        return save_checkpoint(latest, payload)
+    save_checkpoint(numbered, payload)
+    crash_point("numbered")
+    fd, tmp = tempfile.mkstemp(prefix=latest.name + ".", suffix=TEMP_SUFFIX, dir=latest.parent)
+    os.close(fd)
+    os.unlink(tmp)
+    try:
+        os.link(numbered, tmp)
+    except OSError:  # a filesystem without hard links: write the file a second time
+        return save_checkpoint(latest, payload)
+    os.replace(tmp, latest)
+    return latest
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:

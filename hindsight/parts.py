@@ -13,9 +13,12 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from hindsight.algos.factory import build_exploration, build_learner, resolve_gamma
-from hindsight.config import TrainConfig
-from hindsight.envs import inspect_goal_env, make_env, make_vector_env
+from hindsight.algos.factory import build_exploration, build_learner, resolve_gamma, target_bounds
+from hindsight.config import TrainConfig, check_horizon
+from hindsight.device import check_device
+from hindsight.envs import TerminationRule, make_vector_env
+from hindsight.envs.checks import describe_env
+from hindsight.envs.setup import open_goal_env
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.rewards import SampleReward, build_sample_reward
 from hindsight.seeding import derive_seed
@@ -33,6 +36,8 @@ class Parts:
     sampler: HerSampler
     sample_reward: SampleReward | None
     """Shaped reward or count bonus used by the sampler; None keeps the env's own reward."""
+    termination: TerminationRule
+    """How the sampler decides `terminated` for a goal; learns from rollouts in detect mode."""
     learner: Learner
     exploration: Exploration
     reducer: Reducer
@@ -41,21 +46,28 @@ class Parts:
 
 
 def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
+    check_device(config.device)  # before any env is built
     reducer = reducer or LocalReducer()
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(derive_seed(config.seed, reducer.rank, "torch"))
     rng = np.random.default_rng(derive_seed(config.seed, reducer.rank, "sampling"))
-    probe = make_env(config.env_id, config.env_kwargs)
-    env_info = inspect_goal_env(probe, config.horizon)
-    unwrapped: Any = probe.unwrapped
+    # Start-up checks; goal_env decodes replay's flat goals for the env's own compute_reward.
+    env_info, goal_env = open_goal_env(config)
+    check_horizon(config, env_info.horizon)  # a buffer of at least one episode
+    termination = TerminationRule(goal_env, env_info)
 
     def vector(num_envs: int) -> gym.vector.VectorEnv:
         return make_vector_env(
-            config.env_id, num_envs, config.env_kwargs, config.vector_mode, config.single_goal
+            config.env_id,
+            num_envs,
+            config.env_kwargs,
+            config.vector_mode,
+            config.single_goal,
+            env_info,
         )
 
     T = env_info.horizon
-    sample_reward = build_sample_reward(config.reward, unwrapped.compute_reward)
+    sample_reward = build_sample_reward(config.reward, goal_env.compute_reward)
     learner = build_learner(config, env_info, grad_hook=reducer.average_gradients)
     if reducer.world_size > 1:
         # Ranks are seeded apart, so their fresh networks differ: start from rank 0's.
@@ -72,17 +84,37 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             env_info.action_dim,
         ),
         sampler=HerSampler(
-            unwrapped.compute_reward,
+            goal_env.compute_reward,
             config.her.strategy,
             config.her.relabel_prob,
-            getattr(unwrapped, "compute_terminated", None),
             transition_reward=sample_reward,
             gamma=resolve_gamma(config, T),
+            termination=termination,
             stack=config.encoder.stack,
         ),
         sample_reward=sample_reward,
+        termination=termination,
         learner=learner,
         exploration=build_exploration(config, env_info),
         reducer=reducer,
         rng=rng,
     )
+
+
+def startup_line(config: TrainConfig, parts: Parts) -> str:
+    """What start-up decided about the env, with the learner's TD-target clip."""
+    info = parts.env_info
+    bounds = target_bounds(config, info, resolve_gamma(config, info.horizon))
+    clip = "off" if bounds is None else "[{:g}, {:g}]".format(*bounds)
+    return f"env {config.env_id}: {describe_env(info)}; TD-target clip {clip}"
+
+
+def env_report(config: TrainConfig, parts: Parts) -> dict[str, Any]:
+    """env.json beside config.json: the start-up decisions, the clip, the rule in force."""
+    info = parts.env_info
+    fields = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(info).items()}
+    return {
+        **fields,
+        "target_bounds": target_bounds(config, info, resolve_gamma(config, info.horizon)),
+        "termination_in_force": parts.termination.active,
+    }

@@ -17,7 +17,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class GoalEnvInfo:
-    """What storage and learners need to know about a goal env."""
+    """What storage and learners need to know about a goal env, and what the start-up
+    checks decided about it (shown in the start-up line and written to env.json)."""
 
     obs_dim: int
     goal_dim: int
@@ -27,6 +28,27 @@ class GoalEnvInfo:
     action_high: np.ndarray
     discrete_actions: int | None
     """Number of discrete actions, or None for a Box action space."""
+    reward_range: tuple[float, float] | None = None
+    """[low, high] of the rewards the learner is trained on (the env's, or shaped, plus any
+    count bonus); None when unknown: TD targets are then not clipped."""
+    reward_note: str = ""
+    """How `reward_range` was found (probed, declared, or why it is unknown)."""
+    success_reward: float | None = None
+    """The reward value that means success, for a sparse compute_reward; else None."""
+    success_source: str = "is_success"
+    """Where success is read: info "is_success", info "success", or "reward"."""
+    termination: str = "env"
+    """How replay decides `terminated` for a goal: env (compute_terminated), env_rowwise (the
+    same, called per row), success (reaching the goal ends the episode), stored (the stored
+    flag for real goals; relabeled never terminate), detect (stored until rollouts show that
+    episodes end exactly on success, then success)."""
+    termination_note: str = ""
+    time_limit: int | None = None
+    """The env's own time limit, if it has one."""
+    observation_encoding: str = ""
+    goal_encoding: str = ""
+    goal_diameter: float | None = None
+    """Largest distance between two encoded goals (bounds shaped rewards); None: unbounded."""
 
     def action_to_env(self, u: np.ndarray) -> np.ndarray:
         """Policy outputs -> env actions [B, action_dim] float32: [-1, 1] units are scaled to

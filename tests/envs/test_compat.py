@@ -1,0 +1,198 @@
+"""Every goal env trains as it is, or is refused at start-up with the message that names the
+fix (issue 10). One tiny task (tests/envs/synthetic.py) in each variant a user's env may come
+in: reward convention, success key, termination rule, time limit, observation/goal spaces."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hindsight.config import TrainConfig, replace
+from hindsight.envs import EnvSpecError
+from hindsight.parts import build_parts, startup_line
+from hindsight.train import Trainer
+
+ENTRY = "tests.envs.synthetic:LineGoalEnv"
+
+
+def trainer(env_kwargs: dict[str, Any], out: str, steps: int = 3000, **fields: Any) -> Trainer:
+    """DQN on the line task: a small net, 8 envs, 4 updates per cycle."""
+    config = replace(
+        TrainConfig(),
+        {
+            "env_id": ENTRY,
+            "env_kwargs": env_kwargs,
+            "algo": "dqn",
+            "seed": 0,
+            "total_steps": steps,
+            "num_envs": 8,
+            "batch_size": 64,
+            "cycles_per_epoch": 25,
+            "updates_per_cycle": 4,
+            "eval_episodes": 8,
+            "buffer_size": 20_000,
+            "dqn.hidden_sizes": [64],
+            "dqn.lr": 3e-3,
+            "dqn.epsilon_decay_steps": 1000,
+            "progress": "none",
+            "out": out,
+            **fields,
+        },
+    )
+    return Trainer(config, build_parts(config))
+
+
+def trained_success(t: Trainer) -> tuple[float, float]:
+    """(success of 100 deterministic episodes after training, best training success)."""
+    history = t.run().history
+    return t.evaluate(100).success_rate, max(h["train_success_rate"] for h in history)
+
+
+ENDS = {"terminate_on_success": True}
+SHORT = {"steps": 900}
+"""Episodes that end on success are short: fewer env steps make as many updates."""
+
+LEARNS = {
+    # reward conventions (0/1 starts pessimistic, Q = 0, so it explores longer)
+    "reward -1/0": ({}, {}),
+    "reward 0/1": ({"reward": "binary"}, {"steps": 6000}),
+    "reward shaped": ({"reward": "shaped"}, {}),
+    # success sources
+    "success key 'success'": ({"success_key": "success"}, {}),
+    "no success key": ({"success_key": None}, {}),
+    # termination rules
+    "compute_terminated vectorised": ({"terminated_fn": "vector", **ENDS}, SHORT),
+    "compute_terminated scalar": ({"terminated_fn": "scalar", **ENDS}, SHORT),
+    "ends on success, detected": (ENDS, SHORT),
+    "ends on success, declared": (ENDS, {**ENDS, **SHORT}),
+    # time limits
+    "horizon above the time limit": ({"time_limit": 6}, {"horizon": 12}),
+    "no time limit, no termination": ({"time_limit": None}, {"horizon": 6}),
+    # spaces, observations and goals alike (one-hot inputs learn a little slower)
+    **{
+        f"space {kind}": ({"obs": kind, "goal": kind}, {"steps": 4000})
+        for kind in (
+            "box64",
+            "int",
+            "grid",
+            "discrete",
+            "multidiscrete",
+            "multibinary",
+            "multibinary2d",
+        )
+    },
+}
+
+DECIDED = {
+    "reward -1/0": {"reward_range": (-1.0, 0.0), "success_reward": 0.0},
+    "reward 0/1": {"reward_range": (0.0, 1.0), "success_reward": 1.0},
+    "reward shaped": {"reward_range": None, "success_reward": None},
+    "success key 'success'": {"success_source": "success"},
+    "no success key": {"success_source": "reward"},
+    "compute_terminated vectorised": {"termination": "env"},
+    "compute_terminated scalar": {"termination": "env_rowwise"},
+    "ends on success, detected": {"termination": "detect"},
+    "ends on success, declared": {"termination": "success"},
+    "horizon above the time limit": {"horizon": 12, "time_limit": 6},
+    "no time limit, no termination": {"horizon": 6, "time_limit": None},
+    "space grid": {"obs_dim": 6, "goal_dim": 6},
+    "space discrete": {"obs_dim": 6, "goal_dim": 6},
+    "space multidiscrete": {"obs_dim": 5, "goal_dim": 5},
+    "space multibinary": {"obs_dim": 3, "goal_dim": 3},
+}
+
+
+@pytest.mark.learning
+@pytest.mark.parametrize("variant", list(LEARNS))
+def test_variant_learns_its_tiny_task(variant, tmp_path):
+    env_kwargs, fields = LEARNS[variant]
+    t = trainer(env_kwargs, str(tmp_path), **fields)
+    for name, value in DECIDED.get(variant, {}).items():
+        assert getattr(t.parts.env_info, name) == value, (name, startup_line(t.config, t.parts))
+    success, train_success = trained_success(t)
+    print(f"\n{variant}: eval success {success:.2f}; {startup_line(t.config, t.parts)}")
+    assert success >= 0.9, (variant, success)
+    assert train_success > 0.5  # training reads success too: never 0 for a missing key
+    STORED.get(variant, lambda t: None)(t)
+
+
+def episodes_end_at_the_time_limit_with_one_goal_each(t: Trainer) -> None:
+    """Horizon 12 over a time limit of 6: no auto-reset step is stored."""
+    s = t.parts.storage
+    lengths = s.length[: s.size]
+    assert lengths.max() == 6 and not s.terminated[: s.size].any()
+    for row, n in enumerate(lengths):
+        goals = s.desired_goal[row, :n]
+        assert (goals == goals[0]).all()  # the goal never changes mid-episode
+
+
+def episodes_are_cut_at_the_horizon_as_truncation(t: Trainer) -> None:
+    s = t.parts.storage
+    assert (s.length[: s.size] == 6).all() and not s.terminated[: s.size].any()
+
+
+def relabeled_goals_terminate_when_reached(t: Trainer) -> None:
+    """Every sampled row, relabeled or not, is terminal exactly when it reaches its goal (a
+    scalar compute_terminated broadcast to the batch marked none of them)."""
+    assert t.parts.termination.active in ("success", "env", "env_rowwise")  # detect has resolved
+    batch = t.parts.sampler.sample(t.parts.storage, 512, np.random.default_rng(0))
+    reached = t.parts.sampler.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
+    np.testing.assert_array_equal(batch.terminated, reached)
+    assert (batch.terminated & batch.relabeled).any()
+
+
+STORED = {
+    "horizon above the time limit": episodes_end_at_the_time_limit_with_one_goal_each,
+    "no time limit, no termination": episodes_are_cut_at_the_horizon_as_truncation,
+    "ends on success, detected": relabeled_goals_terminate_when_reached,
+    "ends on success, declared": relabeled_goals_terminate_when_reached,
+    "compute_terminated vectorised": relabeled_goals_terminate_when_reached,
+    "compute_terminated scalar": relabeled_goals_terminate_when_reached,
+}
+
+
+def test_bit_flipping_with_a_horizon_above_its_limit_stores_no_auto_reset_step(tmp_path):
+    """The issue's measurement: n = 4, horizon 8 stored 60 corrupt steps before."""
+    t = trainer({"n_bits": 4}, str(tmp_path), env_id="BitFlipping-v0", horizon=8)
+    for _ in range(4):
+        t.collect()
+    s = t.parts.storage
+    for row, n in enumerate(s.length[: s.size]):
+        assert 1 <= n <= 4
+        assert (s.desired_goal[row, :n] == s.desired_goal[row, 0]).all()
+
+
+REFUSED = {
+    "shaped reward, no success key": (
+        {"reward": "shaped", "success_key": None},
+        {},
+        "reports neither info['is_success'] nor info['success']",
+    ),
+    "declared terminate_on_success, shaped reward": (
+        {"reward": "shaped"},
+        {"terminate_on_success": True},
+        "terminate_on_success needs to know when a relabeled goal is reached",
+    ),
+    "image observation": ({"obs": "image"}, {}, "image observations are not supported yet"),
+    "image goal": ({"goal": "image"}, {}, "image observations are not supported yet"),
+}
+
+
+@pytest.mark.parametrize("variant", list(REFUSED))
+def test_variant_is_refused_at_start_up_with_the_fix(variant, tmp_path):
+    env_kwargs, fields, message = REFUSED[variant]
+    with pytest.raises(EnvSpecError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        trainer(env_kwargs, str(tmp_path), **fields)
+
+
+def test_a_declared_reward_range_sets_the_clip_and_is_reported(tmp_path):
+    from hindsight.cli import build_parser, config_from_args
+
+    args = ["train", "--env", ENTRY, "--algo", "dqn", "--reward-range", "[-2, 0]"]
+    config = replace(config_from_args(build_parser().parse_args(args)), {"out": str(tmp_path)})
+    parts = build_parts(config)
+    assert parts.env_info.reward_range == (-2.0, 0.0)
+    assert "reward range [-2, 0] (declared: reward_range)" in startup_line(config, parts)
+    assert "TD-target clip [-12, 0]" in startup_line(config, parts)  # T = 6, gamma = 5/6
