@@ -90,8 +90,8 @@ TRAIN_CASES = [
     (
         "env-entry-point",
         ["--env", "tests.toy_envs:Nope", *NO_KWARGS],
-        "cannot load env entry point",
-        "give",
+        "has no env class and registers no env id 'Nope'",
+        "give 'tests.toy_envs:ClassName' or 'tests.toy_envs:EnvId'",
     ),
     (
         "env-not-goal-env",
