@@ -262,7 +262,7 @@ def test_an_unusable_out_is_refused_before_any_env_is_built(
     def no_envs(*args, **kwargs):
         raise AssertionError("an env was built before --out was checked")
 
-    monkeypatch.setattr(sys.modules["hindsight.parts"], "make_env", no_envs)
+    monkeypatch.setattr(sys.modules["hindsight.envs.setup"], "make_env", no_envs)
     argv = ["train", *BIT, "--total-steps", "16", "--out", str(out)]
     assert_refused(capsys, argv, problem, fix, tmp_path)
 
