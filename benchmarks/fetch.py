@@ -1,11 +1,15 @@
-"""Train DDPG+HER on Fetch tasks with a preset and record the learning curve.
+"""Train a Fetch preset over several seeds, evaluate each final policy on 100 episodes, and
+record steps and wall seconds to a success threshold.
 
-    python benchmarks/fetch.py                       # FetchPush-v4, preset fetch-push, 60 min
-    python benchmarks/fetch.py --env FetchReach-v4 --preset fetch-reach --minutes 5
+    python -m benchmarks.fetch --preset fetch-push --seeds 0,1,2
+    python -m benchmarks.fetch --preset fetch-reach --seeds 0 --threshold 0.95 --minutes 5
 
-Writes benchmarks/results/fetch_<env>.csv (env steps, wall seconds, success) and a PNG,
-prints the steps and wall seconds to the first eval success >= 0.9, env steps per second, and
-milliseconds per update; the last line is one JSON object of these figures.
+Writes benchmarks/results/fetch_<task>.json (one entry per seed under `seeds`, and medians),
+fetch_<task>_s<seed>.csv per seed (env steps, wall seconds, periodic eval success) and
+fetch_<task>.png (mean +- std over seeds against env steps and against wall seconds). The
+headline is `final_success_100`: 100 deterministic episodes of the final policy. The periodic
+eval (`eval_episodes`, 10 on the Fetch presets) only times the first crossing of the threshold;
+steps to threshold do not depend on machine load, wall seconds do.
 """
 
 from __future__ import annotations
@@ -14,87 +18,131 @@ import argparse
 import csv
 import json
 import shutil
+import statistics
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from hindsight import presets  # noqa: E402
+from hindsight.plots import read_progress  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
+EPS = 1e-6
+"""Rates are means of float32 flags: 0.9 may be stored as 0.89999998."""
+
+
+def seed_figures(run: Path, threshold: float, final_success: float) -> dict[str, Any]:
+    """One seed's entry from its progress.csv and its 100-episode final eval."""
+    data = read_progress(run / "progress.csv")
+    steps, wall = data["env_steps"], data["wall_seconds"]
+    hit = next((i for i, s in enumerate(data["eval_success_rate"]) if s >= threshold - EPS), None)
+    updates = data["updates"][-1]
+    return {
+        "steps_to_threshold": int(steps[hit]) if hit is not None else None,
+        "seconds_to_threshold": wall[hit] if hit is not None else None,
+        "final_success_100": final_success,
+        "env_steps": int(steps[-1]),
+        "wall_seconds": wall[-1],
+        "env_steps_per_s": round(steps[-1] / wall[-1], 1),
+        "ms_per_update": round(1000 * sum(data["time_update"]) / updates, 2) if updates else None,
+    }
+
+
+def median(values: list[Any]) -> float | None:
+    """Median over seeds; a seed that never reached the threshold counts as infinitely late,
+    so the median is None when half or more of the seeds missed it."""
+    ranked = sorted(float("inf") if v is None else v for v in values)
+    mid = statistics.median(ranked) if ranked else None
+    return None if mid is None or mid == float("inf") else mid
+
+
+def plot_seeds(runs: list[Path], out: Path, title: str) -> None:
+    curves = [read_progress(r / "progress.csv") for r in runs]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, x in zip(axes, ("env_steps", "wall_seconds"), strict=True):
+        grid = np.unique(np.concatenate([c[x] for c in curves]))
+        # A seed that ended early is held at its last value, so the band stays defined.
+        ys = np.stack([np.interp(grid, c[x], c["eval_success_rate"]) for c in curves])
+        mean, std = ys.mean(0), ys.std(0)
+        ax.plot(grid, mean, label=f"mean of {len(curves)} seed(s)")
+        ax.fill_between(grid, mean - std, mean + std, alpha=0.25, label="+- std")
+        ax.set_xlabel(x.replace("_", " "))
+        ax.set_ylabel("periodic eval success")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="FetchPush-v4")
     parser.add_argument("--preset", default="fetch-push")
-    parser.add_argument("--minutes", type=float, default=60.0, help="wall-time budget")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
+    parser.add_argument("--minutes", type=float, default=60.0, help="wall budget per seed")
     parser.add_argument("--threshold", type=float, default=0.9)
+    parser.add_argument("--episodes", type=int, default=100, help="final evaluation episodes")
     parser.add_argument("--set", action="append", default=[], help="passed to hindsight train")
+    parser.add_argument("--runs", default=str(RESULTS / "runs"), help="run directories root")
     parser.add_argument(
-        "--summarize-only",
-        action="store_true",
-        help="skip training; summarise the existing run directory",
+        "--summarize-only", action="store_true", help="skip training and evaluation"
     )
     args = parser.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    env_id = str(presets.load(args.preset).get("env_id", "FetchReach-v4"))
+    task = env_id.split("-")[0].lower()
+    RESULTS.mkdir(parents=True, exist_ok=True)
 
-    name = args.env.split("-")[0].lower()
-    out = RESULTS / "runs" / f"fetch_{name}_s{args.seed}"
-    cmd = [
-        sys.executable,
-        "-m",
-        "hindsight",
-        "train",
-        "--preset",
-        args.preset,
-        "--env",
-        args.env,
-        "--seed",
-        str(args.seed),
-        "--out",
-        str(out),
-        "--set",
-        f"time_limit_s={args.minutes * 60}",
-    ]
-    for item in args.set:
-        cmd += ["--set", item]
-    if not args.summarize_only:
-        shutil.rmtree(out, ignore_errors=True)
-        print(" ".join(cmd), flush=True)
-        subprocess.run(cmd, check=True)
+    entries, runs = [], []
+    for seed in seeds:
+        run = Path(args.runs) / f"{args.preset}_s{seed}"
+        runs.append(run)
+        evaluation = run / "final_eval_100.json"
+        if not args.summarize_only:
+            train = [sys.executable, "-m", "hindsight", "train", "--preset", args.preset]
+            train += ["--seed", str(seed), "--out", str(run), "--progress", "lines"]
+            train += ["--set", f"time_limit_s={args.minutes * 60}"]
+            for item in args.set:
+                train += ["--set", item]
+            shutil.rmtree(run, ignore_errors=True)
+            print(" ".join(train), flush=True)
+            subprocess.run(train, check=True)
+            ev = [sys.executable, "-m", "hindsight", "eval", str(run)]
+            ev += ["--episodes", str(args.episodes), "--json"]
+            out = subprocess.run(ev, check=True, capture_output=True, text=True).stdout
+            evaluation.write_text(out.strip().splitlines()[-1])
+        final = json.loads(evaluation.read_text())["success_rate"]
+        entries.append({"seed": seed, **seed_figures(run, args.threshold, final)})
+        with open(RESULTS / f"fetch_{task}_s{seed}.csv", "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["env_steps", "wall_seconds", "eval_success_rate"])
+            data = read_progress(run / "progress.csv")
+            columns = (data["env_steps"], data["wall_seconds"], data["eval_success_rate"])
+            for steps, wall, success in zip(*columns, strict=True):
+                writer.writerow([int(steps), wall, success])
 
-    with open(out / "progress.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    RESULTS.mkdir(exist_ok=True)
-    curve = RESULTS / f"fetch_{name}.csv"
-    with open(curve, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["env_steps", "wall_seconds", "eval_success_rate"])
-        for r in rows:
-            writer.writerow([r["env_steps"], r["wall_seconds"], r["eval_success_rate"]])
-    shutil.copy(out / "learning_curve.png", RESULTS / f"fetch_{name}.png")
-
-    # Rates are means of float32 flags: 0.9 may be stored as 0.89999998.
-    hit = next((r for r in rows if float(r["eval_success_rate"]) >= args.threshold - 1e-6), None)
-    last = rows[-1]
-    collect = sum(float(r["time_collect"]) for r in rows)
-    update = sum(float(r["time_update"]) for r in rows)
     figures = {
-        "env": args.env,
+        "env": env_id,
         "preset": args.preset,
-        "steps_to_threshold": int(hit["env_steps"]) if hit else None,
-        "seconds_to_threshold": float(hit["wall_seconds"]) if hit else None,
-        "best_success": max(float(r["eval_success_rate"]) for r in rows),
-        "final_success": float(last["eval_success_rate"]),
-        "env_steps": int(last["env_steps"]),
-        "wall_seconds": float(last["wall_seconds"]),
-        "env_steps_per_s_collect": int(last["env_steps"]) / collect,
-        "env_steps_per_s_overall": int(last["env_steps"]) / float(last["wall_seconds"]),
-        "ms_per_update": 1000 * update / int(last["updates"]),
+        "overrides": args.set,
+        "threshold": args.threshold,
+        "final_eval_episodes": args.episodes,
+        "seeds": entries,
+        "median_steps_to_threshold": median([e["steps_to_threshold"] for e in entries]),
+        "median_seconds_to_threshold": median([e["seconds_to_threshold"] for e in entries]),
+        "median_final_success_100": statistics.median(e["final_success_100"] for e in entries),
     }
-    print(
-        f"threshold {args.threshold}: steps {figures['steps_to_threshold']}, "
-        f"seconds {figures['seconds_to_threshold']}; best {figures['best_success']:.2f}"
-    )
-    (RESULTS / f"fetch_{name}.json").write_text(json.dumps(figures, indent=2))
+    (RESULTS / f"fetch_{task}.json").write_text(json.dumps(figures, indent=2) + "\n")
+    plot_seeds(runs, RESULTS / f"fetch_{task}.png", f"{env_id} preset {args.preset}")
     print(json.dumps(figures))
 
 

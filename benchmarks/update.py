@@ -1,10 +1,15 @@
 """Milliseconds per DDPG update (3x256, batch 256) through our learner against a bare torch
-loop doing the same math on the same batch, in one run.
+loop doing the same math on the same batch, in one run; and, with --sweep, fp32 against bf16
+autocast for 3x256 and 3x512 nets at batch 1024 and 256, plus Adam's for-loop, foreach and
+fused steps, all in one run (ratios, not absolute times, are what compare across machines).
 
-    python benchmarks/update.py [--batch-size 256] [--threads 1]
+    python -m benchmarks.update [--batch-size 256] [--threads 1]
+    python -m benchmarks.update --sweep [--calls 5]
 
 Both sides start from the numpy minibatch the sampler returns, normalise inputs, compute the
-clipped TD target with target networks, and take one Adam step for critic and actor.
+clipped TD target with target networks, and take one Adam step for critic and actor. The sweep
+forces bf16 even where the CPU lacks native bf16 (training would fall back to fp32 there, see
+`resolve_precision`), so the table shows what emulated bf16 would cost.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from torch import nn
 
 from benchmarks.common import time_per_call, write_result
 from hindsight.algos import DDPG
+from hindsight.algos.common import cpu_has_bf16
 from hindsight.config import DDPGConfig
 from hindsight.envs.checks import GoalEnvInfo
 from hindsight.replay import TransitionBatch
@@ -80,19 +86,72 @@ class BareDDPG:
         self.a_opt.step()
 
 
+INFO = GoalEnvInfo(OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), None)
+
+
+def learner(width: int, precision: str = "fp32", adam: str = "for-loop") -> DDPG:
+    torch.manual_seed(0)
+    ddpg = DDPG(DDPGConfig(hidden_sizes=(width,) * 3), INFO, gamma=0.98, precision=precision)
+    if adam != "for-loop":  # rebuild the optimisers with foreach=True or fused=True
+        kw = {adam: True}
+        ddpg.actor_optim = torch.optim.Adam(ddpg.actor.parameters(), lr=1e-3, **kw)
+        ddpg.critic_optim = torch.optim.Adam(ddpg.critic.parameters(), lr=1e-3, **kw)
+    return ddpg
+
+
+def sweep(calls: int, threads: int) -> None:
+    """fp32 vs bf16 per (width, batch), then the Adam variants at 3x256 / 1024, one run."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for width in (256, 512):
+        for batch_size in (1024, 256):
+            batch = random_batch(batch_size, rng)
+            ms = {}
+            for precision in ("fp32", "bf16"):
+                ddpg = learner(width, precision)
+                ms[precision] = time_per_call(lambda d=ddpg, b=batch: d.update(b), calls, 2) * 1e3
+            rows.append(
+                {
+                    "hidden": f"3x{width}",
+                    "batch_size": batch_size,
+                    "fp32_ms": round(ms["fp32"], 2),
+                    "bf16_ms": round(ms["bf16"], 2),
+                    "speedup_bf16": round(ms["fp32"] / ms["bf16"], 3),
+                }
+            )
+            print(rows[-1], flush=True)
+    batch = random_batch(1024, rng)
+    adam = {}
+    for kind in ("for-loop", "foreach", "fused"):
+        ddpg = learner(256, adam=kind)
+        adam[kind] = round(time_per_call(lambda d=ddpg, b=batch: d.update(b), calls, 2) * 1e3, 2)
+    print("adam 3x256 batch 1024 ms/update:", adam, flush=True)
+    write_result(
+        "update_precision",
+        {
+            "threads": threads,
+            "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+            "native_bf16": cpu_has_bf16(),
+            "precision": rows,
+            "adam_ms_3x256_b1024": adam,
+        },
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--calls", type=int, default=100)
+    parser.add_argument("--sweep", action="store_true", help="fp32/bf16 and Adam variants")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    if args.sweep:
+        sweep(args.calls, args.threads)
+        return
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    info = GoalEnvInfo(
-        OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), None
-    )
-    ours, bare = DDPG(DDPGConfig(), info, gamma=0.98), BareDDPG()
+    ours, bare = DDPG(DDPGConfig(), INFO, gamma=0.98), BareDDPG()
     ours.normalizer.merge(
         ours.normalizer.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
     )

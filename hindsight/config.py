@@ -28,6 +28,14 @@ class HerConfig:
     """Relabel strategy: future, final, episode, random or none (no HER)."""
     replay_k: float = 4.0
     """Paper's k: relabeled goals per real goal; relabel_prob = k / (k + 1)."""
+    actual_share: float = 0.0
+    """Share of the relabeled goals taken from the desired goals of random stored episodes
+    (mrl's `futureactual`) instead of the strategy; with k = 4, 0.5 gives real 1/5, future 2/5,
+    actual 2/5 (mrl's futureactual_2_2). 0 keeps the paper's relabeling."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.actual_share <= 1.0:
+            raise ConfigError(f"her.actual_share must be in [0, 1] (got {self.actual_share})")
 
     @property
     def relabel_prob(self) -> float:
@@ -69,6 +77,8 @@ class DDPGConfig:
     """Exploration: probability of a uniform random action."""
     noise_eps: float = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden Linear of actor and critic (mrl's Fetch nets)."""
 
 
 @dataclass(frozen=True)
@@ -234,6 +244,10 @@ class TrainConfig:
     """torch intra-op threads; 1 suits small nets on few cores."""
     device: str = "cpu"
     """torch device of the learner (cpu, cuda)."""
+    precision: str = "fp32"
+    """Update arithmetic of DDPG/TD3/SAC: fp32, or bf16 (autocast network forwards; weights,
+    Adam state, targets and normaliser stay fp32). bf16 is used only where the hardware has
+    it (AMX/AVX512-BF16 CPU, bf16 GPU); elsewhere it falls back to fp32 with a note."""
     workers: int = 1
     """Ranks training together (torch.distributed world size). `--workers P` starts P on this
     machine; under torchrun the launcher decides and this records its world size."""
@@ -285,6 +299,8 @@ def validate(config: TrainConfig) -> None:
         raise ConfigError(f"progress must be auto, bar, lines or none, not {config.progress!r}")
     if config.checkpoint_every < 0:
         raise ConfigError(f"checkpoint_every must be >= 0 (got {config.checkpoint_every})")
+    if config.precision not in ("fp32", "bf16"):
+        raise ConfigError(f"precision must be 'fp32' or 'bf16', not {config.precision!r}")
     if config.vector_mode not in ("sync", "async"):
         raise ConfigError(f"vector_mode must be 'sync' or 'async', not {config.vector_mode!r}")
     for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle", "workers"):

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from hindsight.algos import DDPG, DQN, SAC, TD3, Learner
+from hindsight.algos.common import resolve_precision
 from hindsight.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from hindsight.config import TrainConfig, replace
 from hindsight.distributed import LocalReducer, Reducer, step_accounting
@@ -56,6 +57,7 @@ def build_learner(
 ) -> Learner:
     reducer = reducer or LocalReducer()
     gamma = resolve_gamma(config, env_info.horizon)
+    precision = resolve_precision(config.precision, config.device)
     if config.algo == "ddpg":
         return DDPG(
             config.ddpg,
@@ -64,6 +66,7 @@ def build_learner(
             config.normalizer,
             config.device,
             grad_hook=reducer.average_gradients,
+            precision=precision,
         )
     if config.algo == "dqn":
         dqn_gamma = 1.0 - 1.0 / env_info.horizon if config.dqn.gamma is None else config.dqn.gamma
@@ -87,6 +90,7 @@ def build_learner(
             config.normalizer,
             config.device,
             grad_hook=reducer.average_gradients,
+            precision=precision,
         )
     raise ValueError(f"unknown algo {config.algo!r}")
 
@@ -131,6 +135,7 @@ class Trainer:
             config.her.relabel_prob,
             getattr(unwrapped, "compute_terminated", None),
             transition_reward=self.sample_reward,
+            actual_share=config.her.actual_share,
         )
         self.learner = build_learner(config, self.env_info, self.reducer)
         if self.reducer.world_size > 1:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -37,10 +40,51 @@ class Learner(Protocol):
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
 
-def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
+Autocast = Callable[[], contextlib.AbstractContextManager[Any]]
+"""Opens the mixed-precision region of an update: network forwards only (see `autocast`)."""
+
+
+def cpu_has_bf16() -> bool:
+    """Native bf16 matrix units on this CPU: AMX-BF16 or AVX512-BF16 (Linux cpuinfo flags).
+    Without them torch emulates bf16 matmuls, which is slower than fp32."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
+
+
+def resolve_precision(precision: str, device: str) -> str:
+    """The precision a learner on `device` will use: bf16 only where the hardware has it (a
+    CUDA GPU with bf16, or a CPU with AMX/AVX512-BF16); else fp32, with a one-line note."""
+    if precision != "bf16":
+        return "fp32"
+    kind = torch.device(device).type
+    has = torch.cuda.is_bf16_supported() if kind == "cuda" else kind == "cpu" and cpu_has_bf16()
+    if not has:
+        cap = torch.backends.cpu.get_cpu_capability() if kind == "cpu" else kind
+        print(f"precision bf16: no native bf16 on this {kind} ({cap}); using fp32", file=sys.stderr)
+        return "fp32"
+    return "bf16"
+
+
+def autocast(precision: str, device: torch.device) -> Autocast:
+    """A factory of the update's autocast region. Under bf16 the network forwards run in
+    bfloat16; weights, Adam state, gradients, TD targets, losses and the normaliser stay fp32
+    (callers cast network outputs back with `.float()` before targets and losses)."""
+    if precision == "bf16":
+        return lambda: torch.autocast(device.type, dtype=torch.bfloat16)
+    return contextlib.nullcontext
+
+
+def mlp(
+    in_dim: int, hidden: Sequence[int], out_dim: int, layer_norm: bool = False
+) -> nn.Sequential:
+    """Linear (+ LayerNorm) + ReLU per hidden width, then a linear head."""
     layers: list[nn.Module] = []
     for width in hidden:
-        layers += [nn.Linear(in_dim, width), nn.ReLU()]
+        norm: list[nn.Module] = [nn.LayerNorm(width)] if layer_norm else []
+        layers += [nn.Linear(in_dim, width), *norm, nn.ReLU()]
         in_dim = width
     layers.append(nn.Linear(in_dim, out_dim))
     return nn.Sequential(*layers)

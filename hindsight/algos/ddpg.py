@@ -18,6 +18,7 @@ from hindsight.algos.common import (
     ActionScale,
     GradientHook,
     as_tensor,
+    autocast,
     batch_tensors,
     gather_state,
     gaussian_exploration,
@@ -53,6 +54,7 @@ class DDPG:
         normalizer_config: NormalizerConfig | None = None,
         device: str = "cpu",
         grad_hook: GradientHook = no_gradient_sync,
+        precision: str = "fp32",
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("DDPG needs a continuous (Box) action space; use --algo dqn")
@@ -60,14 +62,18 @@ class DDPG:
         self.gamma = gamma
         self.device = torch.device(device)
         self.grad_hook = grad_hook
+        self.precision = precision
+        """fp32 or bf16 (autocast forwards); `resolve_precision` checks the hardware first."""
+        self.autocast = autocast(precision, self.device)
         self.normalizer = GoalInputNormalizer(
             env_info.obs_dim, env_info.goal_dim, normalizer_config
         )
         self.actions = ActionScale(env_info.action_low, env_info.action_high, self.device)
         in_dim = env_info.obs_dim + env_info.goal_dim
         act_dim = env_info.action_dim
-        self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(self.device)
-        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1).to(self.device)
+        ln = config.layer_norm
+        self.actor = mlp(in_dim, config.hidden_sizes, act_dim, ln).to(self.device)
+        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1, ln).to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
@@ -89,16 +95,19 @@ class DDPG:
         b = batch_tensors(self.normalizer, batch, self.device)
         action = self.actions.to_unit(b.action)
         with torch.no_grad():
-            next_action = torch.tanh(self.actor_target(b.next_inputs))
-            next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
-            target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
-        q = self.critic(torch.cat([b.inputs, action], -1))
+            with self.autocast():
+                next_action = torch.tanh(self.actor_target(b.next_inputs))
+                next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
+            target = td_target(b.reward, b.terminated, next_q.float(), self.gamma, cfg.clip_target)
+        with self.autocast():
+            q = self.critic(torch.cat([b.inputs, action], -1)).float()
         critic_loss = F.mse_loss(q, target)
         critic_params = list(self.critic.parameters())
         optimizer_step(critic_loss, self.critic_optim, critic_params, self.grad_hook)
 
-        pi = torch.tanh(self.actor(b.inputs))
-        q_pi = self.critic(torch.cat([b.inputs, pi], -1))
+        with self.autocast():
+            pi = torch.tanh(self.actor(b.inputs)).float()
+            q_pi = self.critic(torch.cat([b.inputs, pi], -1)).float()
         actor_loss = -q_pi.mean() + cfg.action_l2 * pi.pow(2).mean()
         optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
         return {

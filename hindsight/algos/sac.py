@@ -25,6 +25,7 @@ from hindsight.algos.common import (
     ActionScale,
     GradientHook,
     as_tensor,
+    autocast,
     batch_tensors,
     gather_state,
     mlp,
@@ -73,6 +74,7 @@ class SAC:
         normalizer_config: NormalizerConfig | None = None,
         device: str = "cpu",
         grad_hook: GradientHook = no_gradient_sync,
+        precision: str = "fp32",
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("SAC needs a continuous (Box) action space; use --algo dqn")
@@ -80,6 +82,9 @@ class SAC:
         self.gamma = gamma
         self.device = torch.device(device)
         self.grad_hook = grad_hook
+        self.precision = precision
+        """fp32 or bf16 (autocast forwards); `resolve_precision` checks the hardware first."""
+        self.autocast = autocast(precision, self.device)
         self.normalizer = GoalInputNormalizer(
             env_info.obs_dim, env_info.goal_dim, normalizer_config
         )
@@ -103,7 +108,9 @@ class SAC:
         self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
 
     def _policy(self, inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        mean, log_std = self.actor(inputs).chunk(2, dim=-1)
+        with self.autocast():
+            out = self.actor(inputs).float()
+        mean, log_std = out.chunk(2, dim=-1)
         low, high = self.config.log_std_bounds
         return mean, log_std.clamp(low, high)
 
@@ -136,11 +143,14 @@ class SAC:
         with torch.no_grad():
             next_u, next_logp = squashed_sample(*self._policy(next_inputs))
             next_sa = torch.cat([next_inputs, next_u], -1)
-            next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
+            with self.autocast():
+                next_q1, next_q2 = self.critics_target[0](next_sa), self.critics_target[1](next_sa)
+            next_q = torch.min(next_q1.float(), next_q2.float())
             soft_next = next_q - alpha * next_logp
             target = td_target(b.reward, b.terminated, soft_next, self.gamma, cfg.clip_target)
         sa = torch.cat([inputs, action], -1)
-        q1, q2 = self.critics[0](sa), self.critics[1](sa)
+        with self.autocast():
+            q1, q2 = self.critics[0](sa).float(), self.critics[1](sa).float()
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
         optimizer_step(
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
@@ -148,7 +158,8 @@ class SAC:
 
         u, logp = squashed_sample(*self._policy(inputs))
         pi_sa = torch.cat([inputs, u], -1)
-        q_pi = torch.min(self.critics[0](pi_sa), self.critics[1](pi_sa))
+        with self.autocast():
+            q_pi = torch.min(self.critics[0](pi_sa).float(), self.critics[1](pi_sa).float())
         actor_loss = (alpha * logp - q_pi).mean() + cfg.action_l2 * u.pow(2).mean()
         optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
 

@@ -22,6 +22,7 @@ from hindsight.algos.common import (
     ActionScale,
     GradientHook,
     as_tensor,
+    autocast,
     batch_tensors,
     gather_state,
     gaussian_exploration,
@@ -57,6 +58,7 @@ class TD3:
         normalizer_config: NormalizerConfig | None = None,
         device: str = "cpu",
         grad_hook: GradientHook = no_gradient_sync,
+        precision: str = "fp32",
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("TD3 needs a continuous (Box) action space; use --algo dqn")
@@ -64,6 +66,9 @@ class TD3:
         self.gamma = gamma
         self.device = torch.device(device)
         self.grad_hook = grad_hook
+        self.precision = precision
+        """fp32 or bf16 (autocast forwards); `resolve_precision` checks the hardware first."""
+        self.autocast = autocast(precision, self.device)
         self.normalizer = GoalInputNormalizer(
             env_info.obs_dim, env_info.goal_dim, normalizer_config
         )
@@ -101,15 +106,19 @@ class TD3:
 
         with torch.no_grad():
             # Target policy smoothing: value a small neighbourhood of the target action.
-            next_action = torch.tanh(self.actor_target(next_inputs))
+            with self.autocast():
+                next_action = torch.tanh(self.actor_target(next_inputs)).float()
             noise = torch.randn_like(next_action) * cfg.target_noise
             noise = noise.clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
             next_action = (next_action + noise).clamp(-1.0, 1.0)
             next_sa = torch.cat([next_inputs, next_action], -1)
-            next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
+            with self.autocast():
+                next_q1, next_q2 = self.critics_target[0](next_sa), self.critics_target[1](next_sa)
+            next_q = torch.min(next_q1.float(), next_q2.float())
             target = td_target(b.reward, b.terminated, next_q, self.gamma, cfg.clip_target)
         sa = torch.cat([inputs, action], -1)
-        q1, q2 = self.critics[0](sa), self.critics[1](sa)
+        with self.autocast():
+            q1, q2 = self.critics[0](sa).float(), self.critics[1](sa).float()
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
         optimizer_step(
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
@@ -117,8 +126,9 @@ class TD3:
         self.steps += 1
 
         if self.steps % cfg.policy_delay == 0:
-            pi = torch.tanh(self.actor(inputs))
-            q_pi = self.critics[0](torch.cat([inputs, pi], -1))
+            with self.autocast():
+                pi = torch.tanh(self.actor(inputs)).float()
+                q_pi = self.critics[0](torch.cat([inputs, pi], -1)).float()
             actor_loss = -q_pi.mean() + cfg.action_l2 * pi.pow(2).mean()
             optimizer_step(
                 actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook

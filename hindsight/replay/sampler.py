@@ -55,6 +55,7 @@ class HerSampler:
         relabel_prob: float,
         compute_terminated: RewardFn | None = None,
         transition_reward: TransitionRewardFn | None = None,
+        actual_share: float = 0.0,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
@@ -63,6 +64,8 @@ class HerSampler:
         self.transition_reward = transition_reward
         self.strategy = strategy
         self.relabel_prob = 0.0 if strategy == "none" else relabel_prob
+        self.actual_share = actual_share
+        """Share of relabeled goals drawn from stored desired goals (HerConfig.actual_share)."""
 
     def sample(
         self,
@@ -88,12 +91,19 @@ class HerSampler:
         relabeled = relabel.relabel_mask(batch_size, self.relabel_prob, rng)
         if relabeled.any():
             idx = np.flatnonzero(relabeled)
+            all_lengths = storage.length[: storage.size]
             goal_ep, goal_step = relabel.goal_indices(
-                self.strategy, ep[idx], steps[idx], storage.length[: storage.size], rng
+                self.strategy, ep[idx], steps[idx], all_lengths, rng
             )
             # Whole rows, then the column: `take` on a strided view would copy the buffer.
             goal_rows = flat_rows.take(goal_ep * (storage.horizon + 1) + goal_step, axis=0)
             goal[idx] = goal_rows[:, cols["achieved_goal"]]
+            if self.actual_share > 0.0:
+                # mrl's "actual" goals: what other episodes were asked to reach.
+                act = idx[rng.random(idx.shape[0]) < self.actual_share]
+                act_ep, act_step = relabel.sample_steps(all_lengths, act.shape[0], rng)
+                act_rows = flat_rows.take(act_ep * (storage.horizon + 1) + act_step, axis=0)
+                goal[act] = act_rows[:, cols["desired_goal"]]
         # The reward of (s_t, a_t, s_{t+1}) is earned on arrival: the achieved goal of s_{t+1}.
         next_achieved = following[:, cols["achieved_goal"]]
         if self.transition_reward is not None:

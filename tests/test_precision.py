@@ -1,0 +1,89 @@
+"""bf16 autocast in the updates: losses close to fp32 on a fixed batch; state stays fp32;
+bf16 only where the hardware has it."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from hindsight.algos import DDPG, SAC, TD3, common
+from hindsight.config import ConfigError, DDPGConfig, SACConfig, TD3Config, TrainConfig
+from hindsight.envs import GoalEnvInfo
+from hindsight.replay import TransitionBatch
+
+INFO = GoalEnvInfo(
+    obs_dim=25,
+    goal_dim=3,
+    action_dim=4,
+    horizon=50,
+    action_low=-np.ones(4, np.float32),
+    action_high=np.ones(4, np.float32),
+    discrete_actions=None,
+)
+LEARNERS = {
+    "ddpg": lambda p: DDPG(DDPGConfig(hidden_sizes=(64, 64)), INFO, 0.98, precision=p),
+    "td3": lambda p: TD3(TD3Config(hidden_sizes=(64, 64), policy_delay=1), INFO, 0.98, precision=p),
+    "sac": lambda p: SAC(SACConfig(hidden_sizes=(64, 64)), INFO, 0.98, precision=p),
+}
+
+
+def fixed_batch(n: int = 512) -> TransitionBatch:
+    rng = np.random.default_rng(0)
+    return TransitionBatch(
+        observation=rng.normal(size=(n, 25)).astype(np.float32),
+        goal=rng.normal(size=(n, 3)).astype(np.float32),
+        action=rng.uniform(-1, 1, (n, 4)).astype(np.float32),
+        reward=-(rng.random(n) < 0.7).astype(np.float32),
+        next_observation=rng.normal(size=(n, 25)).astype(np.float32),
+        terminated=np.zeros(n, np.bool_),
+        relabeled=np.zeros(n, np.bool_),
+    )
+
+
+@pytest.mark.parametrize("algo", sorted(LEARNERS))
+def test_bf16_losses_are_close_to_fp32_on_a_fixed_batch(algo):
+    torch.manual_seed(0)
+    fp32 = LEARNERS[algo]("fp32")
+    bf16 = LEARNERS[algo]("bf16")
+    bf16.load_state_dict(copy.deepcopy(fp32.state_dict()))
+    batch = fixed_batch()
+    differs = False
+    for _ in range(3):
+        torch.manual_seed(1)  # TD3's smoothing noise and SAC's samples draw the same numbers
+        a = fp32.update(batch)
+        torch.manual_seed(1)
+        b = bf16.update(batch)
+        for key in ("critic_loss", "actor_loss", "q_mean"):
+            assert b[key] == pytest.approx(a[key], rel=0.05, abs=0.02), key
+        differs |= a["critic_loss"] != b["critic_loss"]
+    assert differs, "bf16 gave fp32's exact losses: the autocast region is not in effect"
+
+
+@pytest.mark.parametrize("algo", sorted(LEARNERS))
+def test_bf16_keeps_weights_and_adam_state_in_fp32(algo):
+    learner = LEARNERS[algo]("bf16")
+    learner.update(fixed_batch(64))
+    modules = [m for m in vars(learner).values() if isinstance(m, torch.nn.Module)]
+    assert modules
+    for module in modules:
+        assert all(p.dtype == torch.float32 for p in module.parameters())
+    for optim in (learner.actor_optim, learner.critic_optim):
+        for slot in optim.state.values():
+            assert slot["exp_avg"].dtype == slot["exp_avg_sq"].dtype == torch.float32
+
+
+def test_bf16_only_where_the_hardware_has_it(monkeypatch, capsys):
+    monkeypatch.setattr(common, "cpu_has_bf16", lambda: False)
+    assert common.resolve_precision("bf16", "cpu") == "fp32"
+    assert "using fp32" in capsys.readouterr().err
+    monkeypatch.setattr(common, "cpu_has_bf16", lambda: True)
+    assert common.resolve_precision("bf16", "cpu") == "bf16"
+    assert common.resolve_precision("fp32", "cpu") == "fp32"
+
+
+def test_an_unknown_precision_is_refused():
+    with pytest.raises(ConfigError, match="precision"):
+        TrainConfig(precision="fp16")
