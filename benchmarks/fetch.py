@@ -17,10 +17,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import shutil
 import statistics
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +27,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks.common import evaluate, run_train  # noqa: E402
 from hindsight import presets  # noqa: E402
 from hindsight.plots import read_progress  # noqa: E402
 
@@ -108,18 +106,12 @@ def main() -> None:
         runs.append(run)
         evaluation = run / "final_eval_100.json"
         if not args.summarize_only:
-            train = [sys.executable, "-m", "hindsight", "train", "--preset", args.preset]
-            train += ["--seed", str(seed), "--out", str(run), "--progress", "lines"]
+            train = ["--preset", args.preset, "--seed", str(seed), "--progress", "lines"]
             train += ["--set", f"time_limit_s={args.minutes * 60}"]
             for item in args.set:
                 train += ["--set", item]
-            shutil.rmtree(run, ignore_errors=True)
-            print(" ".join(train), flush=True)
-            subprocess.run(train, check=True)
-            ev = [sys.executable, "-m", "hindsight", "eval", str(run)]
-            ev += ["--episodes", str(args.episodes), "--json"]
-            out = subprocess.run(ev, check=True, capture_output=True, text=True).stdout
-            evaluation.write_text(out.strip().splitlines()[-1])
+            run_train(run, train)  # a fresh run directory; output in RUN/train.log
+            evaluation.write_text(json.dumps(evaluate(run, args.episodes)))
         final = json.loads(evaluation.read_text())["success_rate"]
         entries.append({"seed": seed, **seed_figures(run, args.threshold, final)})
         with open(RESULTS / f"fetch_{task}_s{seed}.csv", "w", newline="") as f:

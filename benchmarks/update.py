@@ -23,11 +23,11 @@ import torch.nn.functional as F
 from torch import nn
 
 from benchmarks.common import time_per_call, write_result
-from hindsight.algos import DDPG
+from hindsight.algos import DDPG, build_learner
 from hindsight.algos.common import cpu_has_bf16
-from hindsight.config import DDPGConfig
-from hindsight.envs.checks import GoalEnvInfo
-from hindsight.replay import TransitionBatch
+from hindsight.algos.encoder import InputEncoder
+from hindsight.config import DDPGConfig, TrainConfig
+from hindsight.types import GoalEnvInfo, TransitionBatch
 
 OBS, GOAL, ACT = 25, 3, 4  # FetchPush sizes
 
@@ -39,6 +39,7 @@ def random_batch(n: int, rng: np.random.Generator) -> TransitionBatch:
         action=rng.uniform(-1, 1, (n, ACT)).astype(np.float32),
         reward=-(rng.random(n) < 0.8).astype(np.float32),
         next_observation=rng.normal(size=(n, OBS)).astype(np.float32),
+        discount=np.full(n, 0.98, np.float32),
         terminated=np.zeros(n, bool),
         relabeled=rng.random(n) < 0.8,
     )
@@ -91,7 +92,9 @@ INFO = GoalEnvInfo(OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, n
 
 def learner(width: int, precision: str = "fp32", adam: str = "for-loop") -> DDPG:
     torch.manual_seed(0)
-    ddpg = DDPG(DDPGConfig(hidden_sizes=(width,) * 3), INFO, gamma=0.98, precision=precision)
+    config = DDPGConfig(hidden_sizes=(width,) * 3)
+    encoder = InputEncoder(OBS, GOAL)
+    ddpg = DDPG(config, INFO, encoder, (-50.0, 0.0), precision=precision)
     if adam != "for-loop":  # rebuild the optimisers with foreach=True or fused=True
         kw = {adam: True}
         ddpg.actor_optim = torch.optim.Adam(ddpg.actor.parameters(), lr=1e-3, **kw)
@@ -151,9 +154,9 @@ def main() -> None:
         return
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    ours, bare = DDPG(DDPGConfig(), INFO, gamma=0.98), BareDDPG()
-    ours.normalizer.merge(
-        ours.normalizer.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
+    ours, bare = build_learner(TrainConfig(), INFO), BareDDPG()
+    ours.encoder.merge(
+        ours.encoder.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
     )
     batch = random_batch(args.batch_size, rng)
     ours_ms, bare_ms = [], []

@@ -14,7 +14,7 @@ LENGTHS = [6, 3, 5, 6, 2, 6, 4, 6]
 
 def sample(actual_share: float, seed: int = 0, n: int = 4000):
     storage = tagged_storage(LENGTHS, horizon=6)
-    sampler = HerSampler(exact_match_reward, "future", 0.8, actual_share=actual_share)
+    sampler = HerSampler(exact_match_reward, "future", 0.8, gamma=0.9, actual_share=actual_share)
     return sampler.sample(storage, n, np.random.default_rng(seed))
 
 
@@ -34,7 +34,7 @@ def test_actual_goals_are_desired_goals_of_stored_episodes_in_the_given_share():
 
 
 def test_share_zero_draws_exactly_the_plain_her_batch():
-    plain = HerSampler(exact_match_reward, "future", 0.8).sample(
+    plain = HerSampler(exact_match_reward, "future", 0.8, gamma=0.9).sample(
         tagged_storage(LENGTHS, 6), 512, np.random.default_rng(3)
     )
     mixed = sample(actual_share=0.0, seed=3, n=512)

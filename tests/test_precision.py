@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from hindsight.algos import DDPG, SAC, TD3, common
+from hindsight.algos.encoder import InputEncoder
 from hindsight.config import ConfigError, DDPGConfig, SACConfig, TD3Config, TrainConfig
-from hindsight.envs import GoalEnvInfo
-from hindsight.replay import TransitionBatch
+from hindsight.types import GoalEnvInfo, TransitionBatch
 
 INFO = GoalEnvInfo(
     obs_dim=25,
@@ -23,11 +23,17 @@ INFO = GoalEnvInfo(
     action_high=np.ones(4, np.float32),
     discrete_actions=None,
 )
-LEARNERS = {
-    "ddpg": lambda p: DDPG(DDPGConfig(hidden_sizes=(64, 64)), INFO, 0.98, precision=p),
-    "td3": lambda p: TD3(TD3Config(hidden_sizes=(64, 64), policy_delay=1), INFO, 0.98, precision=p),
-    "sac": lambda p: SAC(SACConfig(hidden_sizes=(64, 64)), INFO, 0.98, precision=p),
+SECTIONS = {
+    "ddpg": (DDPG, DDPGConfig(hidden_sizes=(64, 64))),
+    "td3": (TD3, TD3Config(hidden_sizes=(64, 64), policy_delay=1)),
+    "sac": (SAC, SACConfig(hidden_sizes=(64, 64))),
 }
+
+
+def build(algo: str, precision: str):
+    cls, section = SECTIONS[algo]
+    encoder = InputEncoder(INFO.obs_dim, INFO.goal_dim)
+    return cls(section, INFO, encoder, (-50.0, 0.0), precision=precision)
 
 
 def fixed_batch(n: int = 512) -> TransitionBatch:
@@ -38,16 +44,17 @@ def fixed_batch(n: int = 512) -> TransitionBatch:
         action=rng.uniform(-1, 1, (n, 4)).astype(np.float32),
         reward=-(rng.random(n) < 0.7).astype(np.float32),
         next_observation=rng.normal(size=(n, 25)).astype(np.float32),
+        discount=np.full(n, 0.98, np.float32),
         terminated=np.zeros(n, np.bool_),
         relabeled=np.zeros(n, np.bool_),
     )
 
 
-@pytest.mark.parametrize("algo", sorted(LEARNERS))
+@pytest.mark.parametrize("algo", sorted(SECTIONS))
 def test_bf16_losses_are_close_to_fp32_on_a_fixed_batch(algo):
     torch.manual_seed(0)
-    fp32 = LEARNERS[algo]("fp32")
-    bf16 = LEARNERS[algo]("bf16")
+    fp32 = build(algo, "fp32")
+    bf16 = build(algo, "bf16")
     bf16.load_state_dict(copy.deepcopy(fp32.state_dict()))
     batch = fixed_batch()
     differs = False
@@ -62,9 +69,9 @@ def test_bf16_losses_are_close_to_fp32_on_a_fixed_batch(algo):
     assert differs, "bf16 gave fp32's exact losses: the autocast region is not in effect"
 
 
-@pytest.mark.parametrize("algo", sorted(LEARNERS))
+@pytest.mark.parametrize("algo", sorted(SECTIONS))
 def test_bf16_keeps_weights_and_adam_state_in_fp32(algo):
-    learner = LEARNERS[algo]("bf16")
+    learner = build(algo, "bf16")
     learner.update(fixed_batch(64))
     modules = [m for m in vars(learner).values() if isinstance(m, torch.nn.Module)]
     assert modules
