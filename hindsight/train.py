@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hindsight.actor_process import ActorProcess
 from hindsight.checkpoint import (
     CHECKPOINT_NAME,
     Counters,
@@ -30,7 +31,7 @@ from hindsight.parts import Parts, build_parts
 from hindsight.plots import plot_learning_curve
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
-from hindsight.types import Reducer, RolloutStats, Run, TransitionBatch
+from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run, TransitionBatch
 
 
 class Trainer:
@@ -39,7 +40,9 @@ class Trainer:
         self.parts = parts
         self.counters = counters or Counters()
         self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
-        """Seconds per phase in the current epoch."""
+        """Seconds per phase in the current epoch (collect: waiting for the actor process in
+        process mode)."""
+        self.actor_process: ActorProcess | None = None
 
     @property
     def out(self) -> Path:
@@ -60,6 +63,12 @@ class Trainer:
         c.seeded = True
         actor = p.learner.policy()
         episodes, stats = collect_episodes(p.envs, actor, p.env_info, p.exploration, p.rng, seed)
+        self.store(episodes)
+        return stats
+
+    def store(self, episodes: EpisodeBatch) -> None:
+        """Episodes -> storage; normaliser updated from their relabeled samples."""
+        p, c = self.parts, self.counters
         rows = p.storage.add(episodes)
         if p.sample_reward is not None:
             p.sample_reward.observe(episodes)
@@ -67,7 +76,16 @@ class Trainer:
         sample = p.sampler.sample(p.storage, episodes.num_steps, p.rng, episodes=rows)
         stats_vec = p.learner.encoder.local_stats(sample.observation, sample.goal)
         p.learner.encoder.merge(p.reducer.sum_stats(stats_vec))
-        return stats
+
+    def collect_cycle(self) -> list[float]:
+        """This cycle's episodes: collected here (sync), or received from the actor process
+        while it starts the next cycle's with a fresh snapshot (process). Train success rates."""
+        if self.actor_process is None:
+            return [self.collect().success_rate for _ in range(self.config.episodes_per_cycle)]
+        received = self.actor_process.exchange(self.parts.learner.policy().snapshot())
+        for episodes, _ in received:
+            self.store(episodes)
+        return [stats.success_rate for _, stats in received]
 
     def sample(self) -> TransitionBatch:
         return self.parts.sampler.sample(self.parts.storage, self.config.batch_size, self.parts.rng)
@@ -109,6 +127,10 @@ class Trainer:
             logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
         start = time.perf_counter() - c.wall_seconds
         history: list[dict[str, float]] = []
+        if cfg.collect_mode == "process":
+            snapshot = self.parts.learner.policy().snapshot()
+            self.actor_process = ActorProcess(cfg, snapshot, self.parts.reducer.rank, c.epoch)
+            logger.message("collect_mode process: an actor process collects, one cycle stale")
         try:
             while c.env_steps < cfg.total_steps and not self._out_of_time(start):
                 row = self.run_epoch(logger)
@@ -120,6 +142,9 @@ class Trainer:
                     self.save()
         finally:
             logger.close()
+            if self.actor_process is not None:
+                self.actor_process.close()
+                self.actor_process = None
         if self.is_main and history:
             plot_learning_curve(
                 self.out / "progress.csv",
@@ -138,8 +163,7 @@ class Trainer:
         train_success = []
         for _ in range(cfg.cycles_per_epoch):
             t0 = time.perf_counter()
-            for _ in range(cfg.episodes_per_cycle):
-                train_success.append(self.collect().success_rate)
+            train_success += self.collect_cycle()
             self.timings["collect"] += time.perf_counter() - t0
             for _ in range(cfg.updates_per_cycle):
                 metrics = self.train_step()
@@ -162,7 +186,15 @@ class Trainer:
             "updates": c.updates,
             **{k: round(v, 6) for k, v in {**metrics, **p.exploration.metrics()}.items()},
             **{f"time_{k}": round(v, 3) for k, v in self.timings.items()},
+            **self._actor_metrics(),
         }
+
+    def _actor_metrics(self) -> dict[str, float]:
+        """In process mode: how stale the actor's policy was (cycles) and its busy seconds."""
+        if self.actor_process is None:
+            return {}
+        seconds, self.actor_process.actor_seconds = self.actor_process.actor_seconds, 0.0
+        return {"policy_lag_cycles": self.actor_process.lag_cycles, "time_actor": round(seconds, 3)}
 
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s

@@ -30,3 +30,26 @@ def test_her_reaches_90_percent_on_fetch_reach_within_10k_steps(tmp_path, algo, 
     history = [h["eval_success_rate"] for h in result.history]
     assert stats.success_rate >= 0.9, (algo, stats.success_rate, history)
     assert np.all(stats.lengths == 50)
+
+
+@pytest.mark.learning
+def test_ddpg_learns_fetch_reach_with_an_actor_process_one_cycle_stale(tmp_path):
+    """collect_mode process: episodes come from a second process acting with the snapshot of
+    the previous cycle; learning must survive that staleness, and the lag is logged."""
+    config = TrainConfig(
+        env_id="FetchReach-v4",
+        algo="ddpg",
+        seed=1,
+        total_steps=6000,
+        num_envs=2,
+        cycles_per_epoch=10,
+        collect_mode="process",
+        out=str(tmp_path),
+        progress="none",
+    )
+    result = train(config)
+    stats = evaluate_run(tmp_path, episodes=50, seed=777)
+    history = [h["eval_success_rate"] for h in result.history]
+    assert stats.success_rate >= 0.9, (stats.success_rate, history)
+    assert [h["policy_lag_cycles"] for h in result.history] == [1] * len(result.history)
+    assert all(h["time_actor"] > 0 for h in result.history)
