@@ -137,6 +137,10 @@ class Actor(Protocol):
 
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
+    def snapshot(self) -> Actor:
+        """A detached CPU copy (weights and normaliser) that pickles to another process."""
+        ...
+
 
 class StochasticActor(Actor, Protocol):
     """An actor whose exploration is its own distribution (SAC)."""
