@@ -27,7 +27,8 @@ import torch
 
 from hindsight.algos.factory import build_exploration
 from hindsight.config import TrainConfig
-from hindsight.envs import inspect_goal_env, make_env, make_vector_env
+from hindsight.envs import make_vector_env
+from hindsight.envs.setup import open_goal_env
 from hindsight.rollout import collect_episodes
 from hindsight.seeding import derive_seed
 from hindsight.types import Actor, EpisodeBatch, RolloutStats
@@ -44,9 +45,14 @@ def _actor_main(config_json: str, rank: int, env_stream: str, requests: Any, res
     """The actor process: build envs and exploration once, then serve collect requests."""
     config = TrainConfig.from_dict(json.loads(config_json))
     torch.set_num_threads(1)
-    env_info = inspect_goal_env(make_env(config.env_id, config.env_kwargs), config.horizon)
+    env_info, _ = open_goal_env(config)  # the same start-up as the learner's (parts.py)
     envs = make_vector_env(
-        config.env_id, config.num_envs, config.env_kwargs, config.vector_mode, config.single_goal
+        config.env_id,
+        config.num_envs,
+        config.env_kwargs,
+        config.vector_mode,
+        config.single_goal,
+        env_info,
     )
     exploration = build_exploration(config, env_info)
     rng = np.random.default_rng(derive_seed(config.seed, rank, "actor"))

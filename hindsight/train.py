@@ -8,11 +8,13 @@ module only decides when each is called.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from hindsight import guards, rundir
 from hindsight.actor_process import ActorProcess
 from hindsight.checkpoint import (
     CHECKPOINT_NAME,
@@ -21,13 +23,13 @@ from hindsight.checkpoint import (
     restore_run,
     resumed_config,
     run_payload,
-    save_checkpoint,
+    save_checkpoints,
     weights_only,
 )
 from hindsight.config import TrainConfig
 from hindsight.distributed import step_accounting
 from hindsight.logger import ProgressLogger
-from hindsight.parts import Parts, build_parts
+from hindsight.parts import Parts, build_parts, env_report, startup_line
 from hindsight.plots import plot_learning_curve
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
@@ -42,6 +44,8 @@ class Trainer:
         self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
         """Seconds per phase in the current epoch (collect: waiting for the actor process in
         process mode)."""
+        self.notes: list[str] = []
+        """Messages from inside a cycle for the log (termination detected from rollouts)."""
         self.actor_process: ActorProcess | None = None
 
     @property
@@ -69,7 +73,11 @@ class Trainer:
     def store(self, episodes: EpisodeBatch) -> None:
         """Episodes -> storage; normaliser updated from their relabeled samples."""
         p, c = self.parts, self.counters
+        guards.check_episodes(episodes, c.env_steps)
         rows = p.storage.add(episodes)
+        note = p.termination.observe(episodes.terminated, episodes.success, episodes.length)
+        if note:
+            self.notes.append(note)
         if p.sample_reward is not None:
             p.sample_reward.observe(episodes)
         c.env_steps += episodes.num_steps * p.reducer.world_size
@@ -95,6 +103,7 @@ class Trainer:
         batch = self.sample()
         t1 = time.perf_counter()
         metrics = self.parts.learner.update(batch)
+        guards.check_update(batch, metrics, self.counters.env_steps)
         self.timings["sample"] += t1 - t0
         self.timings["update"] += time.perf_counter() - t1
         self.counters.updates += 1
@@ -110,7 +119,9 @@ class Trainer:
         cfg, c = self.config, self.counters
         if self.is_main:
             self.out.mkdir(parents=True, exist_ok=True)
-            (self.out / "config.json").write_text(cfg.to_json())
+            rundir.remove_orphans(self.out)
+            rundir.atomic_write_text(self.out / "config.json", cfg.to_json())
+            self._write_env_report()
         logger = ProgressLogger(
             self.out / "progress.csv",
             cfg.total_steps,
@@ -123,6 +134,7 @@ class Trainer:
         logger.message(
             step_accounting(world, cfg.num_envs, cfg.episodes_per_cycle, horizon, cfg.batch_size)
         )
+        logger.message(startup_line(cfg, self.parts))
         if c.epoch:
             logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
         start = time.perf_counter() - c.wall_seconds
@@ -168,9 +180,15 @@ class Trainer:
             for _ in range(cfg.updates_per_cycle):
                 metrics = self.train_step()
             p.learner.update_targets()
+            guards.check_learner(p.learner, c.env_steps)
             logger.steps(c.env_steps)
             if c.env_steps >= cfg.total_steps:
                 break
+        for note in self.notes:
+            logger.message(note)
+        if self.notes and self.is_main:
+            self._write_env_report()
+        self.notes.clear()
         t2 = time.perf_counter()
         stats = self.evaluate()
         self.timings["eval"] = time.perf_counter() - t2
@@ -196,6 +214,10 @@ class Trainer:
         seconds, self.actor_process.actor_seconds = self.actor_process.actor_seconds, 0.0
         return {"policy_lag_cycles": self.actor_process.lag_cycles, "time_actor": round(seconds, 3)}
 
+    def _write_env_report(self) -> None:
+        report = env_report(self.config, self.parts)
+        (self.out / "env.json").write_text(json.dumps(report, indent=2, sort_keys=True))
+
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s
         over = limit is not None and time.perf_counter() - start >= limit
@@ -206,11 +228,10 @@ class Trainer:
     def save(self) -> Path:
         """The latest checkpoint (atomic), plus a numbered copy every `checkpoint_every`."""
         payload = run_payload(self.config, self.parts, self.counters)
-        path = save_checkpoint(self.out / CHECKPOINT_NAME, payload)
         every, epoch = self.config.checkpoint_every, self.counters.epoch
-        if every and epoch % every == 0:
-            save_checkpoint(self.out / "checkpoints" / f"epoch_{epoch:04d}.pt", payload)
-        return path
+        numbered = self.out / "checkpoints" / f"epoch_{epoch:04d}.pt"
+        keep = every and epoch % every == 0
+        return save_checkpoints(self.out / CHECKPOINT_NAME, payload, numbered if keep else None)
 
 
 def train(config: TrainConfig, reducer: Reducer | None = None) -> Run:
@@ -223,6 +244,7 @@ def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
     data = load_checkpoint(config.out)
     trainer = Trainer(config, build_parts(config, reducer))
+    rundir.check_spaces(config.out, data["env_info"], trainer.parts.env_info)
     trainer.counters = restore_run(
         data if trainer.is_main else weights_only(data), trainer.parts, config
     )
