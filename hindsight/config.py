@@ -43,6 +43,10 @@ class HerConfig:
     """Relabel strategy: future, final, episode, random or none (no HER)."""
     replay_k: float = 4.0
     """Paper's k: relabeled goals per real goal; relabel_prob = k / (k + 1)."""
+    actual_share: float = 0.0
+    """Share of the relabeled goals taken from the desired goals of random stored episodes
+    (mrl's `futureactual`) instead of the strategy; with k = 4, 0.5 gives real 1/5, future 2/5,
+    actual 2/5 (mrl's futureactual_2_2). 0 keeps the paper's relabeling."""
 
     @property
     def relabel_prob(self) -> float:
@@ -94,6 +98,8 @@ class DDPGConfig:
     """Exploration: probability of a uniform random action."""
     noise_eps: float = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
+    layer_norm: bool = False
+    """LayerNorm after each hidden Linear of actor and critic (mrl's Fetch nets)."""
 
     def __post_init__(self) -> None:
         validate_section(self, "ddpg")
@@ -264,6 +270,14 @@ class TrainConfig:
     """torch intra-op threads; 1 suits small nets on few cores."""
     device: str = "cpu"
     """torch device of the learner (cpu, cuda)."""
+    precision: Literal["fp32", "bf16"] = "fp32"
+    """Update arithmetic of DDPG/TD3/SAC: fp32, or bf16 (autocast network forwards; weights,
+    Adam state, targets and normaliser stay fp32). bf16 is used only where the hardware has
+    it (AMX/AVX512-BF16 CPU, bf16 GPU); elsewhere it falls back to fp32 with a note."""
+    collect_mode: Literal["sync", "process"] = "sync"
+    """sync: collect, then update, in one process (exact resume). process: an actor process
+    collects the next cycle's episodes with a policy snapshot while this one updates (both
+    cores busy; the actor's policy is one cycle stale, logged as `policy_lag_cycles`)."""
     workers: int = 1
     """Ranks training together (torch.distributed world size). `--workers P` starts P on this
     machine; under torchrun the launcher decides and this records its world size."""
@@ -387,6 +401,7 @@ _DISCOUNT = "in (0, 1] or null (1 - 1/horizon)"
 _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("env_id", lambda v: bool(v.strip()), "a gymnasium id or module:Class"),
     ("her.replay_k", _at_least(0), ">= 0 (0 or strategy none turns relabeling off)"),
+    ("her.actual_share", lambda v: 0.0 <= v <= 1.0, "in [0, 1] (0: the paper's relabeling)"),
     ("out", lambda v: bool(v.strip()), "a directory path"),
     ("seed", _at_least(0), ">= 0"),
     ("total_steps", _at_least(1), ">= 1"),

@@ -3,7 +3,7 @@ config section feeds which learner, and the discount rule gamma = 1 - 1/T."""
 
 from __future__ import annotations
 
-from hindsight.algos.common import GradientHook, no_gradient_sync
+from hindsight.algos.common import GradientHook, no_gradient_sync, resolve_precision
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
@@ -47,13 +47,14 @@ def build_learner(
     encoder = InputEncoder(env_info.obs_dim, env_info.goal_dim, config.normalizer, config.device)
     bounds = target_bounds(config, env_info, resolve_gamma(config, env_info.horizon))
     args = (env_info, encoder, bounds, grad_hook)
+    precision = resolve_precision(config.precision, config.device)  # DQN stays fp32
     match config.algo:
         case "ddpg":
-            return DDPG(config.ddpg, *args)
+            return DDPG(config.ddpg, *args, precision=precision)
         case "td3":
-            return TD3(config.td3, *args)
+            return TD3(config.td3, *args, precision=precision)
         case "sac":
-            return SAC(config.sac, *args)
+            return SAC(config.sac, *args, precision=precision)
         case "dqn":
             return DQN(config.dqn, *args)
     raise ValueError(f"unknown algo {config.algo!r}")

@@ -20,6 +20,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import TanhActor
 from hindsight.algos.common import (
     GradientHook,
+    autocast,
     gather_state,
     mlp,
     no_gradient_sync,
@@ -51,6 +52,7 @@ class TD3:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        precision: str = "fp32",
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("TD3 needs a continuous (Box) action space; use --algo dqn")
@@ -59,6 +61,9 @@ class TD3:
         self.target_bounds = target_bounds
         self.grad_hook = grad_hook
         device = encoder.device
+        self.precision = precision
+        """fp32 or bf16 (autocast forwards); `resolve_precision` checks the hardware first."""
+        self.autocast = autocast(precision, device)
         self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
         in_dim, act_dim = encoder.out_dim, env_info.action_dim
         self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(device)
@@ -89,15 +94,19 @@ class TD3:
 
         with torch.no_grad():
             # Target policy smoothing: value a small neighbourhood of the target action.
-            next_action = torch.tanh(self.actor_target(next_inputs))
+            with self.autocast():
+                next_action = torch.tanh(self.actor_target(next_inputs)).float()
             noise = torch.randn_like(next_action) * cfg.target_noise
             noise = noise.clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
             next_action = (next_action + noise).clamp(-1.0, 1.0)
             next_sa = torch.cat([next_inputs, next_action], -1)
-            next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
+            with self.autocast():
+                next_q1, next_q2 = self.critics_target[0](next_sa), self.critics_target[1](next_sa)
+            next_q = torch.min(next_q1.float(), next_q2.float())
             target = td_target(b.reward, b.discount, next_q, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
-        q1, q2 = self.critics[0](sa), self.critics[1](sa)
+        with self.autocast():
+            q1, q2 = self.critics[0](sa).float(), self.critics[1](sa).float()
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
         optimizer_step(
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
@@ -105,8 +114,9 @@ class TD3:
         self.steps += 1
 
         if self.steps % cfg.policy_delay == 0:
-            pi = torch.tanh(self.actor(inputs))
-            q_pi = self.critics[0](torch.cat([inputs, pi], -1))
+            with self.autocast():
+                pi = torch.tanh(self.actor(inputs)).float()
+                q_pi = self.critics[0](torch.cat([inputs, pi], -1)).float()
             actor_loss = -q_pi.mean() + cfg.action_l2 * pi.pow(2).mean()
             optimizer_step(
                 actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook
