@@ -90,6 +90,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             transition_reward=sample_reward,
             gamma=resolve_gamma(config, T),
             termination=termination,
+            actual_share=config.her.actual_share,
             stack=config.encoder.stack,
         ),
         sample_reward=sample_reward,

@@ -164,6 +164,10 @@ class Actor(Protocol):
 
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
+    def snapshot(self) -> Actor:
+        """A detached CPU copy (weights and normaliser) that pickles to another process."""
+        ...
+
 
 @runtime_checkable
 class EpisodicActor(Actor, Protocol):

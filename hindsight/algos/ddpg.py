@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import NoisyTanhActor, TanhActor
 from hindsight.algos.common import (
     GradientHook,
+    autocast,
     gather_state,
     mlp,
     no_gradient_sync,
@@ -48,6 +49,7 @@ class DDPG:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        precision: str = "fp32",
         actor: NoisyMLP | None = None,
     ) -> None:
         """`actor`: a noisy actor network (exploration.kind=noisy) instead of the plain MLP."""
@@ -58,12 +60,16 @@ class DDPG:
         self.target_bounds = target_bounds
         self.grad_hook = grad_hook
         device = encoder.device
+        self.precision = precision
+        """fp32 or bf16 (autocast forwards); `resolve_precision` checks the hardware first."""
+        self.autocast = autocast(precision, device)
         self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
         in_dim, act_dim = encoder.out_dim, env_info.action_dim
-        self.actor: torch.nn.Module = (actor or mlp(in_dim, config.hidden_sizes, act_dim)).to(
+        ln = config.layer_norm
+        self.actor: torch.nn.Module = (actor or mlp(in_dim, config.hidden_sizes, act_dim, ln)).to(
             device
         )
-        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1).to(device)
+        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1, ln).to(device)
         self.actor_target = copy.deepcopy(self.actor).eval()  # eval: a noisy actor's is noise-free
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
@@ -86,16 +92,19 @@ class DDPG:
         b = self.encoder.encode_batch(batch)
         action = self.actions.to_unit(b.action)
         with torch.no_grad():
-            next_action = torch.tanh(self.actor_target(b.next_inputs))
-            next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
-            target = td_target(b.reward, b.discount, next_q, self.target_bounds)
-        q = self.critic(torch.cat([b.inputs, action], -1))
+            with self.autocast():
+                next_action = torch.tanh(self.actor_target(b.next_inputs))
+                next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
+            target = td_target(b.reward, b.discount, next_q.float(), self.target_bounds)
+        with self.autocast():
+            q = self.critic(torch.cat([b.inputs, action], -1)).float()
         critic_loss = F.mse_loss(q, target)
         critic_params = list(self.critic.parameters())
         optimizer_step(critic_loss, self.critic_optim, critic_params, self.grad_hook)
 
-        pi = torch.tanh(self.actor(b.inputs))
-        q_pi = self.critic(torch.cat([b.inputs, pi], -1))
+        with self.autocast():
+            pi = torch.tanh(self.actor(b.inputs)).float()
+            q_pi = self.critic(torch.cat([b.inputs, pi], -1)).float()
         actor_loss = -q_pi.mean() + cfg.action_l2 * pi.pow(2).mean()
         optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
         return {

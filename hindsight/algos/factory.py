@@ -3,7 +3,7 @@ config section feeds which learner, and the discount rule gamma = 1 - 1/T."""
 
 from __future__ import annotations
 
-from hindsight.algos.common import GradientHook, no_gradient_sync
+from hindsight.algos.common import GradientHook, no_gradient_sync, resolve_precision
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
@@ -64,13 +64,15 @@ def build_learner(
     encoder = build_encoder(config, env_info)
     bounds = target_bounds(config, env_info, resolve_gamma(config, env_info.horizon))
     args = (env_info, encoder, bounds, grad_hook)
+    precision = resolve_precision(config.precision, config.device)  # DQN stays fp32
     match config.algo:
         case "ddpg":
-            return DDPG(config.ddpg, *args, actor=noisy_actor(config, encoder, env_info))
+            actor = noisy_actor(config, encoder, env_info)
+            return DDPG(config.ddpg, *args, precision=precision, actor=actor)
         case "td3":
-            return TD3(config.td3, *args)
+            return TD3(config.td3, *args, precision=precision)
         case "sac":
-            return SAC(config.sac, *args)
+            return SAC(config.sac, *args, precision=precision)
         case "dqn":
             return DQN(config.dqn, *args)
         case "gcsl":
