@@ -214,6 +214,77 @@ class RewardConfig:
             )
 
 
+@dataclass(frozen=True)
+class ReplayConfig:
+    """Replay options beyond plain HER (issue 13; see docs/EXTENSIONS.md). All off by
+    default: the sampler then takes its one-step path unchanged."""
+
+    n_step: int = 1
+    """Steps in the return window: the target is sum_{i<k} gamma^i r_{t+i} + gamma^k Q'(s_{t+k})
+    with every reward recomputed for the sample's goal; the window stops at termination and at
+    the episode's end. 1 is plain one-step TD."""
+    n_step_mode: Literal["fixed", "floating", "lambda"] = "fixed"
+    """fixed: k = n_step; floating: each sample draws k uniformly in [1, n_step] at every
+    sampling; lambda: MHER(lambda), the lambda^(k-1)-weighted mean of the k-step targets
+    k = 1..n_step (the learner bootstraps at every k)."""
+    n_step_goals: Literal["all", "real"] = "all"
+    """all: n-step windows for every sample; real: only for samples that kept their real goal,
+    one-step for relabeled ones (their window's actions were chosen for another goal)."""
+    her_max_ratio: float = 1.0
+    """Cap on the share of relabeled samples in a batch (the relabel probability becomes
+    min(relabel_prob, her_max_ratio)); 1 leaves HER's share as it is."""
+    td_lambda: float = 0.7
+    """lambda of n_step_mode = lambda (MHER(lambda)'s default)."""
+    reward_mode: Literal["scalar", "per_dimension"] = "scalar"
+    """scalar: the env's reward; per_dimension: a vector of D sparse rewards (0 where goal
+    dimension d is reached within reward_tolerance, else -1), one critic output each; the
+    actor maximises their mean. Success is still judged by the env's compute_reward."""
+    reward_tolerance: float = 0.05
+    """Per-dimension tolerance |achieved_d - goal_d| <= this of reward_mode per_dimension."""
+    vector_reward: str | None = None
+    """`module:function` (achieved_goal [B, G], goal [B, G], info) -> rewards [B, D] that
+    replaces the per-dimension rule; needs reward_mode = per_dimension."""
+    prioritized: bool = False
+    """Prioritised replay by TD error (Schaul et al. 2016): transitions drawn with probability
+    p^alpha / sum p^alpha, importance weights in the loss."""
+    priority_alpha: float = 0.6
+    """How much priorities count (0: uniform)."""
+    priority_beta: float = 0.4
+    """Importance-weight exponent ((N P(i))^-beta, normalised by the batch maximum)."""
+    priority_eps: float = 1e-3
+    """Added to |TD error| so no transition's priority falls to 0."""
+    fresh_frac: float = 0.0
+    """Fraction of each batch drawn uniformly from the newest episodes."""
+    fresh_episodes: int = 0
+    """How many of the newest episodes count as fresh; 0: one cycle's (num_envs *
+    episodes_per_cycle)."""
+
+    def __post_init__(self) -> None:
+        if self.n_step < 1:
+            raise ConfigError(f"replay.n_step must be >= 1 (got {self.n_step})")
+        for name in ("her_max_ratio", "td_lambda", "fresh_frac"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"replay.{name} must be in [0, 1] (got {getattr(self, name)})")
+        if self.reward_tolerance < 0 or self.priority_alpha < 0 or self.priority_beta < 0:
+            raise ConfigError(
+                "replay.reward_tolerance, replay.priority_alpha and replay.priority_beta must be "
+                ">= 0"
+            )
+        if self.priority_eps <= 0 or self.fresh_episodes < 0:
+            raise ConfigError("replay.priority_eps must be > 0 and replay.fresh_episodes >= 0")
+        if self.vector_reward is not None and self.reward_mode != "per_dimension":
+            raise ConfigError("replay.vector_reward needs replay.reward_mode = per_dimension")
+        if self.vector_reward is not None and ":" not in self.vector_reward:
+            raise ConfigError(
+                f"replay.vector_reward must be 'module:function' (got {self.vector_reward!r})"
+            )
+
+    @property
+    def windowed(self) -> bool:
+        """Whether samples need a return window (anything but plain one-step TD)."""
+        return self.n_step > 1
+
+
 AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
 """A learner's section; each has hidden_sizes, gamma and clip_target."""
 
@@ -278,6 +349,7 @@ class TrainConfig:
     td3: TD3Config = field(default_factory=TD3Config)
     sac: SACConfig = field(default_factory=SACConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
 
     def __post_init__(self) -> None:
         check_choices(self)

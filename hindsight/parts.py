@@ -14,10 +14,11 @@ import numpy as np
 import torch
 
 from hindsight.algos.factory import build_exploration, build_learner, resolve_gamma
-from hindsight.config import TrainConfig
+from hindsight.config import ConfigError, TrainConfig
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.rewards import SampleReward, build_sample_reward
+from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.seeding import derive_seed
 from hindsight.types import Exploration, GoalEnvInfo, Learner, LocalReducer, Reducer
 
@@ -56,7 +57,13 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
 
     T = env_info.horizon
     sample_reward = build_sample_reward(config.reward, unwrapped.compute_reward)
-    learner = build_learner(config, env_info, grad_hook=reducer.average_gradients)
+    vector_reward, reward_dim = build_vector_reward(config.replay, env_info.goal_dim)
+    if vector_reward is not None and sample_reward is not None:
+        raise ConfigError(
+            "replay.reward_mode per_dimension replaces the reward: drop reward.kind = shaped "
+            "and reward.count_bonus, or use reward_mode scalar"
+        )
+    learner = build_learner(config, env_info, reducer.average_gradients, reward_dim)
     if reducer.world_size > 1:
         # Ranks are seeded apart, so their fresh networks differ: start from rank 0's.
         learner.load_state_dict(reducer.broadcast_state(learner.state_dict()))
@@ -78,6 +85,10 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             getattr(unwrapped, "compute_terminated", None),
             transition_reward=sample_reward,
             gamma=resolve_gamma(config, T),
+            replay=config.replay,
+            vector_reward=vector_reward,
+            fresh_episodes=config.replay.fresh_episodes
+            or config.num_envs * config.episodes_per_cycle,
         ),
         sample_reward=sample_reward,
         learner=learner,

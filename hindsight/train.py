@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from hindsight.parts import Parts, build_parts
 from hindsight.plots import plot_learning_curve
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
-from hindsight.types import Reducer, RolloutStats, Run, TransitionBatch
+from hindsight.types import Reducer, RolloutStats, Run, TDErrorSource, TransitionBatch
 
 
 class Trainer:
@@ -61,6 +62,7 @@ class Trainer:
         actor = p.learner.policy()
         episodes, stats = collect_episodes(p.envs, actor, p.env_info, p.exploration, p.rng, seed)
         rows = p.storage.add(episodes)
+        p.sampler.added(p.storage, rows)
         if p.sample_reward is not None:
             p.sample_reward.observe(episodes)
         c.env_steps += episodes.num_steps * p.reducer.world_size
@@ -77,6 +79,9 @@ class Trainer:
         batch = self.sample()
         t1 = time.perf_counter()
         metrics = self.parts.learner.update(batch)
+        if batch.transition is not None:  # prioritised replay: new priorities
+            source = cast(TDErrorSource, self.parts.learner)
+            self.parts.sampler.update_priorities(batch, source.td_errors())
         self.timings["sample"] += t1 - t0
         self.timings["update"] += time.perf_counter() - t1
         self.counters.updates += 1

@@ -73,16 +73,25 @@ class TransitionBatch:
     The learner's TD target is `reward + discount * V(next_observation, goal)`: the discount
     arrives as data (gamma^n for a pair n steps apart, 0 where the goal's episode ended), so
     no learner needs to know how far apart the pair is or why it stopped.
+
+    Replay options (issue 13) widen three fields, still without telling the learner why:
+    `reward` [B, D] gives one reward per critic output; `next_observation` [B, K, obs_dim]
+    with `discount` [B, K] asks for the target `reward + sum_k discount_k V(next_k, goal)`
+    (lambda-returns bootstrap at every k of the window); `weight` scales each sample's loss.
     """
 
     observation: np.ndarray  # [B, obs_dim]
     goal: np.ndarray  # [B, goal_dim]
     action: np.ndarray  # [B, action_dim]
-    reward: np.ndarray  # [B] float32
-    next_observation: np.ndarray  # [B, obs_dim]
-    discount: np.ndarray  # [B] float32
+    reward: np.ndarray  # [B] float32, or [B, D] for D reward dimensions
+    next_observation: np.ndarray  # [B, obs_dim], or [B, K, obs_dim] for K bootstrap points
+    discount: np.ndarray  # [B] float32, or [B, K]
     terminated: np.ndarray  # [B] bool: a true terminal for `goal` (never a time limit)
     relabeled: np.ndarray  # [B] bool
+    weight: np.ndarray | None = None
+    """[B] float32 importance weights of the per-sample losses; None: all ones."""
+    transition: np.ndarray | None = None
+    """[B] int64 ids of the stored transitions (priority updates); None: not prioritised."""
 
     def __len__(self) -> int:
         return int(self.reward.shape[0])
@@ -186,6 +195,13 @@ class Learner(Protocol):
     def state_dict(self) -> dict[str, Any]: ...
 
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class TDErrorSource(Protocol):
+    """A learner that reports the per-sample |TD error| of its last weighted update (a batch
+    with `weight`), for prioritised replay."""
+
+    def td_errors(self) -> np.ndarray: ...
 
 
 class Reducer(Protocol):

@@ -83,10 +83,17 @@ class SquashedGaussianActor(_NetActor):
 class GreedyQActor(_NetActor):
     """argmax_a Q(o || g, a), as float rows [B, 1] holding the action index (DQN)."""
 
-    def __init__(self, encoder: InputEncoder, net: nn.Module, num_actions: int) -> None:
+    def __init__(
+        self, encoder: InputEncoder, net: nn.Module, num_actions: int, reward_dim: int = 1
+    ) -> None:
         super().__init__(encoder, net)
         self.num_actions = num_actions
+        self.reward_dim = reward_dim
+        """Outputs per action (multi-reward critics); actions are ranked by their mean."""
 
     def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        index = self._forward(observation, goal).argmax(-1).cpu().numpy()
+        values = self._forward(observation, goal)
+        if self.reward_dim > 1:
+            values = values.view(values.shape[0], self.num_actions, self.reward_dim).mean(-1)
+        index = values.argmax(-1).cpu().numpy()
         return index.astype(np.float32).reshape(-1, 1)

@@ -5,7 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 GradientHook = Callable[[Sequence[torch.Tensor]], None]
@@ -43,11 +45,40 @@ def td_target(
 ) -> torch.Tensor:
     """r + discount * V'; clipped to `bounds` when given (for -1/0 rewards baselines'
     [-1/(1-gamma), 0], the range of their discounted sums: clip_return with clip_pos_returns).
-    The discount is data: gamma^n, or 0 where the goal's episode ended."""
-    target = reward + discount * next_value
+    The discount is data: gamma^n, or 0 where the goal's episode ended.
+
+    Shapes: reward [B, D], discount [B, K], next_value [B * K, D]. With K > 1 bootstrap points
+    (lambda-returns) the target is r + sum_k discount_k V'_k."""
+    if discount.shape[-1] == 1:
+        target = reward + discount * next_value
+    else:
+        B, K = discount.shape
+        target = reward + (discount.unsqueeze(-1) * next_value.view(B, K, -1)).sum(1)
     if bounds is not None:
         target = target.clamp(*bounds)
     return target
+
+
+def weighted_td_loss(
+    q: torch.Tensor, target: torch.Tensor, weight: torch.Tensor, huber: bool = False
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(mean of weight * per-sample loss, per-sample |TD error| [B] detached) for q and
+    target [B, D]: prioritised replay's importance-weighted loss and its new priorities."""
+    error = q - target
+    elementwise = F.smooth_l1_loss(q, target, reduction="none") if huber else error.pow(2)
+    loss = (weight * elementwise.mean(-1, keepdim=True)).mean()
+    return loss, error.detach().abs().mean(-1)
+
+
+class RecordsTDErrors:
+    """Keeps the |TD errors| of the last weighted update for `td_errors()` (TDErrorSource)."""
+
+    td_error: torch.Tensor | None = None
+
+    def td_errors(self) -> np.ndarray:
+        if self.td_error is None:
+            raise RuntimeError("no TD errors yet: they come with batches that carry `weight`")
+        return self.td_error.float().cpu().numpy()
 
 
 def optimizer_step(

@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import TanhActor
 from hindsight.algos.common import (
     GradientHook,
+    RecordsTDErrors,
     gather_state,
     mlp,
     no_gradient_sync,
@@ -23,6 +24,7 @@ from hindsight.algos.common import (
     scatter_state,
     soft_update,
     td_target,
+    weighted_td_loss,
 )
 from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
 from hindsight.config import DDPGConfig
@@ -39,7 +41,7 @@ STATE = (
 )
 
 
-class DDPG:
+class DDPG(RecordsTDErrors):
     def __init__(
         self,
         config: DDPGConfig,
@@ -47,6 +49,7 @@ class DDPG:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        reward_dim: int = 1,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("DDPG needs a continuous (Box) action space; use --algo dqn")
@@ -58,7 +61,7 @@ class DDPG:
         self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
         in_dim, act_dim = encoder.out_dim, env_info.action_dim
         self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(device)
-        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1).to(device)
+        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, reward_dim).to(device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
@@ -81,7 +84,10 @@ class DDPG:
             next_q = self.critic_target(torch.cat([b.next_inputs, next_action], -1))
             target = td_target(b.reward, b.discount, next_q, self.target_bounds)
         q = self.critic(torch.cat([b.inputs, action], -1))
-        critic_loss = F.mse_loss(q, target)
+        if b.weight is None:
+            critic_loss = F.mse_loss(q, target)
+        else:
+            critic_loss, self.td_error = weighted_td_loss(q, target, b.weight)
         critic_params = list(self.critic.parameters())
         optimizer_step(critic_loss, self.critic_optim, critic_params, self.grad_hook)
 

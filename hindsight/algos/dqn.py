@@ -17,6 +17,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import GreedyQActor
 from hindsight.algos.common import (
     GradientHook,
+    RecordsTDErrors,
     gather_state,
     mlp,
     no_gradient_sync,
@@ -24,6 +25,7 @@ from hindsight.algos.common import (
     scatter_state,
     soft_update,
     td_target,
+    weighted_td_loss,
 )
 from hindsight.algos.encoder import GoalInputNormalizer, InputEncoder
 from hindsight.config import DQNConfig
@@ -32,7 +34,7 @@ from hindsight.types import GoalEnvInfo, TransitionBatch
 STATE = ("q", "q_target", "optim", "normalizer")
 
 
-class DQN:
+class DQN(RecordsTDErrors):
     def __init__(
         self,
         config: DQNConfig,
@@ -40,6 +42,7 @@ class DQN:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        reward_dim: int = 1,
     ) -> None:
         if env_info.discrete_actions is None:
             raise ValueError(
@@ -50,10 +53,13 @@ class DQN:
         self.target_bounds = target_bounds
         self.grad_hook = grad_hook
         self.num_actions = env_info.discrete_actions
-        self.q = mlp(encoder.out_dim, config.hidden_sizes, self.num_actions).to(encoder.device)
+        self.reward_dim = reward_dim
+        """Q has one output per (action, reward dimension); actions are ranked by the mean."""
+        out_dim = self.num_actions * reward_dim
+        self.q = mlp(encoder.out_dim, config.hidden_sizes, out_dim).to(encoder.device)
         self.q_target = copy.deepcopy(self.q)
         self.optim = torch.optim.Adam(self.q.parameters(), lr=config.lr)
-        self._policy = GreedyQActor(encoder, self.q, self.num_actions)
+        self._policy = GreedyQActor(encoder, self.q, self.num_actions, reward_dim)
 
     @property
     def normalizer(self) -> GoalInputNormalizer:
@@ -67,20 +73,31 @@ class DQN:
         b = self.encoder.encode_batch(batch)
         action = b.action[:, :1].long()
         with torch.no_grad():
-            next_q_target = self.q_target(b.next_inputs)
-            if cfg.double:
-                # van Hasselt et al. 2016: decoupling selection from evaluation curbs the
-                # overestimation that max over a noisy target brings.
-                next_action = self.q(b.next_inputs).argmax(-1, keepdim=True)
-                next_q = next_q_target.gather(-1, next_action)
-            else:
-                next_q = next_q_target.max(-1, keepdim=True).values
+            next_q_target = self._values(self.q_target, b.next_inputs)  # [N, A, D]
+            # Double DQN (van Hasselt et al. 2016): decoupling selection from evaluation
+            # curbs the overestimation that max over a noisy target brings.
+            chooser = self._values(self.q, b.next_inputs) if cfg.double else next_q_target
+            next_action = chooser.mean(-1).argmax(-1)
+            next_q = self._pick(next_q_target, next_action)
             target = td_target(b.reward, b.discount, next_q, self.target_bounds)
-        q = self.q(b.inputs).gather(-1, action)
-        loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
-        loss = loss_fn(q, target)
+        q = self._pick(self._values(self.q, b.inputs), action[:, 0])
+        if b.weight is None:
+            loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
+            loss = loss_fn(q, target)
+        else:
+            loss, self.td_error = weighted_td_loss(q, target, b.weight, cfg.loss == "huber")
         optimizer_step(loss, self.optim, list(self.q.parameters()), self.grad_hook)
         return {"q_loss": loss.item(), "q_mean": q.detach().mean().item()}
+
+    def _values(self, net: torch.nn.Module, inputs: torch.Tensor) -> torch.Tensor:
+        """Q values [N, num_actions, reward_dim]."""
+        return net(inputs).view(inputs.shape[0], self.num_actions, self.reward_dim)
+
+    @staticmethod
+    def _pick(values: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """values[n, action[n]] -> [N, reward_dim]."""
+        index = action.view(-1, 1, 1).expand(-1, 1, values.shape[-1])
+        return values.gather(1, index).squeeze(1)
 
     def update_targets(self) -> None:
         soft_update(self.q_target, self.q, self.config.tau)

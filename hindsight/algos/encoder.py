@@ -108,14 +108,17 @@ def as_tensor(x: np.ndarray, device: torch.device) -> torch.Tensor:
 
 
 class EncodedBatch(NamedTuple):
-    """A TransitionBatch as network-ready tensors: encoded inputs for t and t+1, [B, 1]
-    columns for reward and discount; actions are left in env units."""
+    """A TransitionBatch as network-ready tensors: encoded inputs for t and t+1, reward
+    [B, D] (D = 1 for scalar rewards) and discount [B, K] (K = 1 but for lambda-returns, whose
+    `next_inputs` hold K rows per sample, row b * K + k); actions are left in env units;
+    `weight` [B, 1] or None (all ones)."""
 
     inputs: torch.Tensor
     next_inputs: torch.Tensor
     action: torch.Tensor
     reward: torch.Tensor
     discount: torch.Tensor
+    weight: torch.Tensor | None = None
 
 
 class InputEncoder:
@@ -144,16 +147,24 @@ class InputEncoder:
         """Observation and next observation with the batch's (maybe relabeled) goal in one
         call, so both halves see the same statistics."""
         n = len(batch)
+        next_obs, next_goal = batch.next_observation, batch.goal
+        if next_obs.ndim == 3:  # K bootstrap points per sample
+            next_goal = np.repeat(batch.goal, next_obs.shape[1], axis=0)
+            next_obs = next_obs.reshape(-1, next_obs.shape[-1])
         both = self.encode(
-            np.concatenate([batch.observation, batch.next_observation]),
-            np.concatenate([batch.goal, batch.goal]),
+            np.concatenate([batch.observation, next_obs]),
+            np.concatenate([batch.goal, next_goal]),
         )
+        reward = as_tensor(batch.reward, self.device)
+        discount = as_tensor(batch.discount, self.device)
+        weight = batch.weight
         return EncodedBatch(
             both[:n],
             both[n:],
             as_tensor(batch.action, self.device),
-            as_tensor(batch.reward, self.device).unsqueeze(-1),
-            as_tensor(batch.discount, self.device).unsqueeze(-1),
+            reward.unsqueeze(-1) if reward.ndim == 1 else reward,
+            discount.unsqueeze(-1) if discount.ndim == 1 else discount,
+            None if weight is None else as_tensor(weight, self.device).unsqueeze(-1),
         )
 
     def local_stats(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:

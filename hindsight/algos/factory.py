@@ -35,11 +35,15 @@ def target_bounds(config: TrainConfig, gamma: float) -> tuple[float, float] | No
 
 
 def build_learner(
-    config: TrainConfig, env_info: GoalEnvInfo, grad_hook: GradientHook = no_gradient_sync
+    config: TrainConfig,
+    env_info: GoalEnvInfo,
+    grad_hook: GradientHook = no_gradient_sync,
+    reward_dim: int = 1,
 ) -> Learner:
+    """`reward_dim` > 1: critics with one output per reward dimension (multi-reward)."""
     encoder = InputEncoder(env_info.obs_dim, env_info.goal_dim, config.normalizer, config.device)
     bounds = target_bounds(config, resolve_gamma(config, env_info.horizon))
-    args = (env_info, encoder, bounds, grad_hook)
+    args = (env_info, encoder, bounds, grad_hook, reward_dim)
     match config.algo:
         case "ddpg":
             return DDPG(config.ddpg, *args)

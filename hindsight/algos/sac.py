@@ -23,6 +23,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import SquashedGaussianActor
 from hindsight.algos.common import (
     GradientHook,
+    RecordsTDErrors,
     gather_state,
     mlp,
     no_gradient_sync,
@@ -30,6 +31,7 @@ from hindsight.algos.common import (
     scatter_state,
     soft_update,
     td_target,
+    weighted_td_loss,
 )
 from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
 from hindsight.config import SACConfig
@@ -60,7 +62,7 @@ def squashed_sample(
     return torch.tanh(x), (gauss - correction).sum(-1, keepdim=True)
 
 
-class SAC:
+class SAC(RecordsTDErrors):
     def __init__(
         self,
         config: SACConfig,
@@ -68,6 +70,7 @@ class SAC:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        reward_dim: int = 1,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("SAC needs a continuous (Box) action space; use --algo dqn")
@@ -81,7 +84,7 @@ class SAC:
         # One head: the first act_dim outputs are the mean, the rest the log std.
         self.actor = mlp(in_dim, config.hidden_sizes, 2 * act_dim).to(device)
         self.critics = torch.nn.ModuleList(
-            [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
+            [mlp(in_dim + act_dim, config.hidden_sizes, reward_dim) for _ in range(2)]
         ).to(device)
         self.critics_target = copy.deepcopy(self.critics)
         self.log_alpha = torch.tensor(
@@ -121,7 +124,12 @@ class SAC:
             target = td_target(b.reward, b.discount, soft_next, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
-        critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        if b.weight is None:
+            critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        else:
+            loss1, td1 = weighted_td_loss(q1, target, b.weight)
+            loss2, td2 = weighted_td_loss(q2, target, b.weight)
+            critic_loss, self.td_error = loss1 + loss2, (td1 + td2) / 2
         optimizer_step(
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
         )

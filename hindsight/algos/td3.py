@@ -20,6 +20,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import TanhActor
 from hindsight.algos.common import (
     GradientHook,
+    RecordsTDErrors,
     gather_state,
     mlp,
     no_gradient_sync,
@@ -27,6 +28,7 @@ from hindsight.algos.common import (
     scatter_state,
     soft_update,
     td_target,
+    weighted_td_loss,
 )
 from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
 from hindsight.config import TD3Config
@@ -43,7 +45,7 @@ STATE = (
 )
 
 
-class TD3:
+class TD3(RecordsTDErrors):
     def __init__(
         self,
         config: TD3Config,
@@ -51,6 +53,7 @@ class TD3:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        reward_dim: int = 1,
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("TD3 needs a continuous (Box) action space; use --algo dqn")
@@ -63,7 +66,7 @@ class TD3:
         in_dim, act_dim = encoder.out_dim, env_info.action_dim
         self.actor = mlp(in_dim, config.hidden_sizes, act_dim).to(device)
         self.critics = torch.nn.ModuleList(
-            [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
+            [mlp(in_dim + act_dim, config.hidden_sizes, reward_dim) for _ in range(2)]
         ).to(device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critics_target = copy.deepcopy(self.critics)
@@ -98,7 +101,12 @@ class TD3:
             target = td_target(b.reward, b.discount, next_q, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
         q1, q2 = self.critics[0](sa), self.critics[1](sa)
-        critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        if b.weight is None:
+            critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        else:
+            loss1, td1 = weighted_td_loss(q1, target, b.weight)
+            loss2, td2 = weighted_td_loss(q2, target, b.weight)
+            critic_loss, self.td_error = loss1 + loss2, (td1 + td2) / 2
         optimizer_step(
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
         )

@@ -3,6 +3,11 @@
 Relabeling happens at sample time (as in baselines and SB3): a fraction `relabel_prob` =
 k / (k + 1) of each minibatch swaps its goal for an achieved goal chosen by the strategy
 (see `HerConfig.relabel_prob`). Sampling has no side effects on storage.
+
+The options of `ReplayConfig` (issue 13) plug in at three places: which transitions are drawn
+(prioritised, fresh), the return window after each one (n-step, floating, lambda; see
+`replay.window`) and the reward's shape (one column per goal dimension). With all of them off
+the one-step path below is the whole sampler.
 """
 
 from __future__ import annotations
@@ -12,8 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from hindsight.replay import relabel
+from hindsight.config import ReplayConfig
+from hindsight.replay import relabel, window
+from hindsight.replay.priority import TransitionPriorities
 from hindsight.replay.storage import EpisodeStorage
+from hindsight.replay.vector_reward import VectorRewardFn
 from hindsight.types import TransitionBatch
 
 _PAIR = np.arange(2)
@@ -31,6 +39,7 @@ class HerSampler:
     `transition_reward`, when given, replaces `compute_reward` for rewards that also need the
     achieved goal before the step (the paper's shaped rewards; see `replay.rewards`).
     Each sample's discount is `gamma`, or 0 where its goal is reached for good (terminated).
+    `replay` adds issue 13's options; `vector_reward` gives per-dimension rewards [B, D].
     """
 
     def __init__(
@@ -42,6 +51,9 @@ class HerSampler:
         transition_reward: TransitionRewardFn | None = None,
         *,
         gamma: float,
+        replay: ReplayConfig | None = None,
+        vector_reward: VectorRewardFn | None = None,
+        fresh_episodes: int = 1,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
@@ -52,7 +64,35 @@ class HerSampler:
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
         self.strategy = strategy
-        self.relabel_prob = 0.0 if strategy == "none" else relabel_prob
+        self.replay = replay or ReplayConfig()
+        self.relabel_prob = (
+            0.0 if strategy == "none" else min(relabel_prob, self.replay.her_max_ratio)
+        )
+        self.vector_reward = vector_reward
+        self.fresh_episodes = max(1, fresh_episodes)
+        self.priorities: TransitionPriorities | None = None
+        """Built on the first `added` call, when the storage's size is known."""
+
+    def added(self, storage: EpisodeStorage, rows: np.ndarray) -> None:
+        """Storage just wrote episodes into `rows` (the trainer calls this after each add)."""
+        r = self.replay
+        if not r.prioritized:
+            return
+        if (
+            self.priorities is None
+            or self.priorities.tree.size != storage.capacity * storage.horizon
+        ):
+            self.priorities = TransitionPriorities(
+                storage.capacity, storage.horizon, r.priority_alpha, r.priority_beta, r.priority_eps
+            )
+            # A storage restored from a checkpoint: its episodes start at priority 1.
+            rows = np.arange(storage.size)
+        self.priorities.added(rows, storage.length[rows])
+
+    def update_priorities(self, batch: TransitionBatch, td_error: np.ndarray) -> None:
+        """New priorities from the learner's per-sample TD errors on `batch`."""
+        if self.priorities is not None and batch.transition is not None:
+            self.priorities.update(batch.transition, td_error)
 
     def sample(
         self,
@@ -64,9 +104,17 @@ class HerSampler:
         """A minibatch from all stored episodes, or only from the rows `episodes` if given."""
         if storage.size == 0:
             raise ValueError("cannot sample from an empty storage")
-        lengths = storage.length[: storage.size] if episodes is None else storage.length[episodes]
-        local_ep, steps = relabel.sample_steps(lengths, batch_size, rng)
-        ep = local_ep if episodes is None else np.asarray(episodes)[local_ep]
+        weight = transition = None
+        if episodes is None and (self.replay.prioritized or self.replay.fresh_frac > 0):
+            ep, steps, drawn_weight = self._draw(storage, batch_size, rng)
+            if self.replay.prioritized:
+                weight, transition = drawn_weight, ep * storage.horizon + steps
+        else:
+            lengths = (
+                storage.length[: storage.size] if episodes is None else storage.length[episodes]
+            )
+            local_ep, steps = relabel.sample_steps(lengths, batch_size, rng)
+            ep = local_ep if episodes is None else np.asarray(episodes)[local_ep]
         # Rows t and t+1 of each sampled transition in one gather: [B, 2, width]. `take` on
         # flat row numbers is about twice as fast as tuple fancy indexing here.
         flat_rows = storage.packed.reshape(-1, storage.packed.shape[-1])
@@ -84,24 +132,138 @@ class HerSampler:
             # Whole rows, then the column: `take` on a strided view would copy the buffer.
             goal_rows = flat_rows.take(goal_ep * (storage.horizon + 1) + goal_step, axis=0)
             goal[idx] = goal_rows[:, cols["achieved_goal"]]
+        if self.replay.windowed:
+            batch = self._window(storage, flat_rows, ep, steps, goal, relabeled, rng)
+            batch.weight, batch.transition = weight, transition
+            return batch
         # The reward of (s_t, a_t, s_{t+1}) is earned on arrival: the achieved goal of s_{t+1}.
         next_achieved = following[:, cols["achieved_goal"]]
-        if self.transition_reward is not None:
-            achieved = current[:, cols["achieved_goal"]]
-            reward = np.asarray(self.transition_reward(achieved, next_achieved, goal), np.float32)
-        else:
-            reward = np.asarray(self.compute_reward(next_achieved, goal, {}), dtype=np.float32)
+        achieved = current[:, cols["achieved_goal"]]
+        reward = self._reward(achieved, next_achieved, goal).reshape(batch_size, -1)
         terminated = self._terminated(storage, ep, steps, next_achieved, goal, relabeled)
         return TransitionBatch(
             observation=current[:, cols["observation"]],
             goal=goal,
             action=current[:, cols["action"]],
-            reward=reward.reshape(batch_size),
+            reward=reward if self.vector_reward is not None else reward.reshape(batch_size),
             next_observation=following[:, cols["observation"]],
             discount=np.where(terminated, 0.0, self.gamma).astype(np.float32),
             terminated=terminated,
             relabeled=relabeled,
+            weight=weight,
+            transition=transition,
         )
+
+    def _reward(self, achieved: np.ndarray, next_achieved: np.ndarray, goal: np.ndarray):
+        """Rewards [N] (or [N, D] per dimension) of steps ag -> next_ag for `goal`, one call."""
+        if self.vector_reward is not None:
+            return np.asarray(self.vector_reward(next_achieved, goal, {}), np.float32)
+        if self.transition_reward is not None:
+            return np.asarray(self.transition_reward(achieved, next_achieved, goal), np.float32)
+        return np.asarray(self.compute_reward(next_achieved, goal, {}), dtype=np.float32)
+
+    def _draw(
+        self, storage: EpisodeStorage, batch_size: int, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(episode rows, steps, importance weights) with prioritised and/or fresh draws; the
+        fresh part is uniform over the newest episodes, with weight 1."""
+        r = self.replay
+        fresh = int(round(r.fresh_frac * batch_size))
+        rest = batch_size - fresh
+        if r.prioritized:
+            if self.priorities is None:
+                self.added(storage, np.arange(storage.size))
+            assert self.priorities is not None
+            ep, steps, weight = self.priorities.sample(rest, storage.num_transitions, rng)
+        else:
+            ep, steps = relabel.sample_steps(storage.length[: storage.size], rest, rng)
+            weight = np.ones(rest, np.float32)
+        if fresh:
+            count = min(self.fresh_episodes, storage.size)
+            newest = (storage.next_index - 1 - np.arange(count)) % storage.capacity
+            local, fresh_steps = relabel.sample_steps(storage.length[newest], fresh, rng)
+            ep = np.concatenate([ep, newest[local]])
+            steps = np.concatenate([steps, fresh_steps])
+            weight = np.concatenate([weight, np.ones(fresh, np.float32)])
+        return ep, steps, weight
+
+    def _window(
+        self,
+        storage: EpisodeStorage,
+        flat_rows: np.ndarray,
+        ep: np.ndarray,
+        steps: np.ndarray,
+        goal: np.ndarray,
+        relabeled: np.ndarray,
+        rng: np.random.Generator,
+    ) -> TransitionBatch:
+        """The n-step (fixed, floating) or lambda sample of each (ep, step) for its goal: the
+        window's states in one gather, its rewards and terminations in one batched call each."""
+        r, n, cols = self.replay, self.replay.n_step, storage.columns
+        B = ep.shape[0]
+        lengths = storage.length[ep]
+        states = window.state_indices(steps, lengths, n)  # [B, n+1]
+        rows = flat_rows.take(ep[:, None] * (storage.horizon + 1) + states, axis=0)
+        achieved = rows[:, :, cols["achieved_goal"]]
+        goals = np.repeat(goal, n, axis=0)  # [B*n, G], row b*n + j
+        before = achieved[:, :-1].reshape(B * n, -1)
+        after = achieved[:, 1:].reshape(B * n, -1)
+        reward = self._reward(before, after, goals).reshape(B, n, -1)
+        if self.vector_reward is None:
+            reward = reward[:, :, 0]
+        done = self._window_done(storage, ep, states, after, goals, relabeled)
+        valid = window.valid_steps(steps, lengths, done)
+        if r.n_step_goals == "real":
+            valid[relabeled, 1:] = False  # one-step targets for relabeled goals
+        returns = window.k_step_returns(reward, valid, self.gamma)  # [B, n(, D)]
+        done &= valid
+        powers = (self.gamma ** np.arange(1, n + 1)).astype(np.float32)
+        observation = rows[:, :, cols["observation"]]
+        if r.n_step_mode == "lambda":
+            w = window.lambda_weights(valid, r.td_lambda)  # [B, n]
+            lam_reward = (returns * (w[..., None] if returns.ndim == 3 else w)).sum(axis=1)
+            return TransitionBatch(
+                observation=observation[:, 0],
+                goal=goal,
+                action=rows[:, 0, cols["action"]],
+                reward=lam_reward.astype(np.float32),
+                next_observation=observation[:, 1:],
+                discount=(w * powers * ~done).astype(np.float32),
+                terminated=np.asarray(done.any(axis=1)),
+                relabeled=relabeled,
+            )
+        k = window.draw_k(valid, n, r.n_step_mode == "floating", rng)
+        b = np.arange(B)
+        terminated = done[b, k - 1]
+        return TransitionBatch(
+            observation=observation[:, 0],
+            goal=goal,
+            action=rows[:, 0, cols["action"]],
+            reward=returns[b, k - 1],
+            next_observation=observation[b, k],
+            discount=np.where(terminated, 0.0, powers[k - 1]).astype(np.float32),
+            terminated=terminated,
+            relabeled=relabeled,
+        )
+
+    def _window_done(
+        self,
+        storage: EpisodeStorage,
+        ep: np.ndarray,
+        states: np.ndarray,
+        after: np.ndarray,
+        goals: np.ndarray,
+        relabeled: np.ndarray,
+    ) -> np.ndarray:
+        """[B, n] termination of each window step for the sample's goal."""
+        B, n = states.shape[0], states.shape[1] - 1
+        if self.compute_terminated is not None:
+            done = np.asarray(self.compute_terminated(after, goals, {}), dtype=np.bool_)
+            if done.ndim == 0:
+                return np.full((B, n), bool(done))
+            return done.reshape(B, n)
+        step = np.minimum(states[:, :-1], storage.horizon - 1)
+        return storage.terminated[ep[:, None], step] & ~relabeled[:, None]
 
     def _terminated(
         self,
