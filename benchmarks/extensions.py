@@ -45,6 +45,9 @@ SETTINGS: dict[str, list[tuple[str, list[str]]]] = {
     "fresh": [("fresh_frac=0.25", ["replay.fresh_frac=0.25"])],
 }
 
+NOT_IN_ALL = {"n_step=3, goals all, her_max_ratio=0.5"}
+"""Settings that `all` skips to fit a small machine's budget; their own NAME runs them."""
+
 ENVS: dict[str, dict[str, Any]] = {
     "bitflip30": {
         "preset": "bitflip",
@@ -135,6 +138,8 @@ def main() -> None:
         rows.append(run_one(opts.env, "baseline", [], seed, opts))
         for name in names:
             for label, overrides in SETTINGS[name]:
+                if opts.name == "all" and label in NOT_IN_ALL:
+                    continue
                 rows.append(run_one(opts.env, label, overrides, seed, opts))
         with open(stem.with_suffix(".csv"), "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
