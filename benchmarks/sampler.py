@@ -5,6 +5,13 @@ ours against Stable-Baselines3's HerReplayBuffer.sample on the same data, in one
 
 SB3 returns torch tensors, so "ours" includes turning every field into a tensor; the bare
 numpy figure is reported too. Needs stable-baselines3 (a benchmark-only extra).
+
+    python -m benchmarks.sampler --options
+
+times the replay options of issue 13 instead (ours only, no SB3 needed), each as a ratio to
+the plain sampler measured in the same interleaved rounds: n-step windows, lambda windows,
+per-dimension rewards, and prioritised replay (sum-tree draw plus the priority update that
+follows every learner step). Writes results/sampler_options.json.
 """
 
 from __future__ import annotations
@@ -15,8 +22,10 @@ import numpy as np
 import torch
 
 from benchmarks.common import time_per_call, write_result
+from hindsight.config import ReplayConfig
 from hindsight.envs import make_env
 from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.replay.vector_reward import per_dimension_reward
 from hindsight.types import EpisodeBatch
 
 ENV_ID = "FetchPush-v4"
@@ -37,6 +46,16 @@ def fill_ours(achieved: np.ndarray, desired: np.ndarray, obs: np.ndarray, action
         )
     )
     return storage
+
+
+def synthetic(episodes: int, horizon: int) -> tuple[np.ndarray, ...]:
+    """FetchPush-shaped random episodes: achieved, desired goals, observations, actions."""
+    rng = np.random.default_rng(0)
+    achieved = rng.normal(1.0, 0.1, (episodes, horizon + 1, 3)).astype(np.float32)
+    desired = np.repeat(rng.normal(1.0, 0.1, (episodes, 1, 3)), horizon, 1).astype(np.float32)
+    obs = rng.normal(size=(episodes, horizon + 1, 25)).astype(np.float32)
+    actions = rng.uniform(-1, 1, (episodes, horizon, 4)).astype(np.float32)
+    return achieved, desired, obs, actions
 
 
 def fill_sb3(achieved, desired, obs, actions, vec_env):
@@ -66,22 +85,74 @@ def fill_sb3(achieved, desired, obs, actions, vec_env):
     return buffer
 
 
+OPTIONS: dict[str, ReplayConfig] = {
+    "n_step_3": ReplayConfig(n_step=3),
+    "floating_3": ReplayConfig(n_step=3, n_step_mode="floating"),
+    "lambda_3": ReplayConfig(n_step=3, n_step_mode="lambda"),
+    "per_dimension": ReplayConfig(reward_mode="per_dimension"),
+    "prioritized": ReplayConfig(prioritized=True),
+    "fresh_0.25": ReplayConfig(fresh_frac=0.25),
+}
+
+
+def option_costs(storage: EpisodeStorage, compute_reward, calls: int) -> None:
+    """Microseconds per minibatch of each replay option against the plain sampler."""
+    rng = np.random.default_rng(1)
+    plain = HerSampler(compute_reward, "future", 4 / 5, gamma=0.98)
+    samplers = {"plain": plain}
+    for name, replay in OPTIONS.items():
+        vector = per_dimension_reward(0.05) if replay.reward_mode == "per_dimension" else None
+        sampler = HerSampler(
+            compute_reward, "future", 4 / 5, gamma=0.98, replay=replay, vector_reward=vector
+        )
+        sampler.added(storage, np.arange(storage.size))
+        samplers[name] = sampler
+
+    def step(sampler: HerSampler, size: int) -> None:
+        batch = sampler.sample(storage, size, rng)
+        if batch.transition is not None:  # what the trainer does after each update
+            sampler.update_priorities(batch, rng.random(size))
+
+    figures: dict[str, float | int | str] = {"env": ENV_ID, "transitions": storage.num_transitions}
+    for size in (256, 2048):
+        n = calls if size == 256 else max(calls // 4, 10)
+        best = dict.fromkeys(samplers, float("inf"))
+        for _ in range(5):
+            for name, sampler in samplers.items():
+                best[name] = min(
+                    best[name], time_per_call(lambda s=sampler, b=size: step(s, b), n, 1)
+                )
+        for name, seconds in best.items():
+            figures[f"{name}_us_{size}"] = round(seconds * 1e6, 1)
+            figures[f"{name}_ratio_{size}"] = round(seconds / best["plain"], 2)
+            print(
+                f"batch {size:5d} {name:14s} {seconds * 1e6:8.1f} us  "
+                f"{seconds / best['plain']:.2f}x plain",
+                flush=True,
+            )
+    write_result("sampler_options", figures)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--transitions", type=int, default=1_000_000)
     parser.add_argument("--calls", type=int, default=200)
+    parser.add_argument("--options", action="store_true", help="time issue 13's replay options")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    if args.options:
+        env = make_env(ENV_ID)
+        horizon = env.spec.max_episode_steps
+        data = synthetic(args.transitions // horizon, horizon)
+        option_costs(fill_ours(*data), env.unwrapped.compute_reward, args.calls)
+        return
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     env = make_env(ENV_ID)
     horizon = env.spec.max_episode_steps
     episodes = args.transitions // horizon
     rng = np.random.default_rng(0)
-    achieved = rng.normal(1.0, 0.1, (episodes, horizon + 1, 3)).astype(np.float32)
-    desired = np.repeat(rng.normal(1.0, 0.1, (episodes, 1, 3)), horizon, 1).astype(np.float32)
-    obs = rng.normal(size=(episodes, horizon + 1, 25)).astype(np.float32)
-    actions = rng.uniform(-1, 1, (episodes, horizon, 4)).astype(np.float32)
+    achieved, desired, obs, actions = synthetic(episodes, horizon)
 
     ours = fill_ours(achieved, desired, obs, actions)
     sampler = HerSampler(env.unwrapped.compute_reward, "future", 4 / 5, gamma=0.98)
