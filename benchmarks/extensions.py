@@ -76,6 +76,10 @@ def run_one(env: str, label: str, overrides: list[str], seed: int, opts: argpars
         *("--set", f"time_limit_s={60 * (opts.minutes or spec['minutes'])}"),
         *(item for o in overrides for item in ("--set", o)),
     ]
+    done = out / "ablation_row.json"  # a finished run is not repeated when the command reruns
+    if done.exists():
+        row: dict[str, Any] = json.loads(done.read_text())
+        return row
     rows, final = train_and_eval(out, spec["preset"], args)
     hit = first_hit(rows, opts.threshold)
     row = {
@@ -89,6 +93,7 @@ def run_one(env: str, label: str, overrides: list[str], seed: int, opts: argpars
         "wall_seconds": float(rows[-1]["wall_seconds"]),
     }
     print(json.dumps(row), flush=True)
+    done.write_text(json.dumps(row))
     return row
 
 

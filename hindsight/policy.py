@@ -12,6 +12,7 @@ from hindsight.algos.factory import build_learner
 from hindsight.checkpoint import CheckpointError, env_info_from_dict, load_checkpoint
 from hindsight.config import TrainConfig
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
+from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.rollout import evaluate
 from hindsight.types import Actor, GoalEnvInfo, RolloutStats
 
@@ -40,7 +41,8 @@ def load(run_dir: str | Path) -> Policy:
     try:
         config = TrainConfig.from_dict(data["config"])
         env_info = env_info_from_dict(data["env_info"])
-        learner = build_learner(config, env_info)
+        _, reward_dim = build_vector_reward(config.replay, env_info.goal_dim)
+        learner = build_learner(config, env_info, reward_dim=reward_dim)
         learner.load_state_dict(data["learner"])
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise CheckpointError(
