@@ -90,3 +90,31 @@ def test_unloadable_vector_reward_names_the_fix():
     config = ReplayConfig(reward_mode="per_dimension", vector_reward="no_such_module:f")
     with pytest.raises(ConfigError, match="importable 'module:function'"):
         build_vector_reward(config, goal_dim=3)
+
+
+def test_a_per_dimension_run_trains_and_its_saved_policy_loads_and_acts(tmp_path):
+    from hindsight.config import TrainConfig, replace
+    from hindsight.policy import load
+    from hindsight.train import train
+
+    overrides = {
+        "env_id": "BitFlipping-v0",
+        "env_kwargs": {"n_bits": 3},
+        "algo": "dqn",
+        "total_steps": 96,
+        "num_envs": 4,
+        "batch_size": 16,
+        "cycles_per_epoch": 4,
+        "updates_per_cycle": 2,
+        "eval_episodes": 2,
+        "progress": "none",
+        "out": str(tmp_path),
+        "replay.reward_mode": "per_dimension",
+        "replay.n_step": 2,
+        "replay.n_step_mode": "lambda",
+        "replay.prioritized": True,
+    }
+    train(replace(TrainConfig(), overrides))
+    policy = load(tmp_path)
+    action = policy.act({"observation": np.zeros(3), "desired_goal": np.ones(3)})
+    assert int(action) in range(3)
