@@ -107,9 +107,9 @@ def median_or_miss(values: list[float | None]) -> str:
 
 def table(rows: list[dict[str, Any]], names: list[str], threshold: float) -> str:
     lines = [
-        f"| option | setting | steps to {threshold} | wall s to {threshold} | "
+        f"| option | setting | seeds | steps to {threshold} | wall s to {threshold} | "
         "final success (100 ep.) |",
-        "|---|---|---|---|---|",
+        "|---|---|---|---|---|---|",
     ]
     groups = [("plain HER", "baseline")] + [(n, label) for n in names for label, _ in SETTINGS[n]]
     for name, label in groups:
@@ -118,7 +118,8 @@ def table(rows: list[dict[str, Any]], names: list[str], threshold: float) -> str
             continue
         finals = statistics.median(r["final_success_100"] for r in mine)
         lines.append(
-            f"| {name} | {label} | {median_or_miss([r['steps_to_threshold'] for r in mine])} | "
+            f"| {name} | {label} | {len(mine)} | "
+            f"{median_or_miss([r['steps_to_threshold'] for r in mine])} | "
             f"{median_or_miss([r['wall_to_threshold'] for r in mine])} | {finals:.2f} |"
         )
     seeds = sorted({r["seed"] for r in rows})
