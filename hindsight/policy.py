@@ -10,7 +10,8 @@ import torch
 
 from hindsight.algos.factory import build_learner
 from hindsight.checkpoint import CheckpointError, env_info_from_dict, load_checkpoint
-from hindsight.config import TrainConfig
+from hindsight.config import TrainConfig, with_overrides
+from hindsight.device import usable_device
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.rollout import evaluate
@@ -39,7 +40,8 @@ class Policy:
 def load(run_dir: str | Path) -> Policy:
     data = load_checkpoint(run_dir)
     try:
-        config = TrainConfig.from_dict(data["config"])
+        saved = data["config"]  # a run trained on a GPU loads on a machine without one
+        config = with_overrides(saved, {"device": usable_device(saved.get("device", "cpu"))})
         env_info = env_info_from_dict(data["env_info"])
         _, reward_dim = build_vector_reward(config.replay, env_info.goal_dim)
         learner = build_learner(config, env_info, reward_dim=reward_dim)
@@ -56,9 +58,14 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
     policy = load(run_dir)
     cfg = policy.config
     torch.set_num_threads(cfg.torch_threads)
-    inspect_goal_env(make_env(cfg.env_id, cfg.env_kwargs), cfg.horizon)
+    probe = make_env(cfg.env_id, cfg.env_kwargs)
+    inspect_goal_env(probe, cfg.horizon, cfg.reward_range, cfg.terminate_on_success)
     envs = make_vector_env(
-        cfg.env_id, min(cfg.num_envs, episodes), cfg.env_kwargs, single_goal=cfg.single_goal
+        cfg.env_id,
+        min(cfg.num_envs, episodes),
+        cfg.env_kwargs,
+        single_goal=cfg.single_goal,
+        info=policy.env_info,
     )
     rng = np.random.default_rng(seed)
     return evaluate(envs, policy.actor, policy.env_info, episodes, rng, seed=seed)

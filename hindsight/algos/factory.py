@@ -26,12 +26,19 @@ def resolve_gamma(config: TrainConfig, horizon: int) -> float:
     return gamma if gamma is not None else 1.0 - 1.0 / horizon
 
 
-def target_bounds(config: TrainConfig, gamma: float) -> tuple[float, float] | None:
-    """Where TD targets are clipped: [-1/(1-gamma), 0], the range of discounted sums of the
-    sparse -1/0 rewards (baselines' clip_return), or nowhere when clip_target is off."""
-    if not algo_section(config).clip_target:
+def target_bounds(
+    config: TrainConfig, env_info: GoalEnvInfo, gamma: float
+) -> tuple[float, float] | None:
+    """Where TD targets are clipped: the range of discounted returns of rewards in the range
+    start-up found, [r_min, r_max]. Episodes may end after one step or never, so
+    [min(r_min, r_min/(1-gamma)), max(r_max, r_max/(1-gamma))]: for -1/0 rewards baselines'
+    clip_return [-1/(1-gamma), 0], for 0/1 [0, 1/(1-gamma)]. Nowhere when clip_target is off
+    or the range is unknown (a shaped reward nobody declared a range for)."""
+    if not algo_section(config).clip_target or env_info.reward_range is None:
         return None
-    return (-1.0 / (1.0 - gamma), 0.0)
+    low, high = env_info.reward_range
+    horizon = 1.0 / (1.0 - gamma)
+    return min(low, low * horizon), max(high, high * horizon)
 
 
 def build_learner(
@@ -42,7 +49,7 @@ def build_learner(
 ) -> Learner:
     """`reward_dim` > 1: critics with one output per reward dimension (multi-reward)."""
     encoder = InputEncoder(env_info.obs_dim, env_info.goal_dim, config.normalizer, config.device)
-    bounds = target_bounds(config, resolve_gamma(config, env_info.horizon))
+    bounds = target_bounds(config, env_info, resolve_gamma(config, env_info.horizon))
     args = (env_info, encoder, bounds, grad_hook, reward_dim)
     match config.algo:
         case "ddpg":
