@@ -8,12 +8,16 @@ paper / openai-baselines `her` defaults. The resolved config of every run is wri
 from __future__ import annotations
 
 import ast
+import copy
 import dataclasses
 import inspect
 import json
+import math
+import re
 import textwrap
 import types
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any, Literal, Union
@@ -51,6 +55,9 @@ class HerConfig:
             return 0.0
         return self.replay_k / (self.replay_k + 1.0)
 
+    def __post_init__(self) -> None:
+        validate_section(self, "her")
+
 
 @dataclass(frozen=True)
 class NormalizerConfig:
@@ -60,6 +67,9 @@ class NormalizerConfig:
     """Normalised values are clipped to +-clip."""
     clip_obs: float = 200.0
     """Raw observations and goals are clipped to +-clip_obs before normalising."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "normalizer")
 
 
 @dataclass(frozen=True)
@@ -78,11 +88,15 @@ class DDPGConfig:
     action_l2: float = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
-    """Clip the critic target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the critic target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
     random_eps: float = 0.3
     """Exploration: probability of a uniform random action."""
     noise_eps: float = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "ddpg")
 
 
 @dataclass(frozen=True)
@@ -102,7 +116,8 @@ class DQNConfig:
     """TD loss: mse or huber (smooth L1, delta 1). Huber caps the gradient of the large early
     errors of -1/0 returns and was slower on bit flipping; it suits unbounded rewards."""
     clip_target: bool = True
-    """Clip the TD target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the TD target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
     epsilon_start: float = 1.0
     """Epsilon-greedy: probability of a uniform random action at the first step."""
     epsilon_end: float = 0.1
@@ -111,13 +126,7 @@ class DQNConfig:
     """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
 
     def __post_init__(self) -> None:
-        for name in ("epsilon_start", "epsilon_end"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"dqn.{name} must be in [0, 1] (got {getattr(self, name)})")
-        if not 0.0 < self.tau <= 1.0:
-            raise ConfigError(f"dqn.tau must be in (0, 1] (got {self.tau}); 1 copies")
-        if self.epsilon_decay_steps < 0:
-            raise ConfigError(f"dqn.epsilon_decay_steps must be >= 0 ({self.epsilon_decay_steps})")
+        validate_section(self, "dqn")
 
 
 @dataclass(frozen=True)
@@ -141,17 +150,15 @@ class TD3Config:
     action_l2: float = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
-    """Clip the critic target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the critic target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
     random_eps: float = 0.3
     """Exploration: probability of a uniform random action."""
     noise_eps: float = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
 
     def __post_init__(self) -> None:
-        if self.policy_delay < 1:
-            raise ConfigError(f"td3.policy_delay must be >= 1 (got {self.policy_delay})")
-        if not 0.0 < self.tau <= 1.0:
-            raise ConfigError(f"td3.tau must be in (0, 1] (got {self.tau})")
+        validate_section(self, "td3")
 
 
 @dataclass(frozen=True)
@@ -178,15 +185,11 @@ class SACConfig:
     """L2 penalty on the squashed (pre-scaled) action; 0 by default as entropy already
     regularises the policy."""
     clip_target: bool = True
-    """Clip the soft target to [-1/(1-gamma), 0], the range of sparse -1/0 returns."""
+    """Clip the soft target to the discounted-return range of the reward range found at
+    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
 
     def __post_init__(self) -> None:
-        if self.init_alpha <= 0:
-            raise ConfigError(f"sac.init_alpha must be > 0 (got {self.init_alpha})")
-        if not 0.0 < self.tau <= 1.0:
-            raise ConfigError(f"sac.tau must be in (0, 1] (got {self.tau})")
-        if len(self.log_std_bounds) != 2 or self.log_std_bounds[0] >= self.log_std_bounds[1]:
-            raise ConfigError("sac.log_std_bounds must be [low, high] with low < high")
+        validate_section(self, "sac")
 
 
 @dataclass(frozen=True)
@@ -208,10 +211,7 @@ class RewardConfig:
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
 
     def __post_init__(self) -> None:
-        if self.shaped_p <= 0 or self.count_bonus < 0 or self.count_cell <= 0:
-            raise ConfigError(
-                "reward.shaped_p and reward.count_cell must be > 0 and reward.count_bonus >= 0"
-            )
+        validate_section(self, "reward")
 
 
 @dataclass(frozen=True)
@@ -311,7 +311,14 @@ class TrainConfig:
     vector_mode: Literal["sync", "async"] = "sync"
     """gymnasium vector env kind: sync (one process) or async (one subprocess per env)."""
     horizon: int | None = None
-    """Episode length T; None reads the env's time limit."""
+    """Episode length T; None reads the env's time limit. Above the env's own time limit,
+    episodes end at that limit (truncated) and are stored with their real length."""
+    reward_range: tuple[float, ...] | None = None
+    """Declared [low, high] of the env's compute_reward; None probes it at start-up (exact for
+    sparse rewards; unknown for shaped ones, which turns TD-target clipping off)."""
+    terminate_on_success: bool | None = None
+    """For envs without compute_terminated: whether reaching the goal ends an episode (then
+    relabeled transitions terminate when they reach their new goal). None detects it."""
     cycles_per_epoch: int = 50
     """Cycles between evaluations."""
     episodes_per_cycle: int = 1
@@ -368,18 +375,159 @@ class TrainConfig:
 
 
 def validate(config: TrainConfig) -> None:
-    if config.her.replay_k < 0:
+    """The ranges of the top-level fields; each section checks its own fields when it is
+    built (`validate_section`). Both read `_RULES`, the one table of every field's range;
+    enum (Literal) fields are checked by `check_choices`. The buffer-vs-episode check needs
+    the horizon and lives in `check_horizon`."""
+    validate_section(config, "")
+    check_device_name(config.device)
+    if config.reward_range is not None and (
+        len(config.reward_range) != 2 or config.reward_range[0] > config.reward_range[1]
+    ):
         raise ConfigError(
-            f"replay_k must be >= 0 (got {config.her.replay_k}); use 0 or strategy 'none' "
-            "to turn relabeling off"
+            f"reward_range must be [low, high] with low <= high (got {list(config.reward_range)});"
+            " e.g. --set reward_range=[-1,0]"
         )
-    if config.checkpoint_every < 0:
-        raise ConfigError(f"checkpoint_every must be >= 0 (got {config.checkpoint_every})")
-    for name in ("num_envs", "batch_size", "cycles_per_epoch", "episodes_per_cycle", "workers"):
-        if getattr(config, name) < 1:
-            raise ConfigError(f"{name} must be >= 1 (got {getattr(config, name)})")
-    if config.total_steps < 1:
-        raise ConfigError(f"total_steps must be >= 1 (got {config.total_steps})")
+    if config.horizon is not None:
+        check_horizon(config, config.horizon)
+
+
+def validate_section(section: Any, prefix: str) -> None:
+    """Every field of one section (`prefix` "ddpg", ...; "" for the top level) in range;
+    a ConfigError names the field and the fix."""
+    _check_numbers_finite(section, f"{prefix}." if prefix else "")
+    for key, ok, need in _RULES:
+        head, _, name = key.rpartition(".")
+        if head != prefix:
+            continue
+        value = getattr(section, name)
+        if not ok(value):
+            raise ConfigError(f"{key} must be {need} (got {value!r}); {_how_to_set(key)}")
+    if prefix in ALGOS:
+        if any(w < 1 for w in section.hidden_sizes):
+            raise ConfigError(
+                f"{prefix}.hidden_sizes must be positive layer widths (got "
+                f"{list(section.hidden_sizes)}); e.g. --set {prefix}.hidden_sizes=[256,256]"
+            )
+        if section.gamma == 1.0 and section.clip_target:
+            raise ConfigError(
+                f"{prefix}.gamma 1 makes the target clip -1/(1-gamma) infinite; use a gamma < 1 "
+                f"or --set {prefix}.clip_target=false"
+            )
+    if prefix == "sac":
+        bounds = section.log_std_bounds
+        if len(bounds) != 2 or bounds[0] >= bounds[1]:
+            raise ConfigError(
+                f"sac.log_std_bounds must be [low, high] with low < high (got {list(bounds)}); "
+                "e.g. --set sac.log_std_bounds=[-20,2]"
+            )
+
+
+def check_horizon(config: TrainConfig, horizon: int) -> None:
+    """Ranges that depend on the episode length T (known once the env is built)."""
+    if config.buffer_size < horizon:
+        raise ConfigError(
+            f"buffer_size {config.buffer_size} holds less than one episode of {horizon} steps; "
+            f"use --set buffer_size=N with N >= {horizon} (the default is 1000000)"
+        )
+
+
+def check_device_name(name: str) -> None:
+    """`name` must spell a torch device; whether this machine has it is checked when the
+    learner is built (`hindsight.device.check_device`), so this module needs no torch."""
+    if not re.fullmatch(r"cpu|cuda(:\d+)?|mps", name):
+        raise ConfigError(f"device {name!r} is not a torch device; use cpu, cuda, cuda:N or mps")
+
+
+def _positive(v: Any) -> bool:
+    return v > 0
+
+
+def _at_least(n: int) -> Callable[[Any], bool]:
+    return lambda v: v >= n
+
+
+def _unit(v: Any) -> bool:
+    return 0.0 <= v <= 1.0
+
+
+def _discount(v: Any) -> bool:
+    return v is None or 0.0 < v <= 1.0
+
+
+_DISCOUNT = "in (0, 1] or null (1 - 1/horizon)"
+_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
+    ("env_id", lambda v: bool(v.strip()), "a gymnasium id or module:Class"),
+    ("her.replay_k", _at_least(0), ">= 0 (0 or strategy none turns relabeling off)"),
+    ("out", lambda v: bool(v.strip()), "a directory path"),
+    ("seed", _at_least(0), ">= 0"),
+    ("total_steps", _at_least(1), ">= 1"),
+    ("time_limit_s", lambda v: v is None or v > 0, "> 0 seconds or null (no limit)"),
+    ("num_envs", _at_least(1), ">= 1"),
+    ("horizon", lambda v: v is None or v >= 1, ">= 1 steps or null (the env's time limit)"),
+    ("cycles_per_epoch", _at_least(1), ">= 1"),
+    ("episodes_per_cycle", _at_least(1), ">= 1"),
+    ("updates_per_cycle", _at_least(0), ">= 0 (0 collects without learning)"),
+    ("batch_size", _at_least(1), ">= 1"),
+    ("buffer_size", _at_least(1), ">= 1 transitions"),
+    ("eval_episodes", _at_least(1), ">= 1"),
+    ("torch_threads", _at_least(1), ">= 1"),
+    ("workers", _at_least(1), ">= 1"),
+    ("checkpoint_every", _at_least(0), ">= 0 (0 keeps only the latest)"),
+    ("normalizer.eps", _positive, "> 0"),
+    ("normalizer.clip", _positive, "> 0"),
+    ("normalizer.clip_obs", _positive, "> 0"),
+    ("ddpg.actor_lr", _positive, "> 0"),
+    ("ddpg.critic_lr", _positive, "> 0"),
+    ("ddpg.gamma", _discount, _DISCOUNT),
+    ("ddpg.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
+    ("ddpg.action_l2", _at_least(0), ">= 0"),
+    ("ddpg.random_eps", _unit, "a probability in [0, 1]"),
+    ("ddpg.noise_eps", _at_least(0), ">= 0"),
+    ("dqn.lr", _positive, "> 0"),
+    ("dqn.gamma", _discount, _DISCOUNT),
+    ("dqn.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1] (1 copies the online net)"),
+    ("dqn.epsilon_start", _unit, "a probability in [0, 1]"),
+    ("dqn.epsilon_end", _unit, "a probability in [0, 1]"),
+    ("dqn.epsilon_decay_steps", _at_least(0), ">= 0"),
+    ("td3.actor_lr", _positive, "> 0"),
+    ("td3.critic_lr", _positive, "> 0"),
+    ("td3.gamma", _discount, _DISCOUNT),
+    ("td3.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
+    ("td3.policy_delay", _at_least(1), ">= 1"),
+    ("td3.target_noise", _at_least(0), ">= 0"),
+    ("td3.target_noise_clip", _at_least(0), ">= 0"),
+    ("td3.action_l2", _at_least(0), ">= 0"),
+    ("td3.random_eps", _unit, "a probability in [0, 1]"),
+    ("td3.noise_eps", _at_least(0), ">= 0"),
+    ("sac.actor_lr", _positive, "> 0"),
+    ("sac.critic_lr", _positive, "> 0"),
+    ("sac.alpha_lr", _positive, "> 0"),
+    ("sac.gamma", _discount, _DISCOUNT),
+    ("sac.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
+    ("sac.init_alpha", _positive, "> 0"),
+    ("sac.action_l2", _at_least(0), ">= 0"),
+    ("reward.shaped_p", _positive, "> 0"),
+    ("reward.count_bonus", _at_least(0), ">= 0 (0 turns it off)"),
+    ("reward.count_cell", _positive, "> 0"),
+)
+
+
+def _how_to_set(key: str) -> str:
+    return f"give a value in range (--set {key}=VALUE or its flag) or leave it out for the default"
+
+
+def _check_numbers_finite(node: Any, prefix: str) -> None:
+    """NaN or infinity in any float field (JSON accepts both) is refused up front."""
+    for f in dataclasses.fields(node):
+        value = getattr(node, f.name)
+        if dataclasses.is_dataclass(value):
+            continue  # a section, checked when it was built
+        values = value if isinstance(value, tuple) else (value,)
+        if any(isinstance(v, float) and not math.isfinite(v) for v in values):
+            raise ConfigError(
+                f"{prefix}{f.name} must be a finite number (got {value!r}); give a finite value"
+            )
 
 
 def check_choices(obj: Any, prefix: str = "") -> None:
@@ -436,7 +584,13 @@ def _field_docs(cls: type) -> tuple[tuple[str, str], ...]:
 
 def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
     """Return a copy with dotted-key overrides (`ddpg.tau`) applied, type-checked."""
-    data = config.to_dict()
+    return with_overrides(config.to_dict(), overrides)
+
+
+def with_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> TrainConfig:
+    """The config of the nested dict `data` (a saved config.json) with dotted-key overrides
+    applied before anything is validated, so an override can fix a saved value."""
+    data = copy.deepcopy(data)
     for key, value in overrides.items():
         if key in RENAMED:
             raise ConfigError(f"config key {key!r} was renamed: set {RENAMED[key]}")
@@ -444,12 +598,15 @@ def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
         parts = key.split(".")
         for part in parts[:-1]:
             if not isinstance(node.get(part), dict):
-                raise ConfigError(f"unknown config key {key!r}")
+                raise ConfigError(f"unknown config key {key!r}; {_KEYS_HINT}")
             node = node[part]
         if parts[-1] not in node:
-            raise ConfigError(f"unknown config key {key!r}")
+            raise ConfigError(f"unknown config key {key!r}; {_KEYS_HINT}")
         node[parts[-1]] = value
     return TrainConfig.from_dict(data)
+
+
+_KEYS_HINT = "the keys are those of a run's config.json (e.g. ddpg.actor_lr); check the spelling"
 
 
 def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
@@ -458,14 +615,18 @@ def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
     unknown = set(data) - names
     if unknown:
         raise ConfigError(
-            f"unknown config key(s): {', '.join(prefix + u for u in sorted(unknown))}"
+            f"unknown config key(s): {', '.join(prefix + u for u in sorted(unknown))}; "
+            + _KEYS_HINT
         )
     kwargs = {}
     for name, value in data.items():
         hint = hints[name]
         if dataclasses.is_dataclass(hint):
             if not isinstance(value, dict):
-                raise ConfigError(f"{prefix}{name} must be a table of fields")
+                raise ConfigError(
+                    f"{prefix}{name} must be a table of fields, got {value!r}; e.g. "
+                    f"--set {prefix}{name}.FIELD=VALUE"
+                )
             kwargs[name] = _build(hint, value, f"{prefix}{name}.")  # type: ignore[arg-type]
         else:
             kwargs[name] = _coerce(hint, value, prefix + name)
@@ -490,17 +651,17 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
         return _coerce(inner[0], value, key)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key} must be a list, got {value!r}")
+            raise ConfigError(f"{key} must be a list, got {value!r}; e.g. --set {key}=[256,256]")
         return tuple(_coerce(args[0], v, key) for v in value)
     if origin is dict:
         if not isinstance(value, dict):
-            raise ConfigError(f"{key} must be a JSON object, got {value!r}")
+            raise ConfigError(f'{key} must be a JSON object, got {value!r}; e.g. {{"n_bits": 8}}')
         return dict(value)
     if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
     if hint is Any or (isinstance(hint, type) and isinstance(value, hint)):
         if hint is int and isinstance(value, bool):
-            raise ConfigError(f"{key} must be an integer, got {value!r}")
+            raise ConfigError(f"{key} must be an integer, got {value!r}; give a whole number")
         return value
     name = getattr(hint, "__name__", str(hint))
-    raise ConfigError(f"{key} must be of type {name}, got {value!r}")
+    raise ConfigError(f"{key} must be of type {name}, got {value!r}; give a {name} value")

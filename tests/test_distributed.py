@@ -126,7 +126,7 @@ def test_workers_two_writes_one_set_of_outputs(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == [
-        "checkpoint.pt", "config.json", "learning_curve.png", "progress.csv"
+        "checkpoint.pt", "config.json", "env.json", "learning_curve.png", "progress.csv"
     ]  # fmt: skip
     assert json.loads((out / "config.json").read_text())["workers"] == 2
     with open(out / "progress.csv") as f:

@@ -28,6 +28,9 @@ _PAIR = np.arange(2)
 RewardFn = Callable[[np.ndarray, np.ndarray, Any], Any]
 TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""
+TerminationFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(next achieved goal, goal, stored flag, relabeled) -> terminated [B]; see
+`hindsight.envs.termination.TerminationRule`."""
 
 
 class HerSampler:
@@ -54,6 +57,7 @@ class HerSampler:
         replay: ReplayConfig | None = None,
         vector_reward: VectorRewardFn | None = None,
         fresh_episodes: int = 1,
+        termination: TerminationFn | None = None,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
@@ -63,6 +67,8 @@ class HerSampler:
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
+        self.termination = termination
+        """Decides instead of `compute_terminated` when given (the env's TerminationRule)."""
         self.strategy = strategy
         self.replay = replay or ReplayConfig()
         self.relabel_prob = (
@@ -113,7 +119,8 @@ class HerSampler:
             lengths = (
                 storage.length[: storage.size] if episodes is None else storage.length[episodes]
             )
-            local_ep, steps = relabel.sample_steps(lengths, batch_size, rng)
+            layout = storage.layout() if episodes is None else None
+            local_ep, steps = relabel.sample_steps(lengths, batch_size, rng, layout)
             ep = local_ep if episodes is None else np.asarray(episodes)[local_ep]
         # Rows t and t+1 of each sampled transition in one gather: [B, 2, width]. `take` on
         # flat row numbers is about twice as fast as tuple fancy indexing here.
@@ -127,7 +134,12 @@ class HerSampler:
         if relabeled.any():
             idx = np.flatnonzero(relabeled)
             goal_ep, goal_step = relabel.goal_indices(
-                self.strategy, ep[idx], steps[idx], storage.length[: storage.size], rng
+                self.strategy,
+                ep[idx],
+                steps[idx],
+                storage.length[: storage.size],
+                rng,
+                storage.layout(),
             )
             # Whole rows, then the column: `take` on a strided view would copy the buffer.
             goal_rows = flat_rows.take(goal_ep * (storage.horizon + 1) + goal_step, axis=0)
@@ -176,7 +188,8 @@ class HerSampler:
             assert self.priorities is not None
             ep, steps, weight = self.priorities.sample(rest, storage.num_transitions, rng)
         else:
-            ep, steps = relabel.sample_steps(storage.length[: storage.size], rest, rng)
+            lengths = storage.length[: storage.size]
+            ep, steps = relabel.sample_steps(lengths, rest, rng, storage.layout())
             weight = np.ones(rest, np.float32)
         if fresh:
             count = min(self.fresh_episodes, storage.size)
@@ -257,12 +270,16 @@ class HerSampler:
     ) -> np.ndarray:
         """[B, n] termination of each window step for the sample's goal."""
         B, n = states.shape[0], states.shape[1] - 1
+        step = np.minimum(states[:, :-1], storage.horizon - 1)
+        if self.termination is not None:
+            stored = storage.terminated[ep[:, None], step].reshape(-1)
+            done = self.termination(after, goals, stored, np.repeat(relabeled, n))
+            return np.asarray(done, np.bool_).reshape(B, n)
         if self.compute_terminated is not None:
             done = np.asarray(self.compute_terminated(after, goals, {}), dtype=np.bool_)
             if done.ndim == 0:
                 return np.full((B, n), bool(done))
             return done.reshape(B, n)
-        step = np.minimum(states[:, :-1], storage.horizon - 1)
         return storage.terminated[ep[:, None], step] & ~relabeled[:, None]
 
     def _terminated(
@@ -274,6 +291,9 @@ class HerSampler:
         goal: np.ndarray,
         relabeled: np.ndarray,
     ) -> np.ndarray:
+        if self.termination is not None:
+            stored = storage.terminated[ep, steps]
+            return self.termination(next_achieved, goal, stored, relabeled)
         if self.compute_terminated is not None:
             done = np.asarray(self.compute_terminated(next_achieved, goal, {}), dtype=np.bool_)
             if done.ndim == 0:  # a continuing task's constant answer (Fetch returns False)
