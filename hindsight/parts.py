@@ -97,6 +97,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             transition_reward=sample_reward,
             gamma=resolve_gamma(config, T),
             termination=termination,
+            actual_share=config.her.actual_share,
             replay=config.replay,
             vector_reward=vector_reward,
             fresh_episodes=config.replay.fresh_episodes

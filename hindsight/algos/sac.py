@@ -24,6 +24,7 @@ from hindsight.algos.actors import SquashedGaussianActor
 from hindsight.algos.common import (
     GradientHook,
     RecordsTDErrors,
+    autocast,
     gather_state,
     mlp,
     no_gradient_sync,
@@ -71,6 +72,7 @@ class SAC(RecordsTDErrors):
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
         reward_dim: int = 1,
+        precision: str = "fp32",
     ) -> None:
         if env_info.discrete_actions is not None:
             raise ValueError("SAC needs a continuous (Box) action space; use --algo dqn")
@@ -79,6 +81,9 @@ class SAC(RecordsTDErrors):
         self.target_bounds = target_bounds
         self.grad_hook = grad_hook
         device = encoder.device
+        self.precision = precision
+        """fp32 or bf16 (autocast forwards); `resolve_precision` checks the hardware first."""
+        self.autocast = autocast(precision, device)
         self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
         in_dim, act_dim = encoder.out_dim, env_info.action_dim
         # One head: the first act_dim outputs are the mean, the rest the log std.
@@ -109,6 +114,12 @@ class SAC(RecordsTDErrors):
     def alpha(self) -> float:
         return float(self.log_alpha.exp().item())
 
+    def _distribution(self, inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The actor's (mean, log std) in fp32, its forward under the update's autocast."""
+        with self.autocast():
+            mean, log_std = self._policy.distribution(inputs)
+        return mean.float(), log_std.float()
+
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         cfg = self.config
         b = self.encoder.encode_batch(batch)
@@ -117,13 +128,16 @@ class SAC(RecordsTDErrors):
         alpha = self.log_alpha.detach().exp()
 
         with torch.no_grad():
-            next_u, next_logp = squashed_sample(*self._policy.distribution(next_inputs))
+            next_u, next_logp = squashed_sample(*self._distribution(next_inputs))
             next_sa = torch.cat([next_inputs, next_u], -1)
-            next_q = torch.min(self.critics_target[0](next_sa), self.critics_target[1](next_sa))
+            with self.autocast():
+                next_q1, next_q2 = self.critics_target[0](next_sa), self.critics_target[1](next_sa)
+            next_q = torch.min(next_q1.float(), next_q2.float())
             soft_next = next_q - alpha * next_logp
             target = td_target(b.reward, b.discount, soft_next, self.target_bounds)
         sa = torch.cat([inputs, action], -1)
-        q1, q2 = self.critics[0](sa), self.critics[1](sa)
+        with self.autocast():
+            q1, q2 = self.critics[0](sa).float(), self.critics[1](sa).float()
         if b.weight is None:
             critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
         else:
@@ -134,9 +148,10 @@ class SAC(RecordsTDErrors):
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
         )
 
-        u, logp = squashed_sample(*self._policy.distribution(inputs))
+        u, logp = squashed_sample(*self._distribution(inputs))
         pi_sa = torch.cat([inputs, u], -1)
-        q_pi = torch.min(self.critics[0](pi_sa), self.critics[1](pi_sa))
+        with self.autocast():
+            q_pi = torch.min(self.critics[0](pi_sa).float(), self.critics[1](pi_sa).float())
         actor_loss = (alpha * logp - q_pi).mean() + cfg.action_l2 * u.pow(2).mean()
         optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
 

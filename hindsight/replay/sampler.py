@@ -58,6 +58,7 @@ class HerSampler:
         vector_reward: VectorRewardFn | None = None,
         fresh_episodes: int = 1,
         termination: TerminationFn | None = None,
+        actual_share: float = 0.0,
     ) -> None:
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
@@ -74,6 +75,8 @@ class HerSampler:
         self.relabel_prob = (
             0.0 if strategy == "none" else min(relabel_prob, self.replay.her_max_ratio)
         )
+        self.actual_share = actual_share
+        """Share of relabeled goals drawn from stored desired goals (HerConfig.actual_share)."""
         self.vector_reward = vector_reward
         self.fresh_episodes = max(1, fresh_episodes)
         self.priorities: TransitionPriorities | None = None
@@ -133,17 +136,24 @@ class HerSampler:
         relabeled = relabel.relabel_mask(batch_size, self.relabel_prob, rng)
         if relabeled.any():
             idx = np.flatnonzero(relabeled)
+            all_lengths = storage.length[: storage.size]
             goal_ep, goal_step = relabel.goal_indices(
                 self.strategy,
                 ep[idx],
                 steps[idx],
-                storage.length[: storage.size],
+                all_lengths,
                 rng,
                 storage.layout(),
             )
             # Whole rows, then the column: `take` on a strided view would copy the buffer.
             goal_rows = flat_rows.take(goal_ep * (storage.horizon + 1) + goal_step, axis=0)
             goal[idx] = goal_rows[:, cols["achieved_goal"]]
+            if self.actual_share > 0.0:
+                # mrl's "actual" goals: what other episodes were asked to reach.
+                act = idx[rng.random(idx.shape[0]) < self.actual_share]
+                act_ep, act_step = relabel.sample_steps(all_lengths, act.shape[0], rng)
+                act_rows = flat_rows.take(act_ep * (storage.horizon + 1) + act_step, axis=0)
+                goal[act] = act_rows[:, cols["desired_goal"]]
         if self.replay.windowed:
             batch = self._window(storage, flat_rows, ep, steps, goal, relabeled, rng)
             batch.weight, batch.transition = weight, transition
