@@ -23,7 +23,7 @@ from functools import cache
 from typing import Any, Literal, Union
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
-Algo = Literal["ddpg", "dqn", "td3", "sac"]
+Algo = Literal["ddpg", "dqn", "td3", "sac", "gcsl"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
 ALGOS: tuple[str, ...] = typing.get_args(Algo)
 RENAMED = {
@@ -291,7 +291,78 @@ class ReplayConfig:
         return self.n_step > 1
 
 
-AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig
+@dataclass(frozen=True)
+class ExplorationConfig:
+    """How DDPG and TD3 explore (issue 14); DQN keeps epsilon-greedy and SAC its own samples."""
+
+    kind: Literal["gaussian", "ou", "noisy"] = "gaussian"
+    """gaussian: N(0, noise_eps) plus random_eps uniform actions (the paper); ou: one
+    Ornstein-Uhlenbeck process per env, restarted at each episode, added to the action; noisy:
+    a factorised-Gaussian NoisyLinear actor (Fortunato et al.) with one noise sample (head) per
+    env, evaluation and the target actor noise-free (DDPG only)."""
+    ou_theta: float = 0.15
+    """OU mean reversion per unit time: x += theta (0 - x) dt + sigma sqrt(dt) N(0, 1)."""
+    ou_sigma: float = 0.3
+    """OU noise scale, in [-1, 1] action units."""
+    ou_dt: float = 1.0
+    """OU time step per env step; the stationary std is sigma sqrt(dt / (2 theta dt -
+    theta^2 dt^2)), sigma / sqrt(2 theta) as dt -> 0."""
+    noisy_sigma0: float = 0.5
+    """NoisyLinear init: sigma = noisy_sigma0 / sqrt(fan_in) (Fortunato et al.'s 0.5)."""
+    noisy_renoise: Literal["all", "one_layer"] = "one_layer"
+    """At each episode start re-draw the env's head noise in every layer (all) or in one layer
+    only, cycling through the layers (one_layer: the seed's partial re-noise)."""
+
+    def __post_init__(self) -> None:
+        if self.ou_theta <= 0 or self.ou_dt <= 0 or self.ou_theta * self.ou_dt >= 2:
+            raise ConfigError(
+                "exploration.ou_theta and ou_dt must be > 0 with ou_theta * ou_dt < 2 "
+                f"(got {self.ou_theta}, {self.ou_dt}); the process diverges otherwise"
+            )
+        if self.ou_sigma < 0 or self.noisy_sigma0 < 0:
+            raise ConfigError("exploration.ou_sigma and noisy_sigma0 must be >= 0")
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    """How observations reach the networks (issue 14)."""
+
+    stack: int = 1
+    """Feed the last N observations (then the goal) to every network; stacks are rebuilt from
+    storage indices when sampling and episode starts repeat the first observation. 1: off."""
+
+    def __post_init__(self) -> None:
+        if self.stack < 1:
+            raise ConfigError(f"encoder.stack must be >= 1 (got {self.stack}); 1 turns it off")
+
+
+@dataclass(frozen=True)
+class GCSLConfig:
+    """Goal-conditioned supervised learning (Ghosh et al. 2021): (s_t, a_t) relabeled with a
+    goal achieved later in the same episode (the sampler's `future` goals), the policy fit by
+    maximum likelihood; no critic, no reward."""
+
+    hidden_sizes: tuple[int, ...] = (256, 256)
+    """Hidden layer widths of the policy (ReLU)."""
+    lr: float = 1e-3
+    """Adam learning rate of the policy."""
+    gamma: float | None = None
+    """Only the discount the sampler attaches to samples; GCSL's loss has none."""
+    clip_target: bool = False
+    """GCSL has no TD target: must stay false (kept so every learner section has it)."""
+    random_eps: float = 0.3
+    """Exploration: probability of a uniform random action (discrete and Box actions)."""
+    noise_eps: float = 0.2
+    """Exploration (Box actions): std of Gaussian action noise, in [-1, 1] units."""
+
+    def __post_init__(self) -> None:
+        if self.clip_target:
+            raise ConfigError("gcsl.clip_target must be false: GCSL has no TD target to clip")
+        if not 0.0 <= self.random_eps <= 1.0:
+            raise ConfigError(f"gcsl.random_eps must be in [0, 1] (got {self.random_eps})")
+
+
+AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig
 """A learner's section; each has hidden_sizes, gamma and clip_target."""
 
 
@@ -305,7 +376,7 @@ class TrainConfig:
     """Fix the desired goal of every episode (paper section 4.3) to the one the env draws on
     reset(seed=0); needs an env that keeps its goal in `unwrapped.goal` (gymnasium-robotics)."""
     algo: Algo = "ddpg"
-    """Learner: ddpg, td3, sac (Box actions) or dqn (Discrete actions)."""
+    """Learner: ddpg, td3, sac (Box actions), dqn (Discrete actions) or gcsl (either)."""
     seed: int = 0
     """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
     total_steps: int = 100_000
@@ -371,6 +442,9 @@ class TrainConfig:
     sac: SACConfig = field(default_factory=SACConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    gcsl: GCSLConfig = field(default_factory=GCSLConfig)
 
     def __post_init__(self) -> None:
         check_choices(self)
@@ -559,7 +633,7 @@ def check_choices(obj: Any, prefix: str = "") -> None:
             raise ConfigError(f"unknown {name} {value!r}: choose one of {choices}")
 
 
-LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac")
+LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "gcsl")
 
 
 def check_sections_used(config: TrainConfig) -> None:

@@ -102,6 +102,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             vector_reward=vector_reward,
             fresh_episodes=config.replay.fresh_episodes
             or config.num_envs * config.episodes_per_cycle,
+            stack=config.encoder.stack,
         ),
         sample_reward=sample_reward,
         termination=termination,

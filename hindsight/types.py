@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -114,6 +114,11 @@ class TransitionBatch:
     """[B] float32 importance weights of the per-sample losses; None: all ones."""
     transition: np.ndarray | None = None
     """[B] int64 ids of the stored transitions (priority updates); None: not prioritised."""
+    history: np.ndarray | None = None
+    """[B, N-1, obs_dim] the N-1 observations before `observation`, oldest first, when the
+    sampler stacks N (encoder.stack); steps before the episode start repeat its first one."""
+    next_history: np.ndarray | None = None
+    """The same for `next_observation`."""
 
     def __len__(self) -> int:
         return int(self.reward.shape[0])
@@ -171,6 +176,14 @@ class Actor(Protocol):
     def snapshot(self) -> Actor:
         """A detached CPU copy (weights and normaliser) that pickles to another process."""
         ...
+
+
+@runtime_checkable
+class EpisodicActor(Actor, Protocol):
+    """An actor with per-env memory (a stack of past observations, a hidden state): the
+    rollout calls `begin_episodes(mask)` [E] when the masked envs start an episode."""
+
+    def begin_episodes(self, mask: np.ndarray) -> None: ...
 
 
 class StochasticActor(Actor, Protocol):

@@ -7,10 +7,19 @@ from hindsight.algos.common import GradientHook, no_gradient_sync, resolve_preci
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.gcsl import GCSL
+from hindsight.algos.noisy import NoisyMLP
 from hindsight.algos.sac import SAC
+from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
 from hindsight.config import AlgoConfig, TrainConfig
-from hindsight.exploration import EpsilonGreedy, GaussianExploration, PolicySampling
+from hindsight.exploration import (
+    EpsilonGreedy,
+    GaussianExploration,
+    NoisyHeads,
+    OrnsteinUhlenbeck,
+    PolicySampling,
+)
 from hindsight.types import Exploration, GoalEnvInfo, Learner
 
 
@@ -41,6 +50,14 @@ def target_bounds(
     return min(low, low * horizon), max(high, high * horizon)
 
 
+def build_encoder(config: TrainConfig, env_info: GoalEnvInfo) -> InputEncoder:
+    """The plain encoder, or the stacking one for encoder.stack > 1."""
+    dims = (env_info.obs_dim, env_info.goal_dim)
+    if config.encoder.stack > 1:
+        return StackEncoder(*dims, config.encoder.stack, config.normalizer, config.device)
+    return InputEncoder(*dims, config.normalizer, config.device)
+
+
 def build_learner(
     config: TrainConfig,
     env_info: GoalEnvInfo,
@@ -48,25 +65,55 @@ def build_learner(
     reward_dim: int = 1,
 ) -> Learner:
     """`reward_dim` > 1: critics with one output per reward dimension (multi-reward)."""
-    encoder = InputEncoder(env_info.obs_dim, env_info.goal_dim, config.normalizer, config.device)
+    encoder = build_encoder(config, env_info)
     bounds = target_bounds(config, env_info, resolve_gamma(config, env_info.horizon))
     args = (env_info, encoder, bounds, grad_hook, reward_dim)
     precision = resolve_precision(config.precision, config.device)  # DQN stays fp32
     match config.algo:
         case "ddpg":
-            return DDPG(config.ddpg, *args, precision=precision)
+            actor = noisy_actor(config, encoder, env_info)
+            return DDPG(config.ddpg, *args, precision=precision, actor=actor)
         case "td3":
             return TD3(config.td3, *args, precision=precision)
         case "sac":
             return SAC(config.sac, *args, precision=precision)
         case "dqn":
             return DQN(config.dqn, *args)
+        case "gcsl":
+            return GCSL(config.gcsl, env_info, encoder, bounds, grad_hook)
     raise ValueError(f"unknown algo {config.algo!r}")
 
 
+def noisy_actor(
+    config: TrainConfig, encoder: InputEncoder, env_info: GoalEnvInfo
+) -> NoisyMLP | None:
+    """The NoisyLinear actor of exploration.kind=noisy, one noise head per env; else None."""
+    if config.exploration.kind != "noisy":
+        return None
+    return NoisyMLP(
+        encoder.out_dim,
+        config.ddpg.hidden_sizes,
+        env_info.action_dim,
+        heads=config.num_envs,
+        sigma0=config.exploration.noisy_sigma0,
+    )
+
+
 def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration:
-    """DDPG and TD3: Gaussian noise plus random actions; SAC: its own policy's samples;
-    DQN: epsilon-greedy with a linear schedule."""
+    """DDPG and TD3: Gaussian noise plus random actions, or `exploration.kind` ou / noisy;
+    SAC: its own policy's samples; DQN: epsilon-greedy with a linear schedule."""
+    explore = config.exploration
+    if explore.kind != "gaussian" and config.algo not in ("ddpg", "td3"):
+        raise ValueError(
+            f"exploration.kind={explore.kind} needs --algo ddpg or td3 ({config.algo} explores "
+            "its own way); drop exploration.kind"
+        )
+    if explore.kind == "noisy" and config.algo != "ddpg":
+        raise ValueError("exploration.kind=noisy has a noisy actor for ddpg only; use --algo ddpg")
+    if explore.kind == "ou":
+        return OrnsteinUhlenbeck(explore.ou_theta, explore.ou_sigma, explore.ou_dt)
+    if explore.kind == "noisy":
+        return NoisyHeads(explore.noisy_renoise)
     if config.algo == "dqn":
         dqn = config.dqn
         if env_info.discrete_actions is None:
@@ -76,5 +123,10 @@ def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration
         )
     if config.algo == "sac":
         return PolicySampling()
+    if config.algo == "gcsl":
+        gcsl = config.gcsl
+        if env_info.discrete_actions is not None:
+            return EpsilonGreedy(env_info.discrete_actions, gcsl.random_eps, gcsl.random_eps, 0)
+        return GaussianExploration(gcsl.noise_eps, gcsl.random_eps)
     section = config.td3 if config.algo == "td3" else config.ddpg
     return GaussianExploration(section.noise_eps, section.random_eps)

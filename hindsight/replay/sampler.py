@@ -20,6 +20,7 @@ import numpy as np
 from hindsight.config import ReplayConfig
 from hindsight.replay import relabel, window
 from hindsight.replay.priority import TransitionPriorities
+from hindsight.replay.stack import add_history
 from hindsight.replay.storage import EpisodeStorage
 from hindsight.replay.vector_reward import VectorRewardFn
 from hindsight.types import TransitionBatch
@@ -59,12 +60,15 @@ class HerSampler:
         fresh_episodes: int = 1,
         termination: TerminationFn | None = None,
         actual_share: float = 0.0,
+        stack: int = 1,
     ) -> None:
+        """`stack` N > 1 adds each sample's N-1 previous observations (`replay.stack`)."""
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         self.gamma = gamma
+        self.stack = stack
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
@@ -163,7 +167,7 @@ class HerSampler:
         achieved = current[:, cols["achieved_goal"]]
         reward = self._reward(achieved, next_achieved, goal).reshape(batch_size, -1)
         terminated = self._terminated(storage, ep, steps, next_achieved, goal, relabeled)
-        return TransitionBatch(
+        batch = TransitionBatch(
             observation=current[:, cols["observation"]],
             goal=goal,
             action=current[:, cols["action"]],
@@ -175,6 +179,9 @@ class HerSampler:
             weight=weight,
             transition=transition,
         )
+        if self.stack > 1:
+            add_history(batch, storage, ep, steps, self.stack)
+        return batch
 
     def _reward(self, achieved: np.ndarray, next_achieved: np.ndarray, goal: np.ndarray):
         """Rewards [N] (or [N, D] per dimension) of steps ag -> next_ag for `goal`, one call."""
