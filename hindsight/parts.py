@@ -14,13 +14,14 @@ import numpy as np
 import torch
 
 from hindsight.algos.factory import build_exploration, build_learner, resolve_gamma, target_bounds
-from hindsight.config import TrainConfig, check_horizon
+from hindsight.config import ConfigError, TrainConfig, check_horizon
 from hindsight.device import check_device
 from hindsight.envs import TerminationRule, make_vector_env
 from hindsight.envs.checks import describe_env
 from hindsight.envs.setup import open_goal_env
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.rewards import SampleReward, build_sample_reward
+from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.seeding import derive_seed
 from hindsight.types import Exploration, GoalEnvInfo, Learner, LocalReducer, Reducer
 
@@ -68,7 +69,13 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
 
     T = env_info.horizon
     sample_reward = build_sample_reward(config.reward, goal_env.compute_reward)
-    learner = build_learner(config, env_info, grad_hook=reducer.average_gradients)
+    vector_reward, reward_dim = build_vector_reward(config.replay, env_info.goal_dim)
+    if vector_reward is not None and sample_reward is not None:
+        raise ConfigError(
+            "replay.reward_mode per_dimension replaces the reward: drop reward.kind = shaped "
+            "and reward.count_bonus, or use reward_mode scalar"
+        )
+    learner = build_learner(config, env_info, reducer.average_gradients, reward_dim)
     if reducer.world_size > 1:
         # Ranks are seeded apart, so their fresh networks differ: start from rank 0's.
         learner.load_state_dict(reducer.broadcast_state(learner.state_dict()))
@@ -91,6 +98,10 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             gamma=resolve_gamma(config, T),
             termination=termination,
             actual_share=config.her.actual_share,
+            replay=config.replay,
+            vector_reward=vector_reward,
+            fresh_episodes=config.replay.fresh_episodes
+            or config.num_envs * config.episodes_per_cycle,
             stack=config.encoder.stack,
         ),
         sample_reward=sample_reward,

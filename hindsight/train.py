@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -33,7 +34,14 @@ from hindsight.parts import Parts, build_parts, env_report, startup_line
 from hindsight.plots import plot_learning_curve
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
-from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run, TransitionBatch
+from hindsight.types import (
+    EpisodeBatch,
+    Reducer,
+    RolloutStats,
+    Run,
+    TDErrorSource,
+    TransitionBatch,
+)
 
 
 class Trainer:
@@ -75,6 +83,7 @@ class Trainer:
         p, c = self.parts, self.counters
         guards.check_episodes(episodes, c.env_steps)
         rows = p.storage.add(episodes)
+        p.sampler.added(p.storage, rows)
         note = p.termination.observe(episodes.terminated, episodes.success, episodes.length)
         if note:
             self.notes.append(note)
@@ -103,6 +112,9 @@ class Trainer:
         batch = self.sample()
         t1 = time.perf_counter()
         metrics = self.parts.learner.update(batch)
+        if batch.transition is not None:  # prioritised replay: new priorities
+            source = cast(TDErrorSource, self.parts.learner)
+            self.parts.sampler.update_priorities(batch, source.td_errors())
         guards.check_update(batch, metrics, self.counters.env_steps)
         self.timings["sample"] += t1 - t0
         self.timings["update"] += time.perf_counter() - t1

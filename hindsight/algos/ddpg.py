@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import NoisyTanhActor, TanhActor
 from hindsight.algos.common import (
     GradientHook,
+    RecordsTDErrors,
     autocast,
     gather_state,
     mlp,
@@ -24,6 +25,7 @@ from hindsight.algos.common import (
     scatter_state,
     soft_update,
     td_target,
+    weighted_td_loss,
 )
 from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
 from hindsight.algos.noisy import NoisyMLP
@@ -41,7 +43,7 @@ STATE = (
 )
 
 
-class DDPG:
+class DDPG(RecordsTDErrors):
     def __init__(
         self,
         config: DDPGConfig,
@@ -49,6 +51,7 @@ class DDPG:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        reward_dim: int = 1,
         precision: str = "fp32",
         actor: NoisyMLP | None = None,
     ) -> None:
@@ -69,7 +72,7 @@ class DDPG:
         self.actor: torch.nn.Module = (actor or mlp(in_dim, config.hidden_sizes, act_dim, ln)).to(
             device
         )
-        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, 1, ln).to(device)
+        self.critic = mlp(in_dim + act_dim, config.hidden_sizes, reward_dim, ln).to(device)
         self.actor_target = copy.deepcopy(self.actor).eval()  # eval: a noisy actor's is noise-free
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
@@ -98,7 +101,10 @@ class DDPG:
             target = td_target(b.reward, b.discount, next_q.float(), self.target_bounds)
         with self.autocast():
             q = self.critic(torch.cat([b.inputs, action], -1)).float()
-        critic_loss = F.mse_loss(q, target)
+        if b.weight is None:
+            critic_loss = F.mse_loss(q, target)
+        else:
+            critic_loss, self.td_error = weighted_td_loss(q, target, b.weight)
         critic_params = list(self.critic.parameters())
         optimizer_step(critic_loss, self.critic_optim, critic_params, self.grad_hook)
 

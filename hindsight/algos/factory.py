@@ -59,11 +59,15 @@ def build_encoder(config: TrainConfig, env_info: GoalEnvInfo) -> InputEncoder:
 
 
 def build_learner(
-    config: TrainConfig, env_info: GoalEnvInfo, grad_hook: GradientHook = no_gradient_sync
+    config: TrainConfig,
+    env_info: GoalEnvInfo,
+    grad_hook: GradientHook = no_gradient_sync,
+    reward_dim: int = 1,
 ) -> Learner:
+    """`reward_dim` > 1: critics with one output per reward dimension (multi-reward)."""
     encoder = build_encoder(config, env_info)
     bounds = target_bounds(config, env_info, resolve_gamma(config, env_info.horizon))
-    args = (env_info, encoder, bounds, grad_hook)
+    args = (env_info, encoder, bounds, grad_hook, reward_dim)
     precision = resolve_precision(config.precision, config.device)  # DQN stays fp32
     match config.algo:
         case "ddpg":
@@ -76,7 +80,7 @@ def build_learner(
         case "dqn":
             return DQN(config.dqn, *args)
         case "gcsl":
-            return GCSL(config.gcsl, *args)
+            return GCSL(config.gcsl, env_info, encoder, bounds, grad_hook)
     raise ValueError(f"unknown algo {config.algo!r}")
 
 

@@ -23,6 +23,7 @@ import torch.nn.functional as F
 from hindsight.algos.actors import SquashedGaussianActor
 from hindsight.algos.common import (
     GradientHook,
+    RecordsTDErrors,
     autocast,
     gather_state,
     mlp,
@@ -31,6 +32,7 @@ from hindsight.algos.common import (
     scatter_state,
     soft_update,
     td_target,
+    weighted_td_loss,
 )
 from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
 from hindsight.config import SACConfig
@@ -61,7 +63,7 @@ def squashed_sample(
     return torch.tanh(x), (gauss - correction).sum(-1, keepdim=True)
 
 
-class SAC:
+class SAC(RecordsTDErrors):
     def __init__(
         self,
         config: SACConfig,
@@ -69,6 +71,7 @@ class SAC:
         encoder: InputEncoder,
         target_bounds: tuple[float, float] | None = None,
         grad_hook: GradientHook = no_gradient_sync,
+        reward_dim: int = 1,
         precision: str = "fp32",
     ) -> None:
         if env_info.discrete_actions is not None:
@@ -86,7 +89,7 @@ class SAC:
         # One head: the first act_dim outputs are the mean, the rest the log std.
         self.actor = mlp(in_dim, config.hidden_sizes, 2 * act_dim).to(device)
         self.critics = torch.nn.ModuleList(
-            [mlp(in_dim + act_dim, config.hidden_sizes, 1) for _ in range(2)]
+            [mlp(in_dim + act_dim, config.hidden_sizes, reward_dim) for _ in range(2)]
         ).to(device)
         self.critics_target = copy.deepcopy(self.critics)
         self.log_alpha = torch.tensor(
@@ -135,7 +138,12 @@ class SAC:
         sa = torch.cat([inputs, action], -1)
         with self.autocast():
             q1, q2 = self.critics[0](sa).float(), self.critics[1](sa).float()
-        critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        if b.weight is None:
+            critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        else:
+            loss1, td1 = weighted_td_loss(q1, target, b.weight)
+            loss2, td2 = weighted_td_loss(q2, target, b.weight)
+            critic_loss, self.td_error = loss1 + loss2, (td1 + td2) / 2
         optimizer_step(
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
         )
