@@ -123,3 +123,8 @@ class ActorProcess:
         if self._process.is_alive():
             self._process.terminate()
             self._process.join(JOIN_TIMEOUT_S)
+
+    def metrics(self) -> dict[str, float]:
+        """How stale the actor's policy was (cycles) and its busy seconds since last asked."""
+        seconds, self.actor_seconds = self.actor_seconds, 0.0
+        return {"policy_lag_cycles": self.lag_cycles, "time_actor": round(seconds, 3)}

@@ -67,6 +67,15 @@ def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[s
     return payload
 
 
+def save_run(out: Path, config: TrainConfig, parts: Parts, counters: Counters) -> Path:
+    """OUT/checkpoint.pt (atomic), plus a numbered copy every `checkpoint_every` epochs."""
+    payload = run_payload(config, parts, counters)
+    every, epoch = config.checkpoint_every, counters.epoch
+    numbered = out / "checkpoints" / f"epoch_{epoch:04d}.pt"
+    keep = every and epoch % every == 0
+    return save_checkpoints(out / CHECKPOINT_NAME, payload, numbered if keep else None)
+
+
 def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Counters:
     """Put a checkpoint's state back into freshly built `parts`; returns its counters. Data
     without generator states (what ranks other than 0 get) reseeds from the epoch instead."""

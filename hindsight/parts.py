@@ -6,7 +6,9 @@ sampler, a learner on another device) and hand them over the same way.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -130,3 +132,9 @@ def env_report(config: TrainConfig, parts: Parts) -> dict[str, Any]:
         "target_bounds": target_bounds(config, info, resolve_gamma(config, info.horizon)),
         "termination_in_force": parts.termination.active,
     }
+
+
+def write_env_report(out: Path, config: TrainConfig, parts: Parts) -> None:
+    """OUT/env.json: what start-up (and rollouts since) decided about the env."""
+    report = env_report(config, parts)
+    (out / "env.json").write_text(json.dumps(report, indent=2, sort_keys=True))

@@ -8,7 +8,6 @@ module only decides when each is called.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import cast
@@ -18,19 +17,17 @@ import numpy as np
 from hindsight import guards, rundir
 from hindsight.actor_process import ActorProcess
 from hindsight.checkpoint import (
-    CHECKPOINT_NAME,
     Counters,
     load_checkpoint,
     restore_run,
     resumed_config,
-    run_payload,
-    save_checkpoints,
+    save_run,
     weights_only,
 )
 from hindsight.config import TrainConfig
 from hindsight.distributed import step_accounting
 from hindsight.logger import ProgressLogger
-from hindsight.parts import Parts, build_parts, env_report, startup_line
+from hindsight.parts import Parts, build_parts, startup_line, write_env_report
 from hindsight.plots import plot_learning_curve
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
@@ -40,7 +37,6 @@ from hindsight.types import (
     RolloutStats,
     Run,
     TDErrorSource,
-    TransitionBatch,
 )
 
 
@@ -104,12 +100,10 @@ class Trainer:
             self.store(episodes)
         return [stats.success_rate for _, stats in received]
 
-    def sample(self) -> TransitionBatch:
-        return self.parts.sampler.sample(self.parts.storage, self.config.batch_size, self.parts.rng)
-
     def train_step(self) -> dict[str, float]:
+        p = self.parts
         t0 = time.perf_counter()
-        batch = self.sample()
+        batch = p.sampler.sample(p.storage, self.config.batch_size, p.rng)
         t1 = time.perf_counter()
         metrics = self.parts.learner.update(batch)
         if batch.transition is not None:  # prioritised replay: new priorities
@@ -133,7 +127,7 @@ class Trainer:
             self.out.mkdir(parents=True, exist_ok=True)
             rundir.remove_orphans(self.out)
             rundir.atomic_write_text(self.out / "config.json", cfg.to_json())
-            self._write_env_report()
+            write_env_report(self.out, self.config, self.parts)
         logger = ProgressLogger(
             self.out / "progress.csv",
             cfg.total_steps,
@@ -199,7 +193,7 @@ class Trainer:
         for note in self.notes:
             logger.message(note)
         if self.notes and self.is_main:
-            self._write_env_report()
+            write_env_report(self.out, self.config, self.parts)
         self.notes.clear()
         t2 = time.perf_counter()
         stats = self.evaluate()
@@ -216,19 +210,8 @@ class Trainer:
             "updates": c.updates,
             **{k: round(v, 6) for k, v in {**metrics, **p.exploration.metrics()}.items()},
             **{f"time_{k}": round(v, 3) for k, v in self.timings.items()},
-            **self._actor_metrics(),
+            **(self.actor_process.metrics() if self.actor_process else {}),
         }
-
-    def _actor_metrics(self) -> dict[str, float]:
-        """In process mode: how stale the actor's policy was (cycles) and its busy seconds."""
-        if self.actor_process is None:
-            return {}
-        seconds, self.actor_process.actor_seconds = self.actor_process.actor_seconds, 0.0
-        return {"policy_lag_cycles": self.actor_process.lag_cycles, "time_actor": round(seconds, 3)}
-
-    def _write_env_report(self) -> None:
-        report = env_report(self.config, self.parts)
-        (self.out / "env.json").write_text(json.dumps(report, indent=2, sort_keys=True))
 
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s
@@ -238,12 +221,7 @@ class Trainer:
         return self.parts.reducer.mean(float(over)) > 0.0
 
     def save(self) -> Path:
-        """The latest checkpoint (atomic), plus a numbered copy every `checkpoint_every`."""
-        payload = run_payload(self.config, self.parts, self.counters)
-        every, epoch = self.config.checkpoint_every, self.counters.epoch
-        numbered = self.out / "checkpoints" / f"epoch_{epoch:04d}.pt"
-        keep = every and epoch % every == 0
-        return save_checkpoints(self.out / CHECKPOINT_NAME, payload, numbered if keep else None)
+        return save_run(self.out, self.config, self.parts, self.counters)
 
 
 def train(config: TrainConfig, reducer: Reducer | None = None) -> Run:
