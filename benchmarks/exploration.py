@@ -1,6 +1,7 @@
 """Issue 14's measurements: each feature against plain HER, run back to back, >= 3 seeds.
 
     python -m benchmarks.exploration mountaincar              # DDPG+HER: gaussian vs ou vs noisy
+    python -m benchmarks.exploration memory_gru               # hidden velocity: gru vs stack
     python -m benchmarks.exploration mountaincar --seeds 0 --arms ou
     python -m benchmarks.exploration NAME --steps 20000 --set ddpg.tau=0.1
     python -m benchmarks.exploration probe                    # noise alone on MountainCar
@@ -62,6 +63,16 @@ EXPERIMENTS: dict[str, dict[str, Any]] = {
             "full_state": POINT,
             "hidden": [*POINT, *HIDDEN],
             "hidden_stack3": [*POINT, *HIDDEN, "--set", "encoder.stack=3"],
+        },
+    },
+    "memory_gru": {
+        "steps": 15_000,
+        "eval_episodes": 100,
+        "arms": {
+            "full_state": POINT,
+            "hidden": [*POINT, *HIDDEN],
+            "hidden_stack3": [*POINT, *HIDDEN, "--set", "encoder.stack=3"],
+            "hidden_gru": [*POINT, *HIDDEN, "--set", "encoder.kind=gru"],
         },
     },
     "bitflip": {

@@ -72,3 +72,40 @@ def point_mass(hide_velocity: bool = False) -> GoalAdapter:
         success=within_distance(0.1),
         terminate_on_success=False,
     )
+
+
+class FlippedLine(gym.Env):
+    """A point on a line whose actions push it the wrong way in half the episodes: x <-
+    clip(x + 0.25 d a, -1, 1) with d = +-1 drawn per episode. The observation (x, cue) shows
+    d as the cue at the first step only (0 afterwards), so acting well after that needs
+    memory of it. Goals in [-0.75, 0.75] take up to 3 steps; T = 6."""
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(self) -> None:
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.x = 0.0
+        self.d = 1.0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> Any:
+        super().reset(seed=seed)
+        self.x, self.d = 0.0, float(self.np_random.choice([-1.0, 1.0]))
+        return np.array([self.x, self.d], np.float32), {}
+
+    def step(self, action: np.ndarray) -> Any:
+        push = float(np.clip(np.asarray(action, np.float64).reshape(-1)[0], -1.0, 1.0))
+        self.x = float(np.clip(self.x + 0.25 * self.d * push, -1.0, 1.0))
+        return np.array([self.x, 0.0], np.float32), 0.0, False, False, {}
+
+
+def flipped_line() -> GoalAdapter:
+    """FlippedLine as a goal env: achieved goal x, success within 0.1."""
+    return GoalAdapter(
+        gym.wrappers.TimeLimit(FlippedLine(), 6),
+        achieved_goal=lambda obs: obs[..., :1],
+        sample_goal=lambda rng: rng.uniform(-0.75, 0.75, 1).astype(np.float32),
+        goal_space=gym.spaces.Box(-1.0, 1.0, (1,), np.float32),
+        success=within_distance(0.1),
+        terminate_on_success=False,
+    )

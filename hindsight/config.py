@@ -330,10 +330,29 @@ class EncoderConfig:
     stack: int = 1
     """Feed the last N observations (then the goal) to every network; stacks are rebuilt from
     storage indices when sampling and episode starts repeat the first observation. 1: off."""
+    kind: Literal["mlp", "gru"] = "mlp"
+    """mlp: the (stacked) observations feed the networks directly. gru: a GRU runs over each
+    episode's observations and its hidden state, then the goal, feeds the networks (DDPG and
+    TD3); trained on stored sequences with burn-in (R2D2), no hidden states stored."""
+    gru_hidden: int = 64
+    """Width of the GRU's hidden state (encoder.kind = gru)."""
+    burn_in: int = 8
+    """Steps before each trained sequence that the GRU runs without gradient, from a zero
+    state, to warm its hidden state (encoder.kind = gru); >= horizon - 1 is exact."""
+    sequence_length: int = 4
+    """Consecutive transitions per sampled sequence, each with its own loss; gradients flow
+    back through at most this many GRU steps. A minibatch holds batch_size / this many
+    sequences, so longer ones make it less diverse (encoder.kind = gru)."""
 
     def __post_init__(self) -> None:
         if self.stack < 1:
             raise ConfigError(f"encoder.stack must be >= 1 (got {self.stack}); 1 turns it off")
+        validate_section(self, "encoder")
+        if self.kind == "gru" and self.stack > 1:
+            raise ConfigError(
+                f"encoder.kind=gru reads the observation history itself: drop encoder.stack="
+                f"{self.stack}, or keep the stack with encoder.kind=mlp"
+            )
 
 
 @dataclass(frozen=True)
@@ -478,6 +497,25 @@ def validate(config: TrainConfig) -> None:
         )
     if config.horizon is not None:
         check_horizon(config, config.horizon)
+    check_recurrent(config)
+
+
+def check_recurrent(config: TrainConfig) -> None:
+    """encoder.kind=gru trains its GRU through DDPG's or TD3's critic on uniform one-step
+    sequences: other learners and replay options are refused, each with its fix."""
+    if config.encoder.kind != "gru":
+        return
+    if config.algo not in ("ddpg", "td3"):
+        raise ConfigError(
+            f"encoder.kind=gru trains its GRU through a critic: use --algo ddpg or td3 "
+            f"(not {config.algo}), or drop encoder.kind"
+        )
+    r = config.replay
+    if r.windowed or r.prioritized or r.fresh_frac > 0:
+        raise ConfigError(
+            "encoder.kind=gru samples uniform one-step sequences: drop replay.n_step, "
+            "replay.prioritized and replay.fresh_frac"
+        )
 
 
 def validate_section(section: Any, prefix: str) -> None:
@@ -599,6 +637,9 @@ _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("reward.shaped_p", _positive, "> 0"),
     ("reward.count_bonus", _at_least(0), ">= 0 (0 turns it off)"),
     ("reward.count_cell", _positive, "> 0"),
+    ("encoder.gru_hidden", _at_least(1), ">= 1"),
+    ("encoder.burn_in", _at_least(0), ">= 0 steps (0: no warm-up, the state starts at zero)"),
+    ("encoder.sequence_length", _at_least(1), ">= 1 transitions"),
 )
 
 

@@ -105,6 +105,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             fresh_episodes=config.replay.fresh_episodes
             or config.num_envs * config.episodes_per_cycle,
             stack=config.encoder.stack,
+            sequence=sequence_shape(config),
         ),
         sample_reward=sample_reward,
         termination=termination,
@@ -113,6 +114,12 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
         reducer=reducer,
         rng=rng,
     )
+
+
+def sequence_shape(config: TrainConfig) -> tuple[int, int] | None:
+    """(sequence_length, burn_in) of the sampler's windows for a GRU encoder, else None."""
+    enc = config.encoder
+    return (enc.sequence_length, enc.burn_in) if enc.kind == "gru" else None
 
 
 def startup_line(config: TrainConfig, parts: Parts) -> str:

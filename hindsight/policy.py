@@ -15,21 +15,33 @@ from hindsight.device import usable_device
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.rollout import evaluate
-from hindsight.types import Actor, GoalEnvInfo, RolloutStats
+from hindsight.types import Actor, EpisodicActor, GoalEnvInfo, RolloutStats
 
 
 class Policy:
-    """The deterministic policy of a run: `act(obs_dict)` for one observation or a batch."""
+    """The deterministic policy of a run: `act(obs_dict)` for one observation or a batch.
+
+    A policy with memory (encoder.stack, encoder.kind=gru) remembers the rows it has acted
+    on: call `reset()` when episodes start (a changed number of rows also starts over)."""
 
     def __init__(self, config: TrainConfig, env_info: GoalEnvInfo, actor: Actor) -> None:
         self.config = config
         self.env_info = env_info
         self.actor = actor
+        self._rows = 1
+        """Rows of the last `act` call (what `reset()` with no mask restarts)."""
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """New episodes start in the rows of `mask` [B] (all rows when None)."""
+        if isinstance(self.actor, EpisodicActor):
+            rows = np.ones(self._rows, np.bool_) if mask is None else np.asarray(mask, np.bool_)
+            self.actor.begin_episodes(rows)
 
     def act(self, obs: dict[str, Any]) -> np.ndarray:
         observation = np.asarray(obs["observation"], np.float32)
         goal = np.asarray(obs["desired_goal"], np.float32)
         single = observation.ndim == 1
+        self._rows = np.atleast_2d(observation).shape[0]
         u = self.actor.act(np.atleast_2d(observation), np.atleast_2d(goal))
         action = self.env_info.action_to_env(u)
         if self.env_info.discrete_actions is not None:

@@ -89,6 +89,26 @@ class EpisodeBatch:
 
 
 @dataclass
+class SequenceWindow:
+    """S windows of consecutive steps of stored episodes, for a recurrent encoder (R2D2-style
+    burn-in). Window i covers steps start_i - burn_in .. start_i + L of one episode
+    (W = burn_in + L + 1 positions); its L rows of the batch are the transitions at steps
+    start_i .. start_i + L - 1, whose next observations are positions burn_in + 1 .. W - 1."""
+
+    observation: np.ndarray
+    """[S, W, obs_dim]; positions before the episode start or past its end repeat the
+    nearest real observation (the hidden state ignores the former, the loss the latter)."""
+    started: np.ndarray
+    """[S, W] bool: the position is at or after its episode's first step; before it the
+    hidden state stays zero, as in a rollout that has not begun."""
+    valid: np.ndarray
+    """[S * L] bool: the row is a real transition (rows before the episode start or at and
+    past its end are padding that no loss may see)."""
+    burn_in: int
+    """Leading positions that only warm the hidden state (no gradient, no loss)."""
+
+
+@dataclass
 class TransitionBatch:
     """A minibatch for a learner. B rows; `goal` is the (maybe relabeled) desired goal.
 
@@ -119,6 +139,9 @@ class TransitionBatch:
     sampler stacks N (encoder.stack); steps before the episode start repeat its first one."""
     next_history: np.ndarray | None = None
     """The same for `next_observation`."""
+    sequence: SequenceWindow | None = None
+    """When the sampler draws sequences (encoder.kind = gru): the observation windows that
+    the rows come from; row i * L + j is step j of sequence i."""
 
     def __len__(self) -> int:
         return int(self.reward.shape[0])

@@ -43,7 +43,7 @@ class _NetActor:
         clone = copy.copy(self)
         clone.net = copy.deepcopy(self.net).cpu()
         clone.encoder = copy.deepcopy(self.encoder)
-        clone.encoder.device = torch.device("cpu")
+        clone.encoder.to(torch.device("cpu"))
         return clone
 
 

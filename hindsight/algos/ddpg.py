@@ -32,15 +32,8 @@ from hindsight.algos.noisy import NoisyMLP
 from hindsight.config import DDPGConfig
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
-STATE = (
-    "actor",
-    "critic",
-    "actor_target",
-    "critic_target",
-    "actor_optim",
-    "critic_optim",
-    "normalizer",
-)
+STATE = ("actor", "critic", "actor_target", "critic_target", "actor_optim", "critic_optim")
+"""Saved by name; the encoder (normaliser, and a GRU's weights) is saved as "normalizer"."""
 
 
 class DDPG(RecordsTDErrors):
@@ -76,7 +69,9 @@ class DDPG(RecordsTDErrors):
         self.actor_target = copy.deepcopy(self.actor).eval()  # eval: a noisy actor's is noise-free
         self.critic_target = copy.deepcopy(self.critic)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        # A recurrent encoder's GRU learns from the critic's loss (algos.recurrent).
+        self.critic_params = [*self.critic.parameters(), *encoder.parameters()]
+        self.critic_optim = torch.optim.Adam(self.critic_params, lr=config.critic_lr)
         self._policy = (
             NoisyTanhActor(encoder, self.actor)
             if actor is not None
@@ -105,12 +100,12 @@ class DDPG(RecordsTDErrors):
             critic_loss = F.mse_loss(q, target)
         else:
             critic_loss, self.td_error = weighted_td_loss(q, target, b.weight)
-        critic_params = list(self.critic.parameters())
-        optimizer_step(critic_loss, self.critic_optim, critic_params, self.grad_hook)
+        optimizer_step(critic_loss, self.critic_optim, self.critic_params, self.grad_hook)
 
+        inputs = b.inputs.detach()  # the actor's loss never trains the encoder
         with self.autocast():
-            pi = torch.tanh(self.actor(b.inputs)).float()
-            q_pi = self.critic(torch.cat([b.inputs, pi], -1)).float()
+            pi = torch.tanh(self.actor(inputs)).float()
+            q_pi = self.critic(torch.cat([inputs, pi], -1)).float()
         actor_loss = -q_pi.mean() + cfg.action_l2 * pi.pow(2).mean()
         optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
         return {
@@ -122,9 +117,11 @@ class DDPG(RecordsTDErrors):
     def update_targets(self) -> None:
         soft_update(self.actor_target, self.actor, self.config.tau)
         soft_update(self.critic_target, self.critic, self.config.tau)
+        self.encoder.update_target(self.config.tau)
 
     def state_dict(self) -> dict[str, Any]:
-        return gather_state(self, STATE)
+        return {**gather_state(self, STATE), "normalizer": self.encoder.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         scatter_state(self, state, STATE)
+        self.encoder.load_state_dict(state["normalizer"])

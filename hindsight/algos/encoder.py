@@ -1,7 +1,7 @@
 """The learners' inputs: running normalisers, the input encoder and the action scale.
 
 Every learner reads (observation, goal) through one `InputEncoder`: the observation is
-encoded (today: normalised; a stacking or recurrent encoder plugs in here, once), then the
+encoded (normalised; `algos.stack` stacks frames, `algos.recurrent` runs a GRU), then the
 normalised goal is concatenated after it, so a relabeled goal never invalidates the
 observation's encoding (UVFA, paper section 2).
 
@@ -169,6 +169,17 @@ class InputEncoder:
 
     def begin_episodes(self, mask: np.ndarray) -> None:
         """Acting starts new episodes in the masked rows; a plain encoder keeps no memory."""
+
+    def parameters(self) -> list[torch.nn.Parameter]:
+        """The encoder's own weights, trained through the critic's loss (a GRU's); none here."""
+        return []
+
+    def update_target(self, tau: float) -> None:
+        """Move a target copy of the encoder's weights toward them; nothing to move here."""
+
+    def to(self, device: torch.device) -> None:
+        """Encode on `device` from now on (a snapshot for another process moves to cpu)."""
+        self.device = device
 
     def local_stats(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         return self.normalizer.local_stats(observation, goal)

@@ -9,6 +9,7 @@ from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.gcsl import GCSL
 from hindsight.algos.noisy import NoisyMLP
+from hindsight.algos.recurrent import GRUEncoder
 from hindsight.algos.sac import SAC
 from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
@@ -51,8 +52,11 @@ def target_bounds(
 
 
 def build_encoder(config: TrainConfig, env_info: GoalEnvInfo) -> InputEncoder:
-    """The plain encoder, or the stacking one for encoder.stack > 1."""
+    """The plain encoder, the stacking one for encoder.stack > 1, the GRU for kind gru."""
     dims = (env_info.obs_dim, env_info.goal_dim)
+    if config.encoder.kind == "gru":
+        hidden = config.encoder.gru_hidden
+        return GRUEncoder(*dims, hidden, config.normalizer, config.device)
     if config.encoder.stack > 1:
         return StackEncoder(*dims, config.encoder.stack, config.normalizer, config.device)
     return InputEncoder(*dims, config.normalizer, config.device)

@@ -35,15 +35,8 @@ from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncod
 from hindsight.config import TD3Config
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
-STATE = (
-    "actor",
-    "critics",
-    "actor_target",
-    "critics_target",
-    "actor_optim",
-    "critic_optim",
-    "normalizer",
-)
+STATE = ("actor", "critics", "actor_target", "critics_target", "actor_optim", "critic_optim")
+"""Saved by name; the encoder (normaliser, and a GRU's weights) is saved as "normalizer"."""
 
 
 class TD3(RecordsTDErrors):
@@ -76,7 +69,9 @@ class TD3(RecordsTDErrors):
         self.actor_target = copy.deepcopy(self.actor)
         self.critics_target = copy.deepcopy(self.critics)
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        # A recurrent encoder's GRU learns from the critics' loss (algos.recurrent).
+        self.critic_params = [*self.critics.parameters(), *encoder.parameters()]
+        self.critic_optim = torch.optim.Adam(self.critic_params, lr=config.critic_lr)
         self.steps = 0
         """Critic gradient steps so far; the actor and targets move every `policy_delay`."""
         self._last_actor_loss = 0.0
@@ -116,12 +111,11 @@ class TD3(RecordsTDErrors):
             loss1, td1 = weighted_td_loss(q1, target, b.weight)
             loss2, td2 = weighted_td_loss(q2, target, b.weight)
             critic_loss, self.td_error = loss1 + loss2, (td1 + td2) / 2
-        optimizer_step(
-            critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
-        )
+        optimizer_step(critic_loss, self.critic_optim, self.critic_params, self.grad_hook)
         self.steps += 1
 
         if self.steps % cfg.policy_delay == 0:
+            inputs = inputs.detach()  # the actor's loss never trains the encoder
             with self.autocast():
                 pi = torch.tanh(self.actor(inputs)).float()
                 q_pi = self.critics[0](torch.cat([inputs, pi], -1)).float()
@@ -132,6 +126,7 @@ class TD3(RecordsTDErrors):
             self._last_actor_loss = actor_loss.item()
             soft_update(self.actor_target, self.actor, cfg.tau)
             soft_update(self.critics_target, self.critics, cfg.tau)
+            self.encoder.update_target(cfg.tau)
         return {
             "critic_loss": critic_loss.item(),
             "actor_loss": self._last_actor_loss,
@@ -142,8 +137,10 @@ class TD3(RecordsTDErrors):
         """No-op: targets follow the delayed actor steps inside `update()` (module docstring)."""
 
     def state_dict(self) -> dict[str, Any]:
-        return {**gather_state(self, STATE), "steps": self.steps}
+        state = gather_state(self, STATE)
+        return {**state, "normalizer": self.encoder.state_dict(), "steps": self.steps}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         scatter_state(self, state, STATE)
+        self.encoder.load_state_dict(state["normalizer"])
         self.steps = int(state["steps"])

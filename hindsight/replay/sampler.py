@@ -20,6 +20,7 @@ import numpy as np
 from hindsight.config import ReplayConfig
 from hindsight.replay import relabel, window
 from hindsight.replay.priority import TransitionPriorities
+from hindsight.replay.sequence import draw_sequences
 from hindsight.replay.stack import add_history
 from hindsight.replay.storage import EpisodeStorage
 from hindsight.replay.vector_reward import VectorRewardFn
@@ -61,14 +62,19 @@ class HerSampler:
         termination: TerminationFn | None = None,
         actual_share: float = 0.0,
         stack: int = 1,
+        sequence: tuple[int, int] | None = None,
     ) -> None:
-        """`stack` N > 1 adds each sample's N-1 previous observations (`replay.stack`)."""
+        """`stack` N > 1 adds each sample's N-1 previous observations (`replay.stack`).
+        `sequence` (L, burn_in) draws minibatches as windows of L consecutive rows after
+        burn_in warm-up steps (`replay.sequence`, for encoder.kind = gru); a sample of given
+        `episodes` (the normaliser's) stays plain transitions."""
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         self.gamma = gamma
         self.stack = stack
+        self.sequence = sequence
         self.compute_reward = compute_reward
         self.compute_terminated = compute_terminated
         self.transition_reward = transition_reward
@@ -79,6 +85,13 @@ class HerSampler:
         self.relabel_prob = (
             0.0 if strategy == "none" else min(relabel_prob, self.replay.her_max_ratio)
         )
+        if sequence is not None and (
+            self.replay.windowed or self.replay.prioritized or self.replay.fresh_frac > 0
+        ):
+            raise ValueError(
+                "sequence sampling (encoder.kind=gru) draws one-step transitions uniformly: "
+                "turn off replay.n_step, replay.prioritized and replay.fresh_frac"
+            )
         self.actual_share = actual_share
         """Share of relabeled goals drawn from stored desired goals (HerConfig.actual_share)."""
         self.vector_reward = vector_reward
@@ -117,11 +130,15 @@ class HerSampler:
         """A minibatch from all stored episodes, or only from the rows `episodes` if given."""
         if storage.size == 0:
             raise ValueError("cannot sample from an empty storage")
-        weight = transition = None
+        weight = transition = window = None
         if episodes is None and (self.replay.prioritized or self.replay.fresh_frac > 0):
             ep, steps, drawn_weight = self._draw(storage, batch_size, rng)
             if self.replay.prioritized:
                 weight, transition = drawn_weight, ep * storage.horizon + steps
+        elif episodes is None and self.sequence is not None:
+            length, burn_in = self.sequence
+            ep, steps, window = draw_sequences(storage, batch_size, length, burn_in, rng)
+            batch_size = ep.shape[0]
         else:
             lengths = (
                 storage.length[: storage.size] if episodes is None else storage.length[episodes]
@@ -181,6 +198,7 @@ class HerSampler:
         )
         if self.stack > 1:
             add_history(batch, storage, ep, steps, self.stack)
+        batch.sequence = window
         return batch
 
     def _reward(self, achieved: np.ndarray, next_achieved: np.ndarray, goal: np.ndarray):
