@@ -92,17 +92,21 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], help="passed to hindsight train")
     parser.add_argument("--runs", default=str(RESULTS / "runs"), help="run directories root")
     parser.add_argument(
+        "--tag", default="", help="names a variant: runs PRESET-TAG_sN, writes fetch_TASK-TAG.*"
+    )
+    parser.add_argument(
         "--summarize-only", action="store_true", help="skip training and evaluation"
     )
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     env_id = str(presets.load(args.preset).get("env_id", "FetchReach-v4"))
-    task = env_id.split("-")[0].lower()
+    task = env_id.split("-")[0].lower() + (f"-{args.tag}" if args.tag else "")
+    name = args.preset + (f"-{args.tag}" if args.tag else "")
     RESULTS.mkdir(parents=True, exist_ok=True)
 
     entries, runs = [], []
     for seed in seeds:
-        run = Path(args.runs) / f"{args.preset}_s{seed}"
+        run = Path(args.runs) / f"{name}_s{seed}"
         runs.append(run)
         evaluation = run / "final_eval_100.json"
         if not args.summarize_only:
@@ -125,6 +129,7 @@ def main() -> None:
     figures = {
         "env": env_id,
         "preset": args.preset,
+        "tag": args.tag,
         "overrides": args.set,
         "threshold": args.threshold,
         "final_eval_episodes": args.episodes,

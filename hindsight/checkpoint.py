@@ -64,6 +64,7 @@ def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[s
     payload["termination"] = parts.termination.state_dict()
     if config.save_storage:
         payload["storage"] = parts.storage.state_dict()
+        payload["sampler"] = parts.sampler.state_dict()
     return payload
 
 
@@ -100,12 +101,13 @@ def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Coun
     parts.termination.load_state_dict(data.get("termination", {}))
     if "storage" in data:
         parts.storage.load_state_dict(data["storage"])
+        parts.sampler.load_state_dict(data.get("sampler", {}))
     return counters
 
 
 def weights_only(data: dict[str, Any]) -> dict[str, Any]:
     """A checkpoint without its generators and storage: what ranks other than 0 resume from."""
-    return {k: v for k, v in data.items() if k not in ("rng", "storage")}
+    return {k: v for k, v in data.items() if k not in ("rng", "storage", "sampler")}
 
 
 def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None) -> TrainConfig:

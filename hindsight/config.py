@@ -257,6 +257,9 @@ class ReplayConfig:
     """How much priorities count (0: uniform)."""
     priority_beta: float = 0.4
     """Importance-weight exponent ((N P(i))^-beta, normalised by the batch maximum)."""
+    priority_beta_final: float | None = None
+    """Anneal beta linearly from priority_beta to this over the run's planned updates
+    (Schaul et al. use 1.0: unbiased by the end); unset keeps beta constant."""
     priority_eps: float = 1e-3
     """Added to |TD error| so no transition's priority falls to 0."""
     fresh_frac: float = 0.0
@@ -271,6 +274,11 @@ class ReplayConfig:
         for name in ("her_max_ratio", "td_lambda", "fresh_frac"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"replay.{name} must be in [0, 1] (got {getattr(self, name)})")
+        if self.priority_beta_final is not None and self.priority_beta_final < 0:
+            raise ConfigError(
+                f"replay.priority_beta_final must be >= 0 (got {self.priority_beta_final}); "
+                "1.0 anneals to unbiased weights, unset keeps priority_beta"
+            )
         if self.reward_tolerance < 0 or self.priority_alpha < 0 or self.priority_beta < 0:
             raise ConfigError(
                 "replay.reward_tolerance, replay.priority_alpha and replay.priority_beta must be "

@@ -105,6 +105,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             fresh_episodes=config.replay.fresh_episodes
             or config.num_envs * config.episodes_per_cycle,
             stack=config.encoder.stack,
+            planned_updates=planned_updates(config, T, reducer.world_size),
         ),
         sample_reward=sample_reward,
         termination=termination,
@@ -138,3 +139,10 @@ def write_env_report(out: Path, config: TrainConfig, parts: Parts) -> None:
     """OUT/env.json: what start-up (and rollouts since) decided about the env."""
     report = env_report(config, parts)
     (out / "env.json").write_text(json.dumps(report, indent=2, sort_keys=True))
+
+
+def planned_updates(config: TrainConfig, horizon: int, world_size: int) -> int:
+    """Updates a run of `total_steps` makes if every episode lasts the horizon (runs whose
+    episodes end early make more): the clock of prioritised replay's beta annealing."""
+    steps_per_cycle = config.num_envs * horizon * config.episodes_per_cycle * world_size
+    return -(-config.total_steps // steps_per_cycle) * config.updates_per_cycle

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from hindsight.config import TrainConfig
+from hindsight.config import ReplayConfig, TrainConfig
 from hindsight.train import resume, train
 
 TINY = dict(
@@ -23,9 +23,14 @@ TINY = dict(
 )
 
 
-def test_a_resumed_run_continues_bit_for_bit_like_an_uninterrupted_one(tmp_path):
-    whole = train(TrainConfig(**TINY, total_steps=600, out=str(tmp_path / "whole")))
-    train(TrainConfig(**TINY, total_steps=400, out=str(tmp_path / "split")))
+@pytest.mark.parametrize(
+    "replay",
+    [ReplayConfig(), ReplayConfig(prioritized=True)],
+    ids=["uniform", "prioritized"],  # prioritized: the priorities are checkpointed too
+)
+def test_a_resumed_run_continues_bit_for_bit_like_an_uninterrupted_one(tmp_path, replay):
+    whole = train(TrainConfig(**TINY, replay=replay, total_steps=600, out=str(tmp_path / "whole")))
+    train(TrainConfig(**TINY, replay=replay, total_steps=400, out=str(tmp_path / "split")))
     resumed = resume(tmp_path / "split", {"total_steps": 600})
     a = load_checkpoint(tmp_path / "whole")
     b = load_checkpoint(tmp_path / "split")

@@ -8,6 +8,8 @@ whole batch at once, so no Python loop runs over samples (only over the ~log2(C 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
@@ -67,14 +69,35 @@ class TransitionPriorities:
     """Priorities p_i = (|TD error| + eps)^alpha of the transitions of an episode storage.
 
     New transitions enter at the largest priority seen so far, so each is replayed at least
-    once soon; steps past an episode's length have priority 0 and are never drawn.
+    once soon; steps past an episode's length have priority 0 and are never drawn. With
+    `beta_final`, beta moves linearly from `beta` to it over `anneal_updates` priority
+    updates (Schaul et al. anneal it to 1 by the end of training), then stays there.
     """
 
-    def __init__(self, capacity: int, horizon: int, alpha: float, beta: float, eps: float):
+    def __init__(
+        self,
+        capacity: int,
+        horizon: int,
+        alpha: float,
+        beta: float,
+        eps: float,
+        beta_final: float | None = None,
+        anneal_updates: int = 0,
+    ):
         self.horizon = horizon
         self.alpha, self.beta, self.eps = alpha, beta, eps
+        self.beta_final, self.anneal_updates = beta_final, anneal_updates
         self.tree = SumTree(capacity * horizon)
         self.max_priority = 1.0
+        self.updates = 0
+        """Calls of `update` so far: the clock of beta's annealing."""
+
+    @property
+    def current_beta(self) -> float:
+        if self.beta_final is None or self.anneal_updates <= 0:
+            return self.beta
+        done = min(1.0, self.updates / self.anneal_updates)
+        return self.beta + done * (self.beta_final - self.beta)
 
     def added(self, rows: np.ndarray, lengths: np.ndarray) -> None:
         """Episode rows just (over)written, with their lengths: fresh priorities."""
@@ -90,7 +113,7 @@ class TransitionPriorities:
         (N P(i))^-beta over N stored transitions, divided by the batch's largest."""
         leaf = self.tree.sample(batch_size, rng)
         prob = self.tree.get(leaf) / self.tree.total
-        weight = (num_transitions * prob) ** -self.beta
+        weight = (num_transitions * prob) ** -self.current_beta
         weight /= weight.max()
         return leaf // self.horizon, leaf % self.horizon, weight.astype(np.float32)
 
@@ -99,3 +122,21 @@ class TransitionPriorities:
         priority = (np.abs(np.asarray(td_error, np.float64)) + self.eps) ** self.alpha
         self.max_priority = max(self.max_priority, float(priority.max()))
         self.tree.set(transition, priority)
+        self.updates += 1
+
+    def state_dict(self) -> dict[str, Any]:
+        """The leaves, the running maximum and the annealing clock: what a resume needs to
+        draw the same transitions with the same weights."""
+        leaves = self.tree.get(np.arange(self.tree.size)).copy()
+        return {"leaves": leaves, "max_priority": self.max_priority, "updates": self.updates}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        leaves = np.asarray(state["leaves"], np.float64)
+        if leaves.shape != (self.tree.size,):
+            raise ValueError(
+                f"checkpoint priorities have {leaves.shape[0]} leaves, this storage "
+                f"{self.tree.size}: resume with the run's own buffer_size"
+            )
+        self.tree.set(np.arange(self.tree.size), leaves)
+        self.max_priority = float(state["max_priority"])
+        self.updates = int(state["updates"])

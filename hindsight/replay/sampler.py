@@ -61,8 +61,10 @@ class HerSampler:
         termination: TerminationFn | None = None,
         actual_share: float = 0.0,
         stack: int = 1,
+        planned_updates: int = 0,
     ) -> None:
-        """`stack` N > 1 adds each sample's N-1 previous observations (`replay.stack`)."""
+        """`stack` N > 1 adds each sample's N-1 previous observations (`replay.stack`);
+        `planned_updates` is the run's length in updates, over which beta is annealed."""
         if not 0.0 <= relabel_prob <= 1.0:
             raise ValueError(f"relabel_prob must be in [0, 1], got {relabel_prob}")
         if not 0.0 < gamma <= 1.0:
@@ -83,8 +85,11 @@ class HerSampler:
         """Share of relabeled goals drawn from stored desired goals (HerConfig.actual_share)."""
         self.vector_reward = vector_reward
         self.fresh_episodes = max(1, fresh_episodes)
+        self.planned_updates = planned_updates
         self.priorities: TransitionPriorities | None = None
         """Built on the first `added` call, when the storage's size is known."""
+        self._restored: dict[str, Any] | None = None
+        """Checkpointed priorities waiting for the storage's size (`load_state_dict`)."""
 
     def added(self, storage: EpisodeStorage, rows: np.ndarray) -> None:
         """Storage just wrote episodes into `rows` (the trainer calls this after each add)."""
@@ -96,11 +101,32 @@ class HerSampler:
             or self.priorities.tree.size != storage.capacity * storage.horizon
         ):
             self.priorities = TransitionPriorities(
-                storage.capacity, storage.horizon, r.priority_alpha, r.priority_beta, r.priority_eps
+                storage.capacity,
+                storage.horizon,
+                r.priority_alpha,
+                r.priority_beta,
+                r.priority_eps,
+                beta_final=r.priority_beta_final,
+                anneal_updates=self.planned_updates,
             )
-            # A storage restored from a checkpoint: its episodes start at priority 1.
-            rows = np.arange(storage.size)
+            if self._restored is not None:  # the checkpoint's priorities, then the new rows
+                self.priorities.load_state_dict(self._restored)
+                self._restored = None
+            else:  # a storage restored without priorities: its episodes start at priority 1
+                rows = np.arange(storage.size)
         self.priorities.added(rows, storage.length[rows])
+
+    def state_dict(self) -> dict[str, Any]:
+        """The priorities (prioritised replay only; empty otherwise)."""
+        if self.priorities is not None:
+            return {"priorities": self.priorities.state_dict()}
+        return {} if self._restored is None else {"priorities": self._restored}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Priorities are put back when the storage next adds episodes (its size is known
+        then), so a resumed run draws from the same distribution it left."""
+        self._restored = state.get("priorities")
+        self.priorities = None
 
     def update_priorities(self, batch: TransitionBatch, td_error: np.ndarray) -> None:
         """New priorities from the learner's per-sample TD errors on `batch`."""
@@ -200,8 +226,8 @@ class HerSampler:
         fresh = int(round(r.fresh_frac * batch_size))
         rest = batch_size - fresh
         if r.prioritized:
-            if self.priorities is None:
-                self.added(storage, np.arange(storage.size))
+            if self.priorities is None:  # built from the checkpoint's, or all at priority 1
+                self.added(storage, np.arange(0))
             assert self.priorities is not None
             ep, steps, weight = self.priorities.sample(rest, storage.num_transitions, rng)
         else:

@@ -66,6 +66,20 @@ def test_importance_weights_are_n_p_to_the_minus_beta_over_the_batch_maximum(rng
     assert weight.max() == pytest.approx(1.0)
 
 
+def test_beta_anneals_linearly_to_its_final_value_then_stays(rng):
+    prio = TransitionPriorities(2, 2, alpha=1.0, beta=0.4, eps=1e-6, beta_final=1.0,
+                                anneal_updates=4)  # fmt: skip
+    prio.added(np.array([0, 1]), np.array([2, 2]))
+    betas = []
+    for _ in range(6):
+        betas.append(prio.current_beta)
+        prio.update(np.array([0]), np.array([1.0]))
+    np.testing.assert_allclose(betas, [0.4, 0.55, 0.7, 0.85, 1.0, 1.0])
+    constant = TransitionPriorities(2, 2, alpha=1.0, beta=0.4, eps=1e-6)
+    constant.update(np.array([0]), np.array([1.0]))
+    assert constant.current_beta == 0.4
+
+
 def prioritized_sampler(**replay):
     return HerSampler(
         exact_match_reward,
@@ -118,3 +132,30 @@ def test_fresh_fraction_comes_from_the_newest_episodes(rng):
     episode = batch.observation[:, 0]
     assert np.isin(episode[500:], [4, 5]).all()  # rows 4 and 5 were written last
     assert np.isin(episode[:500], np.arange(6)).all() and batch.weight is None
+
+
+def test_priorities_survive_a_state_round_trip_into_a_fresh_sampler(rng):
+    storage = tagged_storage([4, 4, 2], horizon=4)
+    sampler = prioritized_sampler(priority_alpha=1.0)
+    sampler.added(storage, np.arange(3))
+    sampler.priorities.update(np.array([1, 6, 9]), np.array([3.0, 7.0, 0.5]))
+    state = sampler.state_dict()
+    fresh = prioritized_sampler(priority_alpha=1.0)
+    fresh.load_state_dict(state)
+    first = fresh.sample(storage, 256, np.random.default_rng(0))  # rebuilt on first draw
+    leaves = np.arange(storage.capacity * storage.horizon)
+    np.testing.assert_array_equal(
+        fresh.priorities.tree.get(leaves), sampler.priorities.tree.get(leaves)
+    )
+    assert fresh.priorities.max_priority == sampler.priorities.max_priority
+    again = sampler.sample(storage, 256, np.random.default_rng(0))
+    np.testing.assert_array_equal(first.transition, again.transition)
+    np.testing.assert_array_equal(first.weight, again.weight)
+
+
+def test_priorities_of_another_storage_size_are_refused():
+    small = TransitionPriorities(2, 2, alpha=1.0, beta=0.4, eps=1e-6)
+    with pytest.raises(ValueError, match="buffer_size"):
+        TransitionPriorities(3, 2, alpha=1.0, beta=0.4, eps=1e-6).load_state_dict(
+            small.state_dict()
+        )
