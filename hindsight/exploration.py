@@ -15,7 +15,23 @@ import numpy as np
 from hindsight.types import Actor, StochasticActor
 
 
-class GaussianExploration:
+class Stateless:
+    """The no-op half of the Exploration protocol, for pieces with nothing to restart or save."""
+
+    def reset(self, mask: np.ndarray) -> None:
+        """Nothing restarts with an episode."""
+
+    def metrics(self) -> dict[str, float]:
+        return {}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Nothing to restore."""
+
+
+class GaussianExploration(Stateless):
     """Baselines' recipe in [-1, 1] units: add N(0, noise_eps) noise and clip; then, with
     probability random_eps per row, replace the action by a uniform random one."""
 
@@ -32,20 +48,8 @@ class GaussianExploration:
         take_random = rng.random((u.shape[0], 1)) < self.random_eps
         return np.where(take_random, random_u, u)
 
-    def reset(self, mask: np.ndarray) -> None:
-        """Stateless: nothing restarts with an episode."""
 
-    def metrics(self) -> dict[str, float]:
-        return {}
-
-    def state_dict(self) -> dict[str, Any]:
-        return {}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Stateless."""
-
-
-class PolicySampling:
+class PolicySampling(Stateless):
     """Explore by sampling the actor's own distribution (SAC); evaluation takes its mean."""
 
     def select(
@@ -56,18 +60,6 @@ class PolicySampling:
         rng: np.random.Generator,
     ) -> np.ndarray:
         return actor.sample(observation, goal, rng)
-
-    def reset(self, mask: np.ndarray) -> None:
-        """Stateless."""
-
-    def metrics(self) -> dict[str, float]:
-        return {}
-
-    def state_dict(self) -> dict[str, Any]:
-        return {}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Stateless."""
 
 
 class EpsilonGreedy:
