@@ -1,48 +1,65 @@
-"""Paper Figure 3 (section 4.2): multiple goals, DDPG vs DDPG + count-based exploration vs
-DDPG+HER (final, k=1: each transition replayed once more with the final goal) vs DDPG+HER
-(future, k=4), on the Fetch push, slide and pick-and-place tasks.
+"""Paper Figure 3 (section 4.2): multiple goals. DDPG, DDPG + count-based exploration,
+DDPG+HER final (k=1: each transition replayed once more with the final goal) and DDPG+HER
+future (k=4) on FetchPush and FetchPickAndPlace, 3 seeds each.
 
-    python -m benchmarks.her_paper.multi_goal --quick
-    python -m benchmarks.her_paper.multi_goal --envs FetchPush-v4 --seeds 2 --minutes 5
+    python -m benchmarks.her_paper.multi_goal                # the issue's budget
+    python -m benchmarks.her_paper.multi_goal --envs FetchPush-v4 --budget 4000 --tag _tiny
 
-The count-based baseline adds beta / sqrt(N) to every reward, N the visits of the cell of the
-object position after the step (`hindsight.replay.rewards.CountBonus`, which cites the scheme).
+The count-based baseline adds beta / sqrt(N) to every sampled reward, N the visits of the
+5 cm cell of the object position after the step (`hindsight.replay.rewards.CountBonus`).
 """
 
 from __future__ import annotations
 
-from benchmarks.her_paper import runner
+from benchmarks.her_paper import experiment
+from benchmarks.her_paper.report import Claim, Finding
+from benchmarks.her_paper.runner import Variant
 
+PUSH_STEPS = 712_000
+"""The issue's budget for every Push figure: 2x the 356k env steps at which the fetch-push
+recipe first reached 0.9 eval success (benchmarks/results/fetch_fetchpush.json)."""
 COUNT_BONUS = 0.5
 """beta of the count bonus (our choice; the paper does not state its value)."""
-
+COUNT = ("--set", f"reward.count_bonus={COUNT_BONUS}", "--set", "reward.count_cell=0.05")
 VARIANTS = (
-    runner.Variant("ddpg", ("--strategy", "none")),
-    runner.Variant(
-        "ddpg+count",
-        (
-            "--strategy",
-            "none",
-            "--set",
-            f"reward.count_bonus={COUNT_BONUS}",
-            "--set",
-            "reward.count_cell=0.05",
-        ),
-    ),  # fmt: skip
-    runner.Variant("her-final-k1", ("--strategy", "final", "--replay-k", "1")),
-    runner.Variant("her-future-k4", ("--strategy", "future", "--replay-k", "4")),
+    Variant("ddpg", ("--strategy", "none")),
+    Variant("ddpg+count", ("--strategy", "none", *COUNT)),
+    Variant("her-final-k1", ("--strategy", "final", "--replay-k", "1")),
+    Variant("her-future-k4", ("--strategy", "future", "--replay-k", "4")),
 )
+ENVS = ("FetchPush-v4", "FetchPickAndPlace-v4")
 
-FULL = """full budget (the default without --quick / --steps / --minutes):
-  3 tasks x 4 variants x 5 seeds = 60 runs of 200 epochs x 40,000 env steps (8M steps, the
-  paper's epoch of 800 episodes); one process of 16 envs, batch 1024 and 3x64 nets stands in
-  for the paper's 8 workers. About 450 env steps/s on one core here: ~5 h per run.
-quick: FetchReach-v4, 2 seeds, 1,500 steps per run, ~2 minutes with 2 jobs."""
+
+def her_needed(
+    envs: tuple[str, ...], hers: tuple[str, ...], others: tuple[str, ...]
+) -> tuple[Claim, ...]:
+    return tuple(Claim(e, h, o) for e in envs for h in hers for o in others)
+
+
+FIGURE = experiment.Figure(
+    name="multi_goal",
+    title="Multiple goals (paper Fig. 3)",
+    budgets={"FetchPush-v4": PUSH_STEPS, "FetchPickAndPlace-v4": 600_000},
+    variants=VARIANTS,
+    findings=(
+        Finding(
+            "fig3: HER is needed",
+            "DDPG without HER fails on push and pick-and-place; DDPG+HER (final and future) "
+            "solves them (section 4.2)",
+            her_needed(ENVS, ("her-final-k1", "her-future-k4"), ("ddpg",)),
+        ),
+        Finding(
+            "fig3: count-based exploration does not replace HER",
+            "DDPG with count-based exploration makes no progress on push and pick-and-place "
+            "(section 4.2)",
+            her_needed(ENVS, ("her-final-k1", "her-future-k4"), ("ddpg+count",)),
+        ),
+    ),
+)
 
 
 def main() -> None:
-    args = runner.parser(__doc__.splitlines()[0], FULL).parse_args()
-    runner.main("multi_goal", VARIANTS, args, "Multiple goals (paper Fig. 3)")
+    experiment.main(FIGURE)
 
 
 if __name__ == "__main__":

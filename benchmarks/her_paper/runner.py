@@ -1,41 +1,49 @@
-"""Shared machinery of the HER-paper experiments: a budget, a pool of `hindsight train`
-processes (one per run, at most `--jobs` at once), one CSV per run, and mean +- std curves.
+"""Shared machinery of the HER-paper figures: the run matrix, a resumable pool of `hindsight
+train` processes, one CSV and one completion marker per run.
 
-Every run is a separate `python -m hindsight train` process, so runs share nothing and a crash
-loses one run. Layout under `--out` (default benchmarks/results/her_paper/):
+Every run is its own `python -m hindsight train` process (at most `--jobs` at once), so a crash
+loses one run. Layout:
 
-    <experiment>/<env>__<variant>__s<seed>.csv   one per run (env steps, success, wall time)
-    <experiment>.png                             the summary figure
-    <experiment>_summary.csv                     final / best / average success per variant
-    runs/<experiment>/...                        full run directories (git-ignored)
+    <out>/<figure>/<env>__<variant>__s<seed>.csv        eval curve (env steps, wall seconds)
+    <out>/<figure>/<env>__<variant>__s<seed>.done.json  completion marker (args, steps, speed)
+    <out>/<figure>_summary.json, <figure>_*.png         statistics, verdicts, plots (report.py)
+    <runs>/<figure>/<env>__<variant>__s<seed>/          the run directory (git-ignored)
+
+Resuming: a rerun of the same command skips every run with a marker, continues every run whose
+directory holds a checkpoint with `hindsight train --resume` (runs save their replay storage,
+so a resumed run continues bit for bit), and starts the rest. A marker or a partial run made
+with other arguments stops the command with a one-line error rather than mixing budgets.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
+import json
+import shutil
+import signal
 import subprocess
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
-import numpy as np
+from benchmarks.common import train_command
 
-from benchmarks.common import start_train
-
-RESULTS = Path(__file__).resolve().parents[1] / "results" / "her_paper"
-PAPER_TASKS = ("FetchPush-v4", "FetchSlide-v4", "FetchPickAndPlace-v4")
-PAPER_EPOCH_STEPS = 40_000
-"""One paper epoch: 8 workers x 2 episodes x 50 cycles = 800 episodes of 50 steps."""
-# One process standing in for the paper's 8 workers: 16 envs x 50 steps per cycle and a batch
-# of 1024 (= 8 x 128) make one of our epochs of 50 cycles exactly a paper epoch. Networks are
-# the paper's 3 x 64 (baselines uses 256); on 2 CPU cores they cost a quarter of the time.
-RECIPE = (
-    "--num-envs", "16", "--batch-size", "1024",
-    "--set", "ddpg.hidden_sizes=[64,64,64]", "--set", "torch_threads=1",
-)  # fmt: skip
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "benchmarks" / "results" / "her_paper"
+RUNS = ROOT / "runs" / "her_paper"
+PRESETS = {
+    "FetchPush-v4": "fetch-push",
+    "FetchPickAndPlace-v4": "fetch-pickandplace",
+    "FetchSlide-v4": "fetch-slide",
+    "FetchReach-v4": "fetch-reach",
+}
+"""The default recipe per task: the `fetch-push` preset family."""
 CSV_COLUMNS = ("env_steps", "epoch", "wall_seconds", "eval_success_rate", "train_success_rate")
+PLANNED = "planned_args.json"
+State = Literal["done", "partial", "new"]
 
 
 @dataclass(frozen=True)
@@ -49,230 +57,173 @@ class Variant:
 @dataclass(frozen=True)
 class Run:
     env: str
-    variant: Variant
+    variant: str
     seed: int
+    args: tuple[str, ...]
+    """The complete `hindsight train` arguments, less --out."""
     csv: Path
     run_dir: Path
 
+    @property
+    def marker(self) -> Path:
+        return self.csv.with_suffix(".done.json")
 
-def parser(doc: str, full_budget: str) -> argparse.ArgumentParser:
-    """The flags every experiment shares; `full_budget` goes into --help."""
-    p = argparse.ArgumentParser(
-        description=doc, epilog=full_budget, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument("--quick", action="store_true", help="smoke check in minutes (FetchReach-v4)")
-    p.add_argument("--envs", nargs="+", help=f"tasks (default: {' '.join(PAPER_TASKS)})")
-    p.add_argument("--seeds", type=int, help="seeds per variant (default 5, as the paper)")
-    p.add_argument("--steps", type=int, help="env steps per run (default 8,000,000)")
-    p.add_argument("--minutes", type=float, help="wall-time limit per run (default none)")
-    p.add_argument("--cycles", type=int, help="cycles per epoch, i.e. per evaluation (50)")
-    p.add_argument("--jobs", type=int, default=2, help="runs at once (this machine: at most 2)")
-    p.add_argument("--out", type=Path, default=RESULTS, help="results folder")
-    p.add_argument("--skip-existing", action="store_true", help="reuse runs whose CSV exists")
-    p.add_argument("--variants", nargs="+", help="run only these variants (names as plotted)")
-    p.add_argument(
-        "--set", action="append", default=[], help="KEY=VALUE passed to every hindsight train"
-    )
-    return p
+    @property
+    def total_steps(self) -> int:
+        return int(self.args[self.args.index("--total-steps") + 1])
 
 
-def train_args(args: argparse.Namespace) -> tuple[list[str], list[str]]:
-    """(tasks, arguments common to every run) from the shared flags and --quick defaults."""
-    quick = args.quick
-    envs = args.envs or (["FetchReach-v4"] if quick else list(PAPER_TASKS))
-    steps = args.steps or (1500 if quick else 200 * PAPER_EPOCH_STEPS)
-    cycles = args.cycles or (2 if quick else 50)
-    common = ["--total-steps", str(steps), "--set", f"cycles_per_epoch={cycles}"]
-    # Quick runs use baselines' 2 envs and batch 256: FetchReach learns in ~1000 steps.
-    common += ["--set", "torch_threads=1"] if quick else list(RECIPE)
-    if args.minutes:
-        common += ["--set", f"time_limit_s={args.minutes * 60:g}"]
-    for item in args.set:
-        common += ["--set", item]
-    return envs, common
+def run_args(
+    env: str, variant: Variant, seed: int, steps: int, preset: str | None, extra: Sequence[str]
+) -> tuple[str, ...]:
+    """Preset first, then the task, seed and budget, the shared extras, the variant last."""
+    name = preset or PRESETS.get(env)
+    head = ["--preset", name] if name else []
+    fixed = ["--env", env, "--seed", str(seed), "--total-steps", str(steps)]
+    exact = ["--set", "save_storage=true", "--set", "torch_threads=1", "--progress", "lines"]
+    return (*head, *fixed, *exact, *extra, *variant.args)
 
 
 def plan(
-    experiment: str, envs: Sequence[str], variants: Sequence[Variant], seeds: int, out: Path
+    figure: str,
+    budgets: dict[str, int],
+    variants: Sequence[Variant],
+    seeds: int,
+    preset: str | None,
+    extra: Sequence[str],
+    out: Path = RESULTS,
+    runs: Path = RUNS,
 ) -> list[Run]:
-    runs = []
-    for env in envs:
+    """Every run of a figure: tasks (budget per task) x variants x seeds 1..`seeds`."""
+    planned = []
+    for env, steps in budgets.items():
         for variant in variants:
             for seed in range(1, seeds + 1):
                 stem = f"{env}__{variant.name}__s{seed}"
-                runs.append(
+                args = run_args(env, variant, seed, steps, preset, extra)
+                planned.append(
                     Run(
                         env,
-                        variant,
+                        variant.name,
                         seed,
-                        out / experiment / f"{stem}.csv",
-                        out / "runs" / experiment / stem,
+                        args,
+                        out / figure / f"{stem}.csv",
+                        runs / figure / stem,
                     )
                 )
-    return runs
+    return planned
 
 
-def execute(runs: Sequence[Run], common: Sequence[str], jobs: int, skip_existing: bool) -> None:
-    """Run every `hindsight train` process, at most `jobs` at a time; one CSV per run."""
-    todo = [r for r in runs if not (skip_existing and r.csv.exists())]
-    running: list[tuple[Run, subprocess.Popen[bytes], float]] = []
-    done, failed = len(runs) - len(todo), []
-    start = time.perf_counter()
-    while todo or running:
-        while todo and len(running) < jobs:
-            run = todo.pop(0)
-            running.append((run, _launch(run, common), time.perf_counter()))
-        time.sleep(0.5)
-        for item in [r for r in running if r[1].poll() is not None]:
-            running.remove(item)
-            run, proc, t0 = item
-            done += 1
-            if proc.returncode != 0:
-                failed.append(run)
-                print(f"[{done}/{len(runs)}] FAILED {run.run_dir} (see train.log)", flush=True)
-                continue
-            rows = _copy_csv(run)
-            last = rows[-1] if rows else {"eval_success_rate": "nan", "env_steps": "0"}
-            print(
-                f"[{done}/{len(runs)}] {run.env} {run.variant.name} s{run.seed}: success "
-                f"{float(last['eval_success_rate']):.2f} at {int(float(last['env_steps']))} "
-                f"steps, {time.perf_counter() - t0:.0f} s (total {time.perf_counter() - start:.0f}"
-                " s)",
-                flush=True,
-            )
-    if failed:
-        raise SystemExit(f"{len(failed)} run(s) failed; their train.log says why")
+def state(run: Run) -> State:
+    """done (marker), partial (a checkpoint to resume) or new; refuses another budget's files."""
+    if run.marker.exists():
+        saved = json.loads(run.marker.read_text()).get("args")
+        _same_args(run, saved, run.marker)
+        return "done"
+    planned = run.run_dir / PLANNED
+    if (run.run_dir / "checkpoint.pt").exists() and planned.exists():
+        _same_args(run, json.loads(planned.read_text()), planned)
+        return "partial"
+    return "new"
 
 
-def _launch(run: Run, common: Sequence[str]) -> subprocess.Popen[bytes]:
-    args = ["--env", run.env, "--seed", str(run.seed), *common, *run.variant.args]
-    return start_train(run.run_dir, args)
+def _same_args(run: Run, saved: list[str] | None, where: Path) -> None:
+    if saved != list(run.args):
+        raise SystemExit(
+            f"{where} was made with other arguments ({' '.join(map(str, saved or []))}); rerun "
+            "with the flags it was made with, or give another --out / --runs, or delete it"
+        )
 
 
-def _copy_csv(run: Run) -> list[dict[str, str]]:
+def launch(run: Run) -> subprocess.Popen[bytes]:
+    """Start (or, with a checkpoint, resume) one run; output appends to RUN_DIR/train.log."""
+    if state(run) == "partial":
+        cmd = [sys.executable, "-m", "hindsight", "train", "--resume", str(run.run_dir)]
+        cmd += ["--total-steps", str(run.total_steps)]
+    else:
+        shutil.rmtree(run.run_dir, ignore_errors=True)
+        run.run_dir.mkdir(parents=True)
+        (run.run_dir / PLANNED).write_text(json.dumps(list(run.args)))
+        cmd = train_command(run.run_dir, run.args)
+    with open(run.run_dir / "train.log", "ab") as log:
+        log.write((" ".join(cmd) + "\n").encode())
+        return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+
+
+def finish(run: Run) -> dict[str, object]:
+    """Copy the run's eval curve to its CSV, then write its marker (last, so a kill between
+    the two leaves a run that is redone, never a marker without its CSV)."""
     with open(run.run_dir / "progress.csv", newline="") as f:
         rows = [{k: r[k] for k in CSV_COLUMNS} for r in csv.DictReader(f)]
+    if not rows:
+        raise SystemExit(f"{run.run_dir}/progress.csv has no rows; see its train.log")
     run.csv.parent.mkdir(parents=True, exist_ok=True)
     with open(run.csv, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    return rows
+    last = rows[-1]
+    steps, wall = int(float(last["env_steps"])), float(last["wall_seconds"])
+    log = (run.run_dir / "train.log").read_text(errors="replace")
+    marker = {
+        "args": list(run.args),
+        "env_steps": steps,
+        "wall_seconds": round(wall, 1),
+        "env_steps_per_s": round(steps / wall, 1) if wall > 0 else None,
+        "final_success": float(last["eval_success_rate"]),
+        "resumes": log.count("--resume"),
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    run.marker.write_text(json.dumps(marker, indent=1) + "\n")
+    return marker
 
 
-def curves(runs: Sequence[Run]) -> tuple[np.ndarray, np.ndarray]:
-    """(env steps [E], success [seeds, E]) of runs of one variant, cut to the shortest run
-    (time-limited runs of different seeds may stop after different numbers of epochs)."""
-    data = []
-    for run in runs:
-        with open(run.csv, newline="") as f:
-            rows = list(csv.DictReader(f))
-        data.append(
-            (
-                np.array([float(r["env_steps"]) for r in rows]),
-                np.array([float(r["eval_success_rate"]) for r in rows]),
-            )
-        )
-    n = min(len(s) for _, s in data)
-    return data[0][0][:n], np.stack([s[:n] for _, s in data])
+def execute(runs: Sequence[Run], jobs: int) -> None:
+    """Run what is not done, `jobs` at a time. SIGINT/SIGTERM stop the children (each keeps
+    its last epoch's checkpoint) and exit 130, so the same command resumes later."""
+    states = {run: state(run) for run in runs}
+    todo = [r for r in runs if states[r] != "done"]
+    counts = {s: sum(v == s for v in states.values()) for s in ("done", "partial", "new")}
+    print(
+        f"{len(runs)} runs: {counts['done']} done (skipped), {counts['partial']} to resume, "
+        f"{counts['new']} to start; {jobs} at a time",
+        flush=True,
+    )
+    running: dict[Run, subprocess.Popen[bytes]] = {}
+    failed = []
+    previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while todo or running:
+            while todo and len(running) < jobs:
+                run = todo.pop(0)
+                print(f"{states[run]:7s} {run.run_dir}", flush=True)
+                running[run] = launch(run)
+            time.sleep(0.5)
+            for run, proc in [(r, p) for r, p in running.items() if p.poll() is not None]:
+                del running[run]
+                if proc.returncode != 0:
+                    failed.append(run)
+                    print(f"FAILED  {run.run_dir} (exit {proc.returncode}; see train.log)")
+                    continue
+                m = finish(run)
+                print(
+                    f"done    {run.env} {run.variant} s{run.seed}: success "
+                    f"{m['final_success']:.2f} at {m['env_steps']} steps, {m['wall_seconds']} s, "
+                    f"{m['env_steps_per_s']} env steps/s",
+                    flush=True,
+                )
+    except KeyboardInterrupt:
+        for proc in running.values():
+            proc.terminate()
+        for proc in running.values():
+            proc.wait()
+        raise SystemExit(f"interrupted: {len(running)} run(s) stopped; rerun to resume") from None
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if failed:
+        raise SystemExit(f"{len(failed)} run(s) failed; their train.log says why")
 
 
-def groups(runs: Sequence[Run]) -> dict[tuple[str, str], list[Run]]:
-    """Runs by (env, variant name), in plan order."""
-    out: dict[tuple[str, str], list[Run]] = {}
-    for run in runs:
-        out.setdefault((run.env, run.variant.name), []).append(run)
-    return out
-
-
-def summarise(experiment: str, runs: Sequence[Run], out: Path) -> list[dict[str, object]]:
-    """Per (env, variant): final, best and average success, mean and std over seeds."""
-    rows: list[dict[str, object]] = []
-    for (env, name), members in groups(runs).items():
-        steps, success = curves(members)
-        rows.append(
-            {
-                "env": env,
-                "variant": name,
-                "seeds": len(members),
-                "env_steps": int(steps[-1]),
-                "final_mean": round(float(success[:, -1].mean()), 3),
-                "final_std": round(float(success[:, -1].std()), 3),
-                "best_mean": round(float(success.max(1).mean()), 3),
-                "average_mean": round(float(success.mean(1).mean()), 3),
-                "average_std": round(float(success.mean(1).std()), 3),
-            }
-        )
-    path = out / f"{experiment}_summary.csv"
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    for row in rows:
-        print(
-            f"{row['env']:22s} {row['variant']:24s} final {row['final_mean']:.2f} +- "
-            f"{row['final_std']:.2f}  best {row['best_mean']:.2f}  average "
-            f"{row['average_mean']:.2f}  ({row['seeds']} seeds, {row['env_steps']} steps)"
-        )
-    return rows
-
-
-def plot_curves(experiment: str, runs: Sequence[Run], out: Path, title: str) -> Path:
-    """One panel per task, one mean +- std band per variant, like the paper's figures."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    by = groups(runs)
-    envs = list(dict.fromkeys(run.env for run in runs))
-    fig, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 3.8), squeeze=False)
-    for ax, env in zip(axes[0], envs, strict=True):
-        for (e, name), members in by.items():
-            if e != env:
-                continue
-            steps, success = curves(members)
-            mean, std = success.mean(0), success.std(0)
-            style = "--" if name.startswith("ddpg") else "-"  # no-HER curves dashed
-            ax.plot(steps, mean, style, label=f"{name} ({len(members)} seeds)")
-            ax.fill_between(steps, np.clip(mean - std, 0, 1), np.clip(mean + std, 0, 1), alpha=0.2)
-        ax.set_title(env)
-        ax.set_xlabel("env steps")
-        ax.set_ylabel("eval success rate")
-        ax.set_ylim(-0.02, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    path = out / f"{experiment}.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
-
-def main(
-    experiment: str,
-    variants: Sequence[Variant],
-    args: argparse.Namespace,
-    title: str,
-) -> tuple[list[Run], list[dict[str, object]]]:
-    """Plan, run, summarise and plot the curves of one experiment (quick runs kept apart)."""
-    name = f"{experiment}_quick" if args.quick else experiment
-    if args.variants:
-        unknown = set(args.variants) - {v.name for v in variants}
-        if unknown:
-            known = " ".join(v.name for v in variants)
-            raise SystemExit(f"unknown variant(s) {' '.join(sorted(unknown))}; choose from {known}")
-        variants = [v for v in variants if v.name in args.variants]
-    envs, common = train_args(args)
-    seeds = args.seeds or (2 if args.quick else 5)
-    runs = plan(name, envs, variants, seeds, args.out)
-    shape = f"{len(variants)} variants x {len(envs)} tasks x {seeds} seeds"
-    print(f"{name}: {len(runs)} runs ({shape}), {args.jobs} at a time", flush=True)
-    print(f"common args: {' '.join(common)}", flush=True)
-    start = time.perf_counter()
-    execute(runs, common, args.jobs, args.skip_existing)
-    rows = summarise(name, runs, args.out)
-    png = plot_curves(name, runs, args.out, title)
-    print(f"{name}: wrote {png} and {name}_summary.csv in {time.perf_counter() - start:.0f} s")
-    return runs, rows
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt

@@ -1,54 +1,61 @@
-"""Paper Figure 5 (section 4.4): DDPG and DDPG+HER (future, k=4) trained on the shaped reward
-r = lambda*|g - s_obj|^p - |g - s'_obj|^p, lambda in {0, 1}, p in {1, 2}
-(`hindsight train --reward shaped`); the paper finds that neither learns. Success is still the
-env's own `is_success`. A sparse-reward HER run is kept as a reference curve.
+"""Paper Figure 5 (section 4.4): DDPG and DDPG+HER (future, k=4) with the sparse reward and with
+the shaped reward r = lambda*|g - s_obj|^p - |g - s'_obj|^p, (lambda, p) in {(0,1), (1,1), (0,2),
+(1,2)} (`hindsight train --reward shaped`), on FetchPush, 3 seeds each. Success is still the
+env's own `is_success`.
 
-    python -m benchmarks.her_paper.shaped_reward --quick
-    python -m benchmarks.her_paper.shaped_reward --envs FetchPush-v4 --seeds 2 --minutes 3
+    python -m benchmarks.her_paper.shaped_reward             # the issue's budget
 
 The sampler recomputes the shaped reward for every sampled transition with the goal it carries,
 so relabeled transitions are rewarded for their new goal. Target clipping to [-1/(1-gamma), 0]
-is turned off here: it assumes -1/0 rewards, and lambda = 1 rewards can be positive.
+is off: it assumes -1/0 rewards, and lambda = 1 rewards can be positive.
 """
 
 from __future__ import annotations
 
-from benchmarks.her_paper import runner
+from benchmarks.her_paper import experiment, multi_goal
+from benchmarks.her_paper.report import Claim, Finding
+from benchmarks.her_paper.runner import Variant
 
 LEARNERS = (("ddpg", ("--strategy", "none")), ("her", ("--strategy", "future", "--replay-k", "4")))
-SHAPES = ((0, 1), (0, 2), (1, 1), (1, 2))
+SHAPES = ((0, 1), (1, 1), (0, 2), (1, 2))
+
+
+def shaped(lam: int, p: int) -> tuple[str, ...]:
+    sets = (f"reward.shaped_lambda={lam}", f"reward.shaped_p={p}", "ddpg.clip_target=false")
+    return ("--reward", "shaped", *(a for s in sets for a in ("--set", s)))
+
 
 VARIANTS = (
+    *(Variant(f"{name}-sparse", args) for name, args in LEARNERS),
     *(
-        runner.Variant(
-            f"{name}-l{lam}p{p}",
-            (
-                *args,
-                "--reward",
-                "shaped",
-                "--set",
-                f"reward.shaped_lambda={lam}",
-                "--set",
-                f"reward.shaped_p={p}",
-                "--set",
-                "ddpg.clip_target=false",
-            ),
-        )  # fmt: skip
+        Variant(f"{name}-l{lam}p{p}", (*args, *shaped(lam, p)))
         for name, args in LEARNERS
         for lam, p in SHAPES
     ),
-    runner.Variant("her-sparse", LEARNERS[1][1]),
 )
 
-FULL = """full budget (the default without --quick / --steps / --minutes):
-  3 tasks x 9 variants (2 learners x 4 shaped rewards + sparse HER) x 5 seeds = 135 runs of
-  200 epochs x 40,000 env steps (8M steps); ~5 h per run on one core here.
-quick: FetchReach-v4, 2 seeds, 1,500 steps per run, ~3 minutes with 2 jobs."""
+FIGURE = experiment.Figure(
+    name="shaped_reward",
+    title="Shaped rewards (paper Fig. 5)",
+    budgets={"FetchPush-v4": multi_goal.PUSH_STEPS},
+    variants=VARIANTS,
+    findings=(
+        Finding(
+            "fig5: shaped rewards fail",
+            "with any of the shaped rewards neither DDPG nor DDPG+HER solves push; sparse "
+            "DDPG+HER does (section 4.4)",
+            tuple(
+                Claim("FetchPush-v4", "her-sparse", f"{name}-l{lam}p{p}")
+                for name, _ in LEARNERS
+                for lam, p in SHAPES
+            ),
+        ),
+    ),
+)
 
 
 def main() -> None:
-    args = runner.parser(__doc__.splitlines()[0], FULL).parse_args()
-    runner.main("shaped_reward", VARIANTS, args, "Shaped rewards (paper Fig. 5)")
+    experiment.main(FIGURE)
 
 
 if __name__ == "__main__":

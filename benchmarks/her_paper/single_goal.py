@@ -1,29 +1,39 @@
-"""Paper Figure 4 (section 4.3): the same four learners when the goal is the same in every
-episode (`hindsight train --single-goal`); HER should still beat DDPG, and learn slower than
-with multiple goals (compare with multi_goal.png at the same budget).
+"""Paper Figure 4 (section 4.3): one goal per task (`hindsight train --single-goal`). DDPG,
+DDPG + count-based exploration and DDPG+HER future (k=4) on FetchPush, 3 seeds each.
 
-    python -m benchmarks.her_paper.single_goal --quick
-    python -m benchmarks.her_paper.single_goal --envs FetchPush-v4 --seeds 2 --minutes 3
+    python -m benchmarks.her_paper.single_goal               # the issue's budget
+    python -m benchmarks.her_paper.single_goal --budget 4000 --cycles 2 --tag _tiny
 
-The single goal is the one each task draws on reset(seed=0) (`hindsight.envs.single_goal`);
+The single goal is the one the task draws on reset(seed=0) (`hindsight.envs.single_goal`);
 the object still starts at random.
 """
 
 from __future__ import annotations
 
-from benchmarks.her_paper import multi_goal, runner
+from benchmarks.her_paper import experiment, multi_goal
+from benchmarks.her_paper.report import Claim, Finding
 
-VARIANTS = tuple(runner.Variant(v.name, (*v.args, "--single-goal")) for v in multi_goal.VARIANTS)
-
-FULL = """full budget (the default without --quick / --steps / --minutes):
-  3 tasks x 4 variants x 5 seeds = 60 runs of 200 epochs x 40,000 env steps each (8M steps),
-  as multi_goal.py; ~5 h per run on one core here.
-quick: FetchReach-v4, 2 seeds, 1,500 steps per run, ~2 minutes with 2 jobs."""
+FIGURE = experiment.Figure(
+    name="single_goal",
+    title="One goal (paper Fig. 4)",
+    budgets={"FetchPush-v4": multi_goal.PUSH_STEPS},
+    variants=tuple(v for v in multi_goal.VARIANTS if v.name != "her-final-k1"),
+    findings=(
+        Finding(
+            "fig4: HER helps with a single goal",
+            "DDPG+HER beats DDPG even when the goal is the same in every episode (section 4.3)",
+            (
+                Claim("FetchPush-v4", "her-future-k4", "ddpg"),
+                Claim("FetchPush-v4", "her-future-k4", "ddpg+count"),
+            ),
+        ),
+    ),
+    extra=("--single-goal",),
+)
 
 
 def main() -> None:
-    args = runner.parser(__doc__.splitlines()[0], FULL).parse_args()
-    runner.main("single_goal", VARIANTS, args, "One goal per task (paper Fig. 4)")
+    experiment.main(FIGURE)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,90 @@
+"""One figure's command line: plan its runs, run what is not done, then write its statistics
+and plots. Every figure module defines a `Figure` and calls `main(FIGURE)`."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from benchmarks.her_paper import report, runner
+
+
+@dataclass(frozen=True)
+class Figure:
+    name: str
+    title: str
+    budgets: dict[str, int]
+    """Env steps per run for each task: the issue's budget (the default of --budget)."""
+    variants: tuple[runner.Variant, ...]
+    findings: tuple[report.Finding, ...]
+    seeds: int = 3
+    extra: tuple[str, ...] = ()
+    """`hindsight train` arguments every run of the figure gets (e.g. --single-goal)."""
+    preset: str | None = None
+    """The recipe when --preset is not given (None: each task's own, runner.PRESETS)."""
+
+
+def parser(figure: Figure) -> argparse.ArgumentParser:
+    budgets = ", ".join(f"{e} {s:,}" for e, s in figure.budgets.items())
+    p = argparse.ArgumentParser(
+        description=f"{figure.title}: {len(figure.variants)} variants x {len(figure.budgets)} "
+        f"task(s) x {figure.seeds} seeds; env steps per run: {budgets}. Rerun the same command "
+        "to resume: finished runs are skipped, partial ones resumed from their checkpoint."
+    )
+    p.add_argument("--envs", nargs="+", help=f"tasks (default {' '.join(figure.budgets)})")
+    p.add_argument("--seeds", type=int, default=figure.seeds, help="runs per variant")
+    p.add_argument("--budget", type=int, help="env steps per run (default: the issue's)")
+    p.add_argument(
+        "--preset",
+        help="recipe for every task, e.g. fetch-push-fa (default: each task's own preset, "
+        f"{' '.join(f'{e}={n}' for e, n in runner.PRESETS.items())})",
+    )
+    p.add_argument("--cycles", type=int, help="cycles per epoch, i.e. between evaluations")
+    p.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
+    p.add_argument("--variants", nargs="+", help="run only these variants")
+    p.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
+    p.add_argument("--out", type=Path, default=runner.RESULTS, help="results folder")
+    p.add_argument("--runs", type=Path, default=runner.RUNS, help="run directories")
+    p.add_argument("--tag", default="", help="suffix of the figure's folder, e.g. _tiny")
+    p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
+    p.add_argument("--report-only", action="store_true", help="no training: stats and plots")
+    return p
+
+
+def plan(figure: Figure, args: argparse.Namespace) -> list[runner.Run]:
+    """The runs the flags ask for; unknown tasks or variants are refused in one line."""
+    envs = args.envs or list(figure.budgets)
+    unknown = set(args.variants or []) - {v.name for v in figure.variants}
+    if unknown:
+        known = " ".join(v.name for v in figure.variants)
+        raise SystemExit(f"unknown variant(s) {' '.join(sorted(unknown))}; choose from {known}")
+    variants = [v for v in figure.variants if not args.variants or v.name in args.variants]
+    if not args.budget and any(e not in figure.budgets for e in envs):
+        raise SystemExit(f"no default budget for {envs}; give --budget STEPS")
+    budgets = {e: args.budget or figure.budgets[e] for e in envs}
+    extra: list[str] = list(figure.extra)
+    if args.cycles:
+        extra += ["--set", f"cycles_per_epoch={args.cycles}"]
+    for item in args.set:
+        extra += ["--set", item]
+    name = figure.name + args.tag
+    preset = args.preset or figure.preset
+    return runner.plan(name, budgets, variants, args.seeds, preset, extra, args.out, args.runs)
+
+
+def main(figure: Figure, argv: Sequence[str] | None = None) -> dict[str, object]:
+    args = parser(figure).parse_args(argv)
+    runs = plan(figure, args)
+    name = figure.name + args.tag
+    start = time.perf_counter()
+    if not args.report_only:
+        print(f"{name}: {' '.join(runs[0].args)} ... (first run's arguments)", flush=True)
+        runner.execute(runs, args.jobs)
+    data = report.summary(name, figure.title, runs, figure.findings, figure.budgets, args.reps)
+    paths = report.write(name, data, runs, args.out, args.reps)
+    report.print_summary(data)
+    print(f"{name}: wrote {' '.join(p.name for p in paths)} in {time.perf_counter() - start:.0f} s")
+    return data

@@ -1,0 +1,78 @@
+"""The seed report's run (shared/seeds/003): DDPG+HER future on FetchSlide with 8 workers of
+2 envs, baselines' schedule (50 cycles x 40 updates of 256 per epoch, i.e. 40,000 env steps
+per epoch), 50 epochs; the report's highest success after 50 epochs is 0.712.
+
+    python -m benchmarks.her_paper.seed_report               # 3 seeds x 2M env steps
+    python -m benchmarks.her_paper.seed_report --seeds 1 --budget 1600 --cycles 1 --tag _tiny
+
+8 ranks on 2 cores are slow: compare in env steps (epochs), not wall time. Verdict: confirmed
+when the 95% CI of our best success up to epoch 50 lies at or above 0.712 - TOLERANCE,
+refuted when it lies wholly below, inconclusive otherwise (`stats.reference_verdict`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+
+import numpy as np
+
+from benchmarks.her_paper import experiment, report, runner, stats
+
+REPORTED = 0.712
+"""The report's highest success rate within 50 epochs of FetchSlide (one run, 8 MPI workers)."""
+EPOCHS = 50
+TOLERANCE = 0.1
+"""How far below 0.712 still counts as reproduced: one eval step of a 10-episode evaluation."""
+FIGURE = experiment.Figure(
+    name="seed_report",
+    title="FetchSlide, DDPG+HER future, 8 workers (seed report)",
+    budgets={"FetchSlide-v4": EPOCHS * 40_000},
+    variants=(runner.Variant("her-future-k4", ("--strategy", "future", "--replay-k", "4")),),
+    findings=(),
+    extra=("--workers", "8"),
+    preset="baselines",
+)
+
+
+def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
+    """Best success up to epoch 50 and success at epoch 50, per run and with CIs."""
+    curves = [report.read_curve(r.csv) for r in runs if r.marker.exists()]
+    if not curves:
+        return {"reported": REPORTED, "verdict": "not run"}
+    per_epoch = 40_000
+    best, last = [], []
+    for c in curves:
+        upto = c.env_steps <= EPOCHS * per_epoch
+        best.append(float(c.success[upto].max()))
+        last.append(float(c.success[upto][-1]))
+    est = stats.final_estimates(
+        {"best": np.array(best)[:, None], "last": np.array(last)[:, None]}, reps
+    )
+    verdict = stats.reference_verdict(est["best"]["mean"], REPORTED, TOLERANCE)
+    return {
+        "reported": REPORTED,
+        "tolerance": TOLERANCE,
+        "epochs_reached": [round(float(c.env_steps[-1]) / per_epoch, 2) for c in curves],
+        "best_up_to_epoch_50": {"runs": best, **est["best"]["mean"].as_dict()},
+        "at_epoch_50": {"runs": last, **est["last"]["mean"].as_dict()},
+        "verdict": verdict,
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    args = experiment.parser(FIGURE).parse_args(argv)
+    runs = experiment.plan(FIGURE, args)
+    if not args.report_only:
+        runner.execute(runs, args.jobs)
+    name = FIGURE.name + args.tag
+    data = report.summary(name, FIGURE.title, runs, (), FIGURE.budgets, args.reps)
+    data["seed_report"] = compare(runs, args.reps)
+    paths = report.write(name, data, runs, args.out, args.reps)
+    (args.out / f"{name}_summary.json").write_text(json.dumps(data, indent=1) + "\n")
+    print(json.dumps(data["seed_report"]))
+    print(f"{name}: wrote {' '.join(p.name for p in paths)}")
+
+
+if __name__ == "__main__":
+    main()

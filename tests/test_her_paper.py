@@ -1,0 +1,182 @@
+"""The HER-paper pipeline without training: the verdict rule on synthetic scores, skipping and
+resuming runs, and the summary JSON written from synthetic CSVs."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from benchmarks.her_paper import experiment, multi_goal, runner, single_goal, stats
+from benchmarks.her_paper.stats import Estimate
+
+HIGH = np.array([0.9, 1.0, 0.95, 0.9, 1.0])
+LOW = np.array([0.0, 0.1, 0.05, 0.0, 0.1])
+
+
+@pytest.fixture(params=["installed", "numpy"])
+def backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every statistics test runs on the numpy bootstrap, and on rliable where installed."""
+    if request.param == "numpy":
+        monkeypatch.setattr(stats, "_rly", None)
+    return str(request.param)
+
+
+def judged(better: np.ndarray, worse: np.ndarray) -> stats.Verdict:
+    est = stats.final_estimates({"a": better[:, None], "b": worse[:, None]}, reps=500)
+    return stats.verdict(est["a"]["iqm"], est["b"]["iqm"])
+
+
+def test_separated_cis_in_the_claimed_direction_confirm(backend: str) -> None:
+    assert judged(HIGH, LOW) == "confirmed"
+
+
+def test_separated_cis_against_the_claim_refute(backend: str) -> None:
+    assert judged(LOW, HIGH) == "refuted"
+
+
+def test_overlapping_cis_are_inconclusive(backend: str) -> None:
+    assert judged(np.array([0.2, 0.6, 0.9, 0.4]), np.array([0.1, 0.5, 0.8, 0.3])) == "inconclusive"
+
+
+def test_the_verdict_reads_only_the_ci_bounds() -> None:
+    assert stats.verdict(Estimate(0.5, 0.41, 0.6), Estimate(0.3, 0.2, 0.4)) == "confirmed"
+    assert stats.verdict(Estimate(0.5, 0.4, 0.6), Estimate(0.3, 0.2, 0.4)) == "inconclusive"
+    assert stats.verdict(Estimate(0.3, 0.2, 0.39), Estimate(0.5, 0.4, 0.6)) == "refuted"
+
+
+def test_a_finding_is_refuted_by_one_claim_and_confirmed_only_by_all() -> None:
+    assert stats.combine(["confirmed", "refuted", "inconclusive"]) == "refuted"
+    assert stats.combine(["confirmed", "confirmed"]) == "confirmed"
+    assert stats.combine(["confirmed", "inconclusive"]) == "inconclusive"
+
+
+def test_iqm_trims_a_quarter_on_each_side_and_ci_holds_the_point(backend: str) -> None:
+    scores = np.array([0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.0, 1.0])
+    assert stats.iqm(scores) == pytest.approx(np.mean([0.4, 0.6, 0.8, 1.0]))
+    est = stats.final_estimates({"m": scores[:, None]}, reps=500)["m"]
+    assert est["iqm"].lo <= est["iqm"].point <= est["iqm"].hi
+    assert est["mean"].point == pytest.approx(scores.mean())
+
+
+def test_bootstrap_stratifies_by_task(backend: str) -> None:
+    """Each task's runs are resampled on their own: a task whose runs all agree keeps its
+    value in every resample, so the per-task mean of that column has a zero-width CI."""
+    scores = np.column_stack([np.full(6, 0.5), np.linspace(0, 1, 6)])
+    ((points, cis),) = stats.interval_estimates({"m": scores}, lambda s: s.mean(0), 300).values()
+    assert cis[:, 0] == pytest.approx([0.5, 0.5])
+    assert cis[0, 1] < points[1] < cis[1, 1]
+
+
+def test_a_gap_asks_for_more_seeds_and_no_gap_for_more_steps() -> None:
+    more_seeds = stats.needed_budget(
+        Estimate(0.6, 0.4, 0.8), Estimate(0.4, 0.2, 0.6), 3, 1000, 800_000
+    )
+    assert (more_seeds.env_steps, more_seeds.seeds) == (1000, 12)  # 3 * ((0.2 + 0.2) / 0.2)^2
+    more_steps = stats.needed_budget(
+        Estimate(0.1, 0.0, 0.2), Estimate(0.1, 0.0, 0.2), 3, 1000, 800_000
+    )
+    assert (more_steps.env_steps, more_steps.seeds) == (800_000, 3)
+
+
+def test_a_published_number_is_matched_within_the_tolerance() -> None:
+    assert stats.reference_verdict(Estimate(0.7, 0.65, 0.75), 0.712, 0.1) == "confirmed"
+    assert stats.reference_verdict(Estimate(0.3, 0.2, 0.4), 0.712, 0.1) == "refuted"
+    assert stats.reference_verdict(Estimate(0.6, 0.4, 0.8), 0.712, 0.1) == "inconclusive"
+
+
+def tiny_plan(tmp_path: Path, *extra: str) -> list[runner.Run]:
+    argv = ["--budget", "800", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+    args = experiment.parser(single_goal.FIGURE).parse_args([*argv, *extra])
+    return experiment.plan(single_goal.FIGURE, args)
+
+
+def fake_finished(run: runner.Run, success: list[float], args: list[str] | None = None) -> None:
+    run.csv.parent.mkdir(parents=True, exist_ok=True)
+    with open(run.csv, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=runner.CSV_COLUMNS)
+        writer.writeheader()
+        for i, s in enumerate(success, 1):
+            row = (400 * i, i, 10.0 * i, s, 0.0)
+            writer.writerow(dict(zip(runner.CSV_COLUMNS, row, strict=True)))
+    run.marker.write_text(json.dumps({"args": list(run.args) if args is None else args}))
+
+
+def test_a_finished_run_is_skipped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    runs = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")
+    fake_finished(runs[0], [0.0, 0.1])
+
+    def no_launch(run: runner.Run) -> None:
+        raise AssertionError(f"{run.run_dir} was launched although it is finished")
+
+    monkeypatch.setattr(runner, "launch", no_launch)
+    assert runner.state(runs[0]) == "done"
+    runner.execute(runs, jobs=1)
+
+
+def test_a_marker_of_another_budget_is_refused(tmp_path: Path) -> None:
+    run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
+    fake_finished(run, [0.0], args=[*run.args[:-1], "other"])
+    with pytest.raises(SystemExit, match="made with other arguments"):
+        runner.state(run)
+
+
+def test_a_run_with_a_checkpoint_is_resumed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
+    run.run_dir.mkdir(parents=True)
+    (run.run_dir / "checkpoint.pt").write_bytes(b"")
+    (run.run_dir / runner.PLANNED).write_text(json.dumps(list(run.args)))
+    started: list[list[str]] = []
+    monkeypatch.setattr(runner.subprocess, "Popen", lambda cmd, **kw: started.append(cmd))
+    assert runner.state(run) == "partial"
+    runner.launch(run)
+    assert started[0][-4:] == ["--resume", str(run.run_dir), "--total-steps", "800"]
+    assert (run.run_dir / "checkpoint.pt").exists()
+
+
+def test_a_run_without_a_checkpoint_starts_afresh(tmp_path: Path) -> None:
+    run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
+    run.run_dir.mkdir(parents=True)
+    (run.run_dir / runner.PLANNED).write_text(json.dumps(list(run.args)))
+    assert runner.state(run) == "new"
+
+
+def test_summary_json_from_synthetic_csvs(tmp_path: Path, backend: str) -> None:
+    runs = tiny_plan(tmp_path)
+    for run in runs:
+        high = run.variant == "her-future-k4"
+        fake_finished(
+            run, [0.0, 0.5 if high else 0.0, (0.9 + 0.02 * run.seed) if high else 0.05 * run.seed]
+        )
+    argv = ["--budget", "800", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+    data = experiment.main(single_goal.FIGURE, [*argv, "--report-only", "--reps", "300"])
+    saved = json.loads((tmp_path / "out" / "single_goal_summary.json").read_text())
+    assert saved == json.loads(json.dumps(data))
+    assert {"figure", "statistic", "backend", "rule", "methods", "findings"} <= set(saved)
+    assert [m["variant"] for m in saved["methods"]] == ["ddpg", "ddpg+count", "her-future-k4"]
+    her = saved["methods"][2]
+    assert her["runs"] == 3 and her["final_success"] == [0.92, 0.94, 0.96]
+    assert set(her["iqm"]) == set(her["mean"]) == {"point", "lo", "hi"}
+    (finding,) = saved["findings"]
+    assert finding["verdict"] == "confirmed"
+    assert [c["verdict"] for c in finding["claims"]] == ["confirmed", "confirmed"]
+    for suffix in ("steps", "wall", "profile"):
+        assert (tmp_path / "out" / f"single_goal_{suffix}.png").stat().st_size > 0
+
+
+def test_an_inconclusive_finding_names_the_budget(tmp_path: Path) -> None:
+    runs = tiny_plan(tmp_path)
+    for run in runs:
+        fake_finished(run, [0.0, 0.1 * (run.seed % 2)])
+    argv = ["--budget", "800", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+    data = experiment.main(single_goal.FIGURE, [*argv, "--report-only", "--reps", "300"])
+    findings = data["findings"]
+    assert isinstance(findings, list)
+    (finding,) = findings
+    assert finding["verdict"] == "inconclusive"
+    assert finding["needed"] == {"env_steps": multi_goal.PUSH_STEPS, "seeds": 3}
