@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks.her_paper import experiment, multi_goal, runner, single_goal, stats
+from benchmarks.her_paper import experiment, multi_goal, runner, seed_report, single_goal, stats
 from benchmarks.her_paper.stats import Estimate
 
 HIGH = np.array([0.9, 1.0, 0.95, 0.9, 1.0])
@@ -180,3 +180,40 @@ def test_an_inconclusive_finding_names_the_budget(tmp_path: Path) -> None:
     (finding,) = findings
     assert finding["verdict"] == "inconclusive"
     assert finding["needed"] == {"env_steps": multi_goal.PUSH_STEPS, "seeds": 3}
+
+
+def test_the_seed_report_is_judged_only_after_50_epochs(tmp_path: Path) -> None:
+    argv = ["--seeds", "2", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+    runs = experiment.plan(
+        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
+    )
+    for run in runs:
+        fake_finished(run, [0.1, 0.5])  # 2 of the 50 epochs
+    assert seed_report.compare(runs, 200)["verdict"] == "inconclusive"
+    for run in runs:  # 50 epochs of 40,000 env steps, the best at 0.75 and 0.8
+        rows = [
+            (40_000 * e, e, 60.0 * e, 0.75 + 0.05 * (run.seed - 1) if e == 40 else 0.5, 0.0)
+            for e in range(1, 51)
+        ]
+        with open(run.csv, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(runner.CSV_COLUMNS)
+            writer.writerows(rows)
+    result = seed_report.compare(runs, 200)
+    assert result["verdict"] == "confirmed"
+    assert result["best_up_to_epoch_50"]["runs"] == [0.75, 0.8]  # type: ignore[index]
+
+
+def test_a_finished_process_gets_its_csv_then_its_marker(tmp_path: Path) -> None:
+    run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
+    run.run_dir.mkdir(parents=True)
+    (run.run_dir / "train.log").write_text("python -m hindsight train --resume x\n")
+    with open(run.run_dir / "progress.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow([*runner.CSV_COLUMNS, "critic_loss"])
+        writer.writerows([(400, 1, 10.0, 0.1, 0.0, 0.5), (800, 2, 20.0, 0.3, 0.1, 0.4)])
+    marker = runner.finish(run)
+    assert (marker["env_steps"], marker["env_steps_per_s"], marker["resumes"]) == (800, 40.0, 1)
+    assert runner.state(run) == "done"
+    with open(run.csv, newline="") as f:
+        assert [r["eval_success_rate"] for r in csv.DictReader(f)] == ["0.1", "0.3"]

@@ -151,8 +151,8 @@ def launch(run: Run) -> subprocess.Popen[bytes]:
 
 
 def finish(run: Run) -> dict[str, object]:
-    """Copy the run's eval curve to its CSV, then write its marker (last, so a kill between
-    the two leaves a run that is redone, never a marker without its CSV)."""
+    """Copy the run's eval curve to its CSV, then write its marker (last: a kill between the
+    two leaves an unmarked run that the next rerun resumes, never a marker without a CSV)."""
     with open(run.run_dir / "progress.csv", newline="") as f:
         rows = [{k: r[k] for k in CSV_COLUMNS} for r in csv.DictReader(f)]
     if not rows:
@@ -180,7 +180,7 @@ def finish(run: Run) -> dict[str, object]:
 
 def execute(runs: Sequence[Run], jobs: int) -> None:
     """Run what is not done, `jobs` at a time. SIGINT/SIGTERM stop the children (each keeps
-    its last epoch's checkpoint) and exit 130, so the same command resumes later."""
+    its last epoch's checkpoint) and exit with a message, so the same command resumes later."""
     states = {run: state(run) for run in runs}
     todo = [r for r in runs if states[r] != "done"]
     counts = {s: sum(v == s for v in states.values()) for s in ("done", "partial", "new")}

@@ -49,11 +49,16 @@ def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
     est = stats.final_estimates(
         {"best": np.array(best)[:, None], "last": np.array(last)[:, None]}, reps
     )
-    verdict = stats.reference_verdict(est["best"]["mean"], REPORTED, TOLERANCE)
+    reached = [float(c.env_steps[-1]) / per_epoch for c in curves]
+    if min(reached) < EPOCHS:  # the report's number is at epoch 50: no verdict before it
+        verdict: stats.Verdict = "inconclusive"
+    else:
+        verdict = stats.reference_verdict(est["best"]["mean"], REPORTED, TOLERANCE)
     return {
         "reported": REPORTED,
         "tolerance": TOLERANCE,
-        "epochs_reached": [round(float(c.env_steps[-1]) / per_epoch, 2) for c in curves],
+        "epochs_reached": [round(r, 2) for r in reached],
+        "needed_env_steps": EPOCHS * per_epoch if min(reached) < EPOCHS else None,
         "best_up_to_epoch_50": {"runs": best, **est["best"]["mean"].as_dict()},
         "at_epoch_50": {"runs": last, **est["last"]["mean"].as_dict()},
         "verdict": verdict,
