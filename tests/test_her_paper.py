@@ -105,6 +105,11 @@ def fake_finished(run: runner.Run, success: list[float], args: list[str] | None 
     run.marker.write_text(json.dumps({"args": list(run.args) if args is None else args}))
 
 
+def test_no_seeds_is_refused_in_one_line(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="--seeds and --budget must be >= 1"):
+        tiny_plan(tmp_path, "--seeds", "0")
+
+
 def test_a_finished_run_is_skipped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     runs = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")
     fake_finished(runs[0], [0.0, 0.1])

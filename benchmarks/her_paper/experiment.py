@@ -57,6 +57,8 @@ def parser(figure: Figure) -> argparse.ArgumentParser:
 def plan(figure: Figure, args: argparse.Namespace) -> list[runner.Run]:
     """The runs the flags ask for; unknown tasks or variants are refused in one line."""
     envs = args.envs or list(figure.budgets)
+    if args.seeds < 1 or (args.budget is not None and args.budget < 1):
+        raise SystemExit("--seeds and --budget must be >= 1; e.g. --seeds 3 --budget 4000")
     unknown = set(args.variants or []) - {v.name for v in figure.variants}
     if unknown:
         known = " ".join(v.name for v in figure.variants)
