@@ -2,7 +2,9 @@
 
 Episodes are always collected from a fresh reset, so between cycles the only env state that
 shapes the future is the generators that `reset` draws initial states and goals from. They are
-found generically: every `np.random.Generator` held by any layer of each env's wrapper chain.
+found generically: every `np.random.Generator` held by any layer of each env's chain, where a
+layer's inner env is its `env` attribute, whether it is a `gym.Wrapper` or an adapter such as
+`GoalAdapter` that is a plain `gym.Env` holding the env it adapts.
 """
 
 from __future__ import annotations
@@ -15,9 +17,12 @@ import numpy as np
 
 def _layers(env: gym.Env) -> list[Any]:
     chain = [env]
-    while isinstance(chain[-1], gym.Wrapper):
-        chain.append(chain[-1].env)
-    return chain
+    while True:
+        # vars(): the layer's own attribute, not one a Wrapper forwards from further in.
+        inner = vars(chain[-1]).get("env")
+        if not isinstance(inner, gym.Env) or any(inner is layer for layer in chain):
+            return chain
+        chain.append(inner)
 
 
 def generator_states(envs: gym.vector.VectorEnv) -> list[dict[str, Any]] | None:

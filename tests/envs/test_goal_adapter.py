@@ -11,6 +11,7 @@ import pytest
 from hindsight.algos import build_learner
 from hindsight.config import TrainConfig
 from hindsight.envs import GoalAdapter, at_least, inspect_goal_env, make_env, within_distance
+from hindsight.envs.state import generator_states, restore_generator_states
 from hindsight.exploration import GaussianExploration
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.rollout import collect_episodes
@@ -211,3 +212,17 @@ def test_continuous_mountain_car_trains_with_ddpg_not_dqn():
     assert action.shape == (4, 1) and np.all(np.abs(action) <= 1.0)
     with pytest.raises(ValueError, match="--algo ddpg"):
         build_learner(TrainConfig(env_id="MountainCarContinuousGoal-v0", algo="dqn"), info)
+
+
+def test_generators_inside_an_adapted_env_are_saved_and_restored_for_resume():
+    """The adapter is a plain Env holding the inner env: its generator (start states) must be
+    captured too, or a resumed run's episodes start elsewhere than the uninterrupted run's."""
+    envs = gym.vector.SyncVectorEnv([lambda: make_env("MountainCarGoal-v0")] * 2)
+    envs.reset(seed=3)
+    saved = generator_states(envs)
+    assert saved is not None and all(len(found) >= 2 for found in saved)  # adapter + inner
+    first = [envs.reset()[0]["observation"] for _ in range(3)]
+    assert restore_generator_states(envs, saved)
+    again = [envs.reset()[0]["observation"] for _ in range(3)]
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a, b)
