@@ -23,7 +23,7 @@ from functools import cache
 from typing import Any, Literal, Union
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
-Algo = Literal["ddpg", "dqn", "td3", "sac", "gcsl"]
+Algo = Literal["ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
 ALGOS: tuple[str, ...] = typing.get_args(Algo)
 RENAMED = {
@@ -199,6 +199,89 @@ class SACConfig:
 
 
 @dataclass(frozen=True)
+class PPOConfig:
+    """PPO (Schulman et al. 2017) for Box actions, on-policy: a PPO round is one cycle, whose
+    num_envs * episodes_per_cycle fresh episodes are the rollout (no replay, no HER; the
+    reward is the env's compute_reward for the episode's own goal). The policy is
+    tanh(x), x ~ N(mean(o || g), exp(log_std)); acting deterministically takes tanh(mean)."""
+
+    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    """Hidden layer widths of the policy mean and of the value function (ReLU); coop needs the
+    mean's to equal ddpg.hidden_sizes, as the actors are copied into each other."""
+    lr: float = 3e-4
+    """Adam learning rate of policy, log std and value function (one optimiser)."""
+    gamma: float | None = None
+    """Discount; None resolves to 1 - 1/horizon."""
+    gae_lambda: float = 0.95
+    """lambda of GAE (Schulman et al. 2016): 0 is the one-step TD advantage, 1 Monte Carlo."""
+    clip_range: float = 0.2
+    """epsilon of the clipped surrogate: the ratio pi/pi_old is clipped to [1 - eps, 1 + eps]."""
+    epochs: int = 10
+    """Passes over each rollout."""
+    minibatch_size: int = 64
+    """Steps per gradient step; each epoch shuffles the rollout into minibatches of this size
+    (the last one smaller)."""
+    ent_coef: float = 0.0
+    """Entropy bonus weight (entropy of the Gaussian before tanh); 0: none (CleanRL and SB3's
+    default for continuous actions)."""
+    vf_coef: float = 0.5
+    """Weight of the value loss in the joint loss."""
+    max_grad_norm: float = 0.5
+    """Global gradient-norm clip of each step."""
+    init_log_std: float = 0.0
+    """Initial log std of the Gaussian (state-independent, learnt)."""
+    normalize_advantage: bool = True
+    """Standardise the advantages of each minibatch (mean 0, std 1)."""
+    clip_target: bool = True
+    """Clip the value targets (GAE returns) and bootstrap values to the discounted-return
+    range of the reward range found at start-up; no clip where that range is unknown."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "ppo")
+
+
+@dataclass(frozen=True)
+class CoopConfig:
+    """PPO+DDPG cooperation (seed 004's "cross algo cooperation"; `--algo coop`). PPO's
+    sampled episodes feed its own on-policy update and DDPG+HER's replay; DDPG, the learner
+    that is evaluated and checkpointed as the run's policy, learns only from them (unless
+    ddpg_act_every). A round is one cycle: sync, collect, DDPG updates, PPO update, sync.
+    ddpg.* configures DDPG, ppo.* PPO; the two share one input normaliser."""
+
+    mode: Literal["v1", "v2"] = "v1"
+    """v1: copy the actors one way at a time (PPO's mean <- DDPG's actor before rounds,
+    DDPG's online actor <- PPO's mean after rounds; targets adapt by their soft updates).
+    v2: after every swap_every-th round exchange the actors outright (DDPG's online and
+    target actor take PPO's mean, PPO's mean takes DDPG's online actor; Adam moments move
+    with the weights)."""
+    ppo_from_ddpg_every: int = 1
+    """v1: before every N-th round PPO's policy mean becomes a copy of DDPG's actor (the
+    seed's every episode: a round is each env's episode). 0: never."""
+    ddpg_from_ppo_every: int = 2
+    """v1: after every N-th round DDPG's online actor becomes a copy of PPO's mean (the
+    seed's every second PPO round). 0: never."""
+    swap_every: int = 2
+    """v2: after every N-th round the actors swap (the seed's every second PPO round)."""
+    ddpg_act_every: int = 0
+    """Every N-th round DDPG also collects one batch of episodes with its own exploration
+    (ddpg.noise_eps, ddpg.random_eps) into the replay only (PPO never sees them); 0: DDPG
+    never acts (the seed acted 1 round in 10 in v1 and more in v2)."""
+
+    def __post_init__(self) -> None:
+        validate_section(self, "coop")
+        defaults = CoopConfig.__dataclass_fields__
+        unused = (
+            ("swap_every",) if self.mode == "v1" else ("ppo_from_ddpg_every", "ddpg_from_ppo_every")
+        )
+        for name in unused:
+            if getattr(self, name) != defaults[name].default:
+                raise ConfigError(
+                    f"coop.{name} does nothing in coop.mode {self.mode}: drop it or set "
+                    f"coop.mode={'v2' if self.mode == 'v1' else 'v1'}"
+                )
+
+
+@dataclass(frozen=True)
 class RewardConfig:
     """Reward used when sampling (the sampler recomputes it for every, relabeled or not,
     transition, so relabeling always respects it)."""
@@ -362,7 +445,7 @@ class GCSLConfig:
             raise ConfigError(f"gcsl.random_eps must be in [0, 1] (got {self.random_eps})")
 
 
-AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig
+AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig | PPOConfig
 """A learner's section; each has hidden_sizes, gamma and clip_target."""
 
 
@@ -376,7 +459,8 @@ class TrainConfig:
     """Fix the desired goal of every episode (paper section 4.3) to the one the env draws on
     reset(seed=0); needs an env that keeps its goal in `unwrapped.goal` (gymnasium-robotics)."""
     algo: Algo = "ddpg"
-    """Learner: ddpg, td3, sac (Box actions), dqn (Discrete actions) or gcsl (either)."""
+    """Learner: ddpg, td3, sac, ppo (Box actions), dqn (Discrete actions), gcsl (either), or
+    coop (PPO explores for DDPG+HER, their actors synced; see the coop section)."""
     seed: int = 0
     """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
     total_steps: int = 100_000
@@ -440,6 +524,8 @@ class TrainConfig:
     dqn: DQNConfig = field(default_factory=DQNConfig)
     td3: TD3Config = field(default_factory=TD3Config)
     sac: SACConfig = field(default_factory=SACConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    coop: CoopConfig = field(default_factory=CoopConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -491,7 +577,7 @@ def validate_section(section: Any, prefix: str) -> None:
         value = getattr(section, name)
         if not ok(value):
             raise ConfigError(f"{key} must be {need} (got {value!r}); {_how_to_set(key)}")
-    if prefix in ALGOS:
+    if prefix in LEARNER_SECTIONS:
         if any(w < 1 for w in section.hidden_sizes):
             raise ConfigError(
                 f"{prefix}.hidden_sizes must be positive layer widths (got "
@@ -596,6 +682,20 @@ _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("sac.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
     ("sac.init_alpha", _positive, "> 0"),
     ("sac.action_l2", _at_least(0), ">= 0"),
+    ("ppo.lr", _positive, "> 0"),
+    ("ppo.gamma", _discount, _DISCOUNT),
+    ("ppo.gae_lambda", _unit, "in [0, 1] (0: one-step TD advantage, 1: Monte Carlo)"),
+    ("ppo.clip_range", lambda v: 0.0 < v < 1.0, "in (0, 1) (PPO's epsilon, 0.2 in the paper)"),
+    ("ppo.epochs", _at_least(1), ">= 1"),
+    ("ppo.minibatch_size", _at_least(1), ">= 1"),
+    ("ppo.ent_coef", _at_least(0), ">= 0 (0: no entropy bonus)"),
+    ("ppo.vf_coef", _positive, "> 0"),
+    ("ppo.max_grad_norm", _positive, "> 0"),
+    ("ppo.init_log_std", lambda v: -5.0 <= v <= 2.0, "in [-5, 2]"),
+    ("coop.ppo_from_ddpg_every", _at_least(0), ">= 0 rounds (0: never)"),
+    ("coop.ddpg_from_ppo_every", _at_least(0), ">= 0 rounds (0: never)"),
+    ("coop.swap_every", _at_least(1), ">= 1 rounds"),
+    ("coop.ddpg_act_every", _at_least(0), ">= 0 rounds (0: DDPG never acts)"),
     ("reward.shaped_p", _positive, "> 0"),
     ("reward.count_bonus", _at_least(0), ">= 0 (0 turns it off)"),
     ("reward.count_cell", _positive, "> 0"),
@@ -633,14 +733,17 @@ def check_choices(obj: Any, prefix: str = "") -> None:
             raise ConfigError(f"unknown {name} {value!r}: choose one of {choices}")
 
 
-LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "gcsl")
+LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "gcsl", "ppo")
+SECTIONS_READ = {"coop": ("ddpg", "ppo", "coop")}
+"""The sections an algo reads when not only its own (coop: both learners and its schedule)."""
 
 
 def check_sections_used(config: TrainConfig) -> None:
     """Refuse options of a learner section the chosen algo does not read (e.g. ddpg.clip_target
     on a td3 run), which would otherwise be ignored without a word."""
-    for name in LEARNER_SECTIONS:
-        if name == config.algo:
+    read = SECTIONS_READ.get(config.algo, (config.algo,))
+    for name in (*LEARNER_SECTIONS, "coop"):
+        if name in read:
             continue
         section = getattr(config, name)
         default = type(section)()
@@ -648,7 +751,7 @@ def check_sections_used(config: TrainConfig) -> None:
             if getattr(section, f.name) != getattr(default, f.name):
                 raise ConfigError(
                     f"{name}.{f.name} is set but algo is {config.algo}, which reads only "
-                    f"{config.algo}.*: set {config.algo}.{f.name} instead (if it has one) or "
+                    f"{'.*, '.join(read)}.*: set {read[0]}.{f.name} instead (if it has one) or "
                     f"drop {name}.{f.name}"
                 )
 

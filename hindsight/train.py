@@ -31,13 +31,7 @@ from hindsight.parts import Parts, build_parts, startup_line, write_env_report
 from hindsight.plots import plot_learning_curve
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
-from hindsight.types import (
-    EpisodeBatch,
-    Reducer,
-    RolloutStats,
-    Run,
-    TDErrorSource,
-)
+from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run, TDErrorSource
 
 
 class Trainer:
@@ -46,10 +40,8 @@ class Trainer:
         self.parts = parts
         self.counters = counters or Counters()
         self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
-        """Seconds per phase in the current epoch (collect: waiting for the actor process in
-        process mode)."""
-        self.notes: list[str] = []
-        """Messages from inside a cycle for the log (termination detected from rollouts)."""
+        """Seconds per phase in the current epoch (collect: waiting for the actor process)."""
+        self.notes: list[str] = []  # for the log, from inside a cycle (termination detected)
         self.actor_process: ActorProcess | None = None
 
     @property
@@ -91,8 +83,8 @@ class Trainer:
         p.learner.encoder.merge(p.reducer.sum_stats(stats_vec))
 
     def collect_cycle(self) -> list[float]:
-        """This cycle's episodes: collected here (sync), or received from the actor process
-        while it starts the next cycle's with a fresh snapshot (process). Train success rates."""
+        """Train success rates of this cycle's episodes, collected here (sync) or received from
+        the actor process while it starts the next cycle's with a fresh snapshot (process)."""
         if self.actor_process is None:
             return [self.collect().success_rate for _ in range(self.config.episodes_per_cycle)]
         received = self.actor_process.exchange(self.parts.learner.policy().snapshot())
@@ -107,8 +99,7 @@ class Trainer:
         t1 = time.perf_counter()
         metrics = self.parts.learner.update(batch)
         if batch.transition is not None:  # prioritised replay: new priorities
-            source = cast(TDErrorSource, self.parts.learner)
-            self.parts.sampler.update_priorities(batch, source.td_errors())
+            p.sampler.update_priorities(batch, cast(TDErrorSource, p.learner).td_errors())
         guards.check_update(batch, metrics, self.counters.env_steps)
         self.timings["sample"] += t1 - t0
         self.timings["update"] += time.perf_counter() - t1
@@ -177,15 +168,10 @@ class Trainer:
         """cycles_per_epoch x (collect, updates, target update), then evaluate; one log row."""
         cfg, c, p = self.config, self.counters, self.parts
         self.timings = dict.fromkeys(self.timings, 0.0)
-        metrics: dict[str, float] = {}
         train_success = []
         for _ in range(cfg.cycles_per_epoch):
-            t0 = time.perf_counter()
-            train_success += self.collect_cycle()
-            self.timings["collect"] += time.perf_counter() - t0
-            for _ in range(cfg.updates_per_cycle):
-                metrics = self.train_step()
-            p.learner.update_targets()
+            success, metrics = self.cycle()
+            train_success += success
             guards.check_learner(p.learner, c.env_steps)
             logger.steps(c.env_steps)
             if c.env_steps >= cfg.total_steps:
@@ -213,31 +199,45 @@ class Trainer:
             **(self.actor_process.metrics() if self.actor_process else {}),
         }
 
+    def cycle(self) -> tuple[list[float], dict[str, float]]:
+        """Collect, updates, target update -> (train successes, metrics); see `onpolicy`."""
+        t0 = time.perf_counter()
+        success, metrics = self.collect_cycle(), {}
+        self.timings["collect"] += time.perf_counter() - t0
+        for _ in range(self.config.updates_per_cycle):
+            metrics = self.train_step()
+        self.parts.learner.update_targets()
+        return success, metrics
+
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s
         over = limit is not None and time.perf_counter() - start >= limit
-        # Clocks differ between ranks; all stop as soon as one is over, or the rest would
-        # wait forever in the next all-reduce.
+        # Clocks differ between ranks: all stop once one is over (or the rest would hang).
         return self.parts.reducer.mean(float(over)) > 0.0
 
     def save(self) -> Path:
         return save_run(self.out, self.config, self.parts, self.counters)
 
 
+def make_trainer(config: TrainConfig, parts: Parts) -> Trainer:
+    from hindsight.onpolicy import OnPolicyTrainer, on_policy  # ppo, coop; imports this module
+
+    return OnPolicyTrainer(config, parts) if on_policy(config) else Trainer(config, parts)
+
+
 def train(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     """Train with `config`; outputs go to `config.out`."""
-    return Trainer(config, build_parts(config, reducer)).run()
+    return make_trainer(config, build_parts(config, reducer)).run()
 
 
 def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     """Continue the run in `config.out` from its latest checkpoint. Every rank loads rank 0's
     weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
     data = load_checkpoint(config.out)
-    trainer = Trainer(config, build_parts(config, reducer))
+    trainer = make_trainer(config, build_parts(config, reducer))
     rundir.check_spaces(config.out, data["env_info"], trainer.parts.env_info)
-    trainer.counters = restore_run(
-        data if trainer.is_main else weights_only(data), trainer.parts, config
-    )
+    state = data if trainer.is_main else weights_only(data)
+    trainer.counters = restore_run(state, trainer.parts, config)
     return trainer.run()
 
 

@@ -19,6 +19,8 @@ LEARNERS = (
     "hindsight.algos.dqn",
     "hindsight.algos.td3",
     "hindsight.algos.sac",
+    "hindsight.algos.ppo",
+    "hindsight.algos.coop",
 )
 
 

@@ -94,3 +94,21 @@ class NanRewardEnv(PointGoalEnv):
         self.reward_calls += 1
         reward = super().compute_reward(achieved_goal, desired_goal, info)
         return reward * np.nan if self.reward_calls > 20 else reward
+
+
+class WidePointGoalEnv(PointGoalEnv):
+    """PointGoalEnv with goals in [-0.5, 0.5]^2 and success within `tolerance` (0.25): a
+    sparse task a few random episodes already solve, for on-policy learning tests."""
+
+    def __init__(self, tolerance: float = 0.25) -> None:
+        super().__init__()
+        self.tolerance = tolerance
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        self.goal = self.np_random.uniform(-0.5, 0.5, 2)
+        return self._obs(), info
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        distance = np.linalg.norm(np.asarray(achieved_goal) - desired_goal, axis=-1)
+        return -(distance > self.tolerance).astype(np.float32)

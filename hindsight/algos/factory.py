@@ -4,11 +4,13 @@ config section feeds which learner, and the discount rule gamma = 1 - 1/T."""
 from __future__ import annotations
 
 from hindsight.algos.common import GradientHook, no_gradient_sync, resolve_precision
+from hindsight.algos.coop import Coop
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.gcsl import GCSL
 from hindsight.algos.noisy import NoisyMLP
+from hindsight.algos.ppo import PPO
 from hindsight.algos.sac import SAC
 from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
@@ -24,8 +26,9 @@ from hindsight.types import Exploration, GoalEnvInfo, Learner
 
 
 def algo_section(config: TrainConfig) -> AlgoConfig:
-    """The config section the chosen learner reads (`config.ddpg` for algo ddpg, ...)."""
-    section: AlgoConfig = getattr(config, config.algo)
+    """The config section the chosen learner reads (`config.ddpg` for algo ddpg, ...; coop's
+    replay learner is DDPG, so its gamma and target clip come from `config.ddpg`)."""
+    section: AlgoConfig = getattr(config, "ddpg" if config.algo == "coop" else config.algo)
     return section
 
 
@@ -45,7 +48,12 @@ def target_bounds(
     or the range is unknown (a shaped reward nobody declared a range for)."""
     if not algo_section(config).clip_target or env_info.reward_range is None:
         return None
-    low, high = env_info.reward_range
+    return return_bounds(env_info.reward_range, gamma)
+
+
+def return_bounds(reward_range: tuple[float, float], gamma: float) -> tuple[float, float]:
+    """[min(r_min, r_min/(1-gamma)), max(r_max, r_max/(1-gamma))]; see `target_bounds`."""
+    low, high = reward_range
     horizon = 1.0 / (1.0 - gamma)
     return min(low, low * horizon), max(high, high * horizon)
 
@@ -81,7 +89,23 @@ def build_learner(
             return DQN(config.dqn, *args)
         case "gcsl":
             return GCSL(config.gcsl, env_info, encoder, bounds, grad_hook)
+        case "ppo":
+            return build_ppo(config, env_info, encoder, grad_hook)
+        case "coop":
+            ddpg = DDPG(config.ddpg, *args, precision=precision)
+            return Coop(config.coop, ddpg, build_ppo(config, env_info, encoder, grad_hook))
     raise ValueError(f"unknown algo {config.algo!r}")
+
+
+def build_ppo(
+    config: TrainConfig, env_info: GoalEnvInfo, encoder: InputEncoder, grad_hook: GradientHook
+) -> PPO:
+    """PPO with its own gamma (ppo.gamma, else 1 - 1/T) and its return-range clip."""
+    ppo = config.ppo
+    gamma = ppo.gamma if ppo.gamma is not None else 1.0 - 1.0 / env_info.horizon
+    clip = ppo.clip_target and env_info.reward_range is not None
+    bounds = return_bounds(env_info.reward_range, gamma) if clip else None  # type: ignore[arg-type]
+    return PPO(ppo, env_info, encoder, bounds, grad_hook, gamma)
 
 
 def noisy_actor(
@@ -121,8 +145,8 @@ def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration
         return EpsilonGreedy(
             env_info.discrete_actions, dqn.epsilon_start, dqn.epsilon_end, dqn.epsilon_decay_steps
         )
-    if config.algo == "sac":
-        return PolicySampling()
+    if config.algo in ("sac", "ppo", "coop"):
+        return PolicySampling()  # coop: PPO's samples (DDPG's own, if it acts, are Gaussian)
     if config.algo == "gcsl":
         gcsl = config.gcsl
         if env_info.discrete_actions is not None:

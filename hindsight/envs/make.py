@@ -48,6 +48,11 @@ def _register_builtin() -> None:
         entry_point="hindsight.envs.mountain_car:mountain_car_continuous_goal",
         max_episode_steps=999,
     )
+    gym.register(
+        "ReacherGoal-v0",
+        entry_point="hindsight.envs.reacher:reacher_goal",
+        max_episode_steps=50,
+    )
     _registered = True
 
 
