@@ -53,7 +53,7 @@ TRAIN_CASES = [
     ("total-steps-0", ["--total-steps", "0"], "total_steps must be >= 1", "give a value"),
     ("replay-k-negative", ["--replay-k", "-1"], "replay_k must be >= 0", "relabeling off"),
     ("strategy-typo", ["--strategy", "futur"], "unknown strategy 'futur'", "choose one of"),
-    ("algo-unknown", ["--algo", "ppo"], "unknown algo 'ppo'", "choose one of"),
+    ("algo-unknown", ["--algo", "a2c"], "unknown algo 'a2c'", "choose one of"),
     ("lr-0", ["--set", "dqn.lr=0"], "dqn.lr must be > 0", "give a value"),
     ("lr-nan", ["--set", "dqn.lr=NaN"], "dqn.lr must be a finite number", "finite value"),
     ("random-eps-1.5", ["--set", "ddpg.random_eps=1.5"], "a probability in [0, 1]", "give"),

@@ -97,17 +97,18 @@ class NanRewardEnv(PointGoalEnv):
 
 
 class WidePointGoalEnv(PointGoalEnv):
-    """PointGoalEnv with goals in [-0.5, 0.5]^2 and success within `tolerance` (0.25): a
-    sparse task a few random episodes already solve, for on-policy learning tests."""
+    """PointGoalEnv with goals in [-goal_range, goal_range]^2 and success within `tolerance`:
+    a sparse task that random episodes solve now and then, for on-policy learning tests."""
 
-    def __init__(self, tolerance: float = 0.25) -> None:
+    def __init__(self, tolerance: float = 0.15, goal_range: float = 0.6) -> None:
         super().__init__()
         self.tolerance = tolerance
+        self.goal_range = goal_range
 
     def reset(self, *, seed=None, options=None):
-        obs, info = super().reset(seed=seed, options=options)
-        self.goal = self.np_random.uniform(-0.5, 0.5, 2)
-        return self._obs(), info
+        super().reset(seed=seed, options=options)
+        self.goal = self.np_random.uniform(-self.goal_range, self.goal_range, 2)
+        return self._obs(), {}
 
     def compute_reward(self, achieved_goal, desired_goal, info):
         distance = np.linalg.norm(np.asarray(achieved_goal) - desired_goal, axis=-1)
