@@ -133,3 +133,18 @@ def test_ppo_refuses_replay_minibatches_and_round_trips_its_state(rng):
     other.load_state_dict(ppo.state_dict())
     obs, goal = rng.normal(size=(2, 3)), rng.normal(size=(2, 2))
     np.testing.assert_array_equal(other.policy().act(obs, goal), ppo.policy().act(obs, goal))
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("clip_range", 0.0, "ppo.clip_range must be in \\(0, 1\\)"),
+        ("gae_lambda", 1.5, "ppo.gae_lambda must be in \\[0, 1\\]"),
+        ("epochs", 0, "ppo.epochs must be >= 1"),
+        ("ent_coef", -0.1, "ppo.ent_coef must be >= 0"),
+        ("hidden_sizes", (0,), "ppo.hidden_sizes must be positive layer widths"),
+    ],
+)
+def test_bad_ppo_values_are_refused_naming_the_field(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        PPOConfig(**{field: value})
