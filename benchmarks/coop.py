@@ -114,7 +114,7 @@ def medians(runs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 def speedups(table: dict[str, dict[str, Any]]) -> dict[str, float | None]:
     """The seed's claim in numbers: DDPG's median steps to a threshold over coop's."""
     ratios: dict[str, float | None] = {}
-    for arm in ("coop_v1", "coop_v2"):
+    for arm in (a for a in table if a.startswith("coop")):
         for t in ("0.5", "0.9"):
             key = f"median_steps_to_{t}"
             base, mine = table.get("ddpg", {}).get(key), table.get(arm, {}).get(key)
