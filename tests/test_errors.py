@@ -53,8 +53,8 @@ def test_negative_replay_k_is_rejected():
 
 
 def test_unknown_algo_is_rejected():
-    with pytest.raises(ConfigError, match="unknown algo 'ppo'"):
-        TrainConfig(algo="ppo")
+    with pytest.raises(ConfigError, match="unknown algo 'a2c'"):
+        TrainConfig(algo="a2c")
 
 
 def test_overrides_reject_unknown_keys_and_wrong_types():
