@@ -94,3 +94,22 @@ class NanRewardEnv(PointGoalEnv):
         self.reward_calls += 1
         reward = super().compute_reward(achieved_goal, desired_goal, info)
         return reward * np.nan if self.reward_calls > 20 else reward
+
+
+class WidePointGoalEnv(PointGoalEnv):
+    """PointGoalEnv with goals in [-goal_range, goal_range]^2 and success within `tolerance`:
+    a sparse task that random episodes solve now and then, for on-policy learning tests."""
+
+    def __init__(self, tolerance: float = 0.15, goal_range: float = 0.6) -> None:
+        super().__init__()
+        self.tolerance = tolerance
+        self.goal_range = goal_range
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed, options=options)
+        self.goal = self.np_random.uniform(-self.goal_range, self.goal_range, 2)
+        return self._obs(), {}
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        distance = np.linalg.norm(np.asarray(achieved_goal) - desired_goal, axis=-1)
+        return -(distance > self.tolerance).astype(np.float32)
