@@ -114,6 +114,18 @@ def weighted_td_loss(
     return loss, error.detach().abs().mean(-1)
 
 
+def twin_critic_loss(
+    q1: torch.Tensor, q2: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """TD3/SAC's loss of both critics against one target, and, under prioritised replay
+    (`weight` given), the per-sample |TD error| averaged over the two critics."""
+    if weight is None:
+        return F.mse_loss(q1, target) + F.mse_loss(q2, target), None
+    loss1, td1 = weighted_td_loss(q1, target, weight)
+    loss2, td2 = weighted_td_loss(q2, target, weight)
+    return loss1 + loss2, (td1 + td2) / 2
+
+
 class RecordsTDErrors:
     """Keeps the |TD errors| of the last weighted update for `td_errors()` (TDErrorSource)."""
 

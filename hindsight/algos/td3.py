@@ -15,7 +15,6 @@ import copy
 from typing import Any
 
 import torch
-import torch.nn.functional as F
 
 from hindsight.algos.actors import TanhActor
 from hindsight.algos.common import (
@@ -29,7 +28,7 @@ from hindsight.algos.common import (
     scatter_state,
     soft_update,
     td_target,
-    weighted_td_loss,
+    twin_critic_loss,
 )
 from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
 from hindsight.config import TD3Config
@@ -105,12 +104,9 @@ class TD3(RecordsTDErrors):
         sa = torch.cat([inputs, action], -1)
         with self.autocast():
             q1, q2 = self.critics[0](sa).float(), self.critics[1](sa).float()
-        if b.weight is None:
-            critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
-        else:
-            loss1, td1 = weighted_td_loss(q1, target, b.weight)
-            loss2, td2 = weighted_td_loss(q2, target, b.weight)
-            critic_loss, self.td_error = loss1 + loss2, (td1 + td2) / 2
+        critic_loss, td_error = twin_critic_loss(q1, q2, target, b.weight)
+        if td_error is not None:
+            self.td_error = td_error
         optimizer_step(critic_loss, self.critic_optim, self.critic_params, self.grad_hook)
         self.steps += 1
 
