@@ -513,6 +513,11 @@ class TrainConfig:
     """Episodes each env collects per cycle (baselines: 1 with rollout_batch_size = 2)."""
     updates_per_cycle: int = 40
     """Optimisation steps per cycle (baselines' n_batches)."""
+    target_update_interval: int = 0
+    """Updates between target-network updates, counted within each cycle (each moves the
+    targets by the learner's tau); 0: once per cycle, after its updates (the paper). Value
+    travels about one step back per target update, so long episodes (rare cycles) need this:
+    MountainCarContinuous, T = 999."""
     batch_size: int = 256
     """Minibatch size of each update (per rank)."""
     buffer_size: int = 1_000_000
@@ -689,6 +694,7 @@ _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("cycles_per_epoch", _at_least(1), ">= 1"),
     ("episodes_per_cycle", _at_least(1), ">= 1"),
     ("updates_per_cycle", _at_least(0), ">= 0 (0 collects without learning)"),
+    ("target_update_interval", _at_least(0), ">= 0 updates (0: once per cycle)"),
     ("batch_size", _at_least(1), ">= 1"),
     ("buffer_size", _at_least(1), ">= 1 transitions"),
     ("eval_episodes", _at_least(1), ">= 1"),

@@ -139,10 +139,7 @@ class OnPolicyTrainer(Trainer):
             batches.append(self.rollout(coop.ddpg.policy(), self.ddpg_exploration)[0])
         for episodes in batches:
             self.store(episodes)
-        metrics: dict[str, float] = {}
-        for _ in range(self.config.updates_per_cycle):
-            metrics = self.train_step()
-        coop.update_targets()
+        metrics = self.update_round(coop.update_targets)
         coop.after_round()
         return {**metrics, **coop.metrics()}
 

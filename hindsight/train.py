@@ -9,6 +9,7 @@ module only decides when each is called.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import cast
 
@@ -202,12 +203,21 @@ class Trainer:
     def cycle(self) -> tuple[list[float], dict[str, float]]:
         """Collect, updates, target update -> (train successes, metrics); see `onpolicy`."""
         t0 = time.perf_counter()
-        success, metrics = self.collect_cycle(), {}
+        success = self.collect_cycle()
         self.timings["collect"] += time.perf_counter() - t0
-        for _ in range(self.config.updates_per_cycle):
+        return success, self.update_round(self.parts.learner.update_targets)
+
+    def update_round(self, update_targets: Callable[[], None]) -> dict[str, float]:
+        """The cycle's updates; targets move after every `target_update_interval`-th of them
+        (counted within the cycle), or once after the last (0)."""
+        metrics, every = {}, self.config.target_update_interval
+        for i in range(1, self.config.updates_per_cycle + 1):
             metrics = self.train_step()
-        self.parts.learner.update_targets()
-        return success, metrics
+            if every and i % every == 0:
+                update_targets()
+        if not every:
+            update_targets()
+        return metrics
 
     def _out_of_time(self, start: float) -> bool:
         limit = self.config.time_limit_s
