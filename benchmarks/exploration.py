@@ -1,6 +1,7 @@
 """Issue 14's measurements: each feature against plain HER, run back to back, >= 3 seeds.
 
     python -m benchmarks.exploration mountaincar              # DDPG+HER: gaussian vs ou vs noisy
+    python -m benchmarks.exploration mountaincar_per_cycle    # the same, targets once per cycle
     python -m benchmarks.exploration memory_gru               # hidden velocity: gru vs stack
     python -m benchmarks.exploration mountaincar --seeds 0 --arms ou
     python -m benchmarks.exploration NAME --steps 20000 --set ddpg.tau=0.1
@@ -39,7 +40,19 @@ MOUNTAINCAR = [
     ),
     *("--set", "buffer_size=200000"),
 ]
-"""One epoch = 2 cycles of 4 episodes (<= 8k env steps), 200 updates per cycle."""
+"""The first recipe: one epoch = 2 cycles of 4 episodes (<= 8k env steps), 200 updates per
+cycle, the targets moved once per cycle (16 target updates in 64k steps: too few, see
+docs/EXTENSIONS.md). Kept as `mountaincar_per_cycle` for that table."""
+
+MOUNTAINCAR_FAST = [
+    *("--env", "MountainCarContinuousGoal-v0", "--algo", "ddpg", "--num-envs", "1"),
+    *("--set", "cycles_per_epoch=5", "--set", "updates_per_cycle=200"),
+    *("--set", "target_update_interval=1", "--set", "ddpg.tau=0.005"),
+    *("--set", "eval_episodes=8", "--set", "ddpg.gamma=0.99"),
+    *("--set", "ddpg.hidden_sizes=[128,128]", "--set", "buffer_size=200000"),
+]
+"""One env, 200 updates per episode, the targets moved a little after every update (TD3's
+tau 0.005), so value can travel back through MountainCar's long episodes."""
 
 BITFLIP = [
     *("--env", "BitFlipping-v0", "--env-kwargs", '{"n_bits": 10}', "--num-envs", "16"),
@@ -84,12 +97,19 @@ EXPERIMENTS: dict[str, dict[str, Any]] = {
         },
     },
     "mountaincar": {
+        "steps": 30_000,
+        "eval_episodes": 50,
+        "arms": {
+            arm: [*MOUNTAINCAR_FAST, "--set", f"exploration.kind={arm}"]
+            for arm in ("gaussian", "ou", "noisy")
+        },
+    },
+    "mountaincar_per_cycle": {
         "steps": 64_000,
         "eval_episodes": 50,
         "arms": {
-            "gaussian": [*MOUNTAINCAR, "--set", "exploration.kind=gaussian"],
-            "ou": [*MOUNTAINCAR, "--set", "exploration.kind=ou"],
-            "noisy": [*MOUNTAINCAR, "--set", "exploration.kind=noisy"],
+            arm: [*MOUNTAINCAR, "--set", f"exploration.kind={arm}"]
+            for arm in ("gaussian", "ou", "noisy")
         },
     },
 }
