@@ -12,7 +12,9 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from hindsight import presets
-from hindsight.config import ConfigError, HerConfig, TrainConfig, field_docs, replace
+from hindsight.config import HerConfig, TrainConfig, replace
+from hindsight.config_build import field_docs
+from hindsight.config_checks import ConfigError
 from hindsight.guards import NonFiniteError
 from hindsight.rundir import check_out_dir
 

@@ -2,39 +2,26 @@
 
 Every number of the training recipe is a field here (no literals in the learners), with the
 paper / openai-baselines `her` defaults. The resolved config of every run is written to
-`config.json` beside its results and travels inside each checkpoint.
+`config.json` beside its results and travels inside each checkpoint. Each section checks its
+own fields when it is built (`hindsight.config_checks`); `hindsight.config_build` turns a
+config.json and `--set` overrides into a TrainConfig.
 """
 
 from __future__ import annotations
 
-import ast
-import copy
 import dataclasses
-import inspect
 import json
-import math
-import re
-import textwrap
-import types
 import typing
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cache
-from typing import Any, Literal, Union
+from typing import Any, Literal
+
+from hindsight import config_checks as checks
+from hindsight.config_build import apply_overrides, build
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
 Algo = Literal["ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
 ALGOS: tuple[str, ...] = typing.get_args(Algo)
-RENAMED = {
-    "ddpg.polyak": "ddpg.tau = 1 - polyak (the fraction moved toward the online net)",
-    "dqn.polyak": "dqn.tau = 1 - polyak (1 copies the online net)",
-}
-"""Keys of earlier versions: an override naming one is refused with its replacement."""
-
-
-class ConfigError(ValueError):
-    """A config value is invalid; the message names the field and the fix."""
 
 
 @dataclass(frozen=True)
@@ -60,7 +47,7 @@ class HerConfig:
         return self.replay_k / (self.replay_k + 1.0)
 
     def __post_init__(self) -> None:
-        validate_section(self, "her")
+        checks.validate_section(self, "her")
 
 
 @dataclass(frozen=True)
@@ -73,7 +60,7 @@ class NormalizerConfig:
     """Raw observations and goals are clipped to +-clip_obs before normalising."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "normalizer")
+        checks.validate_section(self, "normalizer")
 
 
 @dataclass(frozen=True)
@@ -102,7 +89,7 @@ class DDPGConfig:
     """LayerNorm after each hidden Linear of actor and critic (mrl's Fetch nets)."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "ddpg")
+        checks.validate_section(self, "ddpg")
 
 
 @dataclass(frozen=True)
@@ -132,7 +119,7 @@ class DQNConfig:
     """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "dqn")
+        checks.validate_section(self, "dqn")
 
 
 @dataclass(frozen=True)
@@ -164,7 +151,7 @@ class TD3Config:
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "td3")
+        checks.validate_section(self, "td3")
 
 
 @dataclass(frozen=True)
@@ -195,7 +182,7 @@ class SACConfig:
     start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "sac")
+        checks.validate_section(self, "sac")
 
 
 @dataclass(frozen=True)
@@ -237,7 +224,7 @@ class PPOConfig:
     range of the reward range found at start-up; no clip where that range is unknown."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "ppo")
+        checks.validate_section(self, "ppo")
 
 
 @dataclass(frozen=True)
@@ -268,17 +255,7 @@ class CoopConfig:
     never acts (the seed acted 1 round in 10 in v1 and more in v2)."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "coop")
-        defaults = CoopConfig.__dataclass_fields__
-        unused = (
-            ("swap_every",) if self.mode == "v1" else ("ppo_from_ddpg_every", "ddpg_from_ppo_every")
-        )
-        for name in unused:
-            if getattr(self, name) != defaults[name].default:
-                raise ConfigError(
-                    f"coop.{name} does nothing in coop.mode {self.mode}: drop it or set "
-                    f"coop.mode={'v2' if self.mode == 'v1' else 'v1'}"
-                )
+        checks.check_coop(self)
 
 
 @dataclass(frozen=True)
@@ -300,7 +277,7 @@ class RewardConfig:
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
 
     def __post_init__(self) -> None:
-        validate_section(self, "reward")
+        checks.validate_section(self, "reward")
 
 
 @dataclass(frozen=True)
@@ -352,29 +329,7 @@ class ReplayConfig:
     episodes_per_cycle)."""
 
     def __post_init__(self) -> None:
-        if self.n_step < 1:
-            raise ConfigError(f"replay.n_step must be >= 1 (got {self.n_step})")
-        for name in ("her_max_ratio", "td_lambda", "fresh_frac"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"replay.{name} must be in [0, 1] (got {getattr(self, name)})")
-        if self.priority_beta_final is not None and self.priority_beta_final < 0:
-            raise ConfigError(
-                f"replay.priority_beta_final must be >= 0 (got {self.priority_beta_final}); "
-                "1.0 anneals to unbiased weights, unset keeps priority_beta"
-            )
-        if self.reward_tolerance < 0 or self.priority_alpha < 0 or self.priority_beta < 0:
-            raise ConfigError(
-                "replay.reward_tolerance, replay.priority_alpha and replay.priority_beta must be "
-                ">= 0"
-            )
-        if self.priority_eps <= 0 or self.fresh_episodes < 0:
-            raise ConfigError("replay.priority_eps must be > 0 and replay.fresh_episodes >= 0")
-        if self.vector_reward is not None and self.reward_mode != "per_dimension":
-            raise ConfigError("replay.vector_reward needs replay.reward_mode = per_dimension")
-        if self.vector_reward is not None and ":" not in self.vector_reward:
-            raise ConfigError(
-                f"replay.vector_reward must be 'module:function' (got {self.vector_reward!r})"
-            )
+        checks.check_replay(self)
 
     @property
     def windowed(self) -> bool:
@@ -405,13 +360,7 @@ class ExplorationConfig:
     only, cycling through the layers (one_layer: the seed's partial re-noise)."""
 
     def __post_init__(self) -> None:
-        if self.ou_theta <= 0 or self.ou_dt <= 0 or self.ou_theta * self.ou_dt >= 2:
-            raise ConfigError(
-                "exploration.ou_theta and ou_dt must be > 0 with ou_theta * ou_dt < 2 "
-                f"(got {self.ou_theta}, {self.ou_dt}); the process diverges otherwise"
-            )
-        if self.ou_sigma < 0 or self.noisy_sigma0 < 0:
-            raise ConfigError("exploration.ou_sigma and noisy_sigma0 must be >= 0")
+        checks.check_exploration(self)
 
 
 @dataclass(frozen=True)
@@ -436,14 +385,7 @@ class EncoderConfig:
     sequences, so longer ones make it less diverse (encoder.kind = gru)."""
 
     def __post_init__(self) -> None:
-        if self.stack < 1:
-            raise ConfigError(f"encoder.stack must be >= 1 (got {self.stack}); 1 turns it off")
-        validate_section(self, "encoder")
-        if self.kind == "gru" and self.stack > 1:
-            raise ConfigError(
-                f"encoder.kind=gru reads the observation history itself: drop encoder.stack="
-                f"{self.stack}, or keep the stack with encoder.kind=mlp"
-            )
+        checks.check_encoder(self)
 
 
 @dataclass(frozen=True)
@@ -466,10 +408,7 @@ class GCSLConfig:
     """Exploration (Box actions): std of Gaussian action noise, in [-1, 1] units."""
 
     def __post_init__(self) -> None:
-        if self.clip_target:
-            raise ConfigError("gcsl.clip_target must be false: GCSL has no TD target to clip")
-        if not 0.0 <= self.random_eps <= 1.0:
-            raise ConfigError(f"gcsl.random_eps must be in [0, 1] (got {self.random_eps})")
+        checks.check_gcsl(self)
 
 
 AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig | PPOConfig
@@ -560,9 +499,9 @@ class TrainConfig:
     gcsl: GCSLConfig = field(default_factory=GCSLConfig)
 
     def __post_init__(self) -> None:
-        check_choices(self)
-        validate(self)
-        check_sections_used(self)
+        checks.check_choices(self)
+        checks.validate(self)
+        checks.check_sections_used(self)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -572,255 +511,7 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
-        return _build(cls, data, "")
-
-
-def validate(config: TrainConfig) -> None:
-    """The ranges of the top-level fields; each section checks its own fields when it is
-    built (`validate_section`). Both read `_RULES`, the one table of every field's range;
-    enum (Literal) fields are checked by `check_choices`. The buffer-vs-episode check needs
-    the horizon and lives in `check_horizon`."""
-    validate_section(config, "")
-    check_device_name(config.device)
-    if config.reward_range is not None and (
-        len(config.reward_range) != 2 or config.reward_range[0] > config.reward_range[1]
-    ):
-        raise ConfigError(
-            f"reward_range must be [low, high] with low <= high (got {list(config.reward_range)});"
-            " e.g. --set reward_range=[-1,0]"
-        )
-    if config.horizon is not None:
-        check_horizon(config, config.horizon)
-    check_recurrent(config)
-
-
-def check_recurrent(config: TrainConfig) -> None:
-    """encoder.kind=gru trains its GRU through DDPG's or TD3's critic on uniform one-step
-    sequences: other learners and replay options are refused, each with its fix."""
-    if config.encoder.kind != "gru":
-        return
-    if config.algo not in ("ddpg", "td3"):
-        raise ConfigError(
-            f"encoder.kind=gru trains its GRU through a critic: use --algo ddpg or td3 "
-            f"(not {config.algo}), or drop encoder.kind"
-        )
-    r = config.replay
-    if r.windowed or r.prioritized or r.fresh_frac > 0:
-        raise ConfigError(
-            "encoder.kind=gru samples uniform one-step sequences: drop replay.n_step, "
-            "replay.prioritized and replay.fresh_frac"
-        )
-
-
-def validate_section(section: Any, prefix: str) -> None:
-    """Every field of one section (`prefix` "ddpg", ...; "" for the top level) in range;
-    a ConfigError names the field and the fix."""
-    _check_numbers_finite(section, f"{prefix}." if prefix else "")
-    for key, ok, need in _RULES:
-        head, _, name = key.rpartition(".")
-        if head != prefix:
-            continue
-        value = getattr(section, name)
-        if not ok(value):
-            raise ConfigError(f"{key} must be {need} (got {value!r}); {_how_to_set(key)}")
-    if prefix in LEARNER_SECTIONS:
-        if any(w < 1 for w in section.hidden_sizes):
-            raise ConfigError(
-                f"{prefix}.hidden_sizes must be positive layer widths (got "
-                f"{list(section.hidden_sizes)}); e.g. --set {prefix}.hidden_sizes=[256,256]"
-            )
-        if section.gamma == 1.0 and section.clip_target:
-            raise ConfigError(
-                f"{prefix}.gamma 1 makes the target clip -1/(1-gamma) infinite; use a gamma < 1 "
-                f"or --set {prefix}.clip_target=false"
-            )
-    if prefix == "sac":
-        bounds = section.log_std_bounds
-        if len(bounds) != 2 or bounds[0] >= bounds[1]:
-            raise ConfigError(
-                f"sac.log_std_bounds must be [low, high] with low < high (got {list(bounds)}); "
-                "e.g. --set sac.log_std_bounds=[-20,2]"
-            )
-
-
-def check_horizon(config: TrainConfig, horizon: int) -> None:
-    """Ranges that depend on the episode length T (known once the env is built)."""
-    if config.buffer_size < horizon:
-        raise ConfigError(
-            f"buffer_size {config.buffer_size} holds less than one episode of {horizon} steps; "
-            f"use --set buffer_size=N with N >= {horizon} (the default is 1000000)"
-        )
-
-
-def check_device_name(name: str) -> None:
-    """`name` must spell a torch device; whether this machine has it is checked when the
-    learner is built (`hindsight.device.check_device`), so this module needs no torch."""
-    if not re.fullmatch(r"cpu|cuda(:\d+)?|mps", name):
-        raise ConfigError(f"device {name!r} is not a torch device; use cpu, cuda, cuda:N or mps")
-
-
-def _positive(v: Any) -> bool:
-    return v > 0
-
-
-def _at_least(n: int) -> Callable[[Any], bool]:
-    return lambda v: v >= n
-
-
-def _unit(v: Any) -> bool:
-    return 0.0 <= v <= 1.0
-
-
-def _discount(v: Any) -> bool:
-    return v is None or 0.0 < v <= 1.0
-
-
-_DISCOUNT = "in (0, 1] or null (1 - 1/horizon)"
-_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
-    ("env_id", lambda v: bool(v.strip()), "a gymnasium id or module:Class"),
-    ("her.replay_k", _at_least(0), ">= 0 (0 or strategy none turns relabeling off)"),
-    ("her.actual_share", lambda v: 0.0 <= v <= 1.0, "in [0, 1] (0: the paper's relabeling)"),
-    ("out", lambda v: bool(v.strip()), "a directory path"),
-    ("seed", _at_least(0), ">= 0"),
-    ("total_steps", _at_least(1), ">= 1"),
-    ("time_limit_s", lambda v: v is None or v > 0, "> 0 seconds or null (no limit)"),
-    ("num_envs", _at_least(1), ">= 1"),
-    ("horizon", lambda v: v is None or v >= 1, ">= 1 steps or null (the env's time limit)"),
-    ("cycles_per_epoch", _at_least(1), ">= 1"),
-    ("episodes_per_cycle", _at_least(1), ">= 1"),
-    ("updates_per_cycle", _at_least(0), ">= 0 (0 collects without learning)"),
-    ("batch_size", _at_least(1), ">= 1"),
-    ("buffer_size", _at_least(1), ">= 1 transitions"),
-    ("eval_episodes", _at_least(1), ">= 1"),
-    ("torch_threads", _at_least(1), ">= 1"),
-    ("workers", _at_least(1), ">= 1"),
-    ("checkpoint_every", _at_least(0), ">= 0 (0 keeps only the latest)"),
-    ("normalizer.eps", _positive, "> 0"),
-    ("normalizer.clip", _positive, "> 0"),
-    ("normalizer.clip_obs", _positive, "> 0"),
-    ("ddpg.actor_lr", _positive, "> 0"),
-    ("ddpg.critic_lr", _positive, "> 0"),
-    ("ddpg.gamma", _discount, _DISCOUNT),
-    ("ddpg.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
-    ("ddpg.action_l2", _at_least(0), ">= 0"),
-    ("ddpg.random_eps", _unit, "a probability in [0, 1]"),
-    ("ddpg.noise_eps", _at_least(0), ">= 0"),
-    ("dqn.lr", _positive, "> 0"),
-    ("dqn.gamma", _discount, _DISCOUNT),
-    ("dqn.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1] (1 copies the online net)"),
-    ("dqn.epsilon_start", _unit, "a probability in [0, 1]"),
-    ("dqn.epsilon_end", _unit, "a probability in [0, 1]"),
-    ("dqn.epsilon_decay_steps", _at_least(0), ">= 0"),
-    ("td3.actor_lr", _positive, "> 0"),
-    ("td3.critic_lr", _positive, "> 0"),
-    ("td3.gamma", _discount, _DISCOUNT),
-    ("td3.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
-    ("td3.policy_delay", _at_least(1), ">= 1"),
-    ("td3.target_noise", _at_least(0), ">= 0"),
-    ("td3.target_noise_clip", _at_least(0), ">= 0"),
-    ("td3.action_l2", _at_least(0), ">= 0"),
-    ("td3.random_eps", _unit, "a probability in [0, 1]"),
-    ("td3.noise_eps", _at_least(0), ">= 0"),
-    ("sac.actor_lr", _positive, "> 0"),
-    ("sac.critic_lr", _positive, "> 0"),
-    ("sac.alpha_lr", _positive, "> 0"),
-    ("sac.gamma", _discount, _DISCOUNT),
-    ("sac.tau", lambda v: 0.0 < v <= 1.0, "in (0, 1]"),
-    ("sac.init_alpha", _positive, "> 0"),
-    ("sac.action_l2", _at_least(0), ">= 0"),
-    ("ppo.lr", _positive, "> 0"),
-    ("ppo.gamma", _discount, _DISCOUNT),
-    ("ppo.gae_lambda", _unit, "in [0, 1] (0: one-step TD advantage, 1: Monte Carlo)"),
-    ("ppo.clip_range", lambda v: 0.0 < v < 1.0, "in (0, 1) (PPO's epsilon, 0.2 in the paper)"),
-    ("ppo.epochs", _at_least(1), ">= 1"),
-    ("ppo.minibatch_size", _at_least(1), ">= 1"),
-    ("ppo.ent_coef", _at_least(0), ">= 0 (0: no entropy bonus)"),
-    ("ppo.vf_coef", _positive, "> 0"),
-    ("ppo.max_grad_norm", _positive, "> 0"),
-    ("ppo.init_log_std", lambda v: -5.0 <= v <= 2.0, "in [-5, 2]"),
-    ("coop.ppo_from_ddpg_every", _at_least(0), ">= 0 rounds (0: never)"),
-    ("coop.ddpg_from_ppo_every", _at_least(0), ">= 0 rounds (0: never)"),
-    ("coop.swap_every", _at_least(1), ">= 1 rounds"),
-    ("coop.ddpg_act_every", _at_least(0), ">= 0 rounds (0: DDPG never acts)"),
-    ("reward.shaped_p", _positive, "> 0"),
-    ("reward.count_bonus", _at_least(0), ">= 0 (0 turns it off)"),
-    ("reward.count_cell", _positive, "> 0"),
-    ("encoder.gru_hidden", _at_least(1), ">= 1"),
-    ("encoder.burn_in", _at_least(0), ">= 0 steps (0: no warm-up, the state starts at zero)"),
-    ("encoder.sequence_length", _at_least(1), ">= 1 transitions"),
-)
-
-
-def _how_to_set(key: str) -> str:
-    return f"give a value in range (--set {key}=VALUE or its flag) or leave it out for the default"
-
-
-def _check_numbers_finite(node: Any, prefix: str) -> None:
-    """NaN or infinity in any float field (JSON accepts both) is refused up front."""
-    for f in dataclasses.fields(node):
-        value = getattr(node, f.name)
-        if dataclasses.is_dataclass(value):
-            continue  # a section, checked when it was built
-        values = value if isinstance(value, tuple) else (value,)
-        if any(isinstance(v, float) and not math.isfinite(v) for v in values):
-            raise ConfigError(
-                f"{prefix}{f.name} must be a finite number (got {value!r}); give a finite value"
-            )
-
-
-def check_choices(obj: Any, prefix: str = "") -> None:
-    """Every Literal-typed field holds one of its choices; the one check of enum fields,
-    whether the config came from a file, the command line or a constructor."""
-    hints = typing.get_type_hints(type(obj))
-    for f in dataclasses.fields(obj):
-        value, hint = getattr(obj, f.name), hints[f.name]
-        if dataclasses.is_dataclass(hint):
-            check_choices(value, f"{prefix}{f.name}.")
-        elif typing.get_origin(hint) is Literal and value not in typing.get_args(hint):
-            name = (prefix + f.name).removeprefix("her.")
-            choices = ", ".join(typing.get_args(hint))
-            raise ConfigError(f"unknown {name} {value!r}: choose one of {choices}")
-
-
-LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "gcsl", "ppo")
-SECTIONS_READ = {"coop": ("ddpg", "ppo", "coop")}
-"""The sections an algo reads when not only its own (coop: both learners and its schedule)."""
-
-
-def check_sections_used(config: TrainConfig) -> None:
-    """Refuse options of a learner section the chosen algo does not read (e.g. ddpg.clip_target
-    on a td3 run), which would otherwise be ignored without a word."""
-    read = SECTIONS_READ.get(config.algo, (config.algo,))
-    for name in (*LEARNER_SECTIONS, "coop"):
-        if name in read:
-            continue
-        section = getattr(config, name)
-        default = type(section)()
-        for f in dataclasses.fields(section):
-            if getattr(section, f.name) != getattr(default, f.name):
-                raise ConfigError(
-                    f"{name}.{f.name} is set but algo is {config.algo}, which reads only "
-                    f"{'.*, '.join(read)}.*: set {read[0]}.{f.name} instead (if it has one) or "
-                    f"drop {name}.{f.name}"
-                )
-
-
-def field_docs(cls: type) -> dict[str, str]:
-    """The docstrings under a dataclass's fields (the string literal after each field), so
-    `--help` and the docs read them from one place."""
-    return dict(_field_docs(cls))
-
-
-@cache
-def _field_docs(cls: type) -> tuple[tuple[str, str], ...]:
-    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-    body = tree.body[0].body  # type: ignore[attr-defined]
-    docs = []
-    for node, following in zip(body, body[1:], strict=False):
-        is_doc = isinstance(following, ast.Expr) and isinstance(following.value, ast.Constant)
-        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and is_doc:
-            docs.append((node.target.id, " ".join(str(following.value.value).split())))
-    return tuple(docs)
+        return build(cls, data)  # type: ignore[no-any-return]
 
 
 def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
@@ -831,78 +522,4 @@ def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
 def with_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> TrainConfig:
     """The config of the nested dict `data` (a saved config.json) with dotted-key overrides
     applied before anything is validated, so an override can fix a saved value."""
-    data = copy.deepcopy(data)
-    for key, value in overrides.items():
-        if key in RENAMED:
-            raise ConfigError(f"config key {key!r} was renamed: set {RENAMED[key]}")
-        node = data
-        parts = key.split(".")
-        for part in parts[:-1]:
-            if not isinstance(node.get(part), dict):
-                raise ConfigError(f"unknown config key {key!r}; {_KEYS_HINT}")
-            node = node[part]
-        if parts[-1] not in node:
-            raise ConfigError(f"unknown config key {key!r}; {_KEYS_HINT}")
-        node[parts[-1]] = value
-    return TrainConfig.from_dict(data)
-
-
-_KEYS_HINT = "the keys are those of a run's config.json (e.g. ddpg.actor_lr); check the spelling"
-
-
-def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = set(data) - names
-    if unknown:
-        raise ConfigError(
-            f"unknown config key(s): {', '.join(prefix + u for u in sorted(unknown))}; "
-            + _KEYS_HINT
-        )
-    kwargs = {}
-    for name, value in data.items():
-        hint = hints[name]
-        if dataclasses.is_dataclass(hint):
-            if not isinstance(value, dict):
-                raise ConfigError(
-                    f"{prefix}{name} must be a table of fields, got {value!r}; e.g. "
-                    f"--set {prefix}{name}.FIELD=VALUE"
-                )
-            kwargs[name] = _build(hint, value, f"{prefix}{name}.")  # type: ignore[arg-type]
-        else:
-            kwargs[name] = _coerce(hint, value, prefix + name)
-    return cls(**kwargs)
-
-
-def _coerce(hint: Any, value: Any, key: str) -> Any:
-    """Check `value` against the field type, accepting ints for floats and lists for tuples."""
-    origin = typing.get_origin(hint)
-    args = typing.get_args(hint)
-    if origin is Literal:
-        if value not in args:
-            choices = ", ".join(map(str, args))
-            raise ConfigError(
-                f"unknown {key.removeprefix('her.')} {value!r}: choose one of {choices}"
-            )
-        return value
-    if origin in (Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        inner = [a for a in args if a is not type(None)]
-        return _coerce(inner[0], value, key)
-    if origin is tuple:
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key} must be a list, got {value!r}; e.g. --set {key}=[256,256]")
-        return tuple(_coerce(args[0], v, key) for v in value)
-    if origin is dict:
-        if not isinstance(value, dict):
-            raise ConfigError(f'{key} must be a JSON object, got {value!r}; e.g. {{"n_bits": 8}}')
-        return dict(value)
-    if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
-    if hint is Any or (isinstance(hint, type) and isinstance(value, hint)):
-        if hint is int and isinstance(value, bool):
-            raise ConfigError(f"{key} must be an integer, got {value!r}; give a whole number")
-        return value
-    name = getattr(hint, "__name__", str(hint))
-    raise ConfigError(f"{key} must be of type {name}, got {value!r}; give a {name} value")
+    return TrainConfig.from_dict(apply_overrides(data, overrides))

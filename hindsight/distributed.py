@@ -29,7 +29,8 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from hindsight.config import ConfigError, TrainConfig, replace
+from hindsight.config import TrainConfig, replace
+from hindsight.config_checks import ConfigError
 from hindsight.types import LocalReducer, Run
 
 T = TypeVar("T")

@@ -26,7 +26,8 @@ from hindsight import guards
 from hindsight.algos.coop import Coop
 from hindsight.algos.ppo import PPO
 from hindsight.checkpoint import Counters
-from hindsight.config import ConfigError, TrainConfig
+from hindsight.config import TrainConfig
+from hindsight.config_checks import ConfigError
 from hindsight.exploration import GaussianExploration
 from hindsight.logger import ProgressLogger
 from hindsight.parts import Parts

@@ -16,7 +16,8 @@ import numpy as np
 import torch
 
 from hindsight.algos.factory import build_exploration, build_learner, resolve_gamma, target_bounds
-from hindsight.config import ConfigError, TrainConfig, check_horizon
+from hindsight.config import TrainConfig
+from hindsight.config_checks import ConfigError, check_horizon
 from hindsight.device import check_device
 from hindsight.envs import TerminationRule, make_vector_env
 from hindsight.envs.checks import describe_env

@@ -17,7 +17,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from hindsight.config import ConfigError
+from hindsight.config_checks import ConfigError
 
 TEMP_SUFFIX = ".tmp"
 IDENTITY_KEYS = ("algo", "env_id", "horizon")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from hindsight.config import ConfigError, HerConfig, TrainConfig, replace
+from hindsight.config import HerConfig, TrainConfig, replace
+from hindsight.config_checks import ConfigError
 from hindsight.envs import EnvSpecError, inspect_goal_env, make_env
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hindsight.config import ConfigError, HerConfig
+from hindsight.config import HerConfig
+from hindsight.config_checks import ConfigError
 from hindsight.replay import HerSampler
 from tests.helpers import exact_match_reward, tagged_storage
 

@@ -6,7 +6,8 @@ import pytest
 import torch
 
 from hindsight.checkpoint import load_checkpoint
-from hindsight.config import ConfigError, TrainConfig, replace
+from hindsight.config import TrainConfig, replace
+from hindsight.config_checks import ConfigError
 from hindsight.onpolicy import OnPolicyTrainer
 from hindsight.parts import build_parts
 from hindsight.train import make_trainer, resume, train

@@ -11,7 +11,8 @@ import torch
 
 from hindsight.algos import DDPG, SAC, TD3, common
 from hindsight.algos.encoder import InputEncoder
-from hindsight.config import ConfigError, DDPGConfig, SACConfig, TD3Config, TrainConfig
+from hindsight.config import DDPGConfig, SACConfig, TD3Config, TrainConfig
+from hindsight.config_checks import ConfigError
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
 INFO = GoalEnvInfo(

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from hindsight.config import ConfigError, ReplayConfig
+from hindsight.config import ReplayConfig
+from hindsight.config_checks import ConfigError
 
 VectorRewardFn = Callable[[np.ndarray, np.ndarray, Any], np.ndarray]
 """(achieved_goal [N, G], goal [N, G], info) -> rewards [N, D] float32."""

@@ -11,7 +11,8 @@ from torch import nn
 
 from hindsight.algos.dqn import DQN
 from hindsight.cli import main
-from hindsight.config import ConfigError, DQNConfig, TrainConfig, replace
+from hindsight.config import DQNConfig, TrainConfig, replace
+from hindsight.config_checks import ConfigError
 from hindsight.exploration import EpsilonGreedy
 from hindsight.types import GoalEnvInfo
 from tests.helpers import make_learner, with_discount

@@ -14,7 +14,8 @@ from hindsight.algos import DDPG, TD3
 from hindsight.algos.factory import build_encoder, build_learner
 from hindsight.algos.recurrent import GRUEncoder
 from hindsight.checkpoint import load_checkpoint
-from hindsight.config import ConfigError, EncoderConfig, TrainConfig, replace
+from hindsight.config import EncoderConfig, TrainConfig, replace
+from hindsight.config_checks import ConfigError
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.policy import load
 from hindsight.replay import HerSampler

@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from hindsight.algos.common import td_target
-from hindsight.config import ConfigError, ReplayConfig
+from hindsight.config import ReplayConfig
+from hindsight.config_checks import ConfigError
 from hindsight.replay import HerSampler
 from tests.helpers import exact_match_reward, tagged_storage
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from hindsight.cli import build_parser, config_from_args
-from hindsight.config import ConfigError, RewardConfig, TrainConfig
+from hindsight.config import RewardConfig, TrainConfig
+from hindsight.config_checks import ConfigError
 from hindsight.envs import EnvSpecError, make_vector_env
 from hindsight.envs.single_goal import SingleGoal
 from hindsight.replay import HerSampler

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hindsight.config import ConfigError, ReplayConfig
+from hindsight.config import ReplayConfig
+from hindsight.config_checks import ConfigError
 from hindsight.envs.bitflip import BitFlippingEnv
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.vector_reward import build_vector_reward, per_dimension_reward
