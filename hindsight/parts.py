@@ -15,10 +15,17 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from hindsight.algos.factory import build_exploration, build_learner, resolve_gamma, target_bounds
+from hindsight.algos.factory import (
+    build_exploration,
+    build_learner,
+    ppo_value_bounds,
+    resolve_gamma,
+    target_bounds,
+)
 from hindsight.config import TrainConfig
 from hindsight.config_checks import ConfigError, check_horizon
 from hindsight.device import check_device
+from hindsight.distributed import step_accounting
 from hindsight.envs import TerminationRule, make_vector_env
 from hindsight.envs.checks import describe_env
 from hindsight.envs.setup import open_goal_env
@@ -125,11 +132,33 @@ def sequence_shape(config: TrainConfig) -> tuple[int, int] | None:
 
 
 def startup_line(config: TrainConfig, parts: Parts) -> str:
-    """What start-up decided about the env, with the learner's TD-target clip."""
+    """What start-up decided about the env, with the learner's target clip: the TD-target
+    clip of replay learners, PPO's clip of its value targets (coop: both)."""
     info = parts.env_info
-    bounds = target_bounds(config, info, resolve_gamma(config, info.horizon))
-    clip = "off" if bounds is None else "[{:g}, {:g}]".format(*bounds)
-    return f"env {config.env_id}: {describe_env(info)}; TD-target clip {clip}"
+    td_clip = _clip(target_bounds(config, info, resolve_gamma(config, info.horizon)))
+    ppo_clip = f"PPO value-target clip {_clip(ppo_value_bounds(config, info))}"
+    clips = {"ppo": ppo_clip, "coop": f"DDPG TD-target clip {td_clip}; {ppo_clip}"}
+    clip = clips.get(config.algo, f"TD-target clip {td_clip}")
+    return f"env {config.env_id}: {describe_env(info)}; {clip}"
+
+
+def _clip(bounds: tuple[float, float] | None) -> str:
+    return "off" if bounds is None else "[{:g}, {:g}]".format(*bounds)
+
+
+def cycle_line(config: TrainConfig, parts: Parts) -> str:
+    """What a cycle collects and what a learning step sees: the replay minibatch of replay
+    learners; for PPO (alone or in coop) each round's own episodes, in epochs of minibatches."""
+    world, horizon = parts.reducer.world_size, parts.env_info.horizon
+    replay_batch = None if config.algo == "ppo" else config.batch_size
+    line = step_accounting(world, config.num_envs, config.episodes_per_cycle, horizon, replay_batch)
+    if config.algo not in ("ppo", "coop"):
+        return line
+    ppo = config.ppo
+    return (
+        f"{line}; PPO learns from each cycle's episodes (no replay, no HER): {ppo.epochs} epochs "
+        f"of minibatches of {ppo.minibatch_size} steps"
+    )
 
 
 def env_report(config: TrainConfig, parts: Parts) -> dict[str, Any]:

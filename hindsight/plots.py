@@ -6,13 +6,16 @@ import csv
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+if TYPE_CHECKING:
+    from hindsight.config import TrainConfig
 
 FEW_POINTS = 20
 """Curves with at most this many points are drawn with markers, so one point still shows."""
@@ -78,6 +81,14 @@ def _is_number(value: str | None) -> bool:
 
 def _marker(points: int) -> dict[str, Any]:
     return {"marker": "o", "ms": 3} if points <= FEW_POINTS else {}
+
+
+def run_title(config: TrainConfig) -> str:
+    """The learning curve's title: the learner, with HER and its strategy where the replay
+    relabels (not PPO, which learns from its own episodes; under coop, DDPG's replay does)."""
+    her = f"+HER({config.her.strategy})" if config.her.relabel_prob > 0 else ""
+    learner = {"ppo": "ppo", "coop": f"coop (PPO + DDPG{her})"}.get(config.algo)
+    return f"{config.env_id} {learner or config.algo + her}"
 
 
 def plot_learning_curve(progress_csv: str | Path, out_png: str | Path, title: str = "") -> Path:

@@ -25,10 +25,9 @@ from hindsight.checkpoint import (
     weights_only,
 )
 from hindsight.config import TrainConfig
-from hindsight.distributed import step_accounting
 from hindsight.logger import ProgressLogger
-from hindsight.parts import Parts, build_parts, startup_line, write_env_report
-from hindsight.plots import plot_learning_curve
+from hindsight.parts import Parts, build_parts, cycle_line, startup_line, write_env_report
+from hindsight.plots import plot_learning_curve, run_title
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
 from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run, TDErrorSource
@@ -127,10 +126,7 @@ class Trainer:
             tensorboard_dir=self.out / "tensorboard" if cfg.tensorboard else None,
             resume_epoch=c.epoch,
         )
-        world, horizon = self.parts.reducer.world_size, self.parts.env_info.horizon
-        logger.message(
-            step_accounting(world, cfg.num_envs, cfg.episodes_per_cycle, horizon, cfg.batch_size)
-        )
+        logger.message(cycle_line(cfg, self.parts))
         logger.message(startup_line(cfg, self.parts))
         if c.epoch:
             logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
@@ -158,7 +154,7 @@ class Trainer:
             plot_learning_curve(
                 self.out / "progress.csv",
                 self.out / "learning_curve.png",
-                title=f"{cfg.env_id} {cfg.algo}+HER({cfg.her.strategy})",
+                title=run_title(cfg),
             )
         final = history[-1]["eval_success_rate"] if history else 0.0
         best = max((h["eval_success_rate"] for h in history), default=0.0)

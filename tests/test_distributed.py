@@ -169,6 +169,7 @@ def test_step_accounting_names_per_rank_total_and_effective_batch():
     line = step_accounting(2, 8, 1, 50, 1024)
     assert "400 env steps per rank per cycle, 800 in total" in line
     assert "effective batch 2 x 1024 = 2048" in line
+    assert "batch" not in step_accounting(1, 8, 1, 50, None)  # on-policy PPO: no replay batch
 
 
 def test_local_reducer_changes_nothing():

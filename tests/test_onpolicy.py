@@ -9,7 +9,8 @@ from hindsight.checkpoint import load_checkpoint
 from hindsight.config import TrainConfig, replace
 from hindsight.config_checks import ConfigError
 from hindsight.onpolicy import OnPolicyTrainer
-from hindsight.parts import build_parts
+from hindsight.parts import build_parts, cycle_line, startup_line
+from hindsight.plots import run_title
 from hindsight.train import make_trainer, resume, train
 
 TINY = {
@@ -92,3 +93,39 @@ def test_options_the_on_policy_schedule_cannot_honour_are_refused(tmp_path, over
     cfg = config(tmp_path, "ppo", 60, **override)
     with pytest.raises(ConfigError, match=message):
         make_trainer(cfg, build_parts(cfg))
+
+
+def test_ppo_start_up_names_its_rollout_minibatches_and_value_clip_not_a_replay_batch(tmp_path):
+    cfg = config(tmp_path, "ppo", 60, **{"ppo.gamma": 0.5})
+    parts = build_parts(cfg)
+    cycle, start = cycle_line(cfg, parts), startup_line(cfg, parts)
+    assert "20 env steps per rank per cycle" in cycle  # 2 envs x T = 10
+    assert "PPO learns from each cycle's episodes (no replay, no HER)" in cycle
+    assert "2 epochs of minibatches of 16 steps" in cycle
+    assert "batch 16 per rank" not in cycle and "effective batch" not in cycle
+    assert "PPO value-target clip [-2, 0]" in start  # -1/0 rewards, ppo.gamma 0.5
+    assert "TD-target" not in start
+
+
+def test_coop_start_up_names_ddpg_s_replay_batch_and_both_learners_clips(tmp_path):
+    cfg = config(tmp_path, "coop", 60, **{"ppo.gamma": 0.5})
+    parts = build_parts(cfg)
+    cycle, start = cycle_line(cfg, parts), startup_line(cfg, parts)
+    assert "effective batch 1 x 16 = 16" in cycle and "2 epochs of minibatches of 16" in cycle
+    assert "DDPG TD-target clip [-10, 0]" in start  # ddpg.gamma unset: 1 - 1/T = 0.9
+    assert "PPO value-target clip [-2, 0]" in start
+
+
+@pytest.mark.parametrize(
+    ("algo", "overrides", "title"),
+    [
+        ("ppo", {}, "E ppo"),
+        ("coop", COOP, "E coop (PPO + DDPG+HER(future))"),
+        ("ddpg", {}, "E ddpg+HER(future)"),
+        ("dqn", {"her.strategy": "none"}, "E dqn"),
+        ("ddpg", {"her.replay_k": 0}, "E ddpg"),
+    ],
+)
+def test_the_curve_title_says_her_only_where_the_replay_relabels(algo, overrides, title):
+    cfg = replace(TrainConfig(), {"env_id": "E", "algo": algo, **overrides})
+    assert run_title(cfg) == title

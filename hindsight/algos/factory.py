@@ -105,11 +105,23 @@ def build_ppo(
     config: TrainConfig, env_info: GoalEnvInfo, encoder: InputEncoder, grad_hook: GradientHook
 ) -> PPO:
     """PPO with its own gamma (ppo.gamma, else 1 - 1/T) and its return-range clip."""
-    ppo = config.ppo
-    gamma = ppo.gamma if ppo.gamma is not None else 1.0 - 1.0 / env_info.horizon
-    clip = ppo.clip_target and env_info.reward_range is not None
-    bounds = return_bounds(env_info.reward_range, gamma) if clip else None  # type: ignore[arg-type]
-    return PPO(ppo, env_info, encoder, bounds, grad_hook, gamma)
+    bounds = ppo_value_bounds(config, env_info)
+    return PPO(config.ppo, env_info, encoder, bounds, grad_hook, ppo_gamma(config, env_info))
+
+
+def ppo_gamma(config: TrainConfig, env_info: GoalEnvInfo) -> float:
+    """PPO's discount: ppo.gamma, else 1 - 1/T (its own also under coop, where DDPG's differs)."""
+    gamma = config.ppo.gamma
+    return gamma if gamma is not None else 1.0 - 1.0 / env_info.horizon
+
+
+def ppo_value_bounds(config: TrainConfig, env_info: GoalEnvInfo) -> tuple[float, float] | None:
+    """Where PPO clips its value targets (GAE returns) and bootstrap values: the return range
+    of `target_bounds` at PPO's gamma; nowhere when ppo.clip_target is off or the range is
+    unknown."""
+    if not config.ppo.clip_target or env_info.reward_range is None:
+        return None
+    return return_bounds(env_info.reward_range, ppo_gamma(config, env_info))
 
 
 def noisy_actor(
