@@ -138,7 +138,8 @@ class TransitionBatch:
     """[B, N-1, obs_dim] the N-1 observations before `observation`, oldest first, when the
     sampler stacks N (encoder.stack); steps before the episode start repeat its first one."""
     next_history: np.ndarray | None = None
-    """The same for `next_observation`."""
+    """The same for the state the target bootstraps from (`next_observation`: s_t+k of an
+    n-step window of k steps); [B, K, N-1, obs_dim] for K bootstrap points."""
     sequence: SequenceWindow | None = None
     """When the sampler draws sequences (encoder.kind = gru): the observation windows that
     the rows come from; row i * L + j is step j of sequence i."""

@@ -144,8 +144,25 @@ class InputEncoder:
         return as_tensor(self.normalizer.encode(observation, goal), self.device)
 
     def encode_batch(self, batch: TransitionBatch) -> EncodedBatch:
-        """Observation and next observation with the batch's (maybe relabeled) goal in one
-        call, so both halves see the same statistics."""
+        """The batch as tensors: `encode_pair`'s inputs, then action, reward [B, D],
+        discount [B, K] and weight [B, 1] on the learner's device."""
+        inputs, next_inputs = self.encode_pair(batch)
+        reward = as_tensor(batch.reward, self.device)
+        discount = as_tensor(batch.discount, self.device)
+        weight = batch.weight
+        return EncodedBatch(
+            inputs,
+            next_inputs,
+            as_tensor(batch.action, self.device),
+            reward.unsqueeze(-1) if reward.ndim == 1 else reward,
+            discount.unsqueeze(-1) if discount.ndim == 1 else discount,
+            None if weight is None else as_tensor(weight, self.device).unsqueeze(-1),
+        )
+
+    def encode_pair(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """Inputs [B, out_dim] for t and [B * K, out_dim] for the K bootstrap points (K = 1
+        but for lambda-returns), with the batch's (maybe relabeled) goal, encoded in one call
+        so both halves see the same statistics."""
         n = len(batch)
         next_obs, next_goal = batch.next_observation, batch.goal
         if next_obs.ndim == 3:  # K bootstrap points per sample
@@ -155,17 +172,7 @@ class InputEncoder:
             np.concatenate([batch.observation, next_obs]),
             np.concatenate([batch.goal, next_goal]),
         )
-        reward = as_tensor(batch.reward, self.device)
-        discount = as_tensor(batch.discount, self.device)
-        weight = batch.weight
-        return EncodedBatch(
-            both[:n],
-            both[n:],
-            as_tensor(batch.action, self.device),
-            reward.unsqueeze(-1) if reward.ndim == 1 else reward,
-            discount.unsqueeze(-1) if discount.ndim == 1 else discount,
-            None if weight is None else as_tensor(weight, self.device).unsqueeze(-1),
-        )
+        return both[:n], both[n:]
 
     def begin_episodes(self, mask: np.ndarray) -> None:
         """Acting starts new episodes in the masked rows; a plain encoder keeps no memory."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from hindsight.algos.encoder import EncodedBatch, InputEncoder, as_tensor
+from hindsight.algos.encoder import InputEncoder, as_tensor
 from hindsight.config import NormalizerConfig
 from hindsight.types import TransitionBatch
 
@@ -64,7 +64,9 @@ class StackEncoder(InputEncoder):
             np.concatenate([obs, self.normalizer.goal.normalize(goal)], -1), self.device
         )
 
-    def encode_batch(self, batch: TransitionBatch) -> EncodedBatch:
+    def encode_pair(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """The stacks of s_t and of each bootstrap state (`next_history` [B, N-1, obs_dim],
+        or [B, K, N-1, obs_dim] for lambda-returns' K points), each then the goal."""
         if batch.history is None or batch.next_history is None:
             raise ValueError(
                 f"encoder.stack={self.stack} needs stacked samples: build the sampler with "
@@ -72,12 +74,8 @@ class StackEncoder(InputEncoder):
             )
         n = len(batch)
         now = np.concatenate([batch.history, batch.observation[:, None]], axis=1)
-        then = np.concatenate([batch.next_history, batch.next_observation[:, None]], axis=1)
-        both = self.encode_stack(np.concatenate([now, then]), np.concatenate([batch.goal] * 2))
-        return EncodedBatch(
-            both[:n],
-            both[n:],
-            as_tensor(batch.action, self.device),
-            as_tensor(batch.reward, self.device).unsqueeze(-1),
-            as_tensor(batch.discount, self.device).unsqueeze(-1),
-        )
+        then = np.concatenate([batch.next_history, batch.next_observation[..., None, :]], -2)
+        then = then.reshape(-1, self.stack, then.shape[-1])  # [B * K, N, obs_dim]
+        goal = np.concatenate([batch.goal, np.repeat(batch.goal, then.shape[0] // n, axis=0)])
+        both = self.encode_stack(np.concatenate([now, then]), goal)
+        return both[:n], both[n:]

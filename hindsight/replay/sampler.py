@@ -222,10 +222,8 @@ class HerSampler:
             weight=weight,
             transition=transition,
         )
-        if self.stack > 1:
-            add_history(batch, storage, ep, steps, self.stack)
         batch.sequence = window
-        return batch
+        return self._stacked(batch, storage, ep, steps, steps + 1)
 
     def _reward(self, achieved: np.ndarray, next_achieved: np.ndarray, goal: np.ndarray):
         """Rewards [N] (or [N, D] per dimension) of steps ag -> next_ag for `goal`, one call."""
@@ -296,7 +294,7 @@ class HerSampler:
         if r.n_step_mode == "lambda":
             w = window.lambda_weights(valid, r.td_lambda)  # [B, n]
             lam_reward = (returns * (w[..., None] if returns.ndim == 3 else w)).sum(axis=1)
-            return TransitionBatch(
+            batch = TransitionBatch(
                 observation=observation[:, 0],
                 goal=goal,
                 action=rows[:, 0, cols["action"]],
@@ -306,10 +304,11 @@ class HerSampler:
                 terminated=np.asarray(done.any(axis=1)),
                 relabeled=relabeled,
             )
+            return self._stacked(batch, storage, ep, steps, states[:, 1:])
         k = window.draw_k(valid, n, r.n_step_mode == "floating", rng)
         b = np.arange(B)
         terminated = done[b, k - 1]
-        return TransitionBatch(
+        batch = TransitionBatch(
             observation=observation[:, 0],
             goal=goal,
             action=rows[:, 0, cols["action"]],
@@ -319,6 +318,21 @@ class HerSampler:
             terminated=terminated,
             relabeled=relabeled,
         )
+        return self._stacked(batch, storage, ep, steps, states[b, k])
+
+    def _stacked(
+        self,
+        batch: TransitionBatch,
+        storage: EpisodeStorage,
+        ep: np.ndarray,
+        steps: np.ndarray,
+        next_steps: np.ndarray,
+    ) -> TransitionBatch:
+        """`batch` with the stacks of s_t and of the states it bootstraps from (`next_steps`,
+        [B] or [B, K]) when the sampler stacks observations."""
+        if self.stack > 1:
+            add_history(batch, storage, ep, steps, next_steps, self.stack)
+        return batch
 
     def _window_done(
         self,

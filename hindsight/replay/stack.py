@@ -3,7 +3,9 @@
 Storage keeps each observation once; a sample at (episode e, step t) reads the observations
 of steps t-N+1 .. t-1 of the same episode, clamped at 0, so an episode's first steps repeat
 its first observation (the padding) and no stack ever reaches into another episode. The
-history depends on (e, t) only, never on the goal, so relabeling leaves it valid.
+history depends on (e, t) only, never on the goal, so relabeling leaves it valid. The next
+stack is that of the state the target bootstraps from: s_t+1, or s_t+k at the end of an
+n-step window of k steps (k cut at termination and at the episode's end).
 """
 
 from __future__ import annotations
@@ -15,24 +17,33 @@ from hindsight.types import TransitionBatch
 
 
 def history_steps(steps: np.ndarray, n: int) -> np.ndarray:
-    """[B, n-1] the steps of the n-1 observations before each of `steps` [B], oldest first,
-    clamped to the episode start."""
-    return np.maximum(steps[:, None] + np.arange(1 - n, 0), 0)
+    """[..., n-1] the steps of the n-1 observations before each of `steps` [...], oldest
+    first, clamped to the episode start."""
+    return np.maximum(steps[..., None] + np.arange(1 - n, 0), 0)
 
 
 def gather_history(
     storage: EpisodeStorage, episodes: np.ndarray, steps: np.ndarray, n: int
 ) -> np.ndarray:
-    """[B, n-1, obs_dim] the observations before (episodes[i], steps[i])."""
-    rows = episodes[:, None] * (storage.horizon + 1) + history_steps(steps, n)
+    """[B, ..., n-1, obs_dim] the observations before (episodes[i], steps[i, ...]): `steps`
+    is [B] or [B, K] (K bootstrap points of one sample, all in episode episodes[i])."""
+    episode = episodes.reshape(episodes.shape + (1,) * steps.ndim)  # [B, 1, ...]
+    rows = episode * (storage.horizon + 1) + history_steps(steps, n)
     flat = storage.packed.reshape(-1, storage.packed.shape[-1])
     picked = flat.take(rows.reshape(-1), axis=0)[:, storage.columns["observation"]]
-    return picked.reshape(steps.shape[0], n - 1, -1)
+    return picked.reshape(*steps.shape, n - 1, -1)
 
 
 def add_history(
-    batch: TransitionBatch, storage: EpisodeStorage, ep: np.ndarray, steps: np.ndarray, n: int
+    batch: TransitionBatch,
+    storage: EpisodeStorage,
+    ep: np.ndarray,
+    steps: np.ndarray,
+    next_steps: np.ndarray,
+    n: int,
 ) -> None:
-    """Fill `batch.history` (before step t) and `batch.next_history` (before step t+1)."""
+    """Fill `batch.history` (before step t) and `batch.next_history` (before the state the
+    target bootstraps from: t+1 for one-step samples, t+k for an n-step window of k steps,
+    [B, K] steps for lambda-returns' K bootstrap points)."""
     batch.history = gather_history(storage, ep, steps, n)
-    batch.next_history = gather_history(storage, ep, steps + 1, n)
+    batch.next_history = gather_history(storage, ep, next_steps, n)
