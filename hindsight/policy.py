@@ -13,13 +13,16 @@ from hindsight.checkpoint import CheckpointError, env_info_from_dict, load_check
 from hindsight.config import TrainConfig, with_overrides
 from hindsight.device import usable_device
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
+from hindsight.envs.spaces import codec_for, space_from_spec
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.rollout import evaluate
 from hindsight.types import Actor, EpisodicActor, GoalEnvInfo, RolloutStats
 
 
 class Policy:
-    """The deterministic policy of a run: `act(obs_dict)` for one observation or a batch.
+    """The deterministic policy of a run: `act(obs)` for one of the env's own observation
+    dicts or a batch of them ([B, ...] per entry), encoded as training encoded them (Discrete
+    goals one-hot, Box entries of any shape and dtype flattened; `envs.spaces`).
 
     A policy with memory (encoder.stack, encoder.kind=gru) remembers the rows it has acted
     on: call `reset()` when episodes start (a changed number of rows also starts over)."""
@@ -30,6 +33,11 @@ class Policy:
         self.actor = actor
         self._rows = 1
         """Rows of the last `act` call (what `reset()` with no mask restarts)."""
+        specs = env_info.entry_spaces or {}
+        self.spaces = {key: space_from_spec(spec) for key, spec in specs.items()}
+        """The env's own space of each observation entry; empty for checkpoints that predate
+        recording them (their observations must come flat, as training stored them)."""
+        self._codecs = {key: codec_for(space, key) for key, space in self.spaces.items()}
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         """New episodes start in the rows of `mask` [B] (all rows when None)."""
@@ -38,8 +46,10 @@ class Policy:
             self.actor.begin_episodes(rows)
 
     def act(self, obs: dict[str, Any]) -> np.ndarray:
-        observation = np.asarray(obs["observation"], np.float32)
-        goal = np.asarray(obs["desired_goal"], np.float32)
+        """Actions in the env's format for `obs`: [action_dim] (an int for Discrete actions)
+        for one observation, [B, action_dim] ([B] ints) for a batch."""
+        flat = self.flatten({key: obs[key] for key in ("observation", "desired_goal")})
+        observation, goal = flat["observation"], flat["desired_goal"]
         single = observation.ndim == 1
         self._rows = np.atleast_2d(observation).shape[0]
         u = self.actor.act(np.atleast_2d(observation), np.atleast_2d(goal))
@@ -47,6 +57,32 @@ class Policy:
         if self.env_info.discrete_actions is not None:
             action = action.reshape(-1).astype(np.int64)
         return action[0] if single else action
+
+    def flatten(self, obs: dict[str, Any]) -> dict[str, np.ndarray]:
+        """The entries of `obs` (the env's own values) as the flat float32 vectors training
+        stored, [dim] for one observation or [B, dim] for a batch."""
+        return {key: self._flat(key, value) for key, value in obs.items()}
+
+    def _flat(self, key: str, value: Any) -> np.ndarray:
+        x = np.asarray(value)
+        dim = self.env_info.goal_dim if key != "observation" else self.env_info.obs_dim
+        if key not in self._codecs:  # no recorded space: flat already, or refused here
+            if x.ndim not in (1, 2) or x.shape[-1] != dim:
+                raise ValueError(
+                    f"obs[{key!r}] has shape {x.shape}, not [{dim}] or [B, {dim}]: this "
+                    "checkpoint predates recorded observation spaces, so pass the flat float32 "
+                    "observations training stored (hindsight.envs.FlatGoalEnv), or retrain"
+                )
+            return x.astype(np.float32)
+        shape = self.spaces[key].shape or ()
+        lead = x.ndim - len(shape)
+        if lead not in (0, 1) or x.shape[lead:] != shape:
+            raise ValueError(
+                f"obs[{key!r}] has shape {x.shape} but the env's {key} space is "
+                f"{self.spaces[key]}: pass the env's own observation (shape {shape}) or a "
+                f"batch of them (shape [B, *{shape}])"
+            )
+        return self._codecs[key].encode(x)
 
 
 def load(run_dir: str | Path) -> Policy:

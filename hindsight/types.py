@@ -49,6 +49,10 @@ class GoalEnvInfo:
     goal_encoding: str = ""
     goal_diameter: float | None = None
     """Largest distance between two encoded goals (bounds shaped rewards); None: unbounded."""
+    entry_spaces: dict[str, dict[str, Any]] | None = None
+    """The env's own space of each observation entry as JSON data (`envs.spaces.space_spec`),
+    so a loaded policy encodes raw observations as training did; None: not recorded (older
+    checkpoints, hand-built infos), observations are then taken as flat already."""
 
     def action_to_env(self, u: np.ndarray) -> np.ndarray:
         """Policy outputs -> env actions [B, action_dim] float32: [-1, 1] units are scaled to

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from hindsight.envs import FlatGoalEnv, make_env
+from hindsight.envs import make_env
 from hindsight.policy import load
 
 CELL = 24
@@ -33,10 +33,10 @@ def record_video(
     frames: list[np.ndarray] = []
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed + episode)
-        frames.append(_frame(env, obs, native))
+        frames.append(_frame(env, policy.flatten(obs), native))
         for _ in range(policy.env_info.horizon):
             obs, _, terminated, truncated, _ = env.step(policy.act(obs))
-            frames.append(_frame(env, obs, native))
+            frames.append(_frame(env, policy.flatten(obs), native))
             if terminated or truncated:
                 break
     env.close()
@@ -52,8 +52,8 @@ def _render_env(env_id: str, env_kwargs: dict[str, Any], single_goal: bool) -> t
         native = "rgb_array" in (env.metadata.get("render_modes") or [])
     except (TypeError, ValueError):  # an entry point or env that takes no render_mode
         env, native = make_env(env_id, env_kwargs), False
-    # The policy reads flat observations, as they were stored in training.
-    return FlatGoalEnv(SingleGoal(env) if single_goal else env), native
+    # The policy encodes the env's own observations; strips draw them flat (Policy.flatten).
+    return (SingleGoal(env) if single_goal else env), native
 
 
 def _frame(env: Any, obs: dict[str, np.ndarray], native: bool) -> np.ndarray:

@@ -15,7 +15,7 @@ from hindsight.envs.probes import (
     probe_success_source,
     probe_terminated,
 )
-from hindsight.envs.spaces import SpaceError
+from hindsight.envs.spaces import SpaceError, space_spec
 from hindsight.types import GoalEnvInfo
 
 
@@ -74,6 +74,7 @@ def inspect_goal_env(
         observation_encoding=codecs["observation"].describe(),
         goal_encoding=codecs["achieved_goal"].describe(),
         goal_diameter=codecs["achieved_goal"].diameter(),
+        entry_spaces={key: space_spec(space[key]) for key in GOAL_KEYS},
     )
 
 

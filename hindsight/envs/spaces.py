@@ -11,12 +11,15 @@ and invertible on the values the env can produce:
 - MultiDiscrete(nvec): one one-hot block per component, concatenated; decoded per block.
 
 Images (uint8 Box of 2 or 3 dimensions) are refused: pixels need an encoder this tool does
-not have yet.
+not have yet. `space_spec` writes an accepted space as plain JSON data and `space_from_spec`
+rebuilds it, so a checkpoint's policy encodes raw observations without the env.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -143,3 +146,43 @@ def codec_for(space: gym.Space, key: str) -> Codec:
         "use Box, MultiBinary, Discrete or MultiDiscrete (nested Dict/Tuple: flatten them in a "
         "wrapper)"
     )
+
+
+def space_spec(space: gym.Space) -> dict[str, Any]:
+    """`space` (one `codec_for` accepts) as JSON data that `space_from_spec` rebuilds exactly;
+    Box bounds are flat lists, an infinite bound written as None (JSON has no infinity)."""
+    if isinstance(space, gym.spaces.Box):
+        low, high = (
+            [v if math.isfinite(v) else None for v in np.asarray(b).reshape(-1).tolist()]
+            for b in (space.low, space.high)
+        )
+        return {"type": "Box", "shape": list(space.shape), "dtype": str(space.dtype), "low": low,
+                "high": high}  # fmt: skip
+    if isinstance(space, gym.spaces.MultiBinary):
+        return {"type": "MultiBinary", "n": np.asarray(space.n).tolist()}
+    if isinstance(space, gym.spaces.Discrete):
+        return {"type": "Discrete", "n": int(space.n), "start": int(space.start)}
+    if isinstance(space, gym.spaces.MultiDiscrete):
+        return {"type": "MultiDiscrete", "nvec": space.nvec.tolist(),
+                "start": space.start.tolist(), "dtype": str(space.dtype)}  # fmt: skip
+    raise SpaceError(f"no spec for space {type(space).__name__}; codec_for refuses it too")
+
+
+def space_from_spec(spec: dict[str, Any]) -> gym.Space:
+    """The space `space_spec` wrote."""
+    kind = spec["type"]
+    if kind == "Box":
+        shape, dtype = tuple(spec["shape"]), np.dtype(spec["dtype"])
+        low, high = (
+            np.array([fill if v is None else v for v in spec[key]], dtype).reshape(shape)
+            for key, fill in (("low", -np.inf), ("high", np.inf))
+        )
+        return gym.spaces.Box(low, high, shape, dtype)  # type: ignore[arg-type]
+    if kind == "MultiBinary":
+        return gym.spaces.MultiBinary(spec["n"])
+    if kind == "Discrete":
+        return gym.spaces.Discrete(spec["n"], start=spec["start"])
+    if kind == "MultiDiscrete":
+        nvec = np.asarray(spec["nvec"], spec["dtype"])
+        return gym.spaces.MultiDiscrete(nvec, np.dtype(spec["dtype"]), start=spec["start"])  # type: ignore[arg-type]
+    raise SpaceError(f"unknown space spec {kind!r}; the checkpoint is from another version")

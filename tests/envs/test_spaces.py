@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
-from hindsight.envs.spaces import SpaceError, codec_for
+from hindsight.envs.spaces import SpaceError, codec_for, space_from_spec, space_spec
 
 SPACES = {
     "Box float64 (2, 3)": (gym.spaces.Box(-2.0, 2.0, (2, 3), np.float64), 6),
@@ -38,6 +40,15 @@ def test_a_batch_encodes_to_flat_float32_and_decodes_to_the_env_format(name):
     # One value without a batch axis, as an env step returns it.
     one = codec.decode(codec.encode(values[0]))
     np.testing.assert_allclose(one, values[0], rtol=1e-7 if values.dtype == np.float64 else 0)
+
+
+@pytest.mark.parametrize("name", [*SPACES, "Box float32 unbounded"])
+def test_a_space_survives_its_json_spec_exactly(name):
+    unbounded = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
+    space = SPACES[name][0] if name in SPACES else unbounded
+    text = json.dumps(space_spec(space), allow_nan=False)  # strict JSON: no Infinity
+    back = space_from_spec(json.loads(text))
+    assert back == space and back.dtype == space.dtype
 
 
 def test_one_hot_blocks_hold_one_per_component():
