@@ -452,6 +452,11 @@ class TrainConfig:
     """Episodes each env collects per cycle (baselines: 1 with rollout_batch_size = 2)."""
     updates_per_cycle: int = 40
     """Optimisation steps per cycle (baselines' n_batches)."""
+    target_update_interval: int = 0
+    """Updates between target-network updates, counted within each cycle (each moves the
+    targets by the learner's tau); 0: once per cycle, after its updates (the paper). Value
+    travels about one step back per target update, so long episodes (rare cycles) need this:
+    MountainCarContinuous, T = 999."""
     batch_size: int = 256
     """Minibatch size of each update (per rank)."""
     buffer_size: int = 1_000_000

@@ -140,6 +140,7 @@ _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("cycles_per_epoch", _at_least(1), ">= 1"),
     ("episodes_per_cycle", _at_least(1), ">= 1"),
     ("updates_per_cycle", _at_least(0), ">= 0 (0 collects without learning)"),
+    ("target_update_interval", _at_least(0), ">= 0 updates (0: once per cycle)"),
     ("batch_size", _at_least(1), ">= 1"),
     ("buffer_size", _at_least(1), ">= 1 transitions"),
     ("eval_episodes", _at_least(1), ">= 1"),
