@@ -49,6 +49,10 @@ class GoalEnvInfo:
     goal_encoding: str = ""
     goal_diameter: float | None = None
     """Largest distance between two encoded goals (bounds shaped rewards); None: unbounded."""
+    entry_spaces: dict[str, dict[str, Any]] | None = None
+    """The env's own space of each observation entry as JSON data (`envs.spaces.space_spec`),
+    so a loaded policy encodes raw observations as training did; None: not recorded (older
+    checkpoints, hand-built infos), observations are then taken as flat already."""
 
     def action_to_env(self, u: np.ndarray) -> np.ndarray:
         """Policy outputs -> env actions [B, action_dim] float32: [-1, 1] units are scaled to
@@ -138,7 +142,8 @@ class TransitionBatch:
     """[B, N-1, obs_dim] the N-1 observations before `observation`, oldest first, when the
     sampler stacks N (encoder.stack); steps before the episode start repeat its first one."""
     next_history: np.ndarray | None = None
-    """The same for `next_observation`."""
+    """The same for the state the target bootstraps from (`next_observation`: s_t+k of an
+    n-step window of k steps); [B, K, N-1, obs_dim] for K bootstrap points."""
     sequence: SequenceWindow | None = None
     """When the sampler draws sequences (encoder.kind = gru): the observation windows that
     the rows come from; row i * L + j is step j of sequence i."""

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from hindsight.config import ConfigError, TrainConfig, replace
+from hindsight.config import TrainConfig, replace
+from hindsight.config_checks import ConfigError
 from hindsight.parts import build_parts
 from hindsight.train import make_trainer
 
