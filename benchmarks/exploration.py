@@ -46,12 +46,12 @@ docs/EXTENSIONS.md). Kept as `mountaincar_per_cycle` for that table."""
 
 MOUNTAINCAR_FAST = [
     *("--env", "MountainCarContinuousGoal-v0", "--algo", "ddpg", "--num-envs", "1"),
-    *("--set", "cycles_per_epoch=5", "--set", "updates_per_cycle=200"),
+    *("--set", "cycles_per_epoch=4", "--set", "updates_per_cycle=500"),
     *("--set", "target_update_interval=1", "--set", "ddpg.tau=0.005"),
     *("--set", "eval_episodes=8", "--set", "ddpg.gamma=0.99"),
     *("--set", "ddpg.hidden_sizes=[128,128]", "--set", "buffer_size=200000"),
 ]
-"""One env, 200 updates per episode, the targets moved a little after every update (TD3's
+"""One env, 500 updates per episode, the targets moved a little after every update (TD3's
 tau 0.005), so value can travel back through MountainCar's long episodes."""
 
 BITFLIP = [
@@ -97,7 +97,7 @@ EXPERIMENTS: dict[str, dict[str, Any]] = {
         },
     },
     "mountaincar": {
-        "steps": 30_000,
+        "steps": 20_000,
         "eval_episodes": 50,
         "arms": {
             arm: [*MOUNTAINCAR_FAST, "--set", f"exploration.kind={arm}"]

@@ -133,11 +133,15 @@ def sequence_shape(config: TrainConfig) -> tuple[int, int] | None:
 
 def startup_line(config: TrainConfig, parts: Parts) -> str:
     """What start-up decided about the env, with the learner's target clip: the TD-target
-    clip of replay learners, PPO's clip of its value targets (coop: both)."""
+    clip of replay learners, PPO's clip of its value targets (coop: both); GCSL has none."""
     info = parts.env_info
     td_clip = _clip(target_bounds(config, info, resolve_gamma(config, info.horizon)))
     ppo_clip = f"PPO value-target clip {_clip(ppo_value_bounds(config, info))}"
-    clips = {"ppo": ppo_clip, "coop": f"DDPG TD-target clip {td_clip}; {ppo_clip}"}
+    clips = {
+        "ppo": ppo_clip,
+        "coop": f"DDPG TD-target clip {td_clip}; {ppo_clip}",
+        "gcsl": "no critic (GCSL fits relabeled actions)",
+    }
     clip = clips.get(config.algo, f"TD-target clip {td_clip}")
     return f"env {config.env_id}: {describe_env(info)}; {clip}"
 

@@ -116,6 +116,13 @@ def test_coop_start_up_names_ddpg_s_replay_batch_and_both_learners_clips(tmp_pat
     assert "PPO value-target clip [-2, 0]" in start
 
 
+def test_gcsl_start_up_names_no_target_clip(tmp_path):
+    fields = {k: v for k, v in TINY.items() if not k.startswith("ppo.")}
+    cfg = replace(TrainConfig(), {**fields, "algo": "gcsl", "out": str(tmp_path)})
+    start = startup_line(cfg, build_parts(cfg))
+    assert "no critic" in start and "clip" not in start
+
+
 @pytest.mark.parametrize(
     ("algo", "overrides", "title"),
     [
