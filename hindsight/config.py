@@ -18,6 +18,10 @@ from typing import Any, Literal
 from hindsight import config_checks as checks
 from hindsight.config_build import apply_overrides, build
 
+ConfigError = checks.ConfigError
+"""Raised for a bad setting; it lives in config_checks and stays importable from here, where
+user code that catches it has always found it."""
+
 Strategy = Literal["future", "final", "episode", "random", "none"]
 Algo = Literal["ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)

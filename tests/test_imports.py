@@ -143,3 +143,9 @@ def test_there_are_no_import_cycles():
     for node in sorted(graph):
         if node not in state:
             visit(node, [])
+
+
+def test_config_error_is_still_importable_from_config():
+    from hindsight import config, config_checks
+
+    assert config.ConfigError is config_checks.ConfigError
