@@ -17,7 +17,9 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import signal
 import statistics
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +29,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from benchmarks.common import evaluate, run_train  # noqa: E402
+from benchmarks.common import evaluate, start_train  # noqa: E402
 from hindsight import presets  # noqa: E402
 from hindsight.plots import read_progress  # noqa: E402
 
@@ -59,6 +61,46 @@ def median(values: list[Any]) -> float | None:
     ranked = sorted(float("inf") if v is None else v for v in values)
     mid = statistics.median(ranked) if ranked else None
     return None if mid is None or mid == float("inf") else mid
+
+
+def parse_stop_rule(text: str) -> tuple[int, float] | None:
+    """`STEPS:SUCCESS` -> (steps, success); '' -> None."""
+    if not text:
+        return None
+    try:
+        steps, success = text.split(":")
+        return int(float(steps)), float(success)
+    except ValueError:
+        raise SystemExit(f"--stop-below takes STEPS:SUCCESS, e.g. 200000:0.2; got {text!r}") from None
+
+
+def hopeless(progress: Path, rule: tuple[int, float] | None) -> bool:
+    """True once the run has passed rule's env steps with no periodic eval above its success:
+    the screening rule fixed before the run starts, never a judgement made while watching."""
+    if rule is None or not progress.exists():
+        return False
+    data = read_progress(progress)
+    if not data or data["env_steps"][-1] < rule[0]:
+        return False
+    return max(data["eval_success_rate"]) <= rule[1] + EPS
+
+
+def train_seed(run: Path, args: list[str], rule: tuple[int, float] | None) -> bool:
+    """Train one seed into a fresh `run`; stop it (SIGINT, then wait) when `rule` says the
+    run is hopeless. Returns whether it was stopped by the rule."""
+    proc = start_train(run, args)
+    stopped = False
+    while proc.poll() is None:
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            if not stopped and hopeless(run / "progress.csv", rule):
+                stopped = True
+                print(f"{run.name}: stop rule {rule} met; stopping", flush=True)
+                proc.send_signal(signal.SIGINT)
+    if proc.returncode != 0 and not stopped:
+        raise SystemExit(f"training failed (exit {proc.returncode}); see {run / 'train.log'}")
+    return stopped
 
 
 def plot_seeds(runs: list[Path], out: Path, title: str) -> None:
@@ -95,10 +137,16 @@ def main() -> None:
         "--tag", default="", help="names a variant: runs PRESET-TAG_sN, writes fetch_TASK-TAG.*"
     )
     parser.add_argument(
+        "--stop-below",
+        default="",
+        help="STEPS:SUCCESS: stop a seed whose periodic eval never exceeded SUCCESS by STEPS",
+    )
+    parser.add_argument(
         "--summarize-only", action="store_true", help="skip training and evaluation"
     )
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
+    rule = parse_stop_rule(args.stop_below)
     env_id = str(presets.load(args.preset).get("env_id", "FetchReach-v4"))
     task = env_id.split("-")[0].lower() + (f"-{args.tag}" if args.tag else "")
     name = args.preset + (f"-{args.tag}" if args.tag else "")
@@ -114,10 +162,15 @@ def main() -> None:
             train += ["--set", f"time_limit_s={args.minutes * 60}"]
             for item in args.set:
                 train += ["--set", item]
-            run_train(run, train)  # a fresh run directory; output in RUN/train.log
-            evaluation.write_text(json.dumps(evaluate(run, args.episodes)))
-        final = json.loads(evaluation.read_text())["success_rate"]
-        entries.append({"seed": seed, **seed_figures(run, args.threshold, final)})
+            stopped = train_seed(run, train, rule)  # output in RUN/train.log
+            evaluation.write_text(
+                json.dumps({**evaluate(run, args.episodes), "stopped_by_rule": stopped})
+            )
+        final_eval = json.loads(evaluation.read_text())
+        final = final_eval["success_rate"]
+        entry = {"seed": seed, **seed_figures(run, args.threshold, final)}
+        entry["stopped_by_rule"] = bool(final_eval.get("stopped_by_rule", False))
+        entries.append(entry)
         with open(RESULTS / f"fetch_{task}_s{seed}.csv", "w", newline="") as f:
             writer = csv.writer(f)
             writer.writerow(["env_steps", "wall_seconds", "eval_success_rate"])
@@ -132,6 +185,7 @@ def main() -> None:
         "tag": args.tag,
         "overrides": args.set,
         "threshold": args.threshold,
+        "stop_rule": args.stop_below or None,
         "final_eval_episodes": args.episodes,
         "seeds": entries,
         "median_steps_to_threshold": median([e["steps_to_threshold"] for e in entries]),
