@@ -75,14 +75,21 @@ def parse_stop_rule(text: str) -> tuple[int, float] | None:
 
 
 def hopeless(progress: Path, rule: tuple[int, float] | None) -> bool:
-    """True once the run has passed rule's env steps with no periodic eval above its success:
-    the screening rule fixed before the run starts, never a judgement made while watching."""
+    """True once the run has passed rule's env steps with no periodic eval above its success
+    in the second half of those steps: the screening rule fixed before the run starts, never
+    a judgement made while watching. Only the second half counts, because the first
+    evaluations of an untrained Push policy score up to 0.3 by chance (object near the goal)."""
     if rule is None or not progress.exists():
         return False
     data = read_progress(progress)
     if not data or data["env_steps"][-1] < rule[0]:
         return False
-    return max(data["eval_success_rate"]) <= rule[1] + EPS
+    late = [
+        s
+        for steps, s in zip(data["env_steps"], data["eval_success_rate"], strict=True)
+        if steps > rule[0] / 2
+    ]
+    return max(late) <= rule[1] + EPS
 
 
 def train_seed(run: Path, args: list[str], rule: tuple[int, float] | None) -> bool:
@@ -139,7 +146,7 @@ def main() -> None:
     parser.add_argument(
         "--stop-below",
         default="",
-        help="STEPS:SUCCESS: stop a seed whose periodic eval never exceeded SUCCESS by STEPS",
+        help="STEPS:SUCCESS: stop a seed whose periodic eval stayed <= SUCCESS from STEPS/2 to STEPS",
     )
     parser.add_argument(
         "--summarize-only", action="store_true", help="skip training and evaluation"
