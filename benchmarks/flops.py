@@ -1,0 +1,204 @@
+"""Update FLOPs per env step: a cost that needs no stopwatch, so recipes measured on different
+machines (or on one loaded machine) compare.
+
+    python -m benchmarks.flops --preset fetch-push [--set batch_size=512 ...]
+
+counts the matrix-multiply FLOPs of one learner update from the net shapes and batch size,
+pass by pass as `hindsight/algos/{ddpg,td3,sac,dqn}.py` run it (docs/PERFORMANCE.md, "Update
+FLOPs"), and multiplies by the updates the trainer makes per env step. Only matmuls count, as
+in `torch.utils.flop_counter.FlopCounterMode`: bias adds, ReLU, tanh, LayerNorm, losses and
+Adam are a few FLOPs per activation or weight against 2 per weight per row for a matmul.
+Acting and evaluation forwards are not update FLOPs and are left out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from hindsight.config import TrainConfig
+
+ALGOS = ("ddpg", "td3", "sac", "dqn")
+"""Learners whose update is counted; the rest (ppo, gcsl, coop) have other schedules."""
+
+
+@dataclass(frozen=True)
+class EnvSizes:
+    """What the count needs of the env: the fields of a run's env.json of the same names."""
+
+    obs_dim: int
+    goal_dim: int
+    action_dim: int
+    horizon: int
+    discrete_actions: int | None = None
+
+    @classmethod
+    def from_report(cls, report: dict[str, Any]) -> EnvSizes:
+        """From a run's env.json (or a GoalEnvInfo's fields)."""
+        return cls(
+            int(report["obs_dim"]),
+            int(report["goal_dim"]),
+            int(report["action_dim"]),
+            int(report["horizon"]),
+            report.get("discrete_actions"),
+        )
+
+
+@dataclass(frozen=True)
+class Net:
+    """An MLP's multiply-accumulates per input row: all layers, and the first alone."""
+
+    macs: int
+    first: int
+
+    @classmethod
+    def mlp(cls, in_dim: int, hidden: Sequence[int], out_dim: int) -> Net:
+        widths = [in_dim, *hidden, out_dim]
+        layers = [a * b for a, b in zip(widths, widths[1:], strict=False)]
+        return cls(sum(layers), layers[0])
+
+    def forward(self) -> int:
+        return self.macs
+
+    def backward(self, weights: bool = True, input_grad: bool = False) -> int:
+        """Backward MACs per row: each layer's weight gradient (when trained) and the gradient
+        to its input; the first layer's only when the net's input needs one (autograd.grad
+        computes nothing that does not lead to the requested parameters)."""
+        return (self.macs if weights else 0) + self.macs - (0 if input_grad else self.first)
+
+
+@dataclass(frozen=True)
+class UpdateCost:
+    gflop_per_update: float
+    updates_per_env_step: float
+
+    @property
+    def gflop_per_env_step(self) -> float:
+        return self.gflop_per_update * self.updates_per_env_step
+
+    def figures(self) -> dict[str, float]:
+        return {
+            "gflop_per_update": round(self.gflop_per_update, 6),
+            "updates_per_env_step": round(self.updates_per_env_step, 6),
+            "gflop_per_env_step": round(self.gflop_per_env_step, 6),
+        }
+
+
+def input_dim(config: TrainConfig, env: EnvSizes) -> int:
+    """Width of the encoded (observation || goal) input; a GRU encoder is not counted."""
+    if config.encoder.kind != "mlp":
+        raise ValueError("FLOPs of a GRU encoder's update are not counted (encoder.kind=gru)")
+    return config.encoder.stack * env.obs_dim + env.goal_dim
+
+
+def bootstrap_points(config: TrainConfig) -> int:
+    """K: next-state rows per sample the target networks run on (lambda-returns: n_step)."""
+    return config.replay.n_step if config.replay.n_step_mode == "lambda" else 1
+
+
+def update_macs(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> float:
+    """Multiply-accumulates of one update per minibatch row (TD3's delayed actor step is
+    averaged over `policy_delay` updates)."""
+    if config.algo not in ALGOS:
+        raise ValueError(f"update FLOPs are counted for {', '.join(ALGOS)}, not {config.algo}")
+    if config.algo == "ddpg" and config.exploration.kind == "noisy":
+        raise ValueError("FLOPs of a noisy actor's update are not counted (exploration.kind)")
+    d, k, a = input_dim(config, env), bootstrap_points(config), env.action_dim
+    if config.algo == "dqn":
+        q = Net.mlp(d, config.dqn.hidden_sizes, (env.discrete_actions or 1) * reward_dim)
+        targets = q.forward() * (2 if config.dqn.double else 1)
+        return k * targets + q.forward() + q.backward()
+    section = getattr(config, config.algo)
+    hidden = section.hidden_sizes
+    critic = Net.mlp(d + a, hidden, reward_dim)
+    actor = Net.mlp(d, hidden, 2 * a if config.algo == "sac" else a)
+    # The actor's loss runs through the critic(s): their input gradient (to reach the action),
+    # no weight gradient; then the actor's own backward.
+    actor_step = actor.forward() + actor.backward()
+    through_critic = critic.forward() + critic.backward(weights=False, input_grad=True)
+    critic_step = critic.forward() + critic.backward()
+    if config.algo == "ddpg":
+        return k * (actor.forward() + critic.forward()) + critic_step + actor_step + through_critic
+    if config.algo == "td3":
+        actor_share = (actor_step + through_critic) / config.td3.policy_delay
+        return k * (actor.forward() + 2 * critic.forward()) + 2 * critic_step + actor_share
+    # sac: the next action is sampled from the online actor; min over both critics.
+    return (
+        k * (actor.forward() + 2 * critic.forward())
+        + 2 * critic_step
+        + actor_step
+        + (2 * through_critic)
+    )
+
+
+def updates_per_env_step(config: TrainConfig, horizon: int) -> float:
+    """Updates per env step when every episode lasts the horizon: each of `workers` ranks
+    makes updates_per_cycle updates (of batch_size rows) per cycle while the ranks together
+    collect workers * num_envs * episodes_per_cycle * horizon env steps, so the workers cancel.
+    Runs whose episodes end early make more."""
+    per_cycle = config.workers * config.updates_per_cycle
+    steps = config.workers * config.num_envs * config.episodes_per_cycle * horizon
+    return per_cycle / steps
+
+
+def update_cost(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> UpdateCost:
+    """GFLOP per update (2 FLOPs per multiply-accumulate, batch_size rows) and updates per env
+    step of a resolved config; `env.horizon` is the resolved horizon (env.json's)."""
+    flops = 2 * config.batch_size * update_macs(config, env, reward_dim)
+    return UpdateCost(flops / 1e9, updates_per_env_step(config, env.horizon))
+
+
+def run_cost(config: dict[str, Any], env_report: dict[str, Any]) -> UpdateCost | None:
+    """The cost of a finished run from its config.json and env.json; None when its learner
+    or encoder is not counted."""
+    from hindsight.replay.vector_reward import build_vector_reward
+
+    train = TrainConfig.from_dict(config)
+    env = EnvSizes.from_report(env_report)
+    try:
+        reward_dim = build_vector_reward(train.replay, env.goal_dim)[1]
+        return update_cost(train, env, reward_dim)
+    except ValueError:
+        return None
+
+
+def main() -> None:
+    from hindsight import presets
+    from hindsight.config import with_overrides
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", default="fetch-push")
+    parser.add_argument("--set", action="append", default=[], help="KEY=VALUE (JSON value)")
+    parser.add_argument("--obs-dim", type=int, default=25, help="FetchPush: 25")
+    parser.add_argument("--goal-dim", type=int, default=3)
+    parser.add_argument("--action-dim", type=int, default=4)
+    parser.add_argument("--horizon", type=int, default=50)
+    args = parser.parse_args()
+    overrides = flatten(presets.load(args.preset))
+    for item in args.set:
+        key, _, raw = item.partition("=")
+        try:
+            overrides[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            overrides[key] = raw
+    config = with_overrides(TrainConfig().to_dict(), overrides)
+    env = EnvSizes(args.obs_dim, args.goal_dim, args.action_dim, config.horizon or args.horizon)
+    print(json.dumps(update_cost(config, env).figures()))
+
+
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A preset's nested tables -> dotted keys (env_kwargs stays one value)."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and key != "env_kwargs":
+            flat.update(flatten(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
+if __name__ == "__main__":
+    main()
