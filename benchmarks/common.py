@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
+import platform
 import shutil
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
+from importlib import metadata
 from pathlib import Path
 from typing import IO, Any
 
@@ -68,3 +71,39 @@ def evaluate(out: Path, episodes: int = 100, seed: int = 12345) -> dict[str, flo
     )
     figures: dict[str, float] = json.loads(proc.stdout.strip().splitlines()[-1])
     return figures
+
+
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo, else lscpu, else what platform knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name"):
+                return line.split(":", 1)[1].strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine(torch_threads: int, device: str = "cpu") -> dict[str, Any]:
+    """What a wall-clock figure depends on: CPU model and cores, torch's version, the run's
+    torch threads and device (a GPU's name), and the load average when this was recorded."""
+    info: dict[str, Any] = {
+        "cpu": cpu_model(),
+        "cores": os.cpu_count(),
+        "torch": metadata.version("torch"),
+        "torch_threads": torch_threads,
+        "device": device,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+    }
+    if device.startswith("cuda"):
+        import torch
+
+        info["gpu"] = torch.cuda.get_device_name(torch.device(device))
+    return info

@@ -156,9 +156,9 @@ def run_cost(config: dict[str, Any], env_report: dict[str, Any]) -> UpdateCost |
     or encoder is not counted."""
     from hindsight.replay.vector_reward import build_vector_reward
 
-    train = TrainConfig.from_dict(config)
     env = EnvSizes.from_report(env_report)
-    try:
+    try:  # ConfigError, a config.json this version cannot read, is a ValueError too
+        train = TrainConfig.from_dict(config)
         reward_dim = build_vector_reward(train.replay, env.goal_dim)[1]
         return update_cost(train, env, reward_dim)
     except ValueError:

@@ -1,0 +1,195 @@
+"""Summaries of Fetch benchmark runs, from the files in their run directories alone
+(progress.csv, config.json, env.json, final_eval_100.json, machine.json), so a tag's seeds can
+be summarised again whenever, and however many invocations trained them (benchmarks.fetch).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import statistics
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from benchmarks.common import machine  # noqa: E402
+from benchmarks.flops import flatten, run_cost  # noqa: E402
+from hindsight import presets  # noqa: E402
+from hindsight.config import TrainConfig, with_overrides  # noqa: E402
+from hindsight.plots import read_progress  # noqa: E402
+
+EPS = 1e-6
+"""Rates are means of float32 flags: 0.9 may be stored as 0.89999998."""
+RUN_KEYS = ("seed", "out", "progress", "time_limit_s")
+"""Config keys that name or bound one run, not the recipe (left out of `overrides`)."""
+
+
+def seed_figures(run: Path, threshold: float, final_success: float) -> dict[str, Any]:
+    """One seed's entry from its progress.csv and its 100-episode final eval."""
+    data = read_progress(run / "progress.csv")
+    steps, wall = data["env_steps"], data["wall_seconds"]
+    hit = next((i for i, s in enumerate(data["eval_success_rate"]) if s >= threshold - EPS), None)
+    updates = data["updates"][-1]
+    return {
+        "steps_to_threshold": int(steps[hit]) if hit is not None else None,
+        "seconds_to_threshold": wall[hit] if hit is not None else None,
+        "final_success_100": final_success,
+        "env_steps": int(steps[-1]),
+        "wall_seconds": wall[-1],
+        "env_steps_per_s": round(steps[-1] / wall[-1], 1),
+        "ms_per_update": round(1000 * sum(data["time_update"]) / updates, 2) if updates else None,
+        **cost_figures(run, int(steps[hit]) if hit is not None else None),
+    }
+
+
+def cost_figures(run: Path, steps_to_threshold: int | None) -> dict[str, Any]:
+    """The run's update cost per env step (from its config.json and env.json) and the update
+    TFLOP it spent to the threshold; None where the learner's update is not counted."""
+    cost = run_cost(json.loads((run / "config.json").read_text()), env_report(run))
+    if cost is None:
+        keys = ("gflop_per_update", "updates_per_env_step", "gflop_per_env_step")
+        return dict.fromkeys((*keys, "update_tflop_to_threshold"))
+    to_threshold = None
+    if steps_to_threshold is not None:
+        to_threshold = round(cost.gflop_per_env_step * steps_to_threshold / 1000, 3)
+    return {**cost.figures(), "update_tflop_to_threshold": to_threshold}
+
+
+def env_report(run: Path) -> dict[str, Any]:
+    report: dict[str, Any] = json.loads((run / "env.json").read_text())
+    return report
+
+
+def overrides(run: Path, preset: str) -> list[str]:
+    """The run's recipe as `KEY=VALUE` overrides of the preset, read from its config.json, so
+    seeds trained by separate invocations are described by what they ran, not by flags."""
+    preset_config = with_overrides(TrainConfig().to_dict(), flatten(presets.load(preset)))
+    base = flatten(json.loads(preset_config.to_json()))
+    ran = flatten(json.loads((run / "config.json").read_text()))
+    keys = sorted(k for k in ran if k not in RUN_KEYS and ran[k] != base.get(k))
+    return [f"{k}={json.dumps(ran[k], separators=(',', ':'))}" for k in keys]
+
+
+def median(values: list[Any]) -> float | None:
+    """Median over seeds; a seed that never reached the threshold counts as infinitely late,
+    so the median is None when half or more of the seeds missed it."""
+    ranked = sorted(float("inf") if v is None else v for v in values)
+    mid = statistics.median(ranked) if ranked else None
+    return None if mid is None or mid == float("inf") else mid
+
+
+def finished_seeds(root: Path, name: str) -> list[int]:
+    """Seeds of the run directories NAME_sN under `root` that hold a final evaluation."""
+    found = []
+    for run in root.glob(f"{name}_s*"):
+        suffix = run.name[len(name) + 2 :]
+        if suffix.isdigit() and (run / "final_eval_100.json").exists():
+            found.append(int(suffix))
+    return sorted(found)
+
+
+def seed_entry(run: Path, seed: int, preset: str, threshold: float) -> dict[str, Any]:
+    """One seed's summary from the files in its run directory alone."""
+    final_eval = json.loads((run / "final_eval_100.json").read_text())
+    entry = {"seed": seed, **seed_figures(run, threshold, final_eval["success_rate"])}
+    entry["final_eval_episodes"] = final_eval.get("episodes")
+    entry["stopped_by_rule"] = bool(final_eval.get("stopped_by_rule", False))
+    entry["stop_rule"] = final_eval.get("stop_rule")
+    entry["time_limit_s"] = json.loads((run / "config.json").read_text())["time_limit_s"]
+    entry["overrides"] = overrides(run, preset)
+    recorded = run / "machine.json"
+    entry["machine"] = json.loads(recorded.read_text()) if recorded.exists() else None
+    return entry
+
+
+def write_seed_csv(run: Path, path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["env_steps", "wall_seconds", "eval_success_rate"])
+        data = read_progress(run / "progress.csv")
+        columns = (data["env_steps"], data["wall_seconds"], data["eval_success_rate"])
+        for steps, wall, success in zip(*columns, strict=True):
+            writer.writerow([int(steps), wall, success])
+
+
+def shared(entries: list[dict[str, Any]], key: str) -> Any:
+    """The seeds' common value of `key`, or "differs between seeds"."""
+    values = [e[key] for e in entries]
+    return values[0] if all(v == values[0] for v in values) else "differs between seeds"
+
+
+def run_machine(entries: list[dict[str, Any]], runs: list[Path]) -> dict[str, Any] | str:
+    """The machine the seeds trained on, as each run directory recorded it (the load average
+    aside); for runs from before that was recorded, this machine, marked so."""
+    recorded = [e["machine"] for e in entries]
+    if all(m is None for m in recorded):
+        config = json.loads((runs[0] / "config.json").read_text())
+        here = machine(int(config["torch_threads"]), str(config["device"]))
+        return {**here, "recorded": "at summary time: these runs did not record their machine"}
+    steady = [m and {k: v for k, v in m.items() if k != "load_average_1min"} for m in recorded]
+    if any(m != steady[0] for m in steady):
+        return "differs between seeds (see each seed's machine)"
+    return {**steady[0], "recorded": "at training"}
+
+
+def summarize(
+    env_id: str,
+    preset: str,
+    tag: str,
+    threshold: float,
+    entries: list[dict[str, Any]],
+    runs: list[Path],
+) -> dict[str, Any]:
+    """The JSON of one tag: seeds, medians, and the recipe and machine they share. The cost
+    fields are medians too, equal to every seed's unless the recipe differs between seeds."""
+
+    def med(key: str) -> float | None:
+        return median([e[key] for e in entries])
+
+    return {
+        "env": env_id,
+        "preset": preset,
+        "tag": tag,
+        "overrides": shared(entries, "overrides"),
+        "threshold": threshold,
+        "stop_rule": shared(entries, "stop_rule"),
+        "final_eval_episodes": shared(entries, "final_eval_episodes"),
+        "machine": run_machine(entries, runs),
+        "recipe_differs_between_seeds": any(
+            e["overrides"] != entries[0]["overrides"] for e in entries
+        ),
+        "gflop_per_update": med("gflop_per_update"),
+        "updates_per_env_step": med("updates_per_env_step"),
+        "gflop_per_env_step": med("gflop_per_env_step"),
+        "seeds": entries,
+        "median_steps_to_threshold": med("steps_to_threshold"),
+        "median_seconds_to_threshold": med("seconds_to_threshold"),
+        "median_update_tflop_to_threshold": med("update_tflop_to_threshold"),
+        "median_final_success_100": statistics.median(e["final_success_100"] for e in entries),
+    }
+
+
+def plot_seeds(runs: list[Path], out: Path, title: str) -> None:
+    curves = [read_progress(r / "progress.csv") for r in runs]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, x in zip(axes, ("env_steps", "wall_seconds"), strict=True):
+        grid = np.unique(np.concatenate([c[x] for c in curves]))
+        # A seed that ended early is held at its last value, so the band stays defined.
+        ys = np.stack([np.interp(grid, c[x], c["eval_success_rate"]) for c in curves])
+        mean, std = ys.mean(0), ys.std(0)
+        ax.plot(grid, mean, label=f"mean of {len(curves)} seed(s)")
+        ax.fill_between(grid, mean - std, mean + std, alpha=0.25, label="+- std")
+        ax.set_xlabel(x.replace("_", " "))
+        ax.set_ylabel("periodic eval success")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
