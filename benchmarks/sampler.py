@@ -26,7 +26,7 @@ from hindsight.config import ReplayConfig
 from hindsight.envs import make_env
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.vector_reward import per_dimension_reward
-from hindsight.types import EpisodeBatch
+from hindsight.types import EpisodeBatch, TransitionBatch
 
 ENV_ID = "FetchPush-v4"
 
@@ -133,6 +133,50 @@ def option_costs(storage: EpisodeStorage, compute_reward, calls: int) -> None:
     write_result("sampler_options", figures)
 
 
+def as_tensors(batch: TransitionBatch) -> list[torch.Tensor]:
+    """Every array of the batch as a tensor, as a learner's encoder takes them; the optional
+    fields a plain sampler leaves None (weight, history, sequence, ...) stay out."""
+    return [torch.as_tensor(v) for v in vars(batch).values() if isinstance(v, np.ndarray)]
+
+
+def compare_with_sb3(transitions: int, calls: int) -> dict[str, float | int | str]:
+    """Microseconds per minibatch of 256 and 2048, ours (numpy, and with tensors) and SB3's
+    HerReplayBuffer.sample, on the same FetchPush-shaped random episodes."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    env = make_env(ENV_ID)
+    horizon = env.spec.max_episode_steps
+    episodes = max(transitions // horizon, 1)
+    rng = np.random.default_rng(0)
+    achieved, desired, obs, actions = synthetic(episodes, horizon)
+
+    ours = fill_ours(achieved, desired, obs, actions)
+    sampler = HerSampler(env.unwrapped.compute_reward, "future", 4 / 5, gamma=0.98)
+    sb3 = fill_sb3(achieved, desired, obs, actions, DummyVecEnv([lambda: make_env(ENV_ID)]))
+
+    figures: dict[str, float | int | str] = {"env": ENV_ID, "transitions": episodes * horizon}
+    for size in (256, 2048):
+        n = calls if size == 256 else max(calls // 4, 10)
+        # Interleaved rounds, best of each: both sides see the same background load.
+        numpy_s = ours_s = sb3_s = float("inf")
+        for _ in range(5):
+            numpy_s = min(numpy_s, time_per_call(lambda s=size: sampler.sample(ours, s, rng), n, 1))
+            ours_s = min(
+                ours_s, time_per_call(lambda s=size: as_tensors(sampler.sample(ours, s, rng)), n, 1)
+            )
+            sb3_s = min(sb3_s, time_per_call(lambda s=size: sb3.sample(s), max(n // 4, 10), 1))
+        figures[f"ours_numpy_us_{size}"] = round(numpy_s * 1e6, 1)
+        figures[f"ours_us_{size}"] = round(ours_s * 1e6, 1)
+        figures[f"sb3_us_{size}"] = round(sb3_s * 1e6, 1)
+        figures[f"speedup_{size}"] = round(sb3_s / ours_s, 2)
+        print(
+            f"batch {size:5d}: ours {ours_s * 1e6:8.1f} us (numpy only {numpy_s * 1e6:.1f}), "
+            f"SB3 {sb3_s * 1e6:8.1f} us, speedup {sb3_s / ours_s:.1f}x",
+            flush=True,
+        )
+    return figures
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--transitions", type=int, default=1_000_000)
@@ -146,44 +190,7 @@ def main() -> None:
         data = synthetic(args.transitions // horizon, horizon)
         option_costs(fill_ours(*data), env.unwrapped.compute_reward, args.calls)
         return
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    env = make_env(ENV_ID)
-    horizon = env.spec.max_episode_steps
-    episodes = args.transitions // horizon
-    rng = np.random.default_rng(0)
-    achieved, desired, obs, actions = synthetic(episodes, horizon)
-
-    ours = fill_ours(achieved, desired, obs, actions)
-    sampler = HerSampler(env.unwrapped.compute_reward, "future", 4 / 5, gamma=0.98)
-    sb3 = fill_sb3(achieved, desired, obs, actions, DummyVecEnv([lambda: make_env(ENV_ID)]))
-
-    def ours_torch(batch_size: int) -> None:
-        batch = sampler.sample(ours, batch_size, rng)
-        for value in vars(batch).values():
-            torch.as_tensor(value)
-
-    figures: dict[str, float | int | str] = {"env": ENV_ID, "transitions": episodes * horizon}
-    for size in (256, 2048):
-        calls = args.calls if size == 256 else max(args.calls // 4, 10)
-        # Interleaved rounds, best of each: both sides see the same background load.
-        numpy_s = ours_s = sb3_s = float("inf")
-        for _ in range(5):
-            numpy_s = min(
-                numpy_s, time_per_call(lambda s=size: sampler.sample(ours, s, rng), calls, 1)
-            )
-            ours_s = min(ours_s, time_per_call(lambda s=size: ours_torch(s), calls, 1))
-            sb3_s = min(sb3_s, time_per_call(lambda s=size: sb3.sample(s), max(calls // 4, 10), 1))
-        figures[f"ours_numpy_us_{size}"] = round(numpy_s * 1e6, 1)
-        figures[f"ours_us_{size}"] = round(ours_s * 1e6, 1)
-        figures[f"sb3_us_{size}"] = round(sb3_s * 1e6, 1)
-        figures[f"speedup_{size}"] = round(sb3_s / ours_s, 2)
-        print(
-            f"batch {size:5d}: ours {ours_s * 1e6:8.1f} us (numpy only {numpy_s * 1e6:.1f}), "
-            f"SB3 {sb3_s * 1e6:8.1f} us, speedup {sb3_s / ours_s:.1f}x",
-            flush=True,
-        )
-    write_result("sampler", figures)
+    write_result("sampler", compare_with_sb3(args.transitions, args.calls))
 
 
 if __name__ == "__main__":
