@@ -123,7 +123,7 @@ def train_and_evaluate(run: Path, seed: int, args: argparse.Namespace) -> None:
     for item in args.set:
         train += ["--set", item]
     stopped = train_seed(run, train, rule)
-    final = {**evaluate(run, args.episodes), "stopped_by_rule": stopped}
+    final: dict[str, object] = {**evaluate(run, args.episodes), "stopped_by_rule": stopped}
     final["stop_rule"] = args.stop_below or None
     (run / "final_eval_100.json").write_text(json.dumps(final))
     config = json.loads((run / "config.json").read_text())

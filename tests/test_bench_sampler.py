@@ -25,4 +25,4 @@ def test_the_comparison_with_sb3_runs_at_its_smallest_size():
     figures = sampler.compare_with_sb3(transitions=500, calls=1)
     assert figures["transitions"] == 500
     for size in (256, 2048):
-        assert figures[f"speedup_{size}"] > 0
+        assert float(figures[f"speedup_{size}"]) > 0
