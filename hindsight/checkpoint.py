@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,11 +41,21 @@ class Counters:
     """Wall seconds spent before the latest checkpoint (a resumed run's clock starts here)."""
     seeded: bool = False
     """Whether the training envs have had their first, seeded reset."""
+    cycle: int = 0
+    """Cycles done of the epoch in progress: non-zero only in a checkpoint written when a
+    signal stopped the run between two cycles."""
+    epoch_train_success: list[float] = field(default_factory=list)
+    """Train success rates of those cycles' episodes, for the epoch's row."""
+    epoch_timings: dict[str, float] = field(default_factory=dict)
+    """Seconds per phase of those cycles, for the epoch's row."""
 
 
-def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[str, Any]:
+def run_payload(
+    config: TrainConfig, parts: Parts, counters: Counters, row: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Everything a resume needs: weights, optimisers, normaliser, exploration, counters,
-    every generator, and (with `save_storage`) the replay storage."""
+    every generator, the latest progress.csv row (`row`, which a resume puts back if a power
+    cut tore it) and (with `save_storage`) the replay storage."""
     payload: dict[str, Any] = {
         "config": json.loads(config.to_json()),
         "env_info": env_info_dict(parts.env_info),
@@ -59,6 +69,8 @@ def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[s
             "eval_envs": generator_states(parts.eval_envs),
         },
     }
+    if row is not None:
+        payload["progress"] = row
     if parts.sample_reward is not None:
         payload["sample_reward"] = parts.sample_reward.state_dict()
     payload["termination"] = parts.termination.state_dict()
@@ -68,12 +80,19 @@ def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[s
     return payload
 
 
-def save_run(out: Path, config: TrainConfig, parts: Parts, counters: Counters) -> Path:
-    """OUT/checkpoint.pt (atomic), plus a numbered copy every `checkpoint_every` epochs."""
-    payload = run_payload(config, parts, counters)
+def save_run(
+    out: Path,
+    config: TrainConfig,
+    parts: Parts,
+    counters: Counters,
+    row: dict[str, Any] | None = None,
+) -> Path:
+    """OUT/checkpoint.pt (atomic), plus a numbered copy every `checkpoint_every` epochs (not
+    for a stop mid-epoch: the copy of that epoch is written when it ends)."""
+    payload = run_payload(config, parts, counters, row)
     every, epoch = config.checkpoint_every, counters.epoch
     numbered = out / "checkpoints" / f"epoch_{epoch:04d}.pt"
-    keep = every and epoch % every == 0
+    keep = every and epoch % every == 0 and not counters.cycle
     return save_checkpoints(out / CHECKPOINT_NAME, payload, numbered if keep else None)
 
 
@@ -145,10 +164,13 @@ def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> Path:
     data = {"format": FORMAT, "version": VERSION, **_to_tensors(payload)}
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=TEMP_SUFFIX, dir=path.parent)
     try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(data, f)
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with os.fdopen(fd, "wb") as f:
+                torch.save(data, f)
+                f.flush()
+                os.fsync(f.fileno())
+        except (RuntimeError, OSError) as exc:  # torch reports a full disk as enforce fail
+            raise rundir.disk_full_error(path, _nbytes(data), exc) from exc
         crash_point("checkpoint")
         os.replace(tmp, path)
     except BaseException:
@@ -181,25 +203,64 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     if path.is_dir():
         path = path / CHECKPOINT_NAME
     if not path.exists():
-        raise CheckpointError(
-            f"no checkpoint at {path}: train first (hindsight train --out DIR) or point to a "
-            "run directory that holds checkpoint.pt"
-        )
+        raise CheckpointError(_missing(path))
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:
+        # torch's message advises weights_only=False, which would run any code in the file.
         raise CheckpointError(
-            f"checkpoint {path} is corrupt or not a hindsight checkpoint ({type(exc).__name__}: "
-            f"{str(exc).splitlines()[0] if str(exc) else ''}); retrain or restore it from a copy"
-        ) from exc
+            f"{path} is not a hindsight checkpoint (corrupt, cut short or from another tool: "
+            f"{type(exc).__name__}) and is not loaded, for safety; {_instead(path)}"
+        ) from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise CheckpointError(f"{path} is not a hindsight checkpoint (no '{FORMAT}' marker)")
+        raise CheckpointError(
+            f"{path} is not a hindsight checkpoint (no '{FORMAT}' marker) and is not loaded, "
+            f"for safety; {_instead(path)}"
+        )
     if data.get("version") != VERSION:
         raise CheckpointError(
             f"{path} has checkpoint version {data.get('version')}; this hindsight reads "
             f"version {VERSION}"
         )
     return data
+
+
+def newest_copy(run_dir: Path) -> Path | None:
+    """The numbered copy of the latest epoch in RUN/checkpoints, or None."""
+    copies = sorted((run_dir / "checkpoints").glob("epoch_*.pt"))
+    return copies[-1] if copies else None
+
+
+def _missing(path: Path) -> str:
+    copy = newest_copy(path.parent)
+    if copy is None:
+        return (
+            f"no checkpoint at {path}: train first (hindsight train --out DIR) or point to a "
+            "run directory that holds checkpoint.pt"
+        )
+    return (
+        f"no checkpoint at {path}, but its newest numbered copy is {copy}: evaluate it with "
+        f"`hindsight eval {copy}`, or resume from it after `cp {copy} {path}`"
+    )
+
+
+def _instead(path: Path) -> str:
+    run_dir = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+    copy = newest_copy(run_dir)
+    if copy is None or copy.resolve() == path.resolve():
+        return "retrain, or restore it from a copy you trust"
+    return f"its newest numbered copy is {copy} (`cp {copy} {path}` to use it), or retrain"
+
+
+def _nbytes(value: Any) -> int:
+    """Bytes of the tensors in a payload: about the size of its checkpoint file."""
+    if torch.is_tensor(value):
+        return value.element_size() * value.nelement()
+    if isinstance(value, dict):
+        return sum(_nbytes(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return sum(_nbytes(v) for v in value)
+    return 8
 
 
 def _to_tensors(value: Any) -> Any:

@@ -5,19 +5,21 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
+import signal
 import types
 import typing
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
-from hindsight import presets
+from hindsight import failures, presets, runlock, stopping
 from hindsight.config import HerConfig, TrainConfig, replace
 from hindsight.config_build import field_docs
 from hindsight.config_checks import ConfigError
-from hindsight.guards import NonFiniteError
+from hindsight.failures import BAD_INPUT, CRASHED, STOPPED
 from hindsight.rundir import check_out_dir
 
+__all__ = ["BAD_INPUT", "CRASHED", "STOPPED", "build_parser", "config_from_args", "main"]
 ALIASES = {"env": "env_id", "strategy": "her.strategy", "replay_k": "her.replay_k"}
 """Short flags for config keys whose own name is longer or nested (--env, --strategy, ...)."""
 RUN_FLAGS = {
@@ -54,6 +56,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="RUN_DIR",
         help="continue RUN_DIR from its latest checkpoint with its saved config; "
         "flags given here (e.g. a larger --total-steps) override it",
+    )
+    train.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="--out may hold an earlier run: delete all of it (config, progress, checkpoints, "
+        "numbered copies) once this run has started; without it such an --out is refused",
     )
     train.add_argument(
         "--set",
@@ -108,35 +116,26 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     return overrides
 
 
-BAD_INPUT = 2
-"""Exit status of a refused input (as argparse's usage errors)."""
-STOPPED = 3
-"""Exit status of a run stopped by a non-finite number (guards.NonFiniteError)."""
-
-
 def main(argv: Sequence[str] | None = None) -> int:
+    """Exit statuses: see `hindsight.failures` (0 done, 1 crash, 2 refused input, 3
+    non-finite, 128+N a signal)."""
     args = build_parser().parse_args(argv)
+    stopping.reset()
+    previous = stopping.install()
+    context: dict[str, Path] = {}
     try:
-        return _command(args)
-    except NonFiniteError as exc:
-        return _fail(exc, STOPPED)
-    except (ConfigError, ValueError, RuntimeError) as exc:
-        return _fail(exc, BAD_INPUT)
-    except OSError as exc:  # a path that cannot be read or written
-        where = f" {exc.filename}" if exc.filename else ""
-        reason = f"{exc.strerror or exc}"
-        return _fail(f"cannot use{where}: {reason}; check the path and its permissions", BAD_INPUT)
+        return _command(args, context)
+    except KeyboardInterrupt:  # no handler here (not the main thread)
+        return failures.report(stopping.Interrupted(signal.SIGINT), None, False)
+    except Exception as exc:
+        return failures.report(exc, context.get("run_dir"), stopping.started())
+    finally:
+        stopping.restore(previous)
 
 
-def _fail(problem: object, status: int) -> int:
-    """One line on stderr, whatever the message held (env errors may span lines)."""
-    print(f"hindsight: error: {' '.join(str(problem).split())}", file=sys.stderr)
-    return status
-
-
-def _command(args: argparse.Namespace) -> int:
+def _command(args: argparse.Namespace, context: dict[str, Path]) -> int:
     if args.command == "train":
-        return _train(args)
+        return _train(args, context)
     if args.command == "eval":
         return _eval(args)
     if args.command == "plot":
@@ -156,19 +155,36 @@ def _command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _same_path(a: str, b: str) -> bool:
+    return Path(a).resolve() == Path(b).resolve()
+
+
 def _at_least_one(**values: int) -> None:
     for flag, value in values.items():
         if value < 1:
             raise ConfigError(f"--{flag} must be >= 1 (got {value}); e.g. --{flag} 10")
 
 
-def _train(args: argparse.Namespace) -> int:
+def _train(args: argparse.Namespace, context: dict[str, Path]) -> int:
     from hindsight.distributed import launch
-    from hindsight.train import continue_run, train
+    from hindsight.train import continue_run, train, train_overwriting
 
+    if args.resume and args.overwrite:
+        raise ConfigError("--overwrite deletes a run and --resume continues one: give one")
+    if args.resume and args.out is not None and not _same_path(args.out, args.resume):
+        raise ConfigError(
+            f"--resume writes into {args.resume} itself, not into --out {args.out}: drop "
+            f"--out, or copy the run first (cp -r {args.resume} {args.out}) and resume the copy"
+        )
+    if args.resume:
+        runlock.check_unlocked(args.resume)  # a live run: refused before its files are read
     config = config_from_args(args)
     check_out_dir(config.out)  # before any env is built: a bad --out fails in a second
-    result = launch(continue_run if args.resume else train, config)
+    if not args.resume:
+        runlock.check_new_run(config.out, args.overwrite)
+    context["run_dir"] = Path(config.out)
+    fn = continue_run if args.resume else train_overwriting if args.overwrite else train
+    result = launch(fn, config)
     if result is None:  # a torchrun rank other than 0: rank 0 reports
         return 0
     print(

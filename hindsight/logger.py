@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import sys
 from pathlib import Path
 from typing import Any, TextIO
 
-from hindsight.rundir import atomic_write_text, crash_point
+from hindsight.rundir import atomic_write_text, crash_point, read_raw
 
 
 class ProgressLogger:
@@ -26,13 +27,19 @@ class ProgressLogger:
         tensorboard_dir: Path | None = None,
         resume_epoch: int = 0,
         stream: TextIO | None = None,
+        saved_row: dict[str, Any] | None = None,
     ) -> None:
         self.path = path
         self.enabled = enabled
         self.stream = stream or sys.stdout
         self._fields: list[str] | None = None
-        if enabled and resume_epoch > 0 and path.exists():
-            self._fields = _truncate_after(path, resume_epoch)
+        self.last_row: dict[str, Any] | None = saved_row
+        """The latest row written, as `{"fields": [...], "line": "..."}`: checkpoints keep it
+        so that a resume can put back a row that a power cut tore or a kill lost."""
+        if enabled and resume_epoch > 0:
+            self._fields, notes = repair_progress(path, resume_epoch, saved_row)
+            for note in notes:
+                print(f"hindsight: warning: {note}", file=sys.stderr, flush=True)
         mode = progress if progress != "auto" else ("bar" if self.stream.isatty() else "lines")
         self.mode = mode if enabled else "none"
         self._bar: Any = None
@@ -54,7 +61,7 @@ class ProgressLogger:
     def log(self, row: dict[str, float]) -> None:
         if not self.enabled:
             return
-        self._write_csv(row)
+        self.last_row = self._write_csv(row)
         if self._tb is not None:
             for key, value in row.items():
                 if key not in ("env_steps", "epoch"):
@@ -88,7 +95,7 @@ class ProgressLogger:
         if self._tb is not None:
             self._tb.close()
 
-    def _write_csv(self, row: dict[str, float]) -> None:
+    def _write_csv(self, row: dict[str, float]) -> dict[str, Any]:
         new_file = self._fields is None
         if self._fields is None:
             self._fields = list(row)
@@ -104,28 +111,85 @@ class ProgressLogger:
             f.flush()
             crash_point("progress-append")
             f.write(line[len(line) // 2 :])
+            f.flush()
+            os.fsync(f.fileno())
+        return {"fields": list(self._fields), "line": line.splitlines(keepends=True)[-1]}
 
 
 def _truncate_after(path: Path, epoch: int) -> list[str] | None:
+    """`repair_progress` without a saved row; returns the fields kept."""
+    return repair_progress(path, epoch)[0]
+
+
+def repair_progress(
+    path: Path, epoch: int, saved: dict[str, Any] | None = None
+) -> tuple[list[str] | None, list[str]]:
     """Keep the rows of epochs 1..`epoch` (the checkpoint being resumed), each once; rows
-    logged after it (a kill between log and save) and rows cut short by a kill are dropped.
-    The file is replaced atomically, so a kill here loses nothing."""
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        fields = list(reader.fieldnames or [])
-        by_epoch: dict[int, dict[str, str]] = {}
-        for r in reader:
-            kept = _epoch_of(r, fields)
-            if kept is not None and kept <= epoch:
-                by_epoch.setdefault(kept, r)
+    logged after it (a kill between log and save) are dropped. A row cut short (a kill
+    mid-append, or a power cut that kept part of the last line, e.g. 0.001 as 0.0: a torn
+    line has no line end) is dropped too, and the checkpoint's own row (`saved`, from
+    `ProgressLogger.last_row`) is put back. Returns the fields and one note per repair or
+    loss. The file is replaced atomically, so a kill here loses nothing."""
+    fields, by_epoch, notes = _read_rows(path, epoch)
+    if saved and (not fields or saved["fields"] == fields):
+        fields = list(saved["fields"])
+        row = next(csv.DictReader(io.StringIO(saved["line"]), fieldnames=fields))
+        if by_epoch.get(epoch) != row:
+            what = "differed from checkpoint.pt's record" if epoch in by_epoch else "was missing"
+            if epoch in notes:
+                what = notes.pop(epoch)
+            notes[epoch] = f"the row of epoch {epoch} {what}; put back from checkpoint.pt"
+            by_epoch[epoch] = row
     if not fields or "epoch" not in fields:
-        return None
+        return None, list(notes.values())
+    missing = [e for e in range(1, epoch + 1) if e not in by_epoch]
+    if missing:
+        notes[0] = (
+            f"{path} lacks the rows of epoch(s) {_spans(missing)} (cut short or deleted); "
+            "they cannot be restored, training continues"
+        )
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=fields)
     writer.writeheader()
     writer.writerows(by_epoch[e] for e in sorted(by_epoch))
     atomic_write_text(path, text.getvalue(), crash_name="progress-rewrite")
-    return fields
+    return fields, [notes[k] for k in sorted(notes)]
+
+
+def _read_rows(
+    path: Path, epoch: int
+) -> tuple[list[str], dict[int, dict[str, str]], dict[int, str]]:
+    """The header, the complete rows of epochs 1..`epoch` (first of each), and notes about
+    rows of those epochs that were cut short (by epoch)."""
+    if not path.exists():
+        return [], {}, {}
+    text = read_raw(path)
+    notes: dict[int, str] = {}
+    reader = csv.DictReader(io.StringIO(text))
+    fields = list(reader.fieldnames or [])
+    by_epoch: dict[int, dict[str, str]] = {}
+    rows = list(reader)
+    torn = bool(rows) and not text.endswith(("\n", "\r"))
+    for i, r in enumerate(rows):
+        kept = _epoch_of(r, fields)
+        if torn and i == len(rows) - 1:
+            if kept is not None and kept <= epoch and kept not in by_epoch:
+                notes[kept] = "was cut short (its line has no end)"
+            continue
+        if kept is not None and kept <= epoch:
+            by_epoch.setdefault(kept, r)
+    return fields, by_epoch, notes
+
+
+def _spans(epochs: list[int]) -> str:
+    """[3, 4, 5, 9] -> '3-5, 9'."""
+    spans: list[list[int]] = []
+    for e in epochs:
+        if spans and e == spans[-1][1] + 1:
+            spans[-1][1] = e
+        else:
+            spans.append([e, e])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in spans)
 
 
 def _epoch_of(row: dict[str, str | None], fields: list[str]) -> int | None:

@@ -9,8 +9,10 @@ HINDSIGHT_CRASH_MARKER and sleeps, so a kill harness can land a kill exactly the
 from __future__ import annotations
 
 import csv
+import errno
 import json
 import os
+import shutil
 import tempfile
 import time
 from collections import Counter
@@ -70,10 +72,13 @@ def atomic_write_text(path: str | Path, text: str, crash_name: str | None = None
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=TEMP_SUFFIX, dir=path.parent)
     try:
         os.chmod(tmp, _FILE_MODE)  # mkstemp's 0600 would hide logs from other users
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with os.fdopen(fd, "w", newline="") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as exc:
+            raise disk_full_error(path, len(text.encode()), exc) from exc
         if crash_name:
             crash_point(crash_name)
         os.replace(tmp, path)
@@ -81,6 +86,36 @@ def atomic_write_text(path: str | Path, text: str, crash_name: str | None = None
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+class DiskFullError(OSError):
+    """A write failed for want of space; the message names the path and the space needed."""
+
+
+def disk_full_error(path: Path, needed: int, exc: BaseException) -> BaseException:
+    """`exc` as a DiskFullError naming `path` and about `needed` bytes when the disk under
+    `path` is full (or has less free than `needed`), else `exc` itself."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        free = None
+    full = getattr(exc, "errno", None) == errno.ENOSPC or (free is not None and free < needed)
+    if not full:
+        return exc
+    left = f"{_size(free)} free" if free is not None else "no space"
+    return DiskFullError(
+        errno.ENOSPC,
+        f"no space left to write {path}: it needs about {_size(needed)} and the disk has "
+        f"{left}; free some space (or move the run elsewhere) and resume",
+    )
+
+
+def _size(n: int) -> str:
+    for unit in ("B", "KB", "MB", "GB"):
+        if n < 1000:
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000  # type: ignore[assignment]
+    return f"{n:.1f} TB"
 
 
 def crash_point(name: str) -> None:
@@ -162,11 +197,19 @@ def check_spaces(run_dir: str | Path, saved: dict[str, Any], built: Any) -> None
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a progress.csv, less a last line torn by a power cut (it has no end)."""
     try:
-        with open(path, newline="") as f:
-            return list(csv.DictReader(f))
+        text = read_raw(path)
+        rows = list(csv.DictReader(text.splitlines(keepends=True)))
     except (OSError, UnicodeDecodeError, csv.Error):
         return []
+    return rows if text.endswith(("\n", "\r")) else rows[:-1]
+
+
+def read_raw(path: Path) -> str:
+    """A text file's content with its line ends as written (no newline translation)."""
+    with open(path, newline="") as f:
+        return f.read()
 
 
 def _same(a: Any, b: Any) -> bool:

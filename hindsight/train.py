@@ -8,14 +8,15 @@ module only decides when each is called.
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import cast
+from typing import Any, Literal, cast
 
 import numpy as np
 
-from hindsight import guards, rundir
+from hindsight import guards, rundir, runlock, stopping
 from hindsight.actor_process import ActorProcess
 from hindsight.checkpoint import (
     Counters,
@@ -33,6 +34,8 @@ from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
 from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run, TDErrorSource
 
+Start = Literal["new", "overwrite", "resume"]
+
 
 class Trainer:
     def __init__(self, config: TrainConfig, parts: Parts, counters: Counters | None = None):
@@ -43,6 +46,11 @@ class Trainer:
         """Seconds per phase in the current epoch (collect: waiting for the actor process)."""
         self.notes: list[str] = []  # for the log, from inside a cycle (termination detected)
         self.actor_process: ActorProcess | None = None
+        self.start: Start = "new"
+        """new: OUT must hold no run; overwrite: an old run there is deleted; resume."""
+        self.saved_row: dict[str, Any] | None = None
+        """The progress row the resumed checkpoint recorded (put back if it was torn)."""
+        self._clock = 0.0
 
     @property
     def out(self) -> Path:
@@ -113,12 +121,28 @@ class Trainer:
         return evaluate(p.eval_envs, p.learner.policy(), p.env_info, n, p.rng, seed=seed)
 
     def run(self) -> Run:
-        cfg, c = self.config, self.counters
         if self.is_main:
-            self.out.mkdir(parents=True, exist_ok=True)
-            rundir.remove_orphans(self.out)
-            rundir.atomic_write_text(self.out / "config.json", cfg.to_json())
-            write_env_report(self.out, self.config, self.parts)
+            self.prepare_out()
+        try:
+            return self._run()
+        finally:
+            runlock.release(self.out)
+
+    def prepare_out(self) -> None:
+        """Create OUT and lock it for this writer, then (new run) check it holds no run or
+        (overwrite) delete the old one, all under the lock; then write config.json."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        runlock.acquire(self.out)
+        if self.start != "resume":
+            runlock.check_new_run(self.out, overwrite=self.start == "overwrite")
+        if self.start == "overwrite":
+            runlock.clear_run(self.out)
+        rundir.remove_orphans(self.out)
+        rundir.atomic_write_text(self.out / "config.json", self.config.to_json())
+        write_env_report(self.out, self.config, self.parts)
+
+    def _run(self) -> Run:
+        cfg, c = self.config, self.counters
         logger = ProgressLogger(
             self.out / "progress.csv",
             cfg.total_steps,
@@ -126,27 +150,33 @@ class Trainer:
             progress=cfg.progress,
             tensorboard_dir=self.out / "tensorboard" if cfg.tensorboard else None,
             resume_epoch=c.epoch,
+            saved_row=self.saved_row,
         )
         logger.message(cycle_line(cfg, self.parts))
         logger.message(startup_line(cfg, self.parts))
-        if c.epoch:
+        if c.epoch or c.cycle:
             logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
-        start = time.perf_counter() - c.wall_seconds
+        self._clock = time.perf_counter() - c.wall_seconds
         history: list[dict[str, float]] = []
         if cfg.collect_mode == "process":
             snapshot = self.parts.learner.policy().snapshot()
             self.actor_process = ActorProcess(cfg, snapshot, self.parts.reducer.rank, c.epoch)
             logger.message("collect_mode process: an actor process collects, one cycle stale")
+        stopping.set_hint(f"resume with: hindsight train --resume {self.out}")
+        stopping.defer()  # a signal now asks for a stop at the next safe point
         try:
-            while c.env_steps < cfg.total_steps and not self._out_of_time(start):
+            while c.env_steps < cfg.total_steps and not self._out_of_time(self._clock):
                 row = self.run_epoch(logger)
-                row["wall_seconds"] = round(time.perf_counter() - start, 3)
+                row["wall_seconds"] = round(time.perf_counter() - self._clock, 3)
                 history.append(row)
                 logger.log(row)
                 if self.is_main:
                     c.wall_seconds = row["wall_seconds"]
-                    self.save()
+                    self.save(logger.last_row)
+                if c.env_steps < cfg.total_steps:
+                    self.stop_if_asked()
         finally:
+            stopping.defer(False)
             logger.close()
             if self.actor_process is not None:
                 self.actor_process.close()
@@ -161,18 +191,37 @@ class Trainer:
         best = max((h["eval_success_rate"] for h in history), default=0.0)
         return Run(self.out, c.env_steps, final, best, history)
 
+    def stop_if_asked(self, logger: ProgressLogger | None = None) -> None:
+        """Raise `Interrupted` if a signal asked any rank to stop; with `logger` (a stop
+        between two cycles) write a checkpoint of the epoch so far first."""
+        signum = stopping.requested()
+        if self.parts.reducer.mean(float(signum is not None)) == 0.0:
+            return
+        if logger is not None and self.is_main:
+            self.counters.wall_seconds = round(time.perf_counter() - self._clock, 3)
+            self.save(logger.last_row)
+        raise stopping.Interrupted(signum or signal.SIGINT, self.counters.env_steps)
+
     def run_epoch(self, logger: ProgressLogger) -> dict[str, float]:
-        """cycles_per_epoch x (collect, updates, target update), then evaluate; one log row."""
+        """cycles_per_epoch x (collect, updates, target update), then evaluate; one log row.
+        A signal between two cycles stops the run there, with a checkpoint that resumes at
+        the next cycle (the counters hold the epoch so far)."""
         cfg, c, p = self.config, self.counters, self.parts
-        self.timings = dict.fromkeys(self.timings, 0.0)
-        train_success = []
-        for _ in range(cfg.cycles_per_epoch):
+        self.timings = {**dict.fromkeys(self.timings, 0.0), **c.epoch_timings}
+        train_success = list(c.epoch_train_success)
+        metrics: dict[str, float] = {}
+        while c.cycle < cfg.cycles_per_epoch:
             success, metrics = self.cycle()
             train_success += success
+            c.cycle += 1
             guards.check_learner(p.learner, c.env_steps)
             logger.steps(c.env_steps)
             if c.env_steps >= cfg.total_steps:
                 break
+            if c.cycle < cfg.cycles_per_epoch and self.actor_process is None:
+                c.epoch_train_success, c.epoch_timings = train_success, dict(self.timings)
+                self.stop_if_asked(logger)
+        c.cycle, c.epoch_train_success, c.epoch_timings = 0, [], {}
         for note in self.notes:
             logger.message(note)
         if self.notes and self.is_main:
@@ -221,8 +270,8 @@ class Trainer:
         # Clocks differ between ranks: all stop once one is over (or the rest would hang).
         return self.parts.reducer.mean(float(over)) > 0.0
 
-    def save(self) -> Path:
-        return save_run(self.out, self.config, self.parts, self.counters)
+    def save(self, row: dict[str, Any] | None = None) -> Path:
+        return save_run(self.out, self.config, self.parts, self.counters, row)
 
 
 def make_trainer(config: TrainConfig, parts: Parts) -> Trainer:
@@ -231,9 +280,17 @@ def make_trainer(config: TrainConfig, parts: Parts) -> Trainer:
     return OnPolicyTrainer(config, parts) if on_policy(config) else Trainer(config, parts)
 
 
-def train(config: TrainConfig, reducer: Reducer | None = None) -> Run:
-    """Train with `config`; outputs go to `config.out`."""
-    return make_trainer(config, build_parts(config, reducer)).run()
+def train(config: TrainConfig, reducer: Reducer | None = None, overwrite: bool = False) -> Run:
+    """Train with `config`; outputs go to `config.out`, which may hold no run unless
+    `overwrite` (then the old run is deleted once this one's parts are built)."""
+    trainer = make_trainer(config, build_parts(config, reducer))
+    trainer.start = "overwrite" if overwrite else "new"
+    return trainer.run()
+
+
+def train_overwriting(config: TrainConfig, reducer: Reducer | None = None) -> Run:
+    """`train` with `overwrite`: a plain function, so that spawned ranks can receive it."""
+    return train(config, reducer, overwrite=True)
 
 
 def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
@@ -244,6 +301,7 @@ def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     rundir.check_spaces(config.out, data["env_info"], trainer.parts.env_info)
     state = data if trainer.is_main else weights_only(data)
     trainer.counters = restore_run(state, trainer.parts, config)
+    trainer.start, trainer.saved_row = "resume", data.get("progress")
     return trainer.run()
 
 

@@ -1,0 +1,98 @@
+"""Clean stops on SIGINT, SIGTERM and SIGHUP.
+
+Before training starts (and in `eval`, `plot`, `video`) a signal raises `Interrupted` at
+once. While a run trains, the first signal only asks it to stop: the trainer finishes its
+cycle, writes the checkpoint and raises `Interrupted` with the env step it stopped at. A
+second SIGINT (or SIGTERM, SIGHUP) while it does so exits at once, without a traceback; the
+previous checkpoint stands, as after a kill.
+
+The exit status is 128 + the signal number, as shells report: 130, 143, 129.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from types import FrameType
+from typing import Any
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+_state: dict[str, int | None] = {"requested": None}
+_hint = [""]
+_deferred = threading.Event()
+_started = threading.Event()
+
+
+class Interrupted(Exception):
+    """A signal stopped the command; `env_steps` is set when training stopped cleanly."""
+
+    def __init__(self, signum: int, env_steps: int | None = None) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+        self.env_steps = env_steps
+
+    @property
+    def status(self) -> int:
+        return 128 + self.signum
+
+
+def install() -> dict[int, Any]:
+    """Handle the stop signals in this process (main thread only; elsewhere a no-op);
+    returns the handlers replaced, for `restore`."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {signum: signal.signal(signum, _handle) for signum in SIGNALS}
+
+
+def restore(previous: dict[int, Any]) -> None:
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
+
+
+def defer(on: bool = True) -> None:
+    """While on, a first signal is recorded for `requested()` instead of raised. Turning
+    it on marks training as started (`started()`)."""
+    if on:
+        _deferred.set()
+        _started.set()
+    else:
+        _deferred.clear()
+
+
+def started() -> bool:
+    """Whether a run began training in this process since `reset()`."""
+    return _started.is_set()
+
+
+def set_hint(text: str) -> None:
+    """What the line printed on a second signal tells the user to do next."""
+    _hint[0] = text
+
+
+def requested() -> int | None:
+    """The signal that asked the run to stop, or None."""
+    return _state["requested"]
+
+
+def reset() -> None:
+    _state["requested"] = None
+    _hint[0] = ""
+    _deferred.clear()
+    _started.clear()
+
+
+def _handle(signum: int, frame: FrameType | None) -> None:
+    if not _deferred.is_set():
+        raise Interrupted(signum)
+    if _state["requested"] is None:
+        _state["requested"] = signum
+        return
+    name = signal.Signals(signum).name
+    hint = f"; {_hint[0]}" if _hint[0] else ""
+    sys.stderr.write(
+        f"hindsight: {name} again: stopped at once; the last checkpoint stands{hint}\n"
+    )
+    sys.stderr.flush()
+    os._exit(128 + signum)
