@@ -35,6 +35,17 @@ def check_episodes(episodes: Any, env_steps: int) -> None:
             )
 
 
+def check_returns(stats: Any, env_steps: int, phase: str) -> None:
+    """The rewards the env's own `step` returned, summed per episode (`RolloutStats`)."""
+    returns = np.asarray(stats.returns)
+    if not np.isfinite(returns).all():
+        env = int(np.argwhere(~np.isfinite(returns))[0][0])
+        raise NonFiniteError(
+            f"non-finite reward from the env's step during {phase} at env step {env_steps} "
+            f"(env {env}, episode return {returns[env]}): {_fix('step')}"
+        )
+
+
 def check_update(batch: Any, metrics: Mapping[str, float], env_steps: int) -> None:
     """The rewards of a sampled `TransitionBatch` and the losses of the update made with it."""
     if not np.isfinite(batch.reward).all():
@@ -90,6 +101,8 @@ def _fix(source: str) -> str:
         return f"{stop}; make compute_reward return finite rewards for every goal pair"
     if source == "learner":
         return f"{stop}; the learner diverged: lower the learning rates or check the rewards"
+    if source == "step":
+        return f"{stop}; make the env's step return a finite reward"
     if source == "action":
         return f"{stop}; the policy produced NaN actions: lower the learning rates"
     return f"{stop}; make the env return finite observations and goals"

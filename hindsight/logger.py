@@ -11,6 +11,7 @@ import csv
 import io
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -18,6 +19,9 @@ from hindsight.rundir import atomic_write_text, crash_point, read_raw
 
 
 class ProgressLogger:
+    heartbeat_s = 30.0
+    """In lines mode, a line at least this often while an epoch runs (slow envs)."""
+
     def __init__(
         self,
         path: Path,
@@ -49,14 +53,30 @@ class ProgressLogger:
             self._bar = tqdm(
                 total=total_steps, unit="step", dynamic_ncols=True, file=self.stream, smoothing=0.1
             )
+        self._last_line = time.monotonic()
+        self._epoch_start: tuple[float, int] | None = None
         self._tb: Any = None
         if enabled and tensorboard_dir is not None:
             self._tb = _summary_writer(tensorboard_dir)
 
     def steps(self, env_steps: int) -> None:
-        """Move the live bar to `env_steps` (a no-op without a bar)."""
+        """Move the live bar to `env_steps`; in lines mode print a heartbeat line when none
+        was printed for `heartbeat_s` (an epoch of a slow env can take minutes)."""
         if self._bar is not None:
             self._bar.update(env_steps - self._bar.n)
+            return
+        now = time.monotonic()
+        if self._epoch_start is None:
+            self._epoch_start = (now, env_steps)
+        if self.mode == "lines" and now - self._last_line >= self.heartbeat_s:
+            t0, s0 = self._epoch_start
+            rate = (env_steps - s0) / max(now - t0, 1e-9)
+            print(
+                f"  ... steps {env_steps:9d}  ({rate:.1f} steps/s; epoch still running)",
+                file=self.stream,
+                flush=True,
+            )
+            self._last_line = now
 
     def log(self, row: dict[str, float]) -> None:
         if not self.enabled:
@@ -73,6 +93,7 @@ class ProgressLogger:
                 epoch=int(row["epoch"]), success=f"{row['eval_success_rate']:.2f}", refresh=True
             )
         elif self.mode == "lines":
+            self._last_line, self._epoch_start = time.monotonic(), None
             print(
                 f"epoch {int(row['epoch']):4d}  steps {int(row['env_steps']):9d}  "
                 f"success {row['eval_success_rate']:.3f}  return {row['eval_return']:8.2f}  "

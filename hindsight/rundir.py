@@ -24,6 +24,19 @@ from hindsight.config_checks import ConfigError
 TEMP_SUFFIX = ".tmp"
 IDENTITY_KEYS = ("algo", "env_id", "horizon")
 """Fields a resumed run may not change: its checkpoint only fits the run it came from."""
+RESUME_MAY_CHANGE = (
+    "total_steps",
+    "time_limit_s",
+    "progress",
+    "tensorboard",
+    "torch_threads",
+    "device",
+    "checkpoint_every",
+    "save_storage",
+    "out",
+)
+"""The only fields a resume may change: the budget and where output goes. Anything else
+(a seed, a batch size) would leave config.json describing a run that never happened."""
 _crash_hits: Counter[str] = Counter()
 _umask = os.umask(0o022)
 os.umask(_umask)
@@ -151,6 +164,25 @@ def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str
                 f"cannot resume {run_dir} ({run}) with {key}={value!r}: its checkpoint holds "
                 f"{key}={old!r}; drop that flag, or start a new run with a fresh --out"
             )
+        if part[0] not in RESUME_MAY_CHANGE and not _same(_get(saved, part), value):
+            raise ConfigError(
+                f"cannot change {key} when resuming {run_dir}: its checkpoint holds "
+                f"{key}={_get(saved, part)!r} and a resumed run keeps its config (only "
+                f"{', '.join(RESUME_MAY_CHANGE[:-1])} may change); drop that flag, or start a "
+                "new run with a fresh --out"
+            )
+    _check_config_json(run_dir, saved, run)
+
+
+def _get(config: dict[str, Any], part: list[str]) -> Any:
+    node: Any = config
+    for key in part:
+        node = node.get(key) if isinstance(node, dict) else None
+    return node
+
+
+def _check_config_json(run_dir: str | Path, saved: dict[str, Any], run: str) -> None:
+    """config.json beside the checkpoint must be this run's and say what it holds."""
     config_json = Path(run_dir) / "config.json"
     if config_json.exists():
         try:
@@ -169,6 +201,35 @@ def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str
                     f"{key}={on_disk[key]!r}: the checkpoint was copied from another run; "
                     "put back this run's checkpoint or resume the run it came from"
                 )
+        for key, value in _flat(on_disk).items():
+            old = _get(saved, key.split("."))
+            if key.split(".")[0] in RESUME_MAY_CHANGE or not _has(saved, key) or _same(old, value):
+                continue
+            raise ConfigError(
+                f"{config_json} says {key}={value!r} but checkpoint.pt was trained with "
+                f"{key}={old!r}: config.json is a record, not read on resume; undo the edit "
+                "(or delete config.json: resume rewrites it), and pass --total-steps and other "
+                "allowed changes as flags"
+            )
+
+
+def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and key != "env_kwargs":
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
+def _has(config: dict[str, Any], key: str) -> bool:
+    node: Any = config
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
 
 
 def check_progress(run_dir: str | Path, epoch: int, env_steps: int) -> None:

@@ -71,6 +71,7 @@ class Trainer:
         c.seeded = True
         actor = p.learner.policy()
         episodes, stats = collect_episodes(p.envs, actor, p.env_info, p.exploration, p.rng, seed)
+        guards.check_returns(stats, c.env_steps, "collection")
         self.store(episodes)
         return stats
 
@@ -96,7 +97,8 @@ class Trainer:
         if self.actor_process is None:
             return [self.collect().success_rate for _ in range(self.config.episodes_per_cycle)]
         received = self.actor_process.exchange(self.parts.learner.policy().snapshot())
-        for episodes, _ in received:
+        for episodes, stats in received:
+            guards.check_returns(stats, self.counters.env_steps, "collection")
             self.store(episodes)
         return [stats.success_rate for _, stats in received]
 
@@ -118,7 +120,9 @@ class Trainer:
         p = self.parts
         seed = self._seed("eval") if self.counters.epoch == 0 else None
         n = episodes or self.config.eval_episodes
-        return evaluate(p.eval_envs, p.learner.policy(), p.env_info, n, p.rng, seed=seed)
+        stats = evaluate(p.eval_envs, p.learner.policy(), p.env_info, n, p.rng, seed=seed)
+        guards.check_returns(stats, self.counters.env_steps, "evaluation")
+        return stats
 
     def run(self) -> Run:
         if self.is_main:

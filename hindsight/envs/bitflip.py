@@ -23,8 +23,17 @@ class BitFlippingEnv(gym.Env[dict[str, Any], np.int64]):
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(self, n_bits: int = 10, terminate_on_success: bool = True) -> None:
-        if n_bits < 1:
-            raise ValueError(f"n_bits must be >= 1 (got {n_bits})")
+        whole = isinstance(n_bits, (int, np.integer)) and not isinstance(n_bits, bool)
+        if not whole or n_bits < 1:
+            raise ValueError(
+                f"BitFlipping n_bits must be a whole number >= 1 (got {n_bits!r}); "
+                "e.g. --env-kwargs '{\"n_bits\": 10}'"
+            )
+        if not isinstance(terminate_on_success, (bool, np.bool_)):
+            raise ValueError(
+                "BitFlipping terminate_on_success must be true or false (got "
+                f"{terminate_on_success!r}); give a JSON true or false"
+            )
         self.n_bits = int(n_bits)
         self.terminate_on_success = bool(terminate_on_success)
         self.max_episode_steps = self.n_bits

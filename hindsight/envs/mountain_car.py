@@ -10,6 +10,8 @@ velocity >= goal velocity), so the default goal reproduces the original task wit
 from __future__ import annotations
 
 from collections.abc import Sequence
+from numbers import Real
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -28,6 +30,13 @@ def mountain_car_goal(
     terminate_on_success: bool = True,
 ) -> GoalAdapter:
     """The adapter around a raw MountainCar (the registered id adds the time limit)."""
+    check_kwargs(
+        "MountainCarGoal",
+        numbers={"goal_position": goal_position, "tolerance": tolerance},
+        flags={"goal_velocity": goal_velocity, "terminate_on_success": terminate_on_success},
+    )
+    if tolerance < 0:
+        raise ValueError(f"MountainCarGoal tolerance must be >= 0 (got {tolerance})")
     inner: MountainCarEnv | Continuous_MountainCarEnv = (
         Continuous_MountainCarEnv() if continuous else MountainCarEnv()
     )
@@ -68,6 +77,17 @@ def mountain_car_continuous_goal(
     return mountain_car_goal(
         True, goal_position, goal_range, goal_velocity, tolerance, terminate_on_success
     )
+
+
+def check_kwargs(env: str, numbers: dict[str, Any], flags: dict[str, Any]) -> None:
+    """Env arguments of the wrong type are refused here, not silently converted (a config
+    that says 4.5 must not build a 4)."""
+    for name, value in numbers.items():
+        if value is not None and (isinstance(value, bool) or not isinstance(value, Real)):
+            raise ValueError(f"{env} {name} must be a number (got {value!r})")
+    for name, value in flags.items():
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{env} {name} must be true or false (got {value!r})")
 
 
 def _goal_bounds(

@@ -24,6 +24,7 @@ import numpy as np
 from gymnasium.envs.mujoco.reacher_v5 import ReacherEnv
 
 from hindsight.envs.goal_adapter import GoalAdapter, within_distance
+from hindsight.envs.mountain_car import check_kwargs
 
 REACH = 0.21
 """Link lengths 0.1 + 0.11: the fingertip never leaves the disc of this radius."""
@@ -49,6 +50,7 @@ def fingertip(observation: np.ndarray) -> np.ndarray:
 def reacher_goal(tolerance: float = 0.02, **reacher_kwargs: Any) -> GoalAdapter:
     """The adapter around a raw Reacher-v5 (the registered id adds the 50-step time limit);
     `reacher_kwargs` go to `ReacherEnv` (e.g. frame_skip)."""
+    check_kwargs("ReacherGoal", numbers={"tolerance": tolerance}, flags={})
     if tolerance <= 0:
         raise ValueError(f"tolerance must be > 0 (got {tolerance}); Reacher's default is 0.02")
     inner = ReacherEnv(**reacher_kwargs)
