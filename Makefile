@@ -12,8 +12,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# --overwrite: each `make run` trains afresh, replacing the previous runs/fetch-reach (train
+# refuses an --out that holds a run without it; use --resume to continue one instead).
 run: $(STAMP)
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/hindsight train --preset fetch-reach --out runs/fetch-reach
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/hindsight train --preset fetch-reach --overwrite \
+		--out runs/fetch-reach
 	$(VENV)/bin/hindsight eval runs/fetch-reach --episodes 100
 
 lint: $(STAMP)

@@ -6,7 +6,10 @@ the result is that of an uninterrupted run with the same seed.
 Kills land at random moments and, through the HINDSIGHT_CRASH_POINT test hook
 (hindsight/rundir.py), exactly while a checkpoint is being written, between a numbered copy
 and the latest checkpoint, while progress.csv is rewritten on resume and while a row is
-appended to it. At the end the final checkpoint's weights, optimiser state, normaliser,
+appended to it. Signal stops (SIGINT, SIGTERM at a random moment, SIGINT while a checkpoint
+is written) must exit 130 or 143 with a checkpoint; a power cut (kill -9 just after a
+checkpoint, then the last line of progress.csv torn at a random byte, as an unsynced page
+would be) must lose no row. At the end the final checkpoint's weights, optimiser state, normaliser,
 replay storage, counters and generator states must equal the uninterrupted run's, every
 numbered copy must exist and equal its counterpart, progress.csv must hold every epoch
 exactly once with the same figures, and no temp file may be left.
@@ -37,12 +40,24 @@ FLAGS = [
     "--set", "dqn.hidden_sizes=[32]", "--set", "save_storage=true",
     "--set", "checkpoint_every=1", "--set", "buffer_size=3000",
 ]  # fmt: skip
-MODES = ("checkpoint", "random", "progress-rewrite", "numbered", "progress-append")
+MODES = (
+    "checkpoint",
+    "random",
+    "progress-rewrite",
+    "numbered",
+    "progress-append",
+    "sigint",
+    "sigterm",
+    "sigint-checkpoint",
+    "torn-row",
+)
+SIGNAL_MODES = {"sigint": signal.SIGINT, "sigterm": signal.SIGTERM}
 TIMING_COLUMNS = ("wall_seconds", "time_collect", "time_sample", "time_update", "time_eval")
 
 
 def train_cmd(out: Path, total_steps: int, resume: bool) -> list[str]:
-    where = ["--resume", str(out)] if resume else ["--out", str(out)]
+    # A run killed before its first checkpoint has nothing to resume: start it over.
+    where = ["--resume", str(out)] if resume else ["--out", str(out), "--overwrite"]
     return [
         sys.executable,
         "-m",
@@ -61,24 +76,27 @@ def run_to_end(cmd: list[str], log: Path) -> None:
 
 
 def kill_once(out: Path, total_steps: int, mode: str, rng: random.Random) -> bool:
-    """Start (or resume) the run and kill it as `mode` says; True if a kill landed."""
+    """Start (or resume) the run and stop it as `mode` says; True if the stop landed."""
     resume = (out / "checkpoint.pt").exists()
     if mode == "progress-rewrite" and not resume:
         mode = "checkpoint"  # progress.csv is only rewritten on resume
     marker = out.parent / f"{out.name}.marker"
     marker.unlink(missing_ok=True)
     env = dict(os.environ)
-    if mode != "random":
+    point = {"sigint-checkpoint": "checkpoint", "torn-row": "saved"}.get(mode, mode)
+    if mode not in ("random", *SIGNAL_MODES):
         nth = 1 if mode == "progress-rewrite" else rng.randint(1, 3)
-        env.update(HINDSIGHT_CRASH_POINT=f"{mode}:{nth}", HINDSIGHT_CRASH_MARKER=str(marker))
+        env.update(HINDSIGHT_CRASH_POINT=f"{point}:{nth}", HINDSIGHT_CRASH_MARKER=str(marker))
+        if mode == "sigint-checkpoint":
+            env["HINDSIGHT_CRASH_SLEEP"] = "0.5"  # the signal lands mid-write; it goes on
     started = time.time()
     with open(out.parent / f"{out.name}.log", "a") as log:
         proc = subprocess.Popen(
             train_cmd(out, total_steps, resume), stdout=log, stderr=subprocess.STDOUT, env=env
         )
-        if mode == "random":
+        if mode in ("random", *SIGNAL_MODES):
             # Wait until training has begun (config.json is rewritten at the start of a run),
-            # then kill at a random moment of the next couple of seconds.
+            # then stop it at a random moment of the next couple of seconds.
             config = out / "config.json"
             while proc.poll() is None and not (
                 config.exists() and config.stat().st_mtime >= started
@@ -89,11 +107,23 @@ def kill_once(out: Path, total_steps: int, mode: str, rng: random.Random) -> boo
             while proc.poll() is None and not marker.exists():
                 time.sleep(0.01)
         landed = proc.poll() is None
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+        sent = SIGNAL_MODES.get(mode, signal.SIGINT if mode == "sigint-checkpoint" else None)
+        proc.send_signal(sent or signal.SIGKILL)
+        code = proc.wait(timeout=120)
     if not landed and proc.returncode != 0:
         raise RuntimeError(f"the run failed by itself (exit {proc.returncode}); see its log")
+    if landed and sent is not None and code not in (0, 128 + sent):
+        raise RuntimeError(f"{mode}: exit {code}, not {128 + sent}; see {out.name}.log")
+    if landed and mode == "torn-row":
+        tear_last_row(out / "progress.csv", rng)
     return landed
+
+
+def tear_last_row(path: Path, rng: random.Random) -> None:
+    """A power cut that kept only part of the last line (its end is always lost)."""
+    data = path.read_bytes()
+    start = data.rstrip(b"\r\n").rfind(b"\n") + 1
+    path.write_bytes(data[: rng.randint(start + 1, len(data.rstrip(b"\r\n")))])
 
 
 def compare(a: Any, b: Any, where: str = "") -> list[str]:
@@ -146,6 +176,7 @@ def verify(killed: Path, whole: Path) -> dict[str, Any]:
     epochs = [int(r["epoch"]) for r in rows]
     return {
         "epochs": len(reference),
+        "lost_rows": len({r["epoch"] for r in reference} - {r["epoch"] for r in rows}),
         "checkpoint_differences": differences,
         "missing_numbered_copies": missing,
         "every_epoch_once": epochs == list(range(1, len(reference) + 1)),
@@ -207,7 +238,7 @@ def _finished(out: Path, total_steps: int) -> bool:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--kills", type=int, default=12)
+    parser.add_argument("--kills", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--total-steps", type=int, default=3000)
     parser.add_argument("--workdir", default="runs/crash")

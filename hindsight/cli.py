@@ -147,12 +147,18 @@ def _command(args: argparse.Namespace, context: dict[str, Path]) -> int:
         from hindsight.video import record_video
 
         _at_least_one(episodes=args.episodes, fps=args.fps)
+        _seed(args.seed)
         path, frames = record_video(args.run_dir, args.output, args.episodes, args.seed, args.fps)
         print(f"wrote {path} ({frames} frames, {args.episodes} episodes)")
         return 0
     for name, line in presets.available().items():
         print(f"{name:16s} {line}")
     return 0
+
+
+def _seed(seed: int) -> None:
+    if seed < 0:
+        raise ConfigError(f"--seed must be a whole number >= 0 (got {seed}); e.g. --seed 0")
 
 
 def _same_path(a: str, b: str) -> bool:
@@ -199,6 +205,7 @@ def _eval(args: argparse.Namespace) -> int:
     from hindsight.policy import evaluate_run
 
     _at_least_one(episodes=args.episodes)
+    _seed(args.seed)
     stats = evaluate_run(args.run_dir, args.episodes, args.seed)
     figures = {
         "episodes": args.episodes,

@@ -32,6 +32,7 @@ class ProgressLogger:
         resume_epoch: int = 0,
         stream: TextIO | None = None,
         saved_row: dict[str, Any] | None = None,
+        resuming: bool = False,
     ) -> None:
         self.path = path
         self.enabled = enabled
@@ -40,7 +41,7 @@ class ProgressLogger:
         self.last_row: dict[str, Any] | None = saved_row
         """The latest row written, as `{"fields": [...], "line": "..."}`: checkpoints keep it
         so that a resume can put back a row that a power cut tore or a kill lost."""
-        if enabled and resume_epoch > 0:
+        if enabled and (resume_epoch > 0 or resuming):
             self._fields, notes = repair_progress(path, resume_epoch, saved_row)
             for note in notes:
                 print(f"hindsight: warning: {note}", file=sys.stderr, flush=True)

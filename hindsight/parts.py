@@ -65,6 +65,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     # Start-up checks; goal_env decodes replay's flat goals for the env's own compute_reward.
     env_info, goal_env = open_goal_env(config)
     check_horizon(config, env_info.horizon)  # a buffer of at least one episode
+    check_memory(config, env_info)  # before the buffer is allocated
     termination = TerminationRule(goal_env, env_info)
 
     def vector(num_envs: int) -> gym.vector.VectorEnv:
@@ -122,6 +123,40 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
         exploration=build_exploration(config, env_info),
         reducer=reducer,
         rng=rng,
+    )
+
+
+def memory_needed(config: TrainConfig, info: GoalEnvInfo) -> tuple[int, int]:
+    """Bytes of (the replay storage, one minibatch through the learner), estimated: the
+    storage exactly ([episodes, T+1, obs | goal | goal | action] float32 plus flags), a
+    minibatch roughly (its arrays and the activations and gradients of the networks)."""
+    T = info.horizon
+    episodes = max(config.buffer_size // T, config.num_envs)
+    row = info.obs_dim + 2 * info.goal_dim + info.action_dim
+    storage = episodes * ((T + 1) * row * 4 + T * 5 + 8)
+    section = getattr(config, config.algo, None)
+    width = sum(getattr(section, "hidden_sizes", (256, 256, 256)))
+    sample = 4 * (8 * (info.obs_dim + info.goal_dim + info.action_dim) + 16 * width)
+    return storage, config.batch_size * sample
+
+
+def check_memory(config: TrainConfig, info: GoalEnvInfo) -> None:
+    """Refuse a buffer or batch that cannot fit in this machine's available memory, with
+    the figures, instead of dying in an allocation."""
+    try:
+        meminfo = Path("/proc/meminfo").read_text().split()
+        available = int(meminfo[meminfo.index("MemAvailable:") + 1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return  # not Linux: no figure to compare with
+    storage, batch = memory_needed(config, info)
+    if storage + batch <= available:
+        return
+    gb = 1e9
+    raise ConfigError(
+        f"buffer_size={config.buffer_size} and batch_size={config.batch_size} need about "
+        f"{(storage + batch) / gb:.1f} GB ({storage / gb:.1f} GB of replay storage, "
+        f"{batch / gb:.1f} GB per minibatch) but this machine has {available / gb:.1f} GB "
+        "available; lower --set buffer_size or --batch-size"
     )
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -13,6 +14,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from hindsight.rundir import atomic_output  # noqa: E402
 
 if TYPE_CHECKING:
     from hindsight.config import TrainConfig
@@ -102,7 +105,8 @@ def plot_learning_curve(progress_csv: str | Path, out_png: str | Path, title: st
     ax.grid(alpha=0.3)
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(out_png, dpi=100)
+    with atomic_output(out_png) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
     return Path(out_png)
 
@@ -183,6 +187,17 @@ def plot_runs(run_dirs: Sequence[str | Path], out_png: str | Path, x: str = "env
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out_png, dpi=100)
+    out = output_path(out_png, "curves.png")
+    with atomic_output(out) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
-    return Path(out_png)
+    return out
+
+
+def output_path(output: str | Path, default_name: str) -> Path:
+    """Where `-o OUTPUT` writes: into OUTPUT when it is a folder (or ends in a slash), with
+    the default suffix when it has none (as matplotlib would add it), else OUTPUT itself."""
+    path = Path(output)
+    if path.is_dir() or str(output).endswith(os.sep):
+        return path / default_name
+    return path if path.suffix else path.with_name(path.name + Path(default_name).suffix)

@@ -8,6 +8,7 @@ HINDSIGHT_CRASH_MARKER and sleeps, so a kill harness can land a kill exactly the
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import errno
 import json
@@ -16,6 +17,7 @@ import shutil
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -105,30 +107,58 @@ class DiskFullError(OSError):
     """A write failed for want of space; the message names the path and the space needed."""
 
 
-def disk_full_error(path: Path, needed: int, exc: BaseException) -> BaseException:
+def disk_full_error(path: Path, needed: int | None, exc: BaseException) -> BaseException:
     """`exc` as a DiskFullError naming `path` and about `needed` bytes when the disk under
     `path` is full (or has less free than `needed`), else `exc` itself."""
     try:
         free = shutil.disk_usage(path.parent).free
     except OSError:
         free = None
-    full = getattr(exc, "errno", None) == errno.ENOSPC or (free is not None and free < needed)
-    if not full:
+    short = needed is not None and free is not None and free < needed
+    if getattr(exc, "errno", None) != errno.ENOSPC and not short:
         return exc
+    size = f"about {_size(needed)}" if needed is not None else "more space"
     left = f"{_size(free)} free" if free is not None else "no space"
     return DiskFullError(
         errno.ENOSPC,
-        f"no space left to write {path}: it needs about {_size(needed)} and the disk has "
-        f"{left}; free some space (or move the run elsewhere) and resume",
+        f"no space left to write {path}: it needs {size} and the disk has {left}; free "
+        "some space (or write elsewhere) and run it again",
     )
 
 
 def _size(n: int) -> str:
+    value = float(n)
     for unit in ("B", "KB", "MB", "GB"):
-        if n < 1000:
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1000  # type: ignore[assignment]
-    return f"{n:.1f} TB"
+        if value < 1000:
+            return f"{value:.0f} {unit}" if unit == "B" else f"{value:.1f} {unit}"
+        value /= 1000
+    return f"{value:.1f} TB"
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path) -> Iterator[Path]:
+    """A temp path beside `path` with the same suffix (writers pick the format from it);
+    renamed over `path` once the block succeeds, deleted otherwise, so a full disk never
+    leaves a 0-byte or half-written file in `path`'s place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(
+        prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
+    )
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.chmod(tmp, _FILE_MODE)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise disk_full_error(path, None, exc) from exc
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def crash_point(name: str) -> None:

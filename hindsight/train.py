@@ -155,6 +155,7 @@ class Trainer:
             tensorboard_dir=self.out / "tensorboard" if cfg.tensorboard else None,
             resume_epoch=c.epoch,
             saved_row=self.saved_row,
+            resuming=self.start == "resume",
         )
         logger.message(cycle_line(cfg, self.parts))
         logger.message(startup_line(cfg, self.parts))
@@ -177,6 +178,7 @@ class Trainer:
                 if self.is_main:
                     c.wall_seconds = row["wall_seconds"]
                     self.save(logger.last_row)
+                    rundir.crash_point("saved")
                 if c.env_steps < cfg.total_steps:
                     self.stop_if_asked()
         finally:

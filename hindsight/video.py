@@ -13,8 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from hindsight.config_checks import ConfigError
 from hindsight.envs import make_env
 from hindsight.policy import load
+from hindsight.rundir import atomic_output
 
 CELL = 24
 
@@ -25,11 +27,23 @@ def record_video(
     """Run `episodes` deterministic episodes and write their frames; returns (path, frames)."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     output = Path(output)
+    if output.is_dir() or str(output).endswith(os.sep):
+        output = output / "policy.mp4"
     if output.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"video output must end in .mp4 or .gif, not {output.name!r}")
     policy = load(run_dir)
     cfg = policy.config
-    env, native = _render_env(cfg.env_id, cfg.env_kwargs, cfg.single_goal)
+    try:
+        env, native = _render_env(cfg.env_id, cfg.env_kwargs, cfg.single_goal)
+        frames = _episodes(env, policy, native, episodes, seed)
+    except Exception as exc:
+        raise _render_error(exc) from exc
+    with atomic_output(output) as tmp:
+        _write(tmp, frames, fps)
+    return output, len(frames)
+
+
+def _episodes(env: Any, policy: Any, native: bool, episodes: int, seed: int) -> list[np.ndarray]:
     frames: list[np.ndarray] = []
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed + episode)
@@ -40,8 +54,25 @@ def record_video(
             if terminated or truncated:
                 break
     env.close()
-    _write(output, frames, fps)
-    return output, len(frames)
+    return frames
+
+
+def _render_error(exc: Exception) -> Exception:
+    """A rendering failure under a MUJOCO_GL other than egl names the value that works."""
+    gl = os.environ.get("MUJOCO_GL", "")
+    if gl == "egl" or not _looks_like_gl(exc):
+        return exc
+    cause = " ".join(str(exc).split())[:160] or type(exc).__name__
+    hint = " (glfw needs a display; this session has none)" if gl == "glfw" else ""
+    return ConfigError(
+        f"MUJOCO_GL={gl} cannot render here{hint}: {cause}; use MUJOCO_GL=egl, which renders "
+        "offscreen on a CPU with Mesa"
+    )
+
+
+def _looks_like_gl(exc: Exception) -> bool:
+    text = f"{type(exc).__module__} {type(exc).__name__} {exc}".lower()
+    return any(word in text for word in ("gl", "mujoco", "display", "render"))
 
 
 def _render_env(env_id: str, env_kwargs: dict[str, Any], single_goal: bool) -> tuple[Any, bool]:
