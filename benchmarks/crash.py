@@ -112,8 +112,12 @@ def kill_once(out: Path, total_steps: int, mode: str, rng: random.Random) -> boo
         code = proc.wait(timeout=120)
     if not landed and proc.returncode != 0:
         raise RuntimeError(f"the run failed by itself (exit {proc.returncode}); see its log")
-    if landed and sent is not None and code not in (0, 128 + sent):
-        raise RuntimeError(f"{mode}: exit {code}, not {128 + sent}; see {out.name}.log")
+    if landed and sent is not None:
+        # -N: the default handler, before start-up installed ours or after the run ended;
+        # a shell reports it as 128 + N too.
+        if code not in (0, 128 + sent, -sent):
+            raise RuntimeError(f"{mode}: exit {code}, not {128 + sent}; see {out.name}.log")
+        landed = code != 0
     if landed and mode == "torn-row":
         tear_last_row(out / "progress.csv", rng)
     return landed
@@ -240,7 +244,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kills", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--total-steps", type=int, default=3000)
+    parser.add_argument("--total-steps", type=int, default=12000)
     parser.add_argument("--workdir", default="runs/crash")
     args = parser.parse_args()
     result = run_harness(Path(args.workdir), args.kills, args.seed, args.total_steps)

@@ -63,7 +63,7 @@ def _cause(exc: BaseException, started: bool) -> str:
     from hindsight.rundir import DiskFullError
 
     if isinstance(exc, DiskFullError):
-        return str(exc)
+        return exc.strerror or str(exc)
     if isinstance(exc, MemoryError):
         return "out of memory: lower --set buffer_size, --batch-size or --num-envs"
     text = " ".join(str(exc).split())[:300]

@@ -226,6 +226,7 @@ class Trainer:
                 break
             if c.cycle < cfg.cycles_per_epoch and self.actor_process is None:
                 c.epoch_train_success, c.epoch_timings = train_success, dict(self.timings)
+                rundir.crash_point("cycle")
                 self.stop_if_asked(logger)
         c.cycle, c.epoch_train_success, c.epoch_timings = 0, [], {}
         for note in self.notes:

@@ -113,3 +113,35 @@ class WidePointGoalEnv(PointGoalEnv):
     def compute_reward(self, achieved_goal, desired_goal, info):
         distance = np.linalg.norm(np.asarray(achieved_goal) - desired_goal, axis=-1)
         return -(distance > self.tolerance).astype(np.float32)
+
+
+class FailingStepEnv(PointGoalEnv):
+    """Raises `error` at its step number `after`: an env that breaks mid-run."""
+
+    def __init__(self, error: str = "KeyError", after: int = 25) -> None:
+        super().__init__()
+        self.error, self.after, self.steps = error, after, 0
+
+    def step(self, action):
+        self.steps += 1
+        if self.steps >= self.after:
+            import gymnasium.error
+
+            errors = {
+                "KeyError": KeyError("joint_7"),
+                "ValueError": ValueError("bad physics state"),
+                "RuntimeError": RuntimeError("simulator lost"),
+                "AssertionError": AssertionError("contact buffer overflow"),
+                "MemoryError": MemoryError(),
+                "GymError": gymnasium.error.ResetNeeded("step after done"),
+            }
+            raise errors[self.error]
+        return super().step(action)
+
+
+class NanStepRewardEnv(PointGoalEnv):
+    """step() returns a NaN reward while compute_reward stays finite."""
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = super().step(action)
+        return obs, float("nan"), terminated, truncated, info
