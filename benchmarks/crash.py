@@ -154,6 +154,7 @@ def checkpoint_state(path: Path) -> dict[str, Any]:
     data = torch.load(path, map_location="cpu", weights_only=True)
     data["counters"].pop("wall_seconds", None)
     data.pop("config", None)  # holds `out`, which differs by design
+    data.pop("progress", None)  # the row's timings differ; rows are compared on their own
     return data
 
 

@@ -134,8 +134,26 @@ def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None)
     data = load_checkpoint(run_dir)
     rundir.check_resume(run_dir, data["config"], overrides or {})
     counters = data["counters"]
-    rundir.check_progress(run_dir, int(counters["epoch"]), int(counters["env_steps"]))
+    logged = _logged_env_steps(data)
+    if logged is not None:
+        rundir.check_progress(run_dir, int(counters["epoch"]), logged)
     return with_overrides(data["config"], {**(overrides or {}), "out": str(run_dir)})
+
+
+def _logged_env_steps(data: dict[str, Any]) -> int | None:
+    """The env steps of the checkpoint's epoch's progress row: the counters' own at an
+    epoch's end; for a stop mid-epoch, those of the row it recorded (None if none)."""
+    counters = data["counters"]
+    if not counters.get("cycle"):
+        return int(counters["env_steps"])
+    row = data.get("progress")
+    if not row:
+        return None
+    values = dict(zip(row["fields"], row["line"].split(","), strict=False))
+    try:
+        return int(float(values["env_steps"]))
+    except (KeyError, ValueError):
+        return None
 
 
 def env_info_dict(info: GoalEnvInfo) -> dict[str, Any]:
