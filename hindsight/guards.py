@@ -102,7 +102,7 @@ def _fix(source: str) -> str:
     if source == "learner":
         return f"{stop}; the learner diverged: lower the learning rates or check the rewards"
     if source == "step":
-        return f"{stop}; make the env's step return a finite reward"
+        return f"{stop}; make the env's step (and compute_reward if step uses it) finite"
     if source == "action":
         return f"{stop}; the policy produced NaN actions: lower the learning rates"
     return f"{stop}; make the env return finite observations and goals"

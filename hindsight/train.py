@@ -51,6 +51,9 @@ class Trainer:
         self.saved_row: dict[str, Any] | None = None
         """The progress row the resumed checkpoint recorded (put back if it was torn)."""
         self._clock = 0.0
+        self.collected: list[tuple[RolloutStats, int]] = []
+        """This cycle's rollout figures, checked for non-finite env rewards after its
+        updates (a NaN from compute_reward is then named as such first)."""
 
     @property
     def out(self) -> Path:
@@ -71,8 +74,8 @@ class Trainer:
         c.seeded = True
         actor = p.learner.policy()
         episodes, stats = collect_episodes(p.envs, actor, p.env_info, p.exploration, p.rng, seed)
-        guards.check_returns(stats, c.env_steps, "collection")
         self.store(episodes)
+        self.collected.append((stats, c.env_steps))
         return stats
 
     def store(self, episodes: EpisodeBatch) -> None:
@@ -98,8 +101,8 @@ class Trainer:
             return [self.collect().success_rate for _ in range(self.config.episodes_per_cycle)]
         received = self.actor_process.exchange(self.parts.learner.policy().snapshot())
         for episodes, stats in received:
-            guards.check_returns(stats, self.counters.env_steps, "collection")
             self.store(episodes)
+            self.collected.append((stats, self.counters.env_steps))
         return [stats.success_rate for _, stats in received]
 
     def train_step(self) -> dict[str, float]:
@@ -257,7 +260,11 @@ class Trainer:
         t0 = time.perf_counter()
         success = self.collect_cycle()
         self.timings["collect"] += time.perf_counter() - t0
-        return success, self.update_round(self.parts.learner.update_targets)
+        metrics = self.update_round(self.parts.learner.update_targets)
+        for stats, env_steps in self.collected:
+            guards.check_returns(stats, env_steps, "collection")
+        self.collected.clear()
+        return success, metrics
 
     def update_round(self, update_targets: Callable[[], None]) -> dict[str, float]:
         """The cycle's updates; targets move after every `target_update_interval`-th of them

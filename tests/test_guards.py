@@ -61,8 +61,11 @@ def test_a_nan_from_compute_reward_stops_the_run(capsys, tmp_path):
     )
     assert status == STOPPED
     assert err.count("\n") == 1
-    assert "non-finite reward from compute_reward at env step" in err
-    assert "make compute_reward return finite rewards" in err
+    # This env's step computes its own reward with compute_reward, so the NaN may reach the
+    # rewards step returned (checked since issue 22) before a sampled minibatch's.
+    source = re.search(r"non-finite reward from (compute_reward|the env's step) ", err)
+    assert source is not None, err
+    assert "compute_reward" in err  # named either way: as the source, or in the fix
     # Calls 21+ are NaN; how many of the first 20 the start-up probes use decides the epoch,
     # so check the relation instead: the checkpoint is of the last epoch before the NaN.
     nan_step = int(re.search(r"at env step (\d+)", err).group(1))
