@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from hindsight.rundir import atomic_write_text, crash_point, read_raw
+from hindsight.rundir import atomic_write_text, crash_point, disk_full_error, read_raw
 
 
 class ProgressLogger:
@@ -127,14 +127,18 @@ class ProgressLogger:
             writer.writeheader()
         writer.writerow(row)
         line = text.getvalue()
-        with open(self.path, "w" if new_file else "a", newline="") as f:
-            # A kill mid-row leaves a short last line; resume drops it (`_truncate_after`).
-            f.write(line[: len(line) // 2])
-            f.flush()
-            crash_point("progress-append")
-            f.write(line[len(line) // 2 :])
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with open(self.path, "w" if new_file else "a", newline="") as f:
+                # A kill mid-row leaves a short last line; resume puts it back from the
+                # checkpoint or drops it (`repair_progress`).
+                f.write(line[: len(line) // 2])
+                f.flush()
+                crash_point("progress-append")
+                f.write(line[len(line) // 2 :])
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as exc:
+            raise disk_full_error(self.path, len(line), exc) from exc
         return {"fields": list(self._fields), "line": line.splitlines(keepends=True)[-1]}
 
 

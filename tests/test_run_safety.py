@@ -439,6 +439,19 @@ def test_a_full_disk_at_the_checkpoint_names_the_path_and_the_space(capsys, tmp_
     assert not list(out.glob("*.tmp"))  # no half-written checkpoint left
 
 
+def test_a_full_disk_at_a_progress_row_names_the_file(capsys, tmp_path, monkeypatch):
+    full_disk(monkeypatch, free=0)
+
+    def no_space(name: str) -> None:
+        if name == "progress-append":
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr("hindsight.logger.crash_point", no_space)
+    out = tmp_path / "run"
+    line = one_line(capsys, train_argv(out), 1, f"no space left to write {out / 'progress.csv'}")
+    assert "free some space" in line
+
+
 @pytest.mark.parametrize("command", ["plot", "video"])
 def test_plot_and_video_on_a_full_disk_leave_no_empty_file(
     capsys, run, tmp_path, monkeypatch, command
