@@ -8,6 +8,8 @@ the goal's below, each cell green where the state matches the goal.
 from __future__ import annotations
 
 import os
+import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -34,8 +36,10 @@ def record_video(
     policy = load(run_dir)
     cfg = policy.config
     try:
-        env, native = _render_env(cfg.env_id, cfg.env_kwargs, cfg.single_goal)
-        frames = _episodes(env, policy, native, episodes, seed)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", module="glfw")  # its own copy of the error
+            env, native = _render_env(cfg.env_id, cfg.env_kwargs, cfg.single_goal)
+            frames = _episodes(env, policy, native, episodes, seed)
     except Exception as exc:
         raise _render_error(exc) from exc
     with atomic_output(output) as tmp:
@@ -62,8 +66,11 @@ def _render_error(exc: Exception) -> Exception:
     gl = os.environ.get("MUJOCO_GL", "")
     if gl == "egl" or not _looks_like_gl(exc):
         return exc
+    # The half-built GL contexts fail again in __del__ at exit; the line below says it all.
+    sys.unraisablehook = lambda *_: None
     cause = " ".join(str(exc).split())[:160] or type(exc).__name__
-    hint = " (glfw needs a display; this session has none)" if gl == "glfw" else ""
+    no_display = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    hint = " (glfw needs a display; this session has none)" if gl == "glfw" and no_display else ""
     return ConfigError(
         f"MUJOCO_GL={gl} cannot render here{hint}: {cause}; use MUJOCO_GL=egl, which renders "
         "offscreen on a CPU with Mesa"

@@ -23,7 +23,7 @@ import torch
 
 from hindsight import runlock
 from hindsight.checkpoint import load_checkpoint
-from hindsight.config import TrainConfig
+from hindsight.config import TrainConfig, replace
 from hindsight.logger import ProgressLogger
 from hindsight.train import resume, train
 from tests.test_bad_inputs import BIT, run_cli, tree
@@ -516,6 +516,38 @@ def test_a_mujoco_gl_that_cannot_render_names_egl(capsys, run, tmp_path, monkeyp
         capsys, ["video", str(run), "-o", str(tmp_path / "v.gif")], tmp_path, f"MUJOCO_GL={gl}"
     )
     assert "use MUJOCO_GL=egl" in line
+
+
+@pytest.fixture(scope="module")
+def fetch_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fetch") / "reach"
+    config = TrainConfig(env_id="FetchReach-v4", total_steps=50, num_envs=1, progress="none")
+    train(replace(config, {"out": str(out), "cycles_per_epoch": 1, "updates_per_cycle": 1,
+                           "eval_episodes": 1, "ddpg.hidden_sizes": [8]}))  # fmt: skip
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gl", ["bogus", "osmesa", "glfw"])
+def test_a_real_mujoco_render_under_a_bad_mujoco_gl_is_one_line_naming_egl(fetch_run, tmp_path, gl):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    cmd = [
+        sys.executable,
+        "-m",
+        "hindsight",
+        "video",
+        str(fetch_run),
+        "-o",
+        str(tmp_path / "v.gif"),
+    ]
+    proc = subprocess.run([*cmd, "--episodes", "1"], capture_output=True, text=True, timeout=180,
+                          env={**env, "MUJOCO_GL": gl})  # fmt: skip
+    if proc.returncode == 0:
+        pytest.skip(f"MUJOCO_GL={gl} renders on this machine")
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert f"MUJOCO_GL={gl} cannot render here" in proc.stderr and "MUJOCO_GL=egl" in proc.stderr
+    assert not (tmp_path / "v.gif").exists()
 
 
 # --- seeds and env arguments -------------------------------------------------------------
