@@ -565,10 +565,10 @@ def test_a_negative_seed_is_one_clear_line(capsys, run, tmp_path, argv):
 
 
 ENV_KWARGS = [
-    ("n-bits-float", "BitFlipping-v0", {"n_bits": 4.5}, "n_bits must be a whole number"),
-    ("n-bits-string", "BitFlipping-v0", {"n_bits": "4"}, "n_bits must be a whole number"),
-    ("n-bits-bool", "BitFlipping-v0", {"n_bits": True}, "n_bits must be a whole number"),
-    ("n-bits-0", "BitFlipping-v0", {"n_bits": 0}, "n_bits must be a whole number >= 1"),
+    ("n-bits-float", "BitFlipping-v0", {"n_bits": 4.5}, "n_bits must be >= 1, a whole number"),
+    ("n-bits-string", "BitFlipping-v0", {"n_bits": "4"}, "n_bits must be >= 1, a whole number"),
+    ("n-bits-bool", "BitFlipping-v0", {"n_bits": True}, "n_bits must be >= 1, a whole number"),
+    ("n-bits-0", "BitFlipping-v0", {"n_bits": 0}, "n_bits must be >= 1, a whole number"),
     ("terminate-string", "BitFlipping-v0", {"terminate_on_success": "no"}, "true or false"),
     ("mc-tolerance-string", "MountainCarGoal-v0", {"tolerance": "0.1"}, "must be a number"),
     ("mc-tolerance-negative", "MountainCarGoal-v0", {"tolerance": -1}, "must be >= 0"),

@@ -26,7 +26,7 @@ class BitFlippingEnv(gym.Env[dict[str, Any], np.int64]):
         whole = isinstance(n_bits, (int, np.integer)) and not isinstance(n_bits, bool)
         if not whole or n_bits < 1:
             raise ValueError(
-                f"BitFlipping n_bits must be a whole number >= 1 (got {n_bits!r}); "
+                f"BitFlipping n_bits must be >= 1, a whole number (got {n_bits!r}); "
                 "e.g. --env-kwargs '{\"n_bits\": 10}'"
             )
         if not isinstance(terminate_on_success, (bool, np.bool_)):
