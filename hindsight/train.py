@@ -128,9 +128,9 @@ class Trainer:
         return stats
 
     def run(self) -> Run:
-        if self.is_main:
-            self.prepare_out()
         try:
+            if self.is_main:
+                self.prepare_out()
             return self._run()
         finally:
             runlock.release(self.out)
