@@ -68,7 +68,7 @@ def _cause(exc: BaseException, started: bool) -> str:
         return "out of memory: lower --set buffer_size, --batch-size or --num-envs"
     text = " ".join(str(exc).split())[:300]
     what = f"{type(exc).__name__}{': ' + text if text else ''}"
-    when = "crashed while training" if started else "crashed before training"
+    when = "crashed while training" if started else "crashed"
     return f"{when}: {what}"
 
 

@@ -15,6 +15,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -652,6 +653,22 @@ def test_a_crash_is_1_and_bad_input_is_2_as_a_shell_sees_them(tmp_path):
         timeout=120,
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+
+
+def test_an_out_path_too_long_is_refused_before_training(capsys, tmp_path):
+    out = tmp_path / ("a" * 300) / "run"
+    refused(capsys, train_argv(out), tmp_path, "File name too long", "check the path")
+
+
+def test_a_crash_outside_a_run_writes_its_traceback_to_the_temp_folder(capsys, run, monkeypatch):
+    def broken(*args, **kwargs):
+        raise KeyError("observation")
+
+    monkeypatch.setattr("hindsight.policy.evaluate_run", broken)
+    line = one_line(capsys, ["eval", str(run)], 1, "error: crashed: KeyError", ".log)")
+    log = Path(line.split("full traceback in ")[1].rstrip(")"))
+    assert log.parent == Path(tempfile.gettempdir()) and "Traceback" in log.read_text()
+    log.unlink()
 
 
 def test_the_readme_and_reliability_doc_state_the_exit_statuses():
