@@ -8,12 +8,16 @@ HINDSIGHT_CRASH_MARKER and sleeps, so a kill harness can land a kill exactly the
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import errno
 import json
 import os
+import shutil
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +26,19 @@ from hindsight.config_checks import ConfigError
 TEMP_SUFFIX = ".tmp"
 IDENTITY_KEYS = ("algo", "env_id", "horizon")
 """Fields a resumed run may not change: its checkpoint only fits the run it came from."""
+RESUME_MAY_CHANGE = (
+    "total_steps",
+    "time_limit_s",
+    "progress",
+    "tensorboard",
+    "torch_threads",
+    "device",
+    "checkpoint_every",
+    "save_storage",
+    "out",
+)
+"""The only fields a resume may change: the budget and where output goes. Anything else
+(a seed, a batch size) would leave config.json describing a run that never happened."""
 _crash_hits: Counter[str] = Counter()
 _umask = os.umask(0o022)
 os.umask(_umask)
@@ -70,10 +87,13 @@ def atomic_write_text(path: str | Path, text: str, crash_name: str | None = None
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=TEMP_SUFFIX, dir=path.parent)
     try:
         os.chmod(tmp, _FILE_MODE)  # mkstemp's 0600 would hide logs from other users
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with os.fdopen(fd, "w", newline="") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as exc:
+            raise disk_full_error(path, len(text.encode()), exc) from exc
         if crash_name:
             crash_point(crash_name)
         os.replace(tmp, path)
@@ -81,6 +101,64 @@ def atomic_write_text(path: str | Path, text: str, crash_name: str | None = None
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+class DiskFullError(OSError):
+    """A write failed for want of space; the message names the path and the space needed."""
+
+
+def disk_full_error(path: Path, needed: int | None, exc: BaseException) -> BaseException:
+    """`exc` as a DiskFullError naming `path` and about `needed` bytes when the disk under
+    `path` is full (or has less free than `needed`), else `exc` itself."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        free = None
+    short = needed is not None and free is not None and free < needed
+    if getattr(exc, "errno", None) != errno.ENOSPC and not short:
+        return exc
+    size = f"about {_size(needed)}" if needed is not None else "more space"
+    left = f"{_size(free)} free" if free is not None else "no space"
+    return DiskFullError(
+        errno.ENOSPC,
+        f"no space left to write {path}: it needs {size} and the disk has {left}; free "
+        "some space (or write elsewhere) and run it again",
+    )
+
+
+def _size(n: int) -> str:
+    value = float(n)
+    for unit in ("B", "KB", "MB", "GB"):
+        if value < 1000:
+            return f"{value:.0f} {unit}" if unit == "B" else f"{value:.1f} {unit}"
+        value /= 1000
+    return f"{value:.1f} TB"
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path) -> Iterator[Path]:
+    """A temp path beside `path` with the same suffix (writers pick the format from it);
+    renamed over `path` once the block succeeds, deleted otherwise, so a full disk never
+    leaves a 0-byte or half-written file in `path`'s place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(
+        prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent
+    )
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.chmod(tmp, _FILE_MODE)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise disk_full_error(path, None, exc) from exc
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def crash_point(name: str) -> None:
@@ -116,6 +194,25 @@ def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str
                 f"cannot resume {run_dir} ({run}) with {key}={value!r}: its checkpoint holds "
                 f"{key}={old!r}; drop that flag, or start a new run with a fresh --out"
             )
+        if part[0] not in RESUME_MAY_CHANGE and not _same(_get(saved, part), value):
+            raise ConfigError(
+                f"cannot change {key} when resuming {run_dir}: its checkpoint holds "
+                f"{key}={_get(saved, part)!r} and a resumed run keeps its config (only "
+                f"{', '.join(RESUME_MAY_CHANGE[:-1])} may change); drop that flag, or start a "
+                "new run with a fresh --out"
+            )
+    _check_config_json(run_dir, saved, run)
+
+
+def _get(config: dict[str, Any], part: list[str]) -> Any:
+    node: Any = config
+    for key in part:
+        node = node.get(key) if isinstance(node, dict) else None
+    return node
+
+
+def _check_config_json(run_dir: str | Path, saved: dict[str, Any], run: str) -> None:
+    """config.json beside the checkpoint must be this run's and say what it holds."""
     config_json = Path(run_dir) / "config.json"
     if config_json.exists():
         try:
@@ -134,6 +231,35 @@ def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str
                     f"{key}={on_disk[key]!r}: the checkpoint was copied from another run; "
                     "put back this run's checkpoint or resume the run it came from"
                 )
+        for key, value in _flat(on_disk).items():
+            old = _get(saved, key.split("."))
+            if key.split(".")[0] in RESUME_MAY_CHANGE or not _has(saved, key) or _same(old, value):
+                continue
+            raise ConfigError(
+                f"{config_json} says {key}={value!r} but checkpoint.pt was trained with "
+                f"{key}={old!r}: config.json is a record, not read on resume; undo the edit "
+                "(or delete config.json: resume rewrites it), and pass --total-steps and other "
+                "allowed changes as flags"
+            )
+
+
+def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and key != "env_kwargs":
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
+def _has(config: dict[str, Any], key: str) -> bool:
+    node: Any = config
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
 
 
 def check_progress(run_dir: str | Path, epoch: int, env_steps: int) -> None:
@@ -162,11 +288,19 @@ def check_spaces(run_dir: str | Path, saved: dict[str, Any], built: Any) -> None
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a progress.csv, less a last line torn by a power cut (it has no end)."""
     try:
-        with open(path, newline="") as f:
-            return list(csv.DictReader(f))
+        text = read_raw(path)
+        rows = list(csv.DictReader(text.splitlines(keepends=True)))
     except (OSError, UnicodeDecodeError, csv.Error):
         return []
+    return rows if text.endswith(("\n", "\r")) else rows[:-1]
+
+
+def read_raw(path: Path) -> str:
+    """A text file's content with its line ends as written (no newline translation)."""
+    with open(path, newline="") as f:
+        return f.read()
 
 
 def _same(a: Any, b: Any) -> bool:
