@@ -113,7 +113,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument(
         "--stop-below",
         default="",
-        help="STEPS:SUCCESS: stop a seed whose periodic eval stayed <= SUCCESS from STEPS/2 to STEPS",
+        help="STEPS:SUCCESS: stop a seed whose periodic eval stayed <= SUCCESS "
+        "from STEPS/2 to STEPS",
     )
     parser.add_argument(
         "--summarize-only", action="store_true", help="skip training and evaluation"
