@@ -76,8 +76,9 @@ def hopeless(progress: Path, rule: tuple[int, float] | None) -> bool:
 
 
 def train_seed(run: Path, args: list[str], rule: tuple[int, float] | None) -> bool:
-    """Train one seed into a fresh `run`; stop it (SIGINT, then wait) when `rule` says the
-    run is hopeless. Returns whether it was stopped by the rule."""
+    """Train one seed into a fresh `run`; stop it when `rule` says the run is hopeless (SIGTERM:
+    a job started in the background ignores SIGINT), then wait for its checkpoint.
+    Returns whether it was stopped by the rule."""
     proc = start_train(run, args)
     stopped = False
     while proc.poll() is None:
@@ -87,7 +88,7 @@ def train_seed(run: Path, args: list[str], rule: tuple[int, float] | None) -> bo
             if not stopped and hopeless(run / "progress.csv", rule):
                 stopped = True
                 print(f"{run.name}: stop rule {rule} met; stopping", flush=True)
-                proc.send_signal(signal.SIGINT)
+                proc.send_signal(signal.SIGTERM)
     if proc.returncode != 0 and not stopped:
         raise SystemExit(f"training failed (exit {proc.returncode}); see {run / 'train.log'}")
     return stopped
