@@ -43,6 +43,23 @@ def validate(config: TrainConfig) -> None:
     if config.horizon is not None:
         check_horizon(config, config.horizon)
     check_recurrent(config)
+    check_prioritized(config)
+
+
+TD_ERROR_LEARNERS = ("ddpg", "dqn", "td3", "sac")
+"""The algos whose learner reports per-sample TD errors (`TDErrorSource`), which prioritised
+replay needs to set the new priorities after each update."""
+
+
+def check_prioritized(config: TrainConfig) -> None:
+    """replay.prioritized only with a learner that reports TD errors: GCSL has no TD target,
+    coop's DDPG updates go through a wrapper that reports none, and PPO keeps no replay."""
+    if config.replay.prioritized and config.algo not in TD_ERROR_LEARNERS:
+        raise ConfigError(
+            f"replay.prioritized needs a learner that reports TD errors "
+            f"({', '.join(TD_ERROR_LEARNERS)}), not {config.algo}: drop replay.prioritized "
+            "or choose one of those algos"
+        )
 
 
 def check_recurrent(config: TrainConfig) -> None:

@@ -25,6 +25,7 @@ from hindsight.train import train
 BIT = ["--env", "BitFlipping-v0", "--env-kwargs", '{"n_bits": 4}', "--algo", "dqn"]
 """A run that would train in a second if the input were good."""
 NO_KWARGS = ["--env-kwargs", "{}"]
+TD = "replay.prioritized needs a learner that reports TD errors (ddpg, dqn, td3, sac)"
 
 TRAIN_CASES = [
     # (id, flags after `train` + BIT, problem, fix)
@@ -79,6 +80,10 @@ TRAIN_CASES = [
     ("reward-kind", ["--reward", "dense"], "unknown reward.kind 'dense'", "choose"),
     ("dqn-loss", ["--set", "dqn.loss=l1"], "unknown dqn.loss 'l1'", "choose one of"),
     ("progress-choice", ["--progress", "fancy"], "unknown progress 'fancy'", "choose one of"),
+    *[
+        (f"{algo}-prioritized", ["--algo", algo, "--set", "replay.prioritized=true"], TD, "drop")
+        for algo in ("gcsl", "ppo", "coop")
+    ],
     ("unknown-flag", ["--epochs", "3"], "unrecognized arguments: --epochs", "--help"),
     ("preset-unknown", ["--preset", "fetch-rech"], "unknown preset 'fetch-rech'", "available"),
     (

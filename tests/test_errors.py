@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import typing
+from dataclasses import replace as replace_info
+
 import pytest
 
+from hindsight.algos import build_learner
+from hindsight.algos.common import RecordsTDErrors
+
 from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from hindsight.config import HerConfig, TrainConfig, replace
+from hindsight.config import Algo, HerConfig, TrainConfig, replace
 from hindsight.config_checks import ConfigError
 from hindsight.envs import EnvSpecError, inspect_goal_env, make_env
+from tests.helpers import BOX_INFO
 
 
 @pytest.mark.parametrize(
@@ -106,3 +113,17 @@ def test_enum_fields_name_their_choices_however_the_config_is_made():
         TrainConfig(vector_mode="threads")
     with pytest.raises(ConfigError, match="unknown progress 'fancy'"):
         replace(TrainConfig(), {"progress": "fancy"})
+
+
+@pytest.mark.parametrize("algo", typing.get_args(Algo))
+def test_prioritized_replay_is_refused_at_start_up_for_learners_without_td_errors(algo):
+    """Prioritised replay sets new priorities from the learner's TD errors after each update;
+    a learner without them (gcsl, ppo, coop) would crash at the first update instead."""
+    info = replace_info(BOX_INFO, discrete_actions=4) if algo == "dqn" else BOX_INFO
+    learner = build_learner(TrainConfig(algo=algo), info)
+    prioritized = {"algo": algo, "replay.prioritized": True}
+    if isinstance(learner, RecordsTDErrors):
+        assert replace(TrainConfig(), prioritized).replay.prioritized
+    else:
+        with pytest.raises(ConfigError, match=f"reports TD errors .*not {algo}: drop"):
+            replace(TrainConfig(), prioritized)
