@@ -1,7 +1,8 @@
 """The package's import contract: which parts may know about which (STYLE.md, "the shape").
 
 Imports are read from the source with `ast`, so the test sees what each module asks for, not
-what happens to be loaded. Imports under `if TYPE_CHECKING:` are annotations only and do not
+what happens to be loaded. The whole tree is read: an import inside a function counts, since it
+runs when the function does. Imports under `if TYPE_CHECKING:` are annotations only and do not
 count. The top-level `hindsight` package is the API facade and is left out of the graph.
 """
 
@@ -14,14 +15,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "hindsight"
-LEARNERS = (
-    "hindsight.algos.ddpg",
-    "hindsight.algos.dqn",
-    "hindsight.algos.td3",
-    "hindsight.algos.sac",
-    "hindsight.algos.ppo",
-    "hindsight.algos.coop",
-)
 
 
 def module_name(path: Path) -> str:
@@ -30,6 +23,13 @@ def module_name(path: Path) -> str:
 
 
 MODULES = {module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
+LEARNERS = tuple(m for m in MODULES if m.startswith("hindsight.algos"))
+"""Every module of `hindsight.algos`: the learners and the networks and encoders they are built
+from, read from the directory so that a new learner is covered without editing this list."""
+KNOWN_CYCLE = {"hindsight.train", "hindsight.onpolicy"}
+"""`train.make_trainer` imports `onpolicy` inside the function, and `onpolicy.OnPolicyTrainer`
+subclasses `train.Trainer` at module level. It works (the function runs after both modules have
+loaded) but couples the two; issue 23's package restructuring is to remove it."""
 
 
 def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
@@ -125,24 +125,64 @@ def test_only_distributed_imports_torch_distributed():
     assert users == {"hindsight.distributed"}
 
 
-def test_there_are_no_import_cycles():
-    """Module-level imports only: an import inside a function runs after all modules load."""
-    graph = {n: internal_edges(n, top_level_only=True) for n in MODULES if n != "hindsight"}
-    state: dict[str, int] = {}  # 1 visiting, 2 done
+def import_cycles(top_level_only: bool) -> list[set[str]]:
+    """The groups of package modules that reach each other through imports (the strongly
+    connected components of the import graph with more than one member), by Tarjan's method."""
+    graph = {n: internal_edges(n, top_level_only) - {"hindsight"} for n in MODULES}
+    del graph["hindsight"]
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[set[str]] = []
 
-    def visit(node: str, path: list[str]) -> None:
-        state[node] = 1
-        for nxt in sorted(graph.get(node, ())):
-            if nxt == "hindsight":
-                continue
-            assert state.get(nxt) != 1, "import cycle: " + " -> ".join([*path, node, nxt])
-            if nxt not in state:
-                visit(nxt, [*path, node])
-        state[node] = 2
+    def visit(node: str) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if nxt not in index:
+                visit(nxt)
+                low[node] = min(low[node], low[nxt])
+            elif nxt in stack:
+                low[node] = min(low[node], index[nxt])
+        if low[node] == index[node]:
+            group = set(stack[stack.index(node) :])
+            del stack[stack.index(node) :]
+            if len(group) > 1:
+                cycles.append(group)
 
     for node in sorted(graph):
-        if node not in state:
-            visit(node, [])
+        if node not in index:
+            visit(node)
+    return cycles
+
+
+def test_learners_cover_every_module_of_algos():
+    names = {m.rpartition(".")[2] for m in LEARNERS}
+    assert {"ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop", "recurrent", "stack"} <= names
+    assert "noisy" in names and "hindsight.algos" in LEARNERS  # the package's own __init__ too
+
+
+def test_function_level_imports_are_read():
+    assert "hindsight.onpolicy" in imports_of("hindsight.train")  # inside make_trainer
+    assert "hindsight.onpolicy" not in imports_of("hindsight.train", top_level_only=True)
+
+
+def test_there_are_no_module_level_import_cycles():
+    assert import_cycles(top_level_only=True) == []
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="train.make_trainer imports onpolicy, whose OnPolicyTrainer subclasses train.Trainer "
+    "(train <-> onpolicy); issue 23's restructuring removes the cycle and flips this test",
+)
+def test_there_are_no_import_cycles_counting_imports_inside_functions():
+    assert import_cycles(top_level_only=False) == []
+
+
+def test_the_only_cycle_through_function_level_imports_is_the_known_one():
+    """While the xfail above stands, a second cycle would hide behind it; this one fails."""
+    assert all(group <= KNOWN_CYCLE for group in import_cycles(top_level_only=False))
 
 
 def test_config_error_is_still_importable_from_config():
