@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from hindsight.policy import evaluate_run
+
 TINY = ["--set", "cycles_per_epoch=2", "--set", "updates_per_cycle=5", "--set", "eval_episodes=2"]
 
 
@@ -61,10 +63,21 @@ def test_train_writes_config_progress_checkpoint_and_curve(tiny_run):
 
 
 def test_eval_reloads_the_checkpoint_and_prints_json(tiny_run):
-    proc = hindsight("eval", str(tiny_run), "--episodes", "4", "--json")
+    """The figures printed are those of the saved policy on the same seeded episodes, as
+    `evaluate_run` measures them in this process."""
+    proc = hindsight("eval", str(tiny_run), "--episodes", "4", "--seed", "5", "--json")
     assert proc.returncode == 0, proc.stderr
     figures = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert figures["episodes"] == 4 and 0.0 <= figures["success_rate"] <= 1.0
+    stats = evaluate_run(tiny_run, episodes=4, seed=5)
+    assert figures == pytest.approx(
+        {
+            "episodes": 4,
+            "success_rate": stats.success_rate,
+            "mean_return": stats.mean_return,
+            "mean_length": float(stats.lengths.mean()),
+        }
+    )
+    assert figures["success_rate"] * 4 in (0, 1, 2, 3, 4)  # a share of the 4 episodes
 
 
 def test_eval_of_a_missing_run_fails_clearly(tmp_path):

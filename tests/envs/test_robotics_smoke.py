@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 from hindsight.config import TrainConfig, replace
-from hindsight.envs import EnvSpecError
+from hindsight.envs import EnvSpecError, make_env
 from hindsight.envs.make import _register_builtin
 from hindsight.parts import build_parts
+from hindsight.seeding import derive_seed
 from hindsight.train import Trainer
 
 GOAL_FAMILIES = {
@@ -96,4 +97,24 @@ def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path
     trainer.parts.learner.update_targets()
     stats = trainer.evaluate(1)
     assert trainer.counters.env_steps == 10 and np.isfinite(list(metrics.values())).all()
-    assert 0.0 <= train_success <= 1.0 and stats.success.shape == (1,)
+    assert stats.success.shape == (1,) and stats.success[0] in (0.0, 1.0)
+    achieved, success = replayed(env_id, source, trainer)
+    storage = trainer.parts.storage
+    np.testing.assert_allclose(storage.achieved_goal[0, storage.length[0]], achieved, atol=1e-5)
+    assert train_success == success
+
+
+def replayed(env_id: str, source: str, trainer: Trainer) -> tuple[np.ndarray, float]:
+    """The stored episode's actions replayed on a fresh env, seeded as the run seeded its
+    vector env: (the achieved goal after the last action, success read straight from the
+    env's info or, for source "reward", its 0/1 reward). Nothing of hindsight's own reading
+    (FlatGoalEnv, rollout, storage) is involved, so a success read from the wrong key, step or
+    reward value shows up as a mismatch."""
+    env = make_env(env_id)
+    env.reset(seed=derive_seed(trainer.config.seed, 0, "envs"))
+    storage = trainer.parts.storage
+    for action in storage.action[0, : storage.length[0]]:
+        obs, reward, _, _, info = env.step(action)
+    env.close()
+    success = float(reward == 1.0) if source == "reward" else float(info[source])
+    return np.asarray(obs["achieved_goal"], np.float32).ravel(), success

@@ -44,5 +44,8 @@ def test_ddpg_her_with_a_gru_solves_a_task_that_needs_memory(tmp_path):
 
 
 @pytest.mark.learning
-def test_without_memory_the_same_budget_stays_far_from_solving_it(tmp_path):
-    assert flipped_line_success("mlp", str(tmp_path)) <= 0.75
+def test_without_memory_the_same_budget_learns_part_of_it_and_stays_far_from_solving_it(tmp_path):
+    """The lower bound makes this a measurement rather than a failure anything could pass: the
+    policy before any update reaches 0.12 (goals near the start), the trained one 0.63 (seed 0),
+    the GRU 1.0. A learner that did not learn at all, or a run that crashed, falls below it."""
+    assert 0.35 <= flipped_line_success("mlp", str(tmp_path)) <= 0.75
