@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck pytest bench clean
+.PHONY: run test test-fast lint typecheck pytest bench clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -30,6 +30,10 @@ pytest: $(STAMP)
 	$(VENV)/bin/pytest -q
 
 test: lint typecheck pytest
+
+# The development tier: everything except the slow and learning tests (README, "Tests").
+test-fast: $(STAMP)
+	$(VENV)/bin/pytest -q -m "not slow and not learning"
 
 clean:
 	rm -rf $(VENV) runs
