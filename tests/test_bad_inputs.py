@@ -341,6 +341,7 @@ def test_the_suite_covers_at_least_forty_bad_inputs():
     assert len(TRAIN_CASES) + len(OUT_CASES) + len(RESUME_CASES) + len(OTHER_CASES) >= 40
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("argv", "problem"),
     [

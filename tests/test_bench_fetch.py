@@ -43,6 +43,7 @@ def summarize(monkeypatch, tmp_path: Path, *extra: str) -> dict:
     return figures
 
 
+@pytest.mark.slow
 def test_seeds_trained_apart_are_found_and_described_by_their_config(monkeypatch, tmp_path):
     recipe = {"batch_size": 512, "ddpg.hidden_sizes": [128, 128, 128]}
     finished_run(tmp_path / "runs", "fetch-push-t", 0, recipe, [0.0, 0.9, 0.95])
@@ -56,6 +57,7 @@ def test_seeds_trained_apart_are_found_and_described_by_their_config(monkeypatch
     assert figures["median_seconds_to_threshold"] == pytest.approx(25.0)  # 20 and 30 s
 
 
+@pytest.mark.slow
 def test_cost_fields_follow_the_flop_count(monkeypatch, tmp_path):
     finished_run(tmp_path / "runs", "fetch-push-t", 0, {}, [0.0, 0.9])
     figures = summarize(monkeypatch, tmp_path)
@@ -67,6 +69,7 @@ def test_cost_fields_follow_the_flop_count(monkeypatch, tmp_path):
     assert figures["median_update_tflop_to_threshold"] == seed["update_tflop_to_threshold"]
 
 
+@pytest.mark.slow
 def test_runs_without_a_recorded_machine_get_this_one_marked_so(monkeypatch, tmp_path):
     finished_run(tmp_path / "runs", "fetch-push-t", 0, {}, [0.0])
     figures = summarize(monkeypatch, tmp_path)

@@ -20,6 +20,7 @@ def test_a_plain_batch_becomes_tensors_without_its_empty_fields():
     assert all(t.shape[0] == 32 for t in tensors)
 
 
+@pytest.mark.slow
 def test_the_comparison_with_sb3_runs_at_its_smallest_size():
     pytest.importorskip("stable_baselines3")
     figures = sampler.compare_with_sb3(transitions=500, calls=1)

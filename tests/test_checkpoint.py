@@ -23,6 +23,7 @@ TINY = dict(
 )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "replay",
     [ReplayConfig(), ReplayConfig(prioritized=True)],
@@ -48,6 +49,7 @@ def test_a_resumed_run_continues_bit_for_bit_like_an_uninterrupted_one(tmp_path,
     assert len(progress) == 1 + 3  # header + one row per epoch, none repeated
 
 
+@pytest.mark.slow
 def test_resume_rolls_back_rows_logged_after_the_last_checkpoint(tmp_path):
     out = tmp_path / "run"
     train(TrainConfig(**TINY, total_steps=400, out=str(out)))
@@ -84,6 +86,7 @@ def test_resuming_a_run_without_checkpoint_names_the_file(tmp_path):
         resume(tmp_path, {"total_steps": 10})
 
 
+@pytest.mark.slow
 def test_an_incompatible_checkpoint_says_why(tmp_path):
     import hindsight
 

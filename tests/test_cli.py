@@ -12,6 +12,8 @@ import pytest
 
 from hindsight.policy import evaluate_run
 
+pytestmark = pytest.mark.slow  # every test runs `python -m hindsight` in a subprocess
+
 TINY = ["--set", "cycles_per_epoch=2", "--set", "updates_per_cycle=5", "--set", "eval_episodes=2"]
 
 

@@ -82,16 +82,19 @@ def ranks(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
     return [torch.load(out / f"rank{r}.pt", weights_only=False) for r in (0, 1)]
 
 
+@pytest.mark.slow
 def test_ranks_collect_different_data(ranks):
     a, b = (r["observations"] for r in ranks)
     assert a.shape == b.shape and not np.array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_rank_zero_networks_reach_every_rank_before_training(ranks):
     for key, value in ranks[0]["initial"].items():
         assert np.array_equal(value, ranks[1]["initial"][key]), key
 
 
+@pytest.mark.slow
 def test_averaged_gradient_is_the_mean_of_per_rank_gradients(ranks):
     local0, local1 = ranks[0]["local_grads"], ranks[1]["local_grads"]
     assert any(not np.array_equal(g0, g1) for g0, g1 in zip(local0, local1, strict=True))
@@ -100,6 +103,7 @@ def test_averaged_gradient_is_the_mean_of_per_rank_gradients(ranks):
             np.testing.assert_allclose(avg, (g0 + g1) / 2, rtol=1e-5, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_after_updates_ranks_hold_bit_identical_networks_and_normaliser(ranks):
     final0, final1 = ranks[0]["final"], ranks[1]["final"]
     assert final0.keys() == final1.keys()
@@ -109,11 +113,13 @@ def test_after_updates_ranks_hold_bit_identical_networks_and_normaliser(ranks):
     assert any(not np.array_equal(final0[k], ranks[0]["initial"][k]) for k in moved)
 
 
+@pytest.mark.slow
 def test_normaliser_counts_the_samples_of_both_ranks(ranks):
     for r in ranks:
         assert r["normalizer_count"] == 2 * r["local_samples"]
 
 
+@pytest.mark.slow
 def test_workers_two_writes_one_set_of_outputs(tmp_path):
     out = tmp_path / "run"
     budget = ["--total-steps", "200", "--num-envs", "1", "--batch-size", "32", "--set",
@@ -143,6 +149,7 @@ def _fail_on_rank_one(*, reducer: Reducer) -> None:
     reducer.mean(1.0)  # rank 0 would wait here forever for its peer
 
 
+@pytest.mark.slow
 def test_a_failing_rank_stops_the_others_and_names_itself():
     with pytest.raises(RuntimeError, match="rank 1 of 2 failed: ValueError: boom"):
         spawn(_fail_on_rank_one, 2)

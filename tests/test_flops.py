@@ -64,6 +64,7 @@ def recipe(algo: str, hidden: tuple[int, ...], batch: int, **extra: object) -> T
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("hidden", "batch", "extra"),
     [

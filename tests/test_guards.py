@@ -41,6 +41,7 @@ def assert_last_good_checkpoint(out: Path, epoch: int) -> None:
     assert torch.isfinite(torch.as_tensor(action)).all()
 
 
+@pytest.mark.slow
 def test_a_nan_observation_from_the_env_stops_the_run(capsys, tmp_path):
     out = tmp_path / "run"
     status, err = train_cli(
@@ -54,6 +55,7 @@ def test_a_nan_observation_from_the_env_stops_the_run(capsys, tmp_path):
     assert_last_good_checkpoint(out, epoch=1)
 
 
+@pytest.mark.slow
 def test_a_nan_from_compute_reward_stops_the_run(capsys, tmp_path):
     out = tmp_path / "run"
     status, err = train_cli(
@@ -86,6 +88,7 @@ def test_a_huge_learning_rate_stops_the_run_before_any_checkpoint(capsys, tmp_pa
     assert not (out / "checkpoint.pt").exists()  # diverged in epoch 1: nothing NaN was saved
 
 
+@pytest.mark.slow
 def test_a_learner_that_diverges_later_keeps_the_last_good_checkpoint(capsys, tmp_path):
     out = tmp_path / "run"
     status, _ = train_cli(capsys, "--env", "tests.toy_envs:PointGoalEnv", "--total-steps", "20",

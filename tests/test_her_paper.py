@@ -151,6 +151,7 @@ def test_a_run_without_a_checkpoint_starts_afresh(tmp_path: Path) -> None:
     assert runner.state(run) == "new"
 
 
+@pytest.mark.slow
 def test_summary_json_from_synthetic_csvs(tmp_path: Path, backend: str) -> None:
     runs = tiny_plan(tmp_path)
     for run in runs:
@@ -174,6 +175,7 @@ def test_summary_json_from_synthetic_csvs(tmp_path: Path, backend: str) -> None:
         assert (tmp_path / "out" / f"single_goal_{suffix}.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_an_inconclusive_finding_names_the_budget(tmp_path: Path) -> None:
     runs = tiny_plan(tmp_path)
     for run in runs:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 
+import pytest
+
 from hindsight.config import TrainConfig
 from hindsight.logger import ProgressLogger
 from hindsight.train import train
@@ -43,6 +45,7 @@ def test_csv_rows_share_one_header(tmp_path):
     assert lines[0].startswith("env_steps,wall_seconds,epoch") and len(lines) == 3
 
 
+@pytest.mark.slow
 def test_tensorboard_event_files_hold_success_losses_and_timings(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 

@@ -58,6 +58,7 @@ def test_a_ppo_round_learns_from_its_own_episodes_and_a_coop_round_also_fills_th
     assert coop.parts.storage.size == 6 and coop.counters.env_steps == 60
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "coop"])
 def test_a_resumed_run_continues_bit_for_bit_like_an_uninterrupted_one(tmp_path, algo):
     whole = train(config(tmp_path / "whole", algo, 120))

@@ -34,6 +34,7 @@ def trained(tmp_path, obs: str, goal: str):
     return hindsight.load(tmp_path), LineGoalEnv(**kwargs)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("obs", "goal"), KINDS)
 def test_act_takes_the_env_s_raw_observation_and_encodes_it_as_training_did(tmp_path, obs, goal):
     policy, env = trained(tmp_path, obs, goal)
@@ -52,6 +53,7 @@ def test_act_takes_the_env_s_raw_observation_and_encodes_it_as_training_did(tmp_
     env.step(policy.act(raw[0]))  # the env takes the action as it is
 
 
+@pytest.mark.slow
 def test_a_wrongly_shaped_observation_is_refused_naming_the_env_s_space(tmp_path):
     policy, env = trained(tmp_path, "grid", "discrete")
     obs, _ = env.reset(seed=0)
@@ -59,12 +61,14 @@ def test_a_wrongly_shaped_observation_is_refused_naming_the_env_s_space(tmp_path
         policy.act({**obs, "observation": obs["observation"].reshape(-1)})
 
 
+@pytest.mark.slow
 def test_a_video_of_a_converted_space_env_steps_it_with_raw_observations(tmp_path):
     policy, _ = trained(tmp_path / "run", "grid", "discrete")
     path, frames = record_video(tmp_path / "run", tmp_path / "line.gif", episodes=1)
     assert path.exists() and frames == policy.env_info.horizon + 1
 
 
+@pytest.mark.slow
 def test_a_checkpoint_without_recorded_spaces_takes_flat_observations_and_says_so(tmp_path):
     policy, env = trained(tmp_path, "grid", "discrete")
     legacy = Policy(policy.config, dataclasses.replace(policy.env_info, entry_spaces=None),

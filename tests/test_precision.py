@@ -51,6 +51,7 @@ def fixed_batch(n: int = 512) -> TransitionBatch:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", sorted(SECTIONS))
 def test_bf16_losses_are_close_to_fp32_on_a_fixed_batch(algo):
     torch.manual_seed(0)

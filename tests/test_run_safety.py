@@ -101,6 +101,7 @@ OVERWRITE_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "flags", [c[1] for c in OVERWRITE_CASES], ids=[c[0] for c in OVERWRITE_CASES]
 )
@@ -112,6 +113,7 @@ def test_train_into_an_existing_run_is_refused_and_names_resume_and_overwrite(
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("keep", ["config.json", "progress.csv", "checkpoint.pt", "checkpoints"])
 def test_any_part_of_a_run_counts_as_a_run(capsys, copy, tmp_path, keep):
     for path in copy.iterdir():
@@ -120,6 +122,7 @@ def test_any_part_of_a_run_counts_as_a_run(capsys, copy, tmp_path, keep):
     refused(capsys, train_argv(copy), tmp_path, "already holds a run", "--overwrite")
 
 
+@pytest.mark.slow
 def test_overwrite_deletes_the_whole_old_run_and_never_mixes_numbered_copies(capsys, copy):
     (copy / "notes.txt").write_text("mine")  # not a run file: stays
     old_copies = sorted(p.name for p in (copy / "checkpoints").iterdir())
@@ -138,6 +141,7 @@ def test_overwrite_deletes_the_whole_old_run_and_never_mixes_numbered_copies(cap
     assert (copy / "notes.txt").read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_make_run_repeats_the_same_overwrite_command(capsys, tmp_path):
     out = tmp_path / "reach"
     for _ in range(2):
@@ -146,6 +150,7 @@ def test_make_run_repeats_the_same_overwrite_command(capsys, tmp_path):
     assert "--overwrite" in Path("Makefile").read_text().split("run: $(STAMP)")[1].split("\n\n")[0]
 
 
+@pytest.mark.slow
 def test_a_directory_without_run_files_is_not_a_run(capsys, tmp_path):
     out = tmp_path / "planned"
     out.mkdir()
@@ -197,6 +202,7 @@ def test_resuming_a_run_that_is_still_training_is_refused(capsys, copy, tmp_path
     assert str(holder.pid) in line
 
 
+@pytest.mark.slow
 def test_eval_and_plot_read_a_live_run(capsys, copy, tmp_path, holder):
     assert run_cli(["eval", str(copy), "--episodes", "2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["episodes"] == 2
@@ -212,6 +218,7 @@ def test_the_lock_is_released_when_the_writer_ends(copy):
     os.close(fd)
 
 
+@pytest.mark.slow
 def test_two_train_processes_on_one_out_one_is_refused(tmp_path):
     out = tmp_path / "shared"
     argv = [sys.executable, "-m", "hindsight", "train", *BIT, *TINY]
@@ -255,6 +262,7 @@ def tear(path: Path, keep: float | int) -> None:
     path.write_bytes(data[:cut])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "keep",
     [0.5, 0.1, 0.9, 0, -1, -2],
@@ -273,6 +281,7 @@ def test_a_torn_last_row_is_put_back_from_the_checkpoint(capsys, copy, keep):
     assert f"the row of epoch {epoch}" in err and "put back from checkpoint.pt" in err
 
 
+@pytest.mark.slow
 def test_a_missing_middle_row_is_reported(capsys, copy):
     path = copy / "progress.csv"
     lines = path.read_text().splitlines(keepends=True)
@@ -282,6 +291,7 @@ def test_a_missing_middle_row_is_reported(capsys, copy):
     assert "lacks the rows of epoch(s) 1" in err and "cannot be restored" in err
 
 
+@pytest.mark.slow
 def test_a_deleted_progress_csv_gets_the_checkpoints_row_back(capsys, copy):
     (copy / "progress.csv").unlink()
     epoch = load_checkpoint(copy)["counters"]["epoch"]
@@ -292,6 +302,7 @@ def test_a_deleted_progress_csv_gets_the_checkpoints_row_back(capsys, copy):
     assert f"the row of epoch {epoch} was missing" in err and f"epoch(s) 1-{epoch - 1}" in err
 
 
+@pytest.mark.slow
 def test_an_intact_log_resumes_without_warnings(capsys, copy):
     resume(copy, {"total_steps": 56})
     assert "warning" not in capsys.readouterr().err
@@ -313,6 +324,7 @@ RESUME_CHANGES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("flags", "problem", "fix"), [c[1:] for c in RESUME_CHANGES], ids=[c[0] for c in RESUME_CHANGES]
 )
@@ -330,6 +342,7 @@ EDITS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("edit", "named"), [c[1:] for c in EDITS], ids=[c[0] for c in EDITS])
 def test_a_hand_edited_config_json_is_refused_not_ignored(capsys, copy, tmp_path, edit, named):
     path = copy / "config.json"
@@ -342,6 +355,7 @@ def test_a_hand_edited_config_json_is_refused_not_ignored(capsys, copy, tmp_path
     refused(capsys, ["train", "--resume", str(copy)], tmp_path, named, "undo the edit")
 
 
+@pytest.mark.slow
 def test_a_resume_may_raise_the_budget_and_repeat_the_flags_it_was_made_with(capsys, copy):
     config = json.loads((copy / "config.json").read_text())
     argv = ["train", "--resume", str(copy), "--total-steps", "56", "--seed", str(config["seed"])]
@@ -368,6 +382,7 @@ def spoil_checkpoint(run: Path, how: str) -> None:
         path.write_bytes(b"")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["corrupt", "foreign", "pickle", "text", "empty"])
 @pytest.mark.parametrize("command", ["eval", "resume"])
 def test_a_corrupt_or_foreign_checkpoint_is_not_loaded_for_safety(
@@ -404,6 +419,7 @@ MEMORY_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("flags", "figure"), [c[1:] for c in MEMORY_CASES], ids=[c[0] for c in MEMORY_CASES]
 )
@@ -475,6 +491,7 @@ def test_plot_and_video_on_a_full_disk_leave_no_empty_file(
 # --- output paths and rendering ----------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("output", "written"),
     [("curve", "curve.png"), ("curve.pdf", "curve.pdf"), ("figs/", "figs/curves.png")],
@@ -486,6 +503,7 @@ def test_plot_prints_the_path_it_really_wrote(capsys, run, tmp_path, output, wri
     assert (tmp_path / written).stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_plot_into_an_existing_folder_writes_inside_it(capsys, run, tmp_path):
     assert run_cli(["plot", str(run), "-o", str(tmp_path)]) == 0
     assert capsys.readouterr().out.strip() == f"wrote {tmp_path / 'curves.png'}"
@@ -578,6 +596,7 @@ ENV_KWARGS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("env", "kwargs", "problem"), [c[1:] for c in ENV_KWARGS], ids=[c[0] for c in ENV_KWARGS]
 )
@@ -618,6 +637,7 @@ def test_nan_rewards_from_the_env_step_stop_the_run(capsys, tmp_path):
 CRASHES = ["KeyError", "ValueError", "RuntimeError", "AssertionError", "MemoryError", "GymError"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("error", CRASHES)
 def test_an_env_that_raises_mid_run_exits_1_with_the_traceback_in_error_log(
     capsys, tmp_path, error
@@ -638,6 +658,7 @@ def test_an_env_that_raises_mid_run_exits_1_with_the_traceback_in_error_log(
     assert load_checkpoint(out)["counters"]["epoch"] >= 1  # the last good epoch resumes
 
 
+@pytest.mark.slow
 def test_a_crash_is_1_and_bad_input_is_2_as_a_shell_sees_them(tmp_path):
     kwargs = json.dumps({"error": "KeyError", "after": 50})
     crash = [sys.executable, "-m", "hindsight", "train", "--env", "tests.toy_envs:FailingStepEnv",

@@ -58,6 +58,7 @@ def test_a_numbered_copy_survives_a_kill_before_the_latest_is_replaced(tmp_path,
     assert load_checkpoint(numbered)["counters"]["epoch"] == 2  # and the copy is there
 
 
+@pytest.mark.slow
 def test_temp_files_a_killed_writer_left_are_removed_when_a_run_starts(tmp_path):
     out = tmp_path / "run"
     train(TrainConfig(**TINY, total_steps=16, out=str(out)))  # type: ignore[arg-type]
@@ -75,6 +76,7 @@ def test_checking_out_creates_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_curve_of_one_epoch_is_drawn_with_markers(tmp_path, monkeypatch):
     out = tmp_path / "run"
     train(TrainConfig(**TINY, total_steps=8, out=str(out)))  # type: ignore[arg-type]

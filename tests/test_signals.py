@@ -22,6 +22,8 @@ from benchmarks.crash import checkpoint_state, compare, progress_rows
 from hindsight.checkpoint import load_checkpoint
 from tests.test_bad_inputs import BIT
 
+pytestmark = pytest.mark.slow  # every test trains or evaluates in a subprocess and signals it
+
 FLAGS = [
     *BIT, "--num-envs", "2", "--seed", "3", "--set", "cycles_per_epoch=3",
     "--set", "updates_per_cycle=2", "--set", "eval_episodes=2", "--set", "save_storage=true",

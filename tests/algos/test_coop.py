@@ -30,6 +30,7 @@ def scramble(module: torch.nn.Module, seed: int) -> None:
             p.copy_(torch.randn(p.shape, generator=generator))
 
 
+@pytest.mark.slow
 def test_v1_ppo_explores_from_ddpg_every_round_and_ddpg_takes_ppo_every_second_round():
     learner = coop()
     ddpg, ppo = learner.ddpg, learner.ppo

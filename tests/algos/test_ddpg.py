@@ -63,6 +63,7 @@ def _act_elsewhere(snapshot_bytes: bytes, obs: np.ndarray, goal: np.ndarray, que
     queue.put(pickle.loads(snapshot_bytes).act(obs, goal))
 
 
+@pytest.mark.slow
 def test_a_snapshot_acts_like_the_learner_in_another_process_and_follows_new_weights(rng):
     learner = make_learner(DDPG, DDPGConfig(hidden_sizes=(16,)), INFO)
     learner.encoder.merge(

@@ -208,6 +208,7 @@ def tiny_run(out, steps: int) -> TrainConfig:
     )
 
 
+@pytest.mark.slow
 def test_a_resumed_gru_run_continues_bit_for_bit_and_its_policy_loads(tmp_path, rng):
     train(tiny_run(tmp_path / "whole", 400))
     train(tiny_run(tmp_path / "split", 200))

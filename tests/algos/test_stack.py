@@ -75,6 +75,7 @@ def test_acting_frames_roll_and_restart_padded_in_the_rows_that_begin_episodes()
     assert encoded[:, :3].tolist() == [[2.0, 3.0, 4.0], [4.0, 4.0, 4.0]]
 
 
+@pytest.mark.slow
 def test_a_run_with_a_stack_trains_end_to_end(tmp_path):
     config = TrainConfig(
         env_id="FetchReach-v4",

@@ -62,6 +62,7 @@ def test_the_smoke_list_covers_every_goal_family():
     assert kinds == {"is_success", "success", "reward", "refused"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("env_id", "source", "entry"), IDS, ids=[i for i, _, _ in IDS])
 def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path):
     if ":MujocoPy" in entry and not MUJOCO_PY:
