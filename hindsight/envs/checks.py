@@ -179,12 +179,14 @@ def _termination(
     if success_reward is not None:
         note = (
             "no compute_terminated: detected from rollouts; relabeled transitions terminate on "
-            "reaching their goal once episodes are seen to end exactly on success"
+            "reaching their goal once episodes are seen to end whenever they succeed"
         )
         return {"termination": "detect", "termination_note": note}
+    # Only a fix the tool accepts: terminate_on_success is refused for a shaped reward.
     note = (
-        "no compute_terminated and a shaped reward: relabeled transitions never terminate "
-        "(declare terminate_on_success or add compute_terminated if success ends episodes)"
+        "no compute_terminated and a shaped reward: reaching a relabeled goal never ends its "
+        "transition (ends for other reasons keep their flag); if success ends episodes, add a "
+        "vectorised compute_terminated(achieved_goal, desired_goal, info) to the env"
     )
     return {"termination": "stored", "termination_note": note}
 

@@ -1,12 +1,15 @@
 """How replay decides `terminated` for a sampled transition and its (maybe new) goal.
 
-A relabeled transition must never inherit the terminal flag of the goal it had: whether it
-ends the episode depends on the new goal. `GoalEnvInfo.termination` says which rule applies:
+A relabeled transition is terminal when the env ended it for a reason other than success
+(its stored flag is set and the original goal was not reached there: a crash, a fall), or
+when its new goal terminates. Only the part of the stored flag that success explains belongs
+to the old goal; a crash ends the episode whatever the goal (Stable-Baselines3 keeps the
+stored flag too). How the new goal terminates is `GoalEnvInfo.termination`'s rule:
 
 - env / env_rowwise: the env's `compute_terminated` (row by row when it is not vectorised);
-- success: terminated = the new goal is reached (declared `terminate_on_success`);
-- stored: the stored flag for the real goal; relabeled transitions never terminate;
-- detect: `stored` until rollouts show that episodes end exactly when successful, then
+- success: the new goal is reached (declared `terminate_on_success`);
+- stored: the new goal never ends an episode (real goals keep their stored flag);
+- detect: `stored` until rollouts show that episodes end whenever they succeed, then
   `success` (an env that ends episodes on success but has no `compute_terminated`).
 """
 
@@ -36,7 +39,8 @@ class TerminationRule:
         if self.mode != "detect":
             return self.mode
         c = self.counts
-        on_success = c["success_end"] > 0 and c["other_end"] == 0 and c["success_go_on"] == 0
+        # Ends for other reasons (crashes) are allowed: they keep their stored flag anyway.
+        on_success = c["success_end"] > 0 and c["success_go_on"] == 0
         return "success" if on_success else "stored"
 
     def __call__(
@@ -45,8 +49,17 @@ class TerminationRule:
         goal: np.ndarray,
         stored: np.ndarray,
         relabeled: np.ndarray,
+        stored_success: np.ndarray,
     ) -> np.ndarray:
-        """terminated [B] for flat goals [B, goal_dim]; `stored` is the real goal's flag."""
+        """terminated [B] for flat goals [B, goal_dim]. `stored` is the env's flag and
+        `stored_success` the success of the same step, both under the real goal."""
+        ended_otherwise = stored & ~stored_success
+        return self.goal_terminated(next_achieved, goal, stored, relabeled) | ended_otherwise
+
+    def goal_terminated(
+        self, next_achieved: np.ndarray, goal: np.ndarray, stored: np.ndarray, relabeled: np.ndarray
+    ) -> np.ndarray:
+        """[B]: whether reaching `goal`'s state ends the episode, by the rule in force."""
         mode = self.active
         if mode in ("env", "env_rowwise"):
             codec = self.env.codecs["achieved_goal"]
@@ -78,10 +91,13 @@ class TerminationRule:
             return None
         if after == "success":
             return (
-                "termination detected from rollouts: episodes end exactly on success, so "
+                "termination detected from rollouts: episodes end whenever they succeed, so "
                 "relabeled transitions now terminate when they reach their goal"
             )
-        return "termination detected from rollouts: episodes do not end exactly on success"
+        return (
+            "termination detected from rollouts: an episode went on after success, so "
+            "reaching a relabeled goal no longer ends its transition"
+        )
 
     def state_dict(self) -> dict[str, Any]:
         return dict(self.counts)

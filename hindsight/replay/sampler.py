@@ -23,6 +23,7 @@ from hindsight.replay.priority import TransitionPriorities
 from hindsight.replay.sequence import draw_sequences
 from hindsight.replay.stack import add_history
 from hindsight.replay.storage import EpisodeStorage
+from hindsight.replay.terminated import BatchTerminated
 from hindsight.replay.vector_reward import VectorRewardFn
 from hindsight.types import TransitionBatch
 
@@ -30,8 +31,8 @@ _PAIR = np.arange(2)
 RewardFn = Callable[[np.ndarray, np.ndarray, Any], Any]
 TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""
-TerminationFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-"""(next achieved goal, goal, stored flag, relabeled) -> terminated [B]; see
+TerminationFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(next achieved goal, goal, stored flag, relabeled, stored success) -> terminated [B]; see
 `hindsight.envs.termination.TerminationRule`."""
 
 
@@ -40,7 +41,9 @@ class HerSampler:
 
     `compute_reward` is the unwrapped env's own, called once per minibatch in this process.
     `compute_terminated`, when the env has one, decides termination for the chosen goal, so a
-    relabeled transition never inherits a terminal flag that belonged to the original goal.
+    relabeled transition never inherits a terminal flag that belonged to the original goal;
+    a scalar answer is checked once (`replay.terminated`). A stored end that success does not
+    explain (a crash) stays terminal under any goal.
     `transition_reward`, when given, replaces `compute_reward` for rewards that also need the
     achieved goal before the step (the paper's shaped rewards; see `replay.rewards`).
     Each sample's discount is `gamma`, or 0 where its goal is reached for good (terminated).
@@ -78,7 +81,9 @@ class HerSampler:
         self.stack = stack
         self.sequence = sequence
         self.compute_reward = compute_reward
-        self.compute_terminated = compute_terminated
+        self.compute_terminated = (
+            None if compute_terminated is None else BatchTerminated(compute_terminated)
+        )
         self.transition_reward = transition_reward
         self.termination = termination
         """Decides instead of `compute_terminated` when given (the env's TerminationRule)."""
@@ -346,16 +351,10 @@ class HerSampler:
         """[B, n] termination of each window step for the sample's goal."""
         B, n = states.shape[0], states.shape[1] - 1
         step = np.minimum(states[:, :-1], storage.horizon - 1)
-        if self.termination is not None:
-            stored = storage.terminated[ep[:, None], step].reshape(-1)
-            done = self.termination(after, goals, stored, np.repeat(relabeled, n))
-            return np.asarray(done, np.bool_).reshape(B, n)
-        if self.compute_terminated is not None:
-            done = np.asarray(self.compute_terminated(after, goals, {}), dtype=np.bool_)
-            if done.ndim == 0:
-                return np.full((B, n), bool(done))
-            return done.reshape(B, n)
-        return storage.terminated[ep[:, None], step] & ~relabeled[:, None]
+        stored = storage.terminated[ep[:, None], step].reshape(-1)
+        success = storage.success[ep[:, None], step].reshape(-1) > 0.5
+        done = self._done(after, goals, stored, np.repeat(relabeled, n), success)
+        return done.reshape(B, n)
 
     def _terminated(
         self,
@@ -366,14 +365,27 @@ class HerSampler:
         goal: np.ndarray,
         relabeled: np.ndarray,
     ) -> np.ndarray:
+        stored = storage.terminated[ep, steps]
+        success = storage.success[ep, steps] > 0.5
+        return self._done(next_achieved, goal, stored, relabeled, success)
+
+    def _done(
+        self,
+        next_achieved: np.ndarray,
+        goal: np.ndarray,
+        stored: np.ndarray,
+        relabeled: np.ndarray,
+        success: np.ndarray,
+    ) -> np.ndarray:
+        """[N] terminated for each row's goal: its goal ends the episode, or the env ended it
+        for another reason than success under the real goal (a crash ends it for any goal)."""
         if self.termination is not None:
-            stored = storage.terminated[ep, steps]
-            return self.termination(next_achieved, goal, stored, relabeled)
+            done = self.termination(next_achieved, goal, stored, relabeled, success)
+            return np.asarray(done, np.bool_).reshape(stored.shape)
+        ended_otherwise = stored & ~success
         if self.compute_terminated is not None:
-            done = np.asarray(self.compute_terminated(next_achieved, goal, {}), dtype=np.bool_)
-            if done.ndim == 0:  # a continuing task's constant answer (Fetch returns False)
-                return np.full(steps.shape, bool(done))
-            return done.reshape(steps.shape)
-        # Without a termination rule we cannot know if a new goal ends the episode: treat a
-        # relabeled transition as continuing rather than copy the original goal's flag.
-        return storage.terminated[ep, steps] & ~relabeled
+            reached = self.compute_terminated(next_achieved, goal, {}).reshape(stored.shape)
+            return reached | ended_otherwise
+        # Without a rule for the new goal: a real goal keeps its flag; a relabeled one ends
+        # only where the env ended the episode for a reason other than success.
+        return np.where(relabeled, ended_otherwise, stored)

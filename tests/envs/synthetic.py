@@ -81,6 +81,8 @@ class LineGoalEnv(gym.Env):
     terminated_fn: None, "vector" or "scalar" (a norm over the whole batch: not vectorised).
     terminate_on_success: reaching the goal ends the episode.
     time_limit: the env's own truncation (None: a continuing task, no limit).
+    crash_cell: stepping onto this cell ends the episode unsuccessfully (a crash); goals are
+    then drawn from the other cells.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
@@ -94,11 +96,13 @@ class LineGoalEnv(gym.Env):
         time_limit: int | None = 6,
         obs: str = "box32",
         goal: str = "box32",
+        crash_cell: int | None = None,
     ) -> None:
         self.reward_kind = reward
         self.success_key = success_key
         self.terminate_on_success = terminate_on_success
         self.time_limit = time_limit
+        self.crash_cell = crash_cell
         self.max_episode_steps = time_limit
         self.obs_enc, self.goal_enc = Encoding(obs), Encoding(goal)
         self.observation_space = gym.spaces.Dict(
@@ -119,6 +123,10 @@ class LineGoalEnv(gym.Env):
         super().reset(seed=seed)
         self.pos = int(self.np_random.integers(CELLS))
         self.goal = int(self.np_random.integers(CELLS))
+        if self.crash_cell is not None:
+            others = [c for c in range(CELLS) if c != self.crash_cell]
+            self.pos = others[int(self.np_random.integers(len(others)))]
+            self.goal = others[int(self.np_random.integers(len(others)))]
         self.steps = 0
         return self._obs(), {}
 
@@ -128,7 +136,8 @@ class LineGoalEnv(gym.Env):
         obs = self._obs()
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], {}))
         success = self.pos == self.goal
-        terminated = success and self.terminate_on_success
+        crashed = self.pos == self.crash_cell
+        terminated = (success and self.terminate_on_success) or crashed
         truncated = self.time_limit is not None and self.steps >= self.time_limit
         info = {self.success_key: float(success)} if self.success_key else {}
         return obs, reward, terminated, truncated and not terminated, info

@@ -67,6 +67,7 @@ LEARNS = {
     "compute_terminated scalar": ({"terminated_fn": "scalar", **ENDS}, SHORT),
     "ends on success, detected": (ENDS, SHORT),
     "ends on success, declared": (ENDS, {**ENDS, **SHORT}),
+    "crashes into cell 0": ({"crash_cell": 0, **ENDS}, SHORT),
     # time limits
     "horizon above the time limit": ({"time_limit": 6}, {"horizon": 12}),
     "no time limit, no termination": ({"time_limit": None}, {"horizon": 6}),
@@ -153,6 +154,35 @@ STORED = {
 }
 
 
+@pytest.mark.parametrize(
+    "rule",
+    [
+        ({"terminated_fn": "vector"}, "env"),
+        ({}, "success"),  # no compute_terminated: detected from rollouts, crashes and all
+    ],
+)
+def test_a_crash_ends_the_transition_for_every_goal_and_success_only_its_own(rule, tmp_path):
+    """A relabeled transition is terminal when the env ended it for a reason other than
+    success (a crash, cell 0), or when it reaches its new goal; the old rule dropped the
+    crash's flag from every relabeled sample and bootstrapped through it."""
+    env_kwargs, mode = rule
+    env_kwargs = {"crash_cell": 0, "terminate_on_success": True, **env_kwargs}
+    # Goals from anywhere in the episode: future goals of a crash step are its own cell.
+    t = trainer(env_kwargs, str(tmp_path), **{"her.strategy": "episode"})
+    for _ in range(6):
+        t.collect()
+    assert t.parts.termination.active == mode
+    batch = t.parts.sampler.sample(t.parts.storage, 4096, np.random.default_rng(0))
+    next_cell = np.rint(batch.next_observation[:, 0])
+    reached = t.parts.sampler.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
+    crashed = next_cell == 0
+    np.testing.assert_array_equal(batch.terminated, crashed | reached)
+    assert (crashed & batch.relabeled & ~reached).any()  # the case the old rule got wrong
+    assert (~crashed & batch.relabeled & reached).any()
+    assert (~batch.terminated & batch.relabeled).any()
+    np.testing.assert_array_equal(batch.discount == 0.0, batch.terminated)
+
+
 def test_bit_flipping_with_a_horizon_above_its_limit_stores_no_auto_reset_step(tmp_path):
     """The issue's measurement: n = 4, horizon 8 stored 60 corrupt steps before."""
     t = trainer({"n_bits": 4}, str(tmp_path), env_id="BitFlipping-v0", horizon=8)
@@ -196,3 +226,17 @@ def test_a_declared_reward_range_sets_the_clip_and_is_reported(tmp_path):
     assert parts.env_info.reward_range == (-2.0, 0.0)
     assert "reward range [-2, 0] (declared: reward_range)" in startup_line(config, parts)
     assert "TD-target clip [-12, 0]" in startup_line(config, parts)  # T = 6, gamma = 5/6
+
+
+def test_the_start_up_line_suggests_only_fixes_the_tool_accepts(tmp_path):
+    """A shaped reward without compute_terminated: the line named terminate_on_success, which
+    is then refused for that very reward. Each fix it names now starts."""
+    t = trainer({"reward": "shaped"}, str(tmp_path / "a"))
+    line = startup_line(t.config, t.parts)
+    assert "terminate_on_success" not in line
+    assert "add a vectorised compute_terminated" in line
+    assert "declare reward_range [low, high] to clip" in line
+    declared = trainer({"reward": "shaped"}, str(tmp_path / "b"), reward_range=[-5, 0])
+    assert declared.parts.env_info.reward_range == (-5.0, 0.0)
+    fixed = trainer({"reward": "shaped", "terminated_fn": "vector"}, str(tmp_path / "c"))
+    assert fixed.parts.env_info.termination == "env"

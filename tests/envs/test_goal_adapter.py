@@ -140,6 +140,24 @@ def test_termination_is_recomputed_for_relabeled_goals():
     assert stored_end.all()  # every stored episode really ended on success
 
 
+def test_a_hand_built_sampler_checks_a_scalar_compute_terminated_before_spreading_it():
+    """The same episodes with a compute_terminated that reduces over the whole batch (a norm
+    without an axis): HerSampler, used directly, finds the scalar contradicted by the rows and
+    asks row by row, so termination is still exact for every goal."""
+    storage, _ = collect_variable_length()
+    env = line_goal_env()
+
+    def batch_norm(achieved, desired, info):
+        return bool(np.linalg.norm(achieved - desired) <= 0.5)
+
+    sampler = HerSampler(env.compute_reward, "future", 0.8, batch_norm, gamma=0.9)
+    batch = sampler.sample(storage, 500, np.random.default_rng(2))
+    reached = np.abs(batch.next_observation[:, 0] - batch.goal[:, 0]) <= 0.5
+    np.testing.assert_array_equal(batch.terminated, reached)
+    assert reached.any() and not reached.all()
+    assert sampler.compute_terminated is not None and sampler.compute_terminated.rowwise
+
+
 def test_adapter_rejects_what_it_cannot_wrap():
     dict_env = make_env("BitFlipping-v0", {"n_bits": 3})
     with pytest.raises(ValueError, match="FlattenObservation"):

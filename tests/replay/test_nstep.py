@@ -26,7 +26,8 @@ def reached(achieved: np.ndarray, goal: np.ndarray, info: object) -> np.ndarray:
 
 def sample(replay: ReplayConfig, prob: float, n: int = 4000, terminated_rule=reached, seed=0):
     storage = tagged_storage([5, 3], horizon=6)
-    storage.terminated[1, 2] = True  # episode 1 ends at its real goal after step 2
+    storage.terminated[1, 2] = True  # episode 1 ends at its real goal after step 2 ...
+    storage.success[1, 2] = 1.0  # ... on success, so only its own goal ends there
     sampler = HerSampler(
         exact_match_reward, "future", prob, terminated_rule, gamma=GAMMA, replay=replay
     )
