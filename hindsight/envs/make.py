@@ -7,6 +7,8 @@ import importlib
 import importlib.util
 import inspect
 import io
+import os
+import sys
 import types
 import warnings
 from collections.abc import Callable
@@ -82,12 +84,12 @@ def _from_entry_point(env_id: str, kwargs: dict[str, Any], make_kwargs: dict[str
     """`module:EnvId` (the module registers the id) or `module:ClassName` (any callable)."""
     module_name, _, name = env_id.partition(":")
     try:
-        module = importlib.import_module(module_name)
+        module = import_env_module(module_name)
     except ImportError as exc:
         raise ValueError(
-            f"cannot import {module_name!r} of env entry point {env_id!r} ({exc}); give a "
-            "registered gymnasium id, 'module:EnvId' or 'package.module:ClassName' "
-            "importable from the current environment"
+            f"cannot import {module_name!r} of env entry point {env_id!r} ({exc}); run from "
+            "the folder that holds it, or make it importable (PYTHONPATH=. or "
+            "PYTHONPATH=/path/to/its/folder, or pip install it)"
         ) from exc
     if name in gym.registry:
         return _make_registered(name, kwargs, make_kwargs)
@@ -105,6 +107,28 @@ def _from_entry_point(env_id: str, kwargs: dict[str, Any], make_kwargs: dict[str
             ":ClassName' for a class inside it"
         )
     return _construct(env_id, target, kwargs)
+
+
+def import_env_module(module_name: str) -> types.ModuleType:
+    """Import an entry point's module; the current directory is searched too, as `python
+    script.py` would for a script there (the `hindsight` command itself lives elsewhere, so
+    a user's myenv.py beside them was not found). It goes last on sys.path, so a local file
+    never shadows an installed package."""
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        top = module_name.split(".")[0]
+        cwd = os.getcwd()
+        if exc.name != top or cwd in sys.path or not _in_folder(cwd, top):
+            raise
+        sys.path.append(cwd)  # kept: the module may import its neighbours later
+        return importlib.import_module(module_name)
+
+
+def _in_folder(folder: str, top: str) -> bool:
+    """Whether `folder` holds the module or package `top`."""
+    path = os.path.join(folder, top)
+    return os.path.isfile(path + ".py") or os.path.isdir(path)
 
 
 def _make_registered(env_id: str, kwargs: dict[str, Any], make_kwargs: dict[str, Any]) -> gym.Env:

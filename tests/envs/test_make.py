@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import shutil
+import sys
+from pathlib import Path
+
 import pytest
 
 from hindsight.envs import make_env
@@ -44,3 +48,40 @@ def test_a_wrong_typed_keyword_is_one_line_too():
     message = str(err.value)
     assert message.startswith("env BitFlipping-v0 rejected env_kwargs {'n_bits': 'ten'} (TypeErr")
     assert "it accepts: n_bits, terminate_on_success" in message and "\n" not in message
+
+
+POINT_ENV = Path(__file__).resolve().parents[2] / "benchmarks" / "point_env.py"
+
+
+@pytest.fixture
+def env_folder(tmp_path, monkeypatch):
+    """A folder holding myenv.py, made the current directory; sys.path as the `hindsight`
+    command sees it (its own folder, not the user's) and restored afterwards."""
+    folder = tmp_path / "project"
+    folder.mkdir()
+    shutil.copy(POINT_ENV, folder / "myenv.py")
+    monkeypatch.chdir(folder)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(folder))])
+    monkeypatch.delitem(sys.modules, "myenv", raising=False)
+    yield folder
+    sys.modules.pop("myenv", None)
+
+
+def test_an_env_module_in_the_current_directory_trains_and_evaluates(env_folder, capsys):
+    """`hindsight train --env myenv:PointGoalEnv --horizon 50`, run from the folder holding
+    myenv.py, failed with "No module named 'myenv'"; so did `eval`."""
+    from hindsight.cli import main
+
+    out = str(env_folder / "run")
+    args = ["train", "--env", "myenv:PointGoalEnv", "--horizon", "10", "--total-steps", "40"]
+    assert main([*args, "--cycles-per-epoch", "2", "--progress", "none", "--out", out]) == 0
+    sys.modules.pop("myenv")
+    sys.path.remove(str(env_folder))  # a new process: eval finds the module on its own
+    assert main(["eval", out, "--episodes", "2", "--json"]) == 0
+    assert '"episodes": 2' in capsys.readouterr().out
+
+
+def test_a_module_found_nowhere_names_pythonpath(env_folder, monkeypatch):
+    monkeypatch.chdir(env_folder.parent)  # not the folder that holds myenv.py
+    with pytest.raises(ValueError, match=r"No module named 'myenv'.*PYTHONPATH=\."):
+        make_env("myenv:PointGoalEnv")
