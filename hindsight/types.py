@@ -49,6 +49,10 @@ class GoalEnvInfo:
     goal_encoding: str = ""
     goal_diameter: float | None = None
     """Largest distance between two encoded goals (bounds shaped rewards); None: unbounded."""
+    goal_layout: str = "rows"
+    """How goal batches reach the env's compute_reward and compute_terminated: rows, [B,
+    *goal_shape] (gymnasium-robotics); column, [B, 1] for goals of one value (SB3's
+    BitFlippingEnv with discrete_obs_space). Probed at start-up."""
     entry_spaces: dict[str, dict[str, Any]] | None = None
     """The env's own space of each observation entry as JSON data (`envs.spaces.space_spec`),
     so a loaded policy encodes raw observations as training did; None: not recorded (older

@@ -57,8 +57,8 @@ def inspect_goal_env(
         )
     unwrapped = env.unwrapped
     goal_space = space["achieved_goal"]
-    check_compute_reward(unwrapped, goal_space)
-    goals = probe_goals(goal_space, codecs["achieved_goal"])
+    layout = check_compute_reward(unwrapped, goal_space)
+    goals = goal_batches(probe_goals(goal_space, codecs["achieved_goal"]), layout)
     rewards = _reward_fields(unwrapped, goals, reward_range)
     source = _success_source(env, rewards)
     time_limit, steps = _horizon(env, horizon)
@@ -75,6 +75,7 @@ def inspect_goal_env(
         goal_encoding=codecs["achieved_goal"].describe(),
         goal_diameter=codecs["achieved_goal"].diameter(),
         entry_spaces={key: space_spec(space[key]) for key in GOAL_KEYS},
+        goal_layout=layout,
     )
 
 
@@ -91,11 +92,16 @@ def describe_env(info: GoalEnvInfo) -> str:
         f"termination: {info.termination} ({info.termination_note}); horizon {info.horizon}"
         f" (env time limit {limit}); observation {info.observation_encoding}; "
         f"goal {info.goal_encoding}"
+        + (", passed as [B, 1]" if info.goal_layout == "column" else "")
     )
 
 
-def check_compute_reward(env: Any, goal_space: gym.Space, batch: int = 7) -> None:
-    """`compute_reward` must exist and map a batch of B goals to B rewards in one call."""
+def check_compute_reward(env: Any, goal_space: gym.Space, batch: int = 7) -> str:
+    """`compute_reward` must exist and map a batch of B goals to B rewards in one call.
+
+    Returns the goal layout that does: "rows", goals [B, *shape] as gymnasium-robotics
+    passes them, or, for goals of a single value (Discrete), "column", [B, 1] as SB3's
+    HER buffer passes them. Both are probed; the first that works is used."""
     fn = getattr(env, "compute_reward", None)
     if not callable(fn):
         raise EnvSpecError(
@@ -104,19 +110,33 @@ def check_compute_reward(env: Any, goal_space: gym.Space, batch: int = 7) -> Non
         )
     goal_space.seed(1)
     goals = np.stack([np.asarray(goal_space.sample()) for _ in range(batch)])
-    try:
-        reward = np.asarray(fn(goals, np.roll(goals, 1, axis=0), {}))
-    except Exception as exc:
-        raise EnvSpecError(
-            f"{type(env).__name__}.compute_reward failed on a batch of {batch} goals "
-            f"({type(exc).__name__}: {exc}); it must accept arrays [B, goal_dim] and return [B] "
-            "rewards (vectorise it with numpy)"
-        ) from exc
-    if reward.shape != (batch,):
-        raise EnvSpecError(
+    layouts = {"rows": goals}
+    if goals.ndim == 1:
+        layouts["column"] = goals[:, None]
+    failures = []
+    for layout, probe in layouts.items():
+        try:
+            reward = np.asarray(fn(probe, np.roll(probe, 1, axis=0), {}))
+        except Exception as exc:
+            failures.append(
+                f"{type(env).__name__}.compute_reward failed on a batch of {batch} goals "
+                f"({type(exc).__name__}: {exc}); it must accept arrays [B, goal_dim] and return "
+                "[B] rewards (vectorise it with numpy)"
+            )
+            continue
+        if reward.shape == (batch,):
+            return layout
+        failures.append(
             f"{type(env).__name__}.compute_reward returned shape {reward.shape} for a batch of "
             f"{batch} goals; it must be vectorised and return one reward per row, shape ({batch},)"
         )
+    tried = "" if len(layouts) == 1 else f" (goals tried as [{batch}] and [{batch}, 1])"
+    raise EnvSpecError(failures[0] + tried)
+
+
+def goal_batches(goals: tuple[np.ndarray, ...], layout: str) -> tuple[np.ndarray, ...]:
+    """Probe goals in the layout the env's functions take (`check_compute_reward`)."""
+    return goals if layout == "rows" else tuple(g.reshape(g.shape[0], 1) for g in goals)
 
 
 def _reward_fields(

@@ -36,10 +36,15 @@ class FlatGoalEnv(gym.Wrapper):
 
     `source`: the success source decided at start-up (None: decided per step by
     `success_source`). `success_reward`: the reward value meaning success (sparse rewards).
+    `goal_layout`: how goal batches reach the env's functions (`GoalEnvInfo.goal_layout`).
     """
 
     def __init__(
-        self, env: gym.Env, source: str | None = None, success_reward: float | None = None
+        self,
+        env: gym.Env,
+        source: str | None = None,
+        success_reward: float | None = None,
+        goal_layout: str = "rows",
     ) -> None:
         super().__init__(env)
         self.codecs = goal_codecs(env.observation_space)  # type: ignore[arg-type]
@@ -48,6 +53,7 @@ class FlatGoalEnv(gym.Wrapper):
         )
         self.source = source
         self.success_reward = success_reward
+        self.goal_layout = goal_layout
         self._env_reward = env.unwrapped.compute_reward  # type: ignore[attr-defined]
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -63,10 +69,13 @@ class FlatGoalEnv(gym.Wrapper):
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> Any:
         """The env's reward for flat goals [B, goal_dim], decoded to the env's format first."""
+        return self._env_reward(self.env_goals(achieved_goal), self.env_goals(desired_goal), info)
+
+    def env_goals(self, flat: np.ndarray) -> np.ndarray:
+        """Flat goals [B, goal_dim] -> the env's own format, in the layout its functions take."""
         codec = self.codecs["achieved_goal"]
-        if codec.identity:
-            return self._env_reward(achieved_goal, desired_goal, info)
-        return self._env_reward(codec.decode(achieved_goal), codec.decode(desired_goal), info)
+        goals = flat if codec.identity else codec.decode(flat)
+        return goals.reshape(goals.shape[0], 1) if self.goal_layout == "column" else goals
 
     def reached(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
         """Success for flat goals [B, goal_dim]: the reward equals its success value."""

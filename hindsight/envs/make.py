@@ -215,10 +215,11 @@ def make_vector_env(
 
     source = None if info is None else info.success_source
     success_reward = None if info is None else info.success_reward
+    layout = "rows" if info is None else info.goal_layout
 
     def one() -> gym.Env:
         env = make_env(env_id, env_kwargs)
-        return FlatGoalEnv(SingleGoal(env) if single_goal else env, source, success_reward)
+        return FlatGoalEnv(SingleGoal(env) if single_goal else env, source, success_reward, layout)
 
     fns: list[Callable[[], gym.Env]] = [one] * num_envs
     if mode == "async":

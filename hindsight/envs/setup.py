@@ -21,4 +21,4 @@ def open_goal_env(config: TrainConfig) -> tuple[GoalEnvInfo, FlatGoalEnv]:
     low_high, note = sample_reward_range(config.reward, info.reward_range, info.goal_diameter)
     if config.reward.kind != "env" or config.reward.count_bonus > 0:
         info = dataclasses.replace(info, reward_range=low_high, reward_note=note)
-    return info, FlatGoalEnv(probe, info.success_source, info.success_reward)
+    return info, FlatGoalEnv(probe, info.success_source, info.success_reward, info.goal_layout)

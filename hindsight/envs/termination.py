@@ -62,9 +62,9 @@ class TerminationRule:
         """[B]: whether reaching `goal`'s state ends the episode, by the rule in force."""
         mode = self.active
         if mode in ("env", "env_rowwise"):
-            codec = self.env.codecs["achieved_goal"]
+            env_goals = self.env.env_goals
             done = np.asarray(
-                self._env_fn(codec.decode(next_achieved), codec.decode(goal), {}),  # type: ignore[misc]
+                self._env_fn(env_goals(next_achieved), env_goals(goal), {}),  # type: ignore[misc]
                 np.bool_,
             )
             if done.ndim == 0:  # a continuing task's constant answer (Fetch returns False)

@@ -83,6 +83,8 @@ class LineGoalEnv(gym.Env):
     time_limit: the env's own truncation (None: a continuing task, no limit).
     crash_cell: stepping onto this cell ends the episode unsuccessfully (a crash); goals are
     then drawn from the other cells.
+    column_goals: compute_reward reads a batch of goals as SB3's BitFlippingEnv does, one row
+    per goal ([B, 1] for a scalar goal space; [B] reads as one row of B values).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
@@ -97,12 +99,14 @@ class LineGoalEnv(gym.Env):
         obs: str = "box32",
         goal: str = "box32",
         crash_cell: int | None = None,
+        column_goals: bool = False,
     ) -> None:
         self.reward_kind = reward
         self.success_key = success_key
         self.terminate_on_success = terminate_on_success
         self.time_limit = time_limit
         self.crash_cell = crash_cell
+        self.column_goals = column_goals
         self.max_episode_steps = time_limit
         self.obs_enc, self.goal_enc = Encoding(obs), Encoding(goal)
         self.observation_space = gym.spaces.Dict(
@@ -134,7 +138,7 @@ class LineGoalEnv(gym.Env):
         self.pos = int(np.clip(self.pos + int(action) - 1, 0, CELLS - 1))
         self.steps += 1
         obs = self._obs()
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], {}))
+        reward = float(np.asarray(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})).reshape(()))
         success = self.pos == self.goal
         crashed = self.pos == self.crash_cell
         terminated = (success and self.terminate_on_success) or crashed
@@ -143,7 +147,11 @@ class LineGoalEnv(gym.Env):
         return obs, reward, terminated, truncated and not terminated, info
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray:
+        if self.column_goals:  # SB3 reads a batch as rows: [B] is one row of B goals
+            achieved_goal, desired_goal = sb3_rows(achieved_goal), sb3_rows(desired_goal)
         distance = np.abs(self.goal_enc.decode(achieved_goal) - self.goal_enc.decode(desired_goal))
+        if self.column_goals:
+            distance = distance.max(axis=-1)  # one value per row, as SB3's norm(axis=-1)
         if self.reward_kind == "shaped":
             return -distance.astype(np.float32)
         reached = (distance == 0).astype(np.float32)
@@ -164,3 +172,9 @@ class LineGoalEnv(gym.Env):
             "achieved_goal": self.goal_enc.encode(np.asarray(self.pos)),
             "desired_goal": self.goal_enc.encode(np.asarray(self.goal)),
         }
+
+
+def sb3_rows(x: Any) -> np.ndarray:
+    """Stable-Baselines3 BitFlippingEnv's batch rule: shape[0] rows if ndim > 1, else one."""
+    x = np.asarray(x)
+    return x.reshape(x.shape[0] if x.ndim > 1 else 1, -1)

@@ -240,3 +240,26 @@ def test_the_start_up_line_suggests_only_fixes_the_tool_accepts(tmp_path):
     assert declared.parts.env_info.reward_range == (-5.0, 0.0)
     fixed = trainer({"reward": "shaped", "terminated_fn": "vector"}, str(tmp_path / "c"))
     assert fixed.parts.env_info.termination == "env"
+
+
+def test_goals_of_one_value_reach_an_env_that_reads_them_as_rows_of_one(tmp_path):
+    """SB3's BitFlippingEnv(discrete_obs_space=True) is vectorised for goals [B, 1] and reads
+    [B] as one row: it was refused as not vectorised. Both layouts are probed."""
+    t = trainer({"goal": "discrete", "column_goals": True}, str(tmp_path), steps=4000)
+    assert t.parts.env_info.goal_layout == "column"
+    assert "passed as [B, 1]" in startup_line(t.config, t.parts)
+    success, _ = trained_success(t)
+    assert success >= 0.9
+    rows = trainer({"goal": "discrete"}, str(tmp_path / "rows"))
+    assert rows.parts.env_info.goal_layout == "rows"
+
+
+def test_stable_baselines3_bit_flipping_with_discrete_observations_starts(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    entry = "stable_baselines3.common.envs.bit_flipping_env:BitFlippingEnv"
+    kwargs = {"n_bits": 4, "discrete_obs_space": True}
+    t = trainer(kwargs, str(tmp_path), env_id=entry, horizon=4, steps=64)
+    assert t.parts.env_info.goal_layout == "column" and t.parts.env_info.goal_dim == 16
+    t.run()
+    batch = t.parts.sampler.sample(t.parts.storage, 64, np.random.default_rng(0))
+    assert batch.reward.shape == (64,) and set(np.unique(batch.reward)) <= {-1.0, 0.0}
