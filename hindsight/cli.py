@@ -171,9 +171,12 @@ def _train(args: argparse.Namespace) -> int:
     result = launch(continue_run if args.resume else train, config)
     if result is None:  # a torchrun rank other than 0: rank 0 reports
         return 0
+    if result.untrained:
+        print(f"nothing trained: {result.untrained}")
     print(
-        f"final eval success rate {result.final_success_rate:.3f} "
-        f"(best {result.best_success_rate:.3f}) after {result.env_steps} env steps"
+        f"{'last logged' if result.untrained else 'final'} eval success rate "
+        f"{result.final_success_rate:.3f} (best {result.best_success_rate:.3f}) after "
+        f"{result.env_steps} env steps"
     )
     print(f"results in {result.out}: config.json progress.csv checkpoint.pt learning_curve.png")
     return 0

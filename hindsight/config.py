@@ -436,7 +436,8 @@ class TrainConfig:
     total_steps: int = 100_000
     """Total env steps of training (summed over envs)."""
     time_limit_s: float | None = None
-    """Stop after the first epoch that ends past this many wall seconds (None: no limit)."""
+    """Stop after the first epoch that ends past this many wall seconds (None: no limit). It
+    counts the run's wall time across resumes: a resumed run past it trains nothing."""
     num_envs: int = 2
     """Envs collecting in parallel; each collects one episode per cycle (rollout_batch_size)."""
     vector_mode: Literal["sync", "async"] = "sync"

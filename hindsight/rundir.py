@@ -161,6 +161,11 @@ def check_spaces(run_dir: str | Path, saved: dict[str, Any], built: Any) -> None
             )
 
 
+def progress_rows(path: str | Path) -> list[dict[str, str]]:
+    """The rows of a progress.csv, or none if it is missing or unreadable."""
+    return _rows(Path(path))
+
+
 def _rows(path: Path) -> list[dict[str, str]]:
     try:
         with open(path, newline="") as f:

@@ -132,6 +132,9 @@ class Trainer:
         if c.epoch:
             logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
         start = time.perf_counter() - c.wall_seconds
+        untrained = self._nothing_to_train(start)
+        if untrained:
+            logger.message(f"nothing trained: {untrained}")
         history: list[dict[str, float]] = []
         if cfg.collect_mode == "process":
             snapshot = self.parts.learner.policy().snapshot()
@@ -157,9 +160,29 @@ class Trainer:
                 self.out / "learning_curve.png",
                 title=run_title(cfg),
             )
-        final = history[-1]["eval_success_rate"] if history else 0.0
-        best = max((h["eval_success_rate"] for h in history), default=0.0)
-        return Run(self.out, c.env_steps, final, best, history)
+        # A resumed run that trains nothing reports its logged results, not zeros.
+        logged = [h["eval_success_rate"] for h in history] or [
+            float(row["eval_success_rate"]) for row in rundir.progress_rows(self.out / "progress.csv")
+        ]
+        final, best = (logged[-1], max(logged)) if logged else (0.0, 0.0)
+        return Run(self.out, c.env_steps, final, best, history, untrained)
+
+    def _nothing_to_train(self, start: float) -> str:
+        """Why the run would train nothing now ('' if it will train): a resumed run whose
+        budget or time limit is spent. time_limit_s counts the wall time of all resumes."""
+        cfg, c = self.config, self.counters
+        if c.env_steps >= cfg.total_steps:
+            return (
+                f"the run already has {c.env_steps} env steps of total_steps {cfg.total_steps}; "
+                "resume with a larger --total-steps to train on"
+            )
+        if cfg.time_limit_s is not None and time.perf_counter() - start >= cfg.time_limit_s:
+            return (
+                f"the run already spent {c.wall_seconds:.0f} s of time_limit_s "
+                f"{cfg.time_limit_s:g} (it counts across resumes); resume with a larger "
+                "--time-limit-s to train on"
+            )
+        return ""
 
     def run_epoch(self, logger: ProgressLogger) -> dict[str, float]:
         """cycles_per_epoch x (collect, updates, target update), then evaluate; one log row."""

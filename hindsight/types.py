@@ -192,6 +192,9 @@ class Run:
     final_success_rate: float
     best_success_rate: float
     history: list[dict[str, float]] = field(default_factory=list)
+    """The epochs this call trained (empty when a resumed run had nothing left to do)."""
+    untrained: str = ""
+    """Why this call trained nothing (budget or time limit already spent); else empty."""
 
 
 class Actor(Protocol):

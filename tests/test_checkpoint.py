@@ -94,3 +94,34 @@ def test_an_incompatible_checkpoint_says_why(tmp_path):
     torch.save(data, out / "checkpoint.pt")
     with pytest.raises(CheckpointError, match="does not match"):
         hindsight.load(out)
+
+
+def test_resuming_a_finished_or_timed_out_run_reports_its_logged_success_and_why(
+    tmp_path, capsys
+):
+    """It printed "final eval success rate 0.000 (best 0.000)" and trained nothing."""
+    import csv
+
+    from hindsight.cli import main
+
+    out = str(tmp_path / "run")
+    line = ["--env", "tests.envs.synthetic:LineGoalEnv", "--algo", "dqn", "--progress", "none"]
+    small = ["--cycles-per-epoch", "10", "--eval-episodes", "20", "--num-envs", "4"]
+    assert main(["train", *line, *small, "--total-steps", "720", "--out", out]) == 0
+    with open(f"{out}/progress.csv", newline="") as f:
+        success = [float(r["eval_success_rate"]) for r in csv.DictReader(f)]
+    assert max(success) > 0.0  # so that 0.000 could not pass for the logged figures
+    capsys.readouterr()
+    assert main(["train", "--resume", out]) == 0
+    printed = capsys.readouterr().out
+    assert "nothing trained: the run already has 720 env steps of total_steps 720" in printed
+    assert f"last logged eval success rate {success[-1]:.3f} (best {max(success):.3f})" in printed
+    # A time limit counts across resumes: spent, a larger budget still trains nothing.
+    timed = str(tmp_path / "timed")
+    args = ["--total-steps", "720", "--set", "time_limit_s=0.01", "--out", timed]
+    assert main(["train", *line, *small, *args]) == 0
+    capsys.readouterr()
+    assert main(["train", "--resume", timed, "--total-steps", "1440"]) == 0
+    printed = capsys.readouterr().out
+    assert "of time_limit_s 0.01 (it counts across resumes)" in printed
+    assert "--time-limit-s" in printed
