@@ -41,6 +41,8 @@ class Counters:
     """Wall seconds spent before the latest checkpoint (a resumed run's clock starts here)."""
     seeded: bool = False
     """Whether the training envs have had their first, seeded reset."""
+    update_credit: float = 0.0
+    """Updates owed by the replay ratio but not yet made (the fraction below one)."""
 
 
 def run_payload(config: TrainConfig, parts: Parts, counters: Counters) -> dict[str, Any]:

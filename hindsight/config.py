@@ -23,7 +23,7 @@ ConfigError = checks.ConfigError
 user code that catches it has always found it."""
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
-Algo = Literal["ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop"]
+Algo = Literal["auto", "ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop"]
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
 ALGOS: tuple[str, ...] = typing.get_args(Algo)
 
@@ -428,9 +428,10 @@ class TrainConfig:
     single_goal: bool = False
     """Fix the desired goal of every episode (paper section 4.3) to the one the env draws on
     reset(seed=0); needs an env that keeps its goal in `unwrapped.goal` (gymnasium-robotics)."""
-    algo: Algo = "ddpg"
-    """Learner: ddpg, td3, sac, ppo (Box actions), dqn (Discrete actions), gcsl (either), or
-    coop (PPO explores for DDPG+HER, their actors synced; see the coop section)."""
+    algo: Algo = "auto"
+    """Learner: ddpg, td3, sac, ppo (Box actions), dqn (Discrete actions), gcsl (either),
+    coop (PPO explores for DDPG+HER, their actors synced; see the coop section), or auto: sac
+    for Box actions, dqn for Discrete ones (measured: benchmarks.goal_envs)."""
     seed: int = 0
     """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
     total_steps: int = 100_000
@@ -451,12 +452,18 @@ class TrainConfig:
     terminate_on_success: bool | None = None
     """For envs without compute_terminated: whether reaching the goal ends an episode (then
     relabeled transitions terminate when they reach their new goal). None detects it."""
-    cycles_per_epoch: int = 50
-    """Cycles between evaluations."""
+    cycles_per_epoch: int | None = None
+    """Cycles between evaluations; None: as many as make about 2,000 env steps of full-length
+    episodes (20 for 2 envs of T = 50; the paper's epoch is 50)."""
     episodes_per_cycle: int = 1
     """Episodes each env collects per cycle (baselines: 1 with rollout_batch_size = 2)."""
-    updates_per_cycle: int = 40
-    """Optimisation steps per cycle (baselines' n_batches)."""
+    updates_per_step: float = 0.5
+    """The replay ratio: updates per env step collected (per rank); each cycle makes this
+    many per step it collected, fractions carried over. Used unless updates_per_cycle is set.
+    Measured on benchmarks.goal_envs; 0.4 is the paper's 40 updates per 2 x 50 steps."""
+    updates_per_cycle: int | None = None
+    """A fixed number of optimisation steps per cycle however long its episodes (the paper's
+    schedule, baselines' n_batches; the Fetch presets set 40); None: updates_per_step."""
     target_update_interval: int = 0
     """Updates between target-network updates, counted within each cycle (each moves the
     targets by the learner's tau); 0: once per cycle, after its updates (the paper). Value

@@ -137,9 +137,10 @@ _RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     ("time_limit_s", lambda v: v is None or v > 0, "> 0 seconds or null (no limit)"),
     ("num_envs", _at_least(1), ">= 1"),
     ("horizon", lambda v: v is None or v >= 1, ">= 1 steps or null (the env's time limit)"),
-    ("cycles_per_epoch", _at_least(1), ">= 1"),
+    ("cycles_per_epoch", lambda v: v is None or v >= 1, ">= 1 or null (about 2,000 env steps)"),
     ("episodes_per_cycle", _at_least(1), ">= 1"),
-    ("updates_per_cycle", _at_least(0), ">= 0 (0 collects without learning)"),
+    ("updates_per_step", _at_least(0), ">= 0 updates per env step (0 collects only)"),
+    ("updates_per_cycle", lambda v: v is None or v >= 0, ">= 0 or null (updates_per_step)"),
     ("target_update_interval", _at_least(0), ">= 0 updates (0: once per cycle)"),
     ("batch_size", _at_least(1), ">= 1"),
     ("buffer_size", _at_least(1), ">= 1 transitions"),
@@ -242,6 +243,8 @@ SECTIONS_READ = {"coop": ("ddpg", "ppo", "coop")}
 def check_sections_used(config: TrainConfig) -> None:
     """Refuse options of a learner section the chosen algo does not read (e.g. ddpg.clip_target
     on a td3 run), which would otherwise be ignored without a word."""
+    if config.algo == "auto":  # checked again once the env has decided the learner
+        return
     read = SECTIONS_READ.get(config.algo, (config.algo,))
     for name in (*LEARNER_SECTIONS, "coop"):
         if name in read:

@@ -140,7 +140,8 @@ class OnPolicyTrainer(Trainer):
             batches.append(self.rollout(coop.ddpg.policy(), self.ddpg_exploration)[0])
         for episodes in batches:
             self.store(episodes)
-        metrics = self.update_round(coop.update_targets)
+        steps = sum(episodes.num_steps for episodes in batches)
+        metrics = self.update_round(coop.update_targets, steps)
         coop.after_round()
         return {**metrics, **coop.metrics()}
 

@@ -24,6 +24,7 @@ from hindsight.algos.factory import (
 )
 from hindsight.config import TrainConfig
 from hindsight.config_checks import ConfigError, check_horizon
+from hindsight.defaults import resolve_defaults, schedule_line
 from hindsight.device import check_device
 from hindsight.distributed import step_accounting
 from hindsight.envs import TerminationRule, make_vector_env
@@ -54,6 +55,10 @@ class Parts:
     reducer: Reducer
     rng: np.random.Generator
     """Sampling, exploration and evaluation draws of this rank."""
+    config: TrainConfig
+    """The run's config with the env-dependent defaults decided (`hindsight.defaults`)."""
+    defaults_note: str = ""
+    """What those defaults decided and why (the start-up line), or empty."""
 
 
 def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
@@ -64,6 +69,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     rng = np.random.default_rng(derive_seed(config.seed, reducer.rank, "sampling"))
     # Start-up checks; goal_env decodes replay's flat goals for the env's own compute_reward.
     env_info, goal_env = open_goal_env(config)
+    config, defaults_note = resolve_defaults(config, env_info)
     check_horizon(config, env_info.horizon)  # a buffer of at least one episode
     termination = TerminationRule(goal_env, env_info)
 
@@ -122,6 +128,8 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
         exploration=build_exploration(config, env_info),
         reducer=reducer,
         rng=rng,
+        config=config,
+        defaults_note=defaults_note,
     )
 
 
@@ -143,7 +151,8 @@ def startup_line(config: TrainConfig, parts: Parts) -> str:
         "gcsl": "no critic (GCSL fits relabeled actions)",
     }
     clip = clips.get(config.algo, f"TD-target clip {td_clip}")
-    return f"env {config.env_id}: {describe_env(info)}; {clip}"
+    decided = f"; defaults: {parts.defaults_note}" if parts.defaults_note else ""
+    return f"env {config.env_id}: {describe_env(info)}; {clip}; {schedule_line(config)}{decided}"
 
 
 def _clip(bounds: tuple[float, float] | None) -> str:
@@ -186,4 +195,6 @@ def planned_updates(config: TrainConfig, horizon: int, world_size: int) -> int:
     """Updates a run of `total_steps` makes if every episode lasts the horizon (runs whose
     episodes end early make more): the clock of prioritised replay's beta annealing."""
     steps_per_cycle = config.num_envs * horizon * config.episodes_per_cycle * world_size
+    if config.updates_per_cycle is None:
+        return int(config.total_steps / world_size * config.updates_per_step)
     return -(-config.total_steps // steps_per_cycle) * config.updates_per_cycle

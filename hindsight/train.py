@@ -36,7 +36,7 @@ from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run, TDErrorSou
 
 class Trainer:
     def __init__(self, config: TrainConfig, parts: Parts, counters: Counters | None = None):
-        self.config = config
+        self.config = parts.config  # `config` with its env-dependent defaults decided
         self.parts = parts
         self.counters = counters or Counters()
         self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
@@ -189,7 +189,7 @@ class Trainer:
         cfg, c, p = self.config, self.counters, self.parts
         self.timings = dict.fromkeys(self.timings, 0.0)
         train_success = []
-        for _ in range(cfg.cycles_per_epoch):
+        for _ in range(cfg.cycles_per_epoch or 1):  # decided at start-up when None
             success, metrics = self.cycle()
             train_success += success
             guards.check_learner(p.learner, c.env_steps)
@@ -222,15 +222,27 @@ class Trainer:
     def cycle(self) -> tuple[list[float], dict[str, float]]:
         """Collect, updates, target update -> (train successes, metrics); see `onpolicy`."""
         t0 = time.perf_counter()
+        steps = self.counters.env_steps
         success = self.collect_cycle()
+        steps = (self.counters.env_steps - steps) // self.parts.reducer.world_size
         self.timings["collect"] += time.perf_counter() - t0
-        return success, self.update_round(self.parts.learner.update_targets)
+        return success, self.update_round(self.parts.learner.update_targets, steps)
 
-    def update_round(self, update_targets: Callable[[], None]) -> dict[str, float]:
+    def updates_due(self, steps: int) -> int:
+        """Updates for a cycle that collected `steps` env steps on this rank: updates_per_cycle,
+        or the replay ratio times the steps, the fraction carried to the next cycle."""
+        cfg, c = self.config, self.counters
+        if cfg.updates_per_cycle is not None:
+            return cfg.updates_per_cycle
+        owed = c.update_credit + cfg.updates_per_step * steps
+        c.update_credit = owed - int(owed)
+        return int(owed)
+
+    def update_round(self, update_targets: Callable[[], None], steps: int) -> dict[str, float]:
         """The cycle's updates; targets move after every `target_update_interval`-th of them
         (counted within the cycle), or once after the last (0)."""
         metrics, every = {}, self.config.target_update_interval
-        for i in range(1, self.config.updates_per_cycle + 1):
+        for i in range(1, self.updates_due(steps) + 1):
             metrics = self.train_step()
             if every and i % every == 0:
                 update_targets()

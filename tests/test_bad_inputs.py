@@ -175,7 +175,7 @@ def runs(tmp_path_factory) -> dict[str, Path]:
             **tiny,  # type: ignore[arg-type]
         )
     )
-    point = TrainConfig(env_id="tests.toy_envs:PointGoalEnv", total_steps=80, **tiny)  # type: ignore[arg-type]
+    point = TrainConfig(env_id="tests.toy_envs:PointGoalEnv", algo="ddpg", total_steps=80, **tiny)  # type: ignore[arg-type]
     train(replace_out(point, root / "ddpg"))
     return {"dqn": root / "dqn", "ddpg": root / "ddpg"}
 

@@ -13,6 +13,7 @@ from hindsight.train import resume, train
 
 TINY = dict(
     env_id="FetchReach-v4",
+    algo="ddpg",
     seed=5,
     num_envs=2,
     cycles_per_epoch=2,

@@ -19,6 +19,7 @@ TINY = [
     "--set", "cycles_per_epoch=2",
     "--set", "updates_per_cycle=2",
     "--set", "eval_episodes=1",
+    "--algo", "ddpg",
     "--set", "ddpg.hidden_sizes=[16,16]",
     "--batch-size", "32",
     "--progress", "none",

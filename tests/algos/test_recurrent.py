@@ -117,7 +117,7 @@ def test_relabeled_goals_leave_the_encoded_states_unchanged_and_padding_is_dropp
 
 @pytest.mark.parametrize("cls, section", [(DDPG, "ddpg"), (TD3, "td3")])
 def test_the_critic_trains_the_gru_and_the_target_gru_follows_by_tau(cls, section):
-    config = replace(TrainConfig(), {"algo": section, "encoder.kind": "gru"})
+    config = replace(TrainConfig(algo="ddpg"), {"algo": section, "encoder.kind": "gru"})
     info = TAGGED_INFO
     learner = build_learner(config, info)
     assert isinstance(learner, cls)
@@ -133,7 +133,7 @@ def test_the_critic_trains_the_gru_and_the_target_gru_follows_by_tau(cls, sectio
 
 
 def test_the_learner_state_carries_the_gru_so_a_loaded_policy_acts_the_same(rng):
-    config = replace(TrainConfig(), {"encoder.kind": "gru"})
+    config = replace(TrainConfig(algo="ddpg"), {"encoder.kind": "gru"})
     info = TAGGED_INFO
     trained, fresh = build_learner(config, info), build_learner(config, info)
     trained.update(sequence_batch(0.5))
@@ -155,7 +155,7 @@ def test_the_rollout_restarts_the_hidden_state_at_every_episode():
     first's last hidden state, and the states match a zero-started GRU over each episode."""
     info = inspect_goal_env(make_env(ENV), horizon=6)
     envs = make_vector_env(ENV, 2, info=info)
-    config = replace(TrainConfig(), {"encoder.kind": "gru", "horizon": 6})
+    config = replace(TrainConfig(algo="ddpg"), {"encoder.kind": "gru", "horizon": 6})
     actor = build_learner(config, info).policy()
     first, _ = collect_episodes(envs, actor, info, None, np.random.default_rng(0), seed=3)
     hidden = actor.encoder.hidden.clone()
@@ -180,13 +180,13 @@ def test_the_rollout_restarts_the_hidden_state_at_every_episode():
 )
 def test_bad_or_incompatible_gru_settings_are_refused_with_the_fix(overrides, message):
     with pytest.raises(ConfigError, match=message):
-        replace(TrainConfig(), {"encoder.kind": "gru", **overrides})
+        replace(TrainConfig(algo="ddpg"), {"encoder.kind": "gru", **overrides})
 
 
 def test_the_factory_builds_the_gru_for_kind_gru_and_leaves_mlp_alone():
-    config = TrainConfig(encoder=EncoderConfig(kind="gru", gru_hidden=5))
+    config = TrainConfig(algo="ddpg", encoder=EncoderConfig(kind="gru", gru_hidden=5))
     assert build_encoder(config, BOX_INFO).out_dim == 5 + BOX_INFO.goal_dim
-    plain = build_learner(TrainConfig(), BOX_INFO)
+    plain = build_learner(TrainConfig(algo="ddpg"), BOX_INFO)
     assert plain.encoder.parameters() == [] and isinstance(plain, DDPG)
 
 
@@ -194,6 +194,7 @@ def tiny_run(out, steps: int) -> TrainConfig:
     """FetchReach, as the resume tests run it (its env generators are all captured)."""
     return TrainConfig(
         env_id="FetchReach-v4",
+        algo="ddpg",
         seed=5,
         total_steps=steps,
         num_envs=2,

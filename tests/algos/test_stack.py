@@ -78,6 +78,7 @@ def test_acting_frames_roll_and_restart_padded_in_the_rows_that_begin_episodes()
 def test_a_run_with_a_stack_trains_end_to_end(tmp_path):
     config = TrainConfig(
         env_id="FetchReach-v4",
+        algo="ddpg",
         total_steps=200,
         cycles_per_epoch=2,
         updates_per_cycle=3,
@@ -158,7 +159,7 @@ def test_the_stack_encoder_keeps_importance_weights_and_per_dimension_rewards():
 @pytest.mark.parametrize("mode", ["fixed", "lambda"])
 def test_a_run_with_a_stack_and_n_step_returns_trains_end_to_end(tmp_path, mode):
     config = replace(
-        TrainConfig(),
+        TrainConfig(algo="ddpg"),
         {
             "env_id": "tests.toy_envs:WidePointGoalEnv",
             "total_steps": 60,

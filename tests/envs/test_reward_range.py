@@ -14,7 +14,7 @@ from hindsight.types import GoalEnvInfo
 
 def target_bounds(reward_range, gamma, config=None):
     info = GoalEnvInfo(1, 1, 1, 10, None, None, None, reward_range=reward_range)
-    return config_bounds(config or TrainConfig(), info, gamma)
+    return config_bounds(config or TrainConfig(algo="ddpg"), info, gamma)
 
 
 def test_minus_one_zero_rewards_keep_baselines_clip():
@@ -33,7 +33,7 @@ def test_zero_one_rewards_clip_to_positive_returns_and_keep_a_success():
 def test_an_unknown_range_or_clip_target_false_turns_clipping_off():
     assert target_bounds(None, 0.98) is None
     assert (
-        target_bounds((-1.0, 0.0), 0.98, replace(TrainConfig(), {"ddpg.clip_target": False}))
+        target_bounds((-1.0, 0.0), 0.98, replace(TrainConfig(algo="ddpg"), {"ddpg.clip_target": False}))
         is None
     )
     big = torch.full((1,), 1e6)
