@@ -71,7 +71,9 @@ def parse_stop_rule(text: str) -> tuple[int, float] | None:
         steps, success = text.split(":")
         return int(float(steps)), float(success)
     except ValueError:
-        raise SystemExit(f"--stop-below takes STEPS:SUCCESS, e.g. 200000:0.2; got {text!r}") from None
+        raise SystemExit(
+            f"--stop-below takes STEPS:SUCCESS, e.g. 200000:0.2; got {text!r}"
+        ) from None
 
 
 def hopeless(progress: Path, rule: tuple[int, float] | None) -> bool:

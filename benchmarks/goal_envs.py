@@ -9,6 +9,8 @@ to benchmarks/results/goal_envs/NAME.csv, the summary to benchmarks/results/goal
 
     python -m benchmarks.goal_envs                  # the whole suite, one run at a time
     python -m benchmarks.goal_envs --only point-01  # some of it; others keep their entries
+    python -m benchmarks.goal_envs --only point-01 --budget 10000 --tag ratio1 \
+        --set updates_per_step=1                    # an alternative default, for comparison
 
 Needs the bench extra (stable-baselines3, panda-gym); an env whose package is missing is
 reported as skipped. Wall seconds depend on the machine and its load.
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import importlib.util
 import json
 import shutil
@@ -60,8 +63,8 @@ SUITE = {
 THRESHOLD = 0.9
 
 
-def train_args(case: Case, seed: int) -> list[str]:
-    args = ["--env", case.env, "--total-steps", str(case.budget), "--seed", str(seed)]
+def train_args(case: Case, seed: int, extra: list[str]) -> list[str]:
+    args = ["--env", case.env, "--total-steps", str(case.budget), "--seed", str(seed), *extra]
     args += ["--progress", "lines"]
     if case.kwargs:
         args += ["--env-kwargs", json.dumps(case.kwargs)]
@@ -70,16 +73,18 @@ def train_args(case: Case, seed: int) -> list[str]:
     return args
 
 
-def run_case(name: str, case: Case, seed: int, runs: Path) -> dict[str, Any]:
+def run_case(
+    name: str, case: Case, seed: int, runs: Path, extra: list[str], tag: str
+) -> dict[str, Any]:
     if case.needs and importlib.util.find_spec(case.needs) is None:
         return {"skipped": f"{case.needs} is not installed (pip install -e '.[bench]')"}
     out = runs / name
     start = time.perf_counter()
-    run_train(out, train_args(case, seed))
+    run_train(out, train_args(case, seed, extra))
     wall = time.perf_counter() - start
     rows = list(csv.DictReader(open(out / "progress.csv", newline="")))  # noqa: SIM115
     (RESULTS / "goal_envs").mkdir(parents=True, exist_ok=True)
-    shutil.copy(out / "progress.csv", RESULTS / "goal_envs" / f"{name}.csv")
+    shutil.copy(out / "progress.csv", RESULTS / "goal_envs" / f"{name}{tag}.csv")
     final = evaluate(out)
     hit = next((r for r in rows if float(r["eval_success_rate"]) >= THRESHOLD), None)
     steps = None if hit is None else int(hit["env_steps"])
@@ -92,6 +97,7 @@ def run_case(name: str, case: Case, seed: int, runs: Path) -> dict[str, Any]:
     return {
         "env": case.env,
         "env_kwargs": case.kwargs,
+        "extra_flags": extra,
         "horizon": case.horizon,
         "budget_steps": case.budget,
         "steps_to_0.9": steps,
@@ -118,12 +124,24 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--only", nargs="+", choices=list(SUITE), help="run only these envs")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--runs", default="runs/goal_envs", help="where the run directories go")
+    parser.add_argument("--budget", type=int, help="env steps of every run (default: each env's)")
+    parser.add_argument("--tag", default="", help="name the variant's summary and CSVs")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="a non-default setting"
+    )
     args = parser.parse_args(argv)
-    summary_path = RESULTS / "goal_envs.json"
+    tag = f"-{args.tag}" if args.tag else ""
+    extra = [item for pair in args.set for item in ("--set", pair)]
+    summary_path = RESULTS / f"goal_envs{tag}.json"
     summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     summary.setdefault("envs", {})
     for name in args.only or list(SUITE):
-        figures = run_case(name, SUITE[name], args.seed, Path(args.runs))
+        case = SUITE[name]
+        if args.budget:
+            case = dataclasses.replace(case, budget=args.budget)
+        figures = run_case(
+            name, case, args.seed, Path(args.runs) / (args.tag or "default"), extra, tag
+        )
         summary["envs"][name] = {"seed": args.seed, **figures}
         summary_path.parent.mkdir(parents=True, exist_ok=True)
         summary_path.write_text(json.dumps(summary, indent=2) + "\n")  # after every env

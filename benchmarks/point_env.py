@@ -42,7 +42,13 @@ class PointGoalEnv(gym.Env):
         move = np.clip(np.asarray(action, np.float64), -1.0, 1.0) * self.step_size
         self.pos = np.clip(self.pos + move, -1.0, 1.0)
         reward = float(self.compute_reward(self.pos, self.goal, {}))
-        return self._obs(), reward, False, False, {"success": float(self._reached(self.pos, self.goal))}
+        return (
+            self._obs(),
+            reward,
+            False,
+            False,
+            {"success": float(self._reached(self.pos, self.goal))},
+        )
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray:
         """1 within the tolerance, else 0 (binary); or 0 / -1 (sparse). Vectorised."""
@@ -54,4 +60,8 @@ class PointGoalEnv(gym.Env):
         return np.linalg.norm(achieved - desired, axis=-1) <= self.tolerance
 
     def _obs(self) -> dict[str, np.ndarray]:
-        return {"observation": self.pos.copy(), "achieved_goal": self.pos.copy(), "desired_goal": self.goal.copy()}
+        return {
+            "observation": self.pos.copy(),
+            "achieved_goal": self.pos.copy(),
+            "desired_goal": self.goal.copy(),
+        }

@@ -162,7 +162,8 @@ class Trainer:
             )
         # A resumed run that trains nothing reports its logged results, not zeros.
         logged = [h["eval_success_rate"] for h in history] or [
-            float(row["eval_success_rate"]) for row in rundir.progress_rows(self.out / "progress.csv")
+            float(row["eval_success_rate"])
+            for row in rundir.progress_rows(self.out / "progress.csv")
         ]
         final, best = (logged[-1], max(logged)) if logged else (0.0, 0.0)
         return Run(self.out, c.env_steps, final, best, history, untrained)

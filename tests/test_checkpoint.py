@@ -97,9 +97,7 @@ def test_an_incompatible_checkpoint_says_why(tmp_path):
         hindsight.load(out)
 
 
-def test_resuming_a_finished_or_timed_out_run_reports_its_logged_success_and_why(
-    tmp_path, capsys
-):
+def test_resuming_a_finished_or_timed_out_run_reports_its_logged_success_and_why(tmp_path, capsys):
     """It printed "final eval success rate 0.000 (best 0.000)" and trained nothing."""
     import csv
 

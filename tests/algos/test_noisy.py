@@ -84,7 +84,9 @@ def test_noisy_heads_draw_everything_first_then_one_layer_per_episode_start():
 
 def test_ddpg_with_a_noisy_actor_trains_sigma_and_keeps_its_target_noise_free():
     torch.manual_seed(0)
-    config = replace(TrainConfig(algo="ddpg"), {"exploration.kind": "noisy", "ddpg.hidden_sizes": [16]})
+    config = replace(
+        TrainConfig(algo="ddpg"), {"exploration.kind": "noisy", "ddpg.hidden_sizes": [16]}
+    )
     learner = build_learner(config, BOX_INFO)
     assert not learner.actor_target.training
     x = torch.randn(5, learner.encoder.out_dim)

@@ -138,7 +138,11 @@ class LineGoalEnv(gym.Env):
         self.pos = int(np.clip(self.pos + int(action) - 1, 0, CELLS - 1))
         self.steps += 1
         obs = self._obs()
-        reward = float(np.asarray(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})).reshape(()))
+        reward = float(
+            np.asarray(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})).reshape(
+                ()
+            )
+        )
         success = self.pos == self.goal
         crashed = self.pos == self.crash_cell
         terminated = (success and self.terminate_on_success) or crashed

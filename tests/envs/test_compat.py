@@ -263,3 +263,29 @@ def test_stable_baselines3_bit_flipping_with_discrete_observations_starts(tmp_pa
     t.run()
     batch = t.parts.sampler.sample(t.parts.storage, 64, np.random.default_rng(0))
     assert batch.reward.shape == (64,) and set(np.unique(batch.reward)) <= {-1.0, 0.0}
+
+
+@pytest.mark.learning
+def test_a_long_horizon_env_learns_with_the_defaults(tmp_path):
+    """T = 150 and 2 envs: a cycle is 300 env steps. The per-cycle schedule gave such a cycle
+    40 updates (PointMaze, T = 300: 0.08 success at 30k steps); the replay ratio gives it 150.
+    Nothing but the env, its horizon and the budget is set. This 6-cell task is easy enough
+    that 40 per cycle learns it too (measured: 1.00); PointMaze in benchmarks.goal_envs shows
+    the schedule's effect."""
+    config = replace(
+        TrainConfig(),
+        {
+            "env_id": ENTRY,
+            "env_kwargs": {"time_limit": None},
+            "horizon": 150,
+            "total_steps": 6000,
+            "progress": "none",
+            "out": str(tmp_path),
+        },
+    )
+    t = Trainer(config, build_parts(config))
+    success, _ = trained_success(t)
+    line = startup_line(t.config, t.parts)
+    print(f"\nlong horizon: eval success {success:.2f}; {line}")
+    assert t.config.algo == "dqn" and t.counters.updates == 3000  # 0.5 per env step
+    assert success >= 0.9, success

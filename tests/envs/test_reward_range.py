@@ -33,7 +33,9 @@ def test_zero_one_rewards_clip_to_positive_returns_and_keep_a_success():
 def test_an_unknown_range_or_clip_target_false_turns_clipping_off():
     assert target_bounds(None, 0.98) is None
     assert (
-        target_bounds((-1.0, 0.0), 0.98, replace(TrainConfig(algo="ddpg"), {"ddpg.clip_target": False}))
+        target_bounds(
+            (-1.0, 0.0), 0.98, replace(TrainConfig(algo="ddpg"), {"ddpg.clip_target": False})
+        )
         is None
     )
     big = torch.full((1,), 1e6)

@@ -22,6 +22,7 @@ def bitflip_config(n_bits: int, steps: int, strategy: str, out: str) -> TrainCon
             "num_envs": 16,
             "batch_size": 128,
             "cycles_per_epoch": 5,
+            "updates_per_cycle": 40,  # the schedule these budgets were measured with
             "eval_episodes": 16,
             "her.strategy": strategy,
             "dqn.epsilon_decay_steps": 5000,

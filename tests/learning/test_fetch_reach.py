@@ -21,6 +21,7 @@ def test_her_reaches_90_percent_on_fetch_reach_within_a_small_budget(tmp_path, a
         total_steps=steps,
         num_envs=2,
         cycles_per_epoch=10,
+        updates_per_cycle=40,  # the paper's Fetch schedule, as these budgets were measured
         out=str(tmp_path),
         progress="none",
     )
@@ -43,6 +44,7 @@ def test_ddpg_learns_fetch_reach_with_an_actor_process_one_cycle_stale(tmp_path)
         total_steps=6000,
         num_envs=2,
         cycles_per_epoch=10,
+        updates_per_cycle=40,  # the paper's Fetch schedule, as these budgets were measured
         collect_mode="process",
         out=str(tmp_path),
         progress="none",
