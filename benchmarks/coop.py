@@ -30,6 +30,7 @@ NETS = "[64,64,64]"
 BASE = [
     *("--env", "ReacherGoal-v0", "--progress", "lines", "--set", "cycles_per_epoch=10"),
     *("--set", "eval_episodes=10", "--set", "buffer_size=200000"),
+    *("--set", "updates_per_cycle=40"),  # the schedule its results were measured with
 ]
 """One epoch = 10 cycles; with 2 envs that is 1000 env steps between evaluations."""
 DDPG = ["--num-envs", "2", "--set", f"ddpg.hidden_sizes={NETS}"]

@@ -57,13 +57,14 @@ tau 0.005), so value can travel back through MountainCar's long episodes."""
 BITFLIP = [
     *("--env", "BitFlipping-v0", "--env-kwargs", '{"n_bits": 10}', "--num-envs", "16"),
     *("--set", "batch_size=128", "--set", "cycles_per_epoch=5", "--set", "eval_episodes=16"),
+    *("--set", "updates_per_cycle=40"),  # the schedule its results were measured with
 ]
 """The learning test's DQN+HER recipe on 10 bits; GCSL takes the same env, envs and batches."""
 
 POINT = [
     *("--env", "benchmarks.memory_envs:point_mass", "--algo", "ddpg", "--num-envs", "2"),
     *("--set", "cycles_per_epoch=10", "--set", "horizon=50"),
-    *("--set", "ddpg.hidden_sizes=[128,128]"),
+    *("--set", "ddpg.hidden_sizes=[128,128]", "--set", "updates_per_cycle=40"),
 ]
 """PointMass (benchmarks.memory_envs), T = 50: one epoch = 10 cycles = 1000 env steps."""
 HIDDEN = ["--env-kwargs", '{"hide_velocity": true}']
