@@ -3,8 +3,9 @@
 Each env of the suite is one `hindsight train` run with no preset and no learning flag: only
 the env, its budget, the seed and `--horizon` where the env has no time limit of its own.
 Afterwards `hindsight eval` runs 100 deterministic episodes. Per env the summary gives the
-env steps (and wall seconds) of the first evaluation at >= 0.9, the final 100-episode
-success, and whether each target of the issue was met; progress.csv of each run is copied
+env steps (and wall seconds) of the first evaluation at >= 0.9 (10 episodes each, about
+every 2,000 env steps), the step from which every evaluation stays >= 0.9, the final
+100-episode success, and whether each target of the issue was met; progress.csv of each run is copied
 to benchmarks/results/goal_envs/NAME.csv, the summary to benchmarks/results/goal_envs.json.
 
     python -m benchmarks.goal_envs                  # the whole suite, one run at a time
@@ -101,6 +102,7 @@ def run_case(
         "horizon": case.horizon,
         "budget_steps": case.budget,
         "steps_to_0.9": steps,
+        "steps_to_0.9_held": held_from(rows),
         "seconds_to_0.9": seconds,
         "wall_target_s": case.wall_target_s,
         "final_success_100": final,
@@ -111,6 +113,18 @@ def run_case(
         "target_met": met,
         "startup_line": startup,
     }
+
+
+def held_from(rows: list[dict[str, str]]) -> int | None:
+    """Env steps of the first evaluation from which every later one is >= 0.9 (a 10-episode
+    evaluation can touch 0.9 once and fall back), or None."""
+    held = None
+    for row in rows:
+        if float(row["eval_success_rate"]) < THRESHOLD:
+            held = None
+        elif held is None:
+            held = int(row["env_steps"])
+    return held
 
 
 def evaluate(out: Path) -> float:
