@@ -40,8 +40,9 @@ class GoalEnvInfo:
     termination: str = "env"
     """How replay decides `terminated` for a goal: env (compute_terminated), env_rowwise (the
     same, called per row), success (reaching the goal ends the episode), stored (the stored
-    flag for real goals; relabeled never terminate), detect (stored until rollouts show that
-    episodes end exactly on success, then success)."""
+    flag for real goals; a new goal never ends one), detect (stored until rollouts show that
+    episodes end whenever they succeed, then success). Under every rule a stored end at an
+    unsuccessful step (a crash) stays terminal for any goal."""
     termination_note: str = ""
     time_limit: int | None = None
     """The env's own time limit, if it has one."""

@@ -29,6 +29,11 @@ from hindsight.types import Exploration, GoalEnvInfo, Learner
 def algo_section(config: TrainConfig) -> AlgoConfig:
     """The config section the chosen learner reads (`config.ddpg` for algo ddpg, ...; coop's
     replay learner is DDPG, so its gamma and target clip come from `config.ddpg`)."""
+    if config.algo == "auto":
+        raise ValueError(
+            "algo auto is decided once the env is inspected (hindsight.defaults."
+            "resolve_defaults, called by build_parts); resolve it first or give algo"
+        )
     section: AlgoConfig = getattr(config, "ddpg" if config.algo == "coop" else config.algo)
     return section
 

@@ -222,7 +222,7 @@ def test_continuous_mountain_car_trains_with_ddpg_not_dqn():
     info = inspect_goal_env(env)
     assert info.discrete_actions is None and info.horizon == 999
     assert env.reset(seed=0)[0]["desired_goal"][0] == pytest.approx(0.45)
-    ddpg = build_learner(TrainConfig(env_id="MountainCarContinuousGoal-v0"), info)
+    ddpg = build_learner(TrainConfig(env_id="MountainCarContinuousGoal-v0", algo="ddpg"), info)
     u = GaussianExploration(0.2, 0.3).select(
         ddpg.policy(), np.zeros((4, 2)), np.zeros((4, 1)), np.random.default_rng(0)
     )
