@@ -5,8 +5,9 @@ the env, its budget, the seed and `--horizon` where the env has no time limit of
 Afterwards `hindsight eval` runs 100 deterministic episodes. Per env the summary gives the
 env steps (and wall seconds) of the first evaluation at >= 0.9 (10 episodes each, about
 every 2,000 env steps), the step from which every evaluation stays >= 0.9, the final
-100-episode success, and whether each target of the issue was met; progress.csv of each run is copied
-to benchmarks/results/goal_envs/NAME.csv, the summary to benchmarks/results/goal_envs.json.
+100-episode success, and whether each target of the issue was met; progress.csv of each run
+is copied to benchmarks/results/goal_envs/NAME.csv, the summary to
+benchmarks/results/goal_envs.json.
 
     python -m benchmarks.goal_envs                  # the whole suite, one run at a time
     python -m benchmarks.goal_envs --only point-01  # some of it; others keep their entries
