@@ -48,6 +48,8 @@ class Counters:
     """Train success rates of those cycles' episodes, for the epoch's row."""
     epoch_timings: dict[str, float] = field(default_factory=dict)
     """Seconds per phase of those cycles, for the epoch's row."""
+    update_credit: float = 0.0
+    """Updates owed by the replay ratio but not yet made (the fraction below one)."""
 
 
 def run_payload(

@@ -287,6 +287,11 @@ def check_spaces(run_dir: str | Path, saved: dict[str, Any], built: Any) -> None
             )
 
 
+def progress_rows(path: str | Path) -> list[dict[str, str]]:
+    """The rows of a progress.csv, or none if it is missing or unreadable."""
+    return _rows(Path(path))
+
+
 def _rows(path: Path) -> list[dict[str, str]]:
     """The rows of a progress.csv, less a last line torn by a power cut (it has no end)."""
     try:

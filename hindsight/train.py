@@ -39,7 +39,7 @@ Start = Literal["new", "overwrite", "resume"]
 
 class Trainer:
     def __init__(self, config: TrainConfig, parts: Parts, counters: Counters | None = None):
-        self.config = config
+        self.config = parts.config  # `config` with its env-dependent defaults decided
         self.parts = parts
         self.counters = counters or Counters()
         self.timings = dict.fromkeys(("collect", "sample", "update", "eval"), 0.0)
@@ -165,6 +165,9 @@ class Trainer:
         if c.epoch or c.cycle:
             logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
         self._clock = time.perf_counter() - c.wall_seconds
+        untrained = self._nothing_to_train(self._clock)
+        if untrained:
+            logger.message(f"nothing trained: {untrained}")
         history: list[dict[str, float]] = []
         if cfg.collect_mode == "process":
             snapshot = self.parts.learner.policy().snapshot()
@@ -196,9 +199,30 @@ class Trainer:
                 self.out / "learning_curve.png",
                 title=run_title(cfg),
             )
-        final = history[-1]["eval_success_rate"] if history else 0.0
-        best = max((h["eval_success_rate"] for h in history), default=0.0)
-        return Run(self.out, c.env_steps, final, best, history)
+        # A resumed run that trains nothing reports its logged results, not zeros.
+        logged = [h["eval_success_rate"] for h in history] or [
+            float(row["eval_success_rate"])
+            for row in rundir.progress_rows(self.out / "progress.csv")
+        ]
+        final, best = (logged[-1], max(logged)) if logged else (0.0, 0.0)
+        return Run(self.out, c.env_steps, final, best, history, untrained)
+
+    def _nothing_to_train(self, start: float) -> str:
+        """Why the run would train nothing now ('' if it will train): a resumed run whose
+        budget or time limit is spent. time_limit_s counts the wall time of all resumes."""
+        cfg, c = self.config, self.counters
+        if c.env_steps >= cfg.total_steps:
+            return (
+                f"the run already has {c.env_steps} env steps of total_steps {cfg.total_steps}; "
+                "resume with a larger --total-steps to train on"
+            )
+        if cfg.time_limit_s is not None and time.perf_counter() - start >= cfg.time_limit_s:
+            return (
+                f"the run already spent {c.wall_seconds:.0f} s of time_limit_s "
+                f"{cfg.time_limit_s:g} (it counts across resumes); resume with a larger "
+                "--time-limit-s to train on"
+            )
+        return ""
 
     def stop_if_asked(self, logger: ProgressLogger | None = None) -> None:
         """Raise `Interrupted` if a signal asked any rank to stop; with `logger` (a stop
@@ -219,7 +243,8 @@ class Trainer:
         self.timings = {**dict.fromkeys(self.timings, 0.0), **c.epoch_timings}
         train_success = list(c.epoch_train_success)
         metrics: dict[str, float] = {}
-        while c.cycle < cfg.cycles_per_epoch:
+        cycles = cfg.cycles_per_epoch or 1  # decided at start-up when None
+        while c.cycle < cycles:
             success, metrics = self.cycle()
             train_success += success
             c.cycle += 1
@@ -227,7 +252,7 @@ class Trainer:
             logger.steps(c.env_steps)
             if c.env_steps >= cfg.total_steps:
                 break
-            if c.cycle < cfg.cycles_per_epoch and self.actor_process is None:
+            if c.cycle < cycles and self.actor_process is None:
                 c.epoch_train_success, c.epoch_timings = train_success, dict(self.timings)
                 rundir.crash_point("cycle")
                 self.stop_if_asked(logger)
@@ -258,19 +283,31 @@ class Trainer:
     def cycle(self) -> tuple[list[float], dict[str, float]]:
         """Collect, updates, target update -> (train successes, metrics); see `onpolicy`."""
         t0 = time.perf_counter()
+        steps = self.counters.env_steps
         success = self.collect_cycle()
+        steps = (self.counters.env_steps - steps) // self.parts.reducer.world_size
         self.timings["collect"] += time.perf_counter() - t0
-        metrics = self.update_round(self.parts.learner.update_targets)
+        metrics = self.update_round(self.parts.learner.update_targets, steps)
         for stats, env_steps in self.collected:
             guards.check_returns(stats, env_steps, "collection")
         self.collected.clear()
         return success, metrics
 
-    def update_round(self, update_targets: Callable[[], None]) -> dict[str, float]:
+    def updates_due(self, steps: int) -> int:
+        """Updates for a cycle that collected `steps` env steps on this rank: updates_per_cycle,
+        or the replay ratio times the steps, the fraction carried to the next cycle."""
+        cfg, c = self.config, self.counters
+        if cfg.updates_per_cycle is not None:
+            return cfg.updates_per_cycle
+        owed = c.update_credit + cfg.updates_per_step * steps
+        c.update_credit = owed - int(owed)
+        return int(owed)
+
+    def update_round(self, update_targets: Callable[[], None], steps: int) -> dict[str, float]:
         """The cycle's updates; targets move after every `target_update_interval`-th of them
         (counted within the cycle), or once after the last (0)."""
         metrics, every = {}, self.config.target_update_interval
-        for i in range(1, self.config.updates_per_cycle + 1):
+        for i in range(1, self.updates_due(steps) + 1):
             metrics = self.train_step()
             if every and i % every == 0:
                 update_targets()

@@ -40,8 +40,9 @@ class GoalEnvInfo:
     termination: str = "env"
     """How replay decides `terminated` for a goal: env (compute_terminated), env_rowwise (the
     same, called per row), success (reaching the goal ends the episode), stored (the stored
-    flag for real goals; relabeled never terminate), detect (stored until rollouts show that
-    episodes end exactly on success, then success)."""
+    flag for real goals; a new goal never ends one), detect (stored until rollouts show that
+    episodes end whenever they succeed, then success). Under every rule a stored end at an
+    unsuccessful step (a crash) stays terminal for any goal."""
     termination_note: str = ""
     time_limit: int | None = None
     """The env's own time limit, if it has one."""
@@ -49,6 +50,10 @@ class GoalEnvInfo:
     goal_encoding: str = ""
     goal_diameter: float | None = None
     """Largest distance between two encoded goals (bounds shaped rewards); None: unbounded."""
+    goal_layout: str = "rows"
+    """How goal batches reach the env's compute_reward and compute_terminated: rows, [B,
+    *goal_shape] (gymnasium-robotics); column, [B, 1] for goals of one value (SB3's
+    BitFlippingEnv with discrete_obs_space). Probed at start-up."""
     entry_spaces: dict[str, dict[str, Any]] | None = None
     """The env's own space of each observation entry as JSON data (`envs.spaces.space_spec`),
     so a loaded policy encodes raw observations as training did; None: not recorded (older
@@ -188,6 +193,9 @@ class Run:
     final_success_rate: float
     best_success_rate: float
     history: list[dict[str, float]] = field(default_factory=list)
+    """The epochs this call trained (empty when a resumed run had nothing left to do)."""
+    untrained: str = ""
+    """Why this call trained nothing (budget or time limit already spent); else empty."""
 
 
 class Actor(Protocol):
