@@ -74,7 +74,7 @@ def test_runs_without_a_recorded_machine_get_this_one_marked_so(monkeypatch, tmp
     finished_run(tmp_path / "runs", "fetch-push-t", 0, {}, [0.0])
     figures = summarize(monkeypatch, tmp_path)
     assert figures["machine"]["recorded"].startswith("at summary time")
-    assert figures["machine"]["torch_threads"] == 1
+    assert figures["machine"]["torch_threads"] == 2  # the run's own: fetch-push has 2
     assert figures["median_steps_to_threshold"] is None
 
 
