@@ -18,9 +18,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks.common import machine  # noqa: E402
-from benchmarks.flops import flatten, run_cost  # noqa: E402
+from benchmarks.flops import run_cost  # noqa: E402
 from hindsight import presets  # noqa: E402
 from hindsight.config import TrainConfig, with_overrides  # noqa: E402
+from hindsight.config_build import flatten  # noqa: E402
 from hindsight.plots import read_progress  # noqa: E402
 
 EPS = 1e-6

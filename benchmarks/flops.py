@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hindsight.config import TrainConfig
+from hindsight.config_build import flatten
 
 ALGOS = ("ddpg", "td3", "sac", "dqn")
 """Learners whose update is counted; the rest (ppo, gcsl, coop) have other schedules."""
@@ -187,17 +188,6 @@ def main() -> None:
     config = with_overrides(TrainConfig().to_dict(), overrides)
     env = EnvSizes(args.obs_dim, args.goal_dim, args.action_dim, config.horizon or args.horizon)
     print(json.dumps(update_cost(config, env).figures()))
-
-
-def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A preset's nested tables -> dotted keys (env_kwargs stays one value)."""
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict) and key != "env_kwargs":
-            flat.update(flatten(value, f"{prefix}{key}."))
-        else:
-            flat[prefix + key] = value
-    return flat
 
 
 if __name__ == "__main__":

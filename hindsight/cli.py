@@ -14,7 +14,7 @@ from typing import Any, NoReturn
 
 from hindsight import failures, presets, runlock, stopping
 from hindsight.config import HerConfig, TrainConfig, replace
-from hindsight.config_build import field_docs
+from hindsight.config_build import field_docs, flatten
 from hindsight.config_checks import ConfigError
 from hindsight.failures import BAD_INPUT, CRASHED, STOPPED
 from hindsight.rundir import check_out_dir
@@ -103,7 +103,7 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     """Config keys the user set: preset first, then flags, then --set (last wins)."""
     overrides: dict[str, Any] = {}
     if args.preset:
-        overrides.update(_flatten(presets.load(args.preset)))
+        overrides.update(flatten(presets.load(args.preset)))
     for dest, key in _flag_keys().items():
         value = getattr(args, dest)
         if value is not None:
@@ -286,16 +286,6 @@ def _nested_fields_help() -> str:
             default = getattr(hints[f.name](), sub.name)
             lines.append(f"  {f.name}.{sub.name} = {default!r}" + (f": {doc}" if doc else ""))
     return "\n".join(lines)
-
-
-def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict) and key != "env_kwargs":
-            flat.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            flat[prefix + key] = value
-    return flat
 
 
 def _parse_value(raw: str) -> Any:

@@ -44,6 +44,18 @@ def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str
     return data
 
 
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested config sections -> dotted keys (`ddpg.tau`), the form `--set` and
+    `apply_overrides` take; env_kwargs stays one value, being the env's own dict."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and key != "env_kwargs":
+            flat.update(flatten(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
 def build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
     """An instance of the dataclass `cls` from the nested dict `data` (a config.json), each
     value checked against its field type; unknown keys are refused."""

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from hindsight.config_build import flatten
 from hindsight.config_checks import ConfigError
 
 TEMP_SUFFIX = ".tmp"
@@ -231,7 +232,7 @@ def _check_config_json(run_dir: str | Path, saved: dict[str, Any], run: str) -> 
                     f"{key}={on_disk[key]!r}: the checkpoint was copied from another run; "
                     "put back this run's checkpoint or resume the run it came from"
                 )
-        for key, value in _flat(on_disk).items():
+        for key, value in flatten(on_disk).items():
             old = _get(saved, key.split("."))
             if key.split(".")[0] in RESUME_MAY_CHANGE or not _has(saved, key) or _same(old, value):
                 continue
@@ -241,16 +242,6 @@ def _check_config_json(run_dir: str | Path, saved: dict[str, Any], run: str) -> 
                 "(or delete config.json: resume rewrites it), and pass --total-steps and other "
                 "allowed changes as flags"
             )
-
-
-def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict) and key != "env_kwargs":
-            flat.update(_flat(value, f"{prefix}{key}."))
-        else:
-            flat[prefix + key] = value
-    return flat
 
 
 def _has(config: dict[str, Any], key: str) -> bool:
