@@ -139,7 +139,10 @@ def updates_per_env_step(config: TrainConfig, horizon: int) -> float:
     """Updates per env step when every episode lasts the horizon: each of `workers` ranks
     makes updates_per_cycle updates (of batch_size rows) per cycle while the ranks together
     collect workers * num_envs * episodes_per_cycle * horizon env steps, so the workers cancel.
-    Runs whose episodes end early make more."""
+    Runs whose episodes end early make more. Without updates_per_cycle the schedule is the
+    replay ratio itself, updates_per_step per env step collected, whatever the episodes."""
+    if config.updates_per_cycle is None:
+        return config.updates_per_step
     per_cycle = config.workers * config.updates_per_cycle
     steps = config.workers * config.num_envs * config.episodes_per_cycle * horizon
     return per_cycle / steps

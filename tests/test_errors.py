@@ -114,7 +114,7 @@ def test_enum_fields_name_their_choices_however_the_config_is_made():
         replace(TrainConfig(), {"progress": "fancy"})
 
 
-@pytest.mark.parametrize("algo", typing.get_args(Algo))
+@pytest.mark.parametrize("algo", [a for a in typing.get_args(Algo) if a != "auto"])
 def test_prioritized_replay_is_refused_at_start_up_for_learners_without_td_errors(algo):
     """Prioritised replay sets new priorities from the learner's TD errors after each update;
     a learner without them (gcsl, ppo, coop) would crash at the first update instead."""

@@ -60,7 +60,13 @@ def measured_gflop(
 def recipe(algo: str, hidden: tuple[int, ...], batch: int, **extra: object) -> TrainConfig:
     return replace(
         TrainConfig(env_id="FetchPush-v4", algo=algo),  # type: ignore[arg-type]
-        {"batch_size": batch, f"{algo}.hidden_sizes": list(hidden), **extra},
+        # the fetch-push schedule: 40 updates per cycle, not the replay-ratio default
+        {
+            "batch_size": batch,
+            "updates_per_cycle": 40,
+            f"{algo}.hidden_sizes": list(hidden),
+            **extra,
+        },
     )
 
 
@@ -131,9 +137,15 @@ def test_updates_per_env_step_follow_the_cycle():
 
 
 def test_workers_cancel_each_rank_updates_on_its_share_of_the_steps():
-    one = replace(TrainConfig(), {"num_envs": 2})
+    one = replace(TrainConfig(), {"num_envs": 2, "updates_per_cycle": 40})
     four = replace(one, {"workers": 4})
     assert updates_per_env_step(four, 50) == updates_per_env_step(one, 50)
+
+
+def test_without_a_count_per_cycle_the_replay_ratio_is_the_schedule():
+    assert updates_per_env_step(TrainConfig(), 50) == TrainConfig().updates_per_step == 0.5
+    config = replace(TrainConfig(), {"updates_per_step": 2.0, "num_envs": 8})
+    assert updates_per_env_step(config, 300) == pytest.approx(2.0)
 
 
 def test_gflop_per_env_step_is_the_product():

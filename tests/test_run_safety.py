@@ -540,7 +540,9 @@ def test_a_mujoco_gl_that_cannot_render_names_egl(capsys, run, tmp_path, monkeyp
 @pytest.fixture(scope="module")
 def fetch_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("fetch") / "reach"
-    config = TrainConfig(env_id="FetchReach-v4", total_steps=50, num_envs=1, progress="none")
+    config = TrainConfig(
+        env_id="FetchReach-v4", algo="ddpg", total_steps=50, num_envs=1, progress="none"
+    )
     train(replace(config, {"out": str(out), "cycles_per_epoch": 1, "updates_per_cycle": 1,
                            "eval_episodes": 1, "ddpg.hidden_sizes": [8]}))  # fmt: skip
     return out
