@@ -5,16 +5,16 @@ from __future__ import annotations
 import pytest
 
 from hindsight import presets
-from hindsight.cli import _flatten
 from hindsight.config import TrainConfig, replace
+from hindsight.config_build import flatten
 
 
 @pytest.mark.parametrize("name", sorted(presets.available()))
 def test_every_preset_loads_as_a_valid_config(name):
     fields = presets.load(name)
-    config = replace(TrainConfig(), _flatten(fields))
+    config = replace(TrainConfig(), flatten(fields))
     assert presets.available()[name], "each preset describes itself in one line"
-    for key, value in _flatten(fields).items():
+    for key, value in flatten(fields).items():
         node = config
         for part in key.split("."):
             node = node[part] if isinstance(node, dict) else getattr(node, part)

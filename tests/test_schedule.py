@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from hindsight import presets
-from hindsight.cli import _flatten
 from hindsight.config import TrainConfig, replace
+from hindsight.config_build import flatten
 from hindsight.config_checks import ConfigError
 from hindsight.parts import build_parts, startup_line
 from hindsight.train import Trainer
@@ -67,6 +67,6 @@ def test_options_of_a_learner_auto_did_not_choose_are_refused_with_the_fix(tmp_p
 @pytest.mark.parametrize("name", sorted(presets.available()))
 def test_every_preset_fixes_its_learner_schedule_and_epoch_so_no_auto_default_applies(name):
     """The tuned recipes keep the schedule they were measured with (issue 21)."""
-    fields = _flatten(presets.load(name))
+    fields = flatten(presets.load(name))
     assert {"algo", "updates_per_cycle", "cycles_per_epoch"} <= set(fields), name
     assert replace(TrainConfig(), fields).algo != "auto"
