@@ -14,7 +14,7 @@ def test_a_run_killed_three_times_ends_bit_for_bit_like_an_uninterrupted_one(tmp
     result = run_harness(
         tmp_path / "crash",
         kills=3,
-        total_steps=600,
+        total_steps=1200,  # long enough for three kills on a quiet machine
         modes=("checkpoint", "progress-rewrite", "random"),
     )
     assert result["kills"] == 3
