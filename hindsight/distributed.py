@@ -129,8 +129,13 @@ def process_group(
     )
     try:
         yield TorchReducer(comm_device)
-    finally:
+    except BaseException:
         dist.destroy_process_group()
+        raise
+    # A rank that tears gloo down while its peer still talks to it can abort in gloo's
+    # destructor ("terminate called without an active exception"): wait for every rank first.
+    dist.barrier()
+    dist.destroy_process_group()
 
 
 def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu") -> T:
