@@ -1,10 +1,12 @@
 """Typed, frozen run configuration.
 
 Every number of the training recipe is a field here (no literals in the learners), with the
-paper / openai-baselines `her` defaults. The resolved config of every run is written to
-`config.json` beside its results and travels inside each checkpoint. Each section checks its
-own fields when it is built (`hindsight.config_checks`); `hindsight.config_build` turns a
-config.json and `--set` overrides into a TrainConfig.
+paper / openai-baselines `her` defaults, and declares what it may hold beside itself
+(`Annotated` metadata from `hindsight.config_fields`; every gamma a `Discount`). Each section
+runs the one validator, `hindsight.config_checks.check_fields`, and the named rules between its
+fields when it is built; TrainConfig adds the rules across sections. The resolved config of
+every run is written to `config.json` beside its results and travels inside each checkpoint;
+`hindsight.config_build` turns a config.json and `--set` overrides into a TrainConfig.
 """
 
 from __future__ import annotations
@@ -13,10 +15,27 @@ import dataclasses
 import json
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from hindsight import config_checks as checks
 from hindsight.config_build import apply_overrides, build
+from hindsight.config_fields import (
+    AT_LEAST_ONE,
+    NON_NEGATIVE,
+    POSITIVE,
+    PROBABILITY,
+    TAU,
+    UNIT,
+    Discount,
+    EntryPoint,
+    Gamma,
+    NonBlank,
+    Only,
+    Pair,
+    Range,
+    TorchDevice,
+    Widths,
+)
 
 ConfigError = checks.ConfigError
 """Raised for a bad setting; it lives in config_checks and stays importable from here, where
@@ -32,9 +51,9 @@ ALGOS: tuple[str, ...] = typing.get_args(Algo)
 class HerConfig:
     strategy: Strategy = "future"
     """Relabel strategy: future, final, episode, random or none (no HER)."""
-    replay_k: float = 4.0
+    replay_k: Annotated[float, Range(ge=0, note="0 or strategy none turns relabeling off")] = 4.0
     """Paper's k: relabeled goals per real goal; relabel_prob = k / (k + 1)."""
-    actual_share: float = 0.0
+    actual_share: Annotated[float, Range(ge=0, le=1, note="0: the paper's relabeling")] = 0.0
     """Share of the relabeled goals taken from the desired goals of random stored episodes
     (mrl's `futureactual`) instead of the strategy; with k = 4, 0.5 gives real 1/5, future 2/5,
     actual 2/5 (mrl's futureactual_2_2). 0 keeps the paper's relabeling."""
@@ -51,60 +70,59 @@ class HerConfig:
         return self.replay_k / (self.replay_k + 1.0)
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "her")
+        checks.check_fields(self, "her")
 
 
 @dataclass(frozen=True)
 class NormalizerConfig:
-    eps: float = 0.01
+    eps: Annotated[float, POSITIVE] = 0.01
     """Lower bound on the standard deviation."""
-    clip: float = 5.0
+    clip: Annotated[float, POSITIVE] = 5.0
     """Normalised values are clipped to +-clip."""
-    clip_obs: float = 200.0
+    clip_obs: Annotated[float, POSITIVE] = 200.0
     """Raw observations and goals are clipped to +-clip_obs before normalising."""
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "normalizer")
+        checks.check_fields(self, "normalizer")
 
 
 @dataclass(frozen=True)
 class DDPGConfig:
-    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
     """Hidden layer widths of actor and critic (ReLU)."""
-    actor_lr: float = 1e-3
+    actor_lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the actor."""
-    critic_lr: float = 1e-3
+    critic_lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the critic(s)."""
-    gamma: float | None = None
-    """Discount; None resolves to 1 - 1/horizon (0.98 for T = 50)."""
-    tau: float = 0.05
+    gamma: Annotated[float | None, Discount(example_horizon=50)] = None
+    tau: Annotated[float, TAU] = 0.05
     """Target update rate: targets move this fraction toward the online nets at each target
     update (once per cycle; baselines' polyak 0.95 is tau 0.05)."""
-    action_l2: float = 1.0
+    action_l2: Annotated[float, NON_NEGATIVE] = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
     """Clip the critic target to the discounted-return range of the reward range found at
     start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
-    random_eps: float = 0.3
+    random_eps: Annotated[float, PROBABILITY] = 0.3
     """Exploration: probability of a uniform random action."""
-    noise_eps: float = 0.2
+    noise_eps: Annotated[float, NON_NEGATIVE] = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
     layer_norm: bool = False
     """LayerNorm after each hidden Linear of actor and critic (mrl's Fetch nets)."""
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "ddpg")
+        checks.check_fields(self, "ddpg")
+        checks.check_discount_clip("ddpg", self.gamma, self.clip_target)
 
 
 @dataclass(frozen=True)
 class DQNConfig:
-    hidden_sizes: tuple[int, ...] = (256,)
+    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256,)
     """Hidden layer widths of Q(o || g, .) (ReLU); the paper's bit-flipping net is one of 256."""
-    lr: float = 1e-3
+    lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the Q network."""
-    gamma: float | None = None
-    """Discount; None resolves to 1 - 1/horizon."""
-    tau: float = 1.0
+    gamma: Gamma = None
+    tau: Annotated[float, Range(gt=0, le=1, note="1 copies the online net")] = 1.0
     """Target update rate per target update (once per cycle); 1 copies the online net, DQN's
     periodic target. 0.05 learnt bit flipping n=50 far slower."""
     double: bool = True
@@ -115,70 +133,73 @@ class DQNConfig:
     clip_target: bool = True
     """Clip the TD target to the discounted-return range of the reward range found at
     start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
-    epsilon_start: float = 1.0
+    epsilon_start: Annotated[float, PROBABILITY] = 1.0
     """Epsilon-greedy: probability of a uniform random action at the first step."""
-    epsilon_end: float = 0.1
+    epsilon_end: Annotated[float, PROBABILITY] = 0.1
     """Epsilon after the decay; kept from then on."""
-    epsilon_decay_steps: int = 10_000
+    epsilon_decay_steps: Annotated[int, NON_NEGATIVE] = 10_000
     """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "dqn")
+        checks.check_fields(self, "dqn")
+        checks.check_discount_clip("dqn", self.gamma, self.clip_target)
 
 
 @dataclass(frozen=True)
 class TD3Config:
-    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
     """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
-    actor_lr: float = 1e-3
+    actor_lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the actor."""
-    critic_lr: float = 1e-3
+    critic_lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the critic(s)."""
-    gamma: float | None = None
-    """Discount; None resolves to 1 - 1/horizon."""
-    tau: float = 0.005
+    gamma: Gamma = None
+    tau: Annotated[float, TAU] = 0.005
     """Soft target update fraction, applied at every delayed actor step (not per cycle)."""
-    policy_delay: int = 2
+    policy_delay: Annotated[int, AT_LEAST_ONE] = 2
     """Critic steps per actor (and target) step."""
-    target_noise: float = 0.2
+    target_noise: Annotated[float, NON_NEGATIVE] = 0.2
     """Std of the smoothing noise on target actions, in [-1, 1] action units."""
-    target_noise_clip: float = 0.5
+    target_noise_clip: Annotated[float, NON_NEGATIVE] = 0.5
     """Smoothing noise is clipped to +-this."""
-    action_l2: float = 1.0
+    action_l2: Annotated[float, NON_NEGATIVE] = 1.0
     """L2 penalty on the actor's pre-scaled (tanh) output."""
     clip_target: bool = True
     """Clip the critic target to the discounted-return range of the reward range found at
     start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
-    random_eps: float = 0.3
+    random_eps: Annotated[float, PROBABILITY] = 0.3
     """Exploration: probability of a uniform random action."""
-    noise_eps: float = 0.2
+    noise_eps: Annotated[float, NON_NEGATIVE] = 0.2
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "td3")
+        checks.check_fields(self, "td3")
+        checks.check_discount_clip("td3", self.gamma, self.clip_target)
 
 
 @dataclass(frozen=True)
 class SACConfig:
-    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
     """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
-    actor_lr: float = 1e-3
+    actor_lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the actor."""
-    critic_lr: float = 1e-3
+    critic_lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the critic(s)."""
-    alpha_lr: float = 1e-3
+    alpha_lr: Annotated[float, POSITIVE] = 1e-3
     """Learning rate of log(alpha), the entropy temperature."""
-    gamma: float | None = None
-    """Discount; None resolves to 1 - 1/horizon."""
-    tau: float = 0.005
+    gamma: Gamma = None
+    tau: Annotated[float, TAU] = 0.005
     """Soft target update fraction, applied after every critic step (not per cycle)."""
-    init_alpha: float = 0.1
+    init_alpha: Annotated[float, POSITIVE] = 0.1
     """Initial entropy temperature."""
-    target_entropy: float | None = None
+    target_entropy: Annotated[float | None, Range(none="-action_dim")] = None
     """Entropy the temperature aims for; None resolves to -action_dim."""
-    log_std_bounds: tuple[float, ...] = (-20.0, 2.0)
+    log_std_bounds: Annotated[tuple[float, ...], Pair(strict=True, example="[-20,2]")] = (
+        -20.0,
+        2.0,
+    )
     """Clamp of the actor's log standard deviation (low, high)."""
-    action_l2: float = 0.0
+    action_l2: Annotated[float, NON_NEGATIVE] = 0.0
     """L2 penalty on the squashed (pre-scaled) action; 0 by default as entropy already
     regularises the policy."""
     clip_target: bool = True
@@ -186,7 +207,8 @@ class SACConfig:
     start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "sac")
+        checks.check_fields(self, "sac")
+        checks.check_discount_clip("sac", self.gamma, self.clip_target)
 
 
 @dataclass(frozen=True)
@@ -196,30 +218,31 @@ class PPOConfig:
     reward is the env's compute_reward for the episode's own goal). The policy is
     tanh(x), x ~ N(mean(o || g), exp(log_std)); acting deterministically takes tanh(mean)."""
 
-    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
     """Hidden layer widths of the policy mean and of the value function (ReLU); coop needs the
     mean's to equal ddpg.hidden_sizes, as the actors are copied into each other."""
-    lr: float = 3e-4
+    lr: Annotated[float, POSITIVE] = 3e-4
     """Adam learning rate of policy, log std and value function (one optimiser)."""
-    gamma: float | None = None
-    """Discount; None resolves to 1 - 1/horizon."""
-    gae_lambda: float = 0.95
+    gamma: Gamma = None
+    gae_lambda: Annotated[
+        float, Range(ge=0, le=1, note="0: one-step TD advantage, 1: Monte Carlo")
+    ] = 0.95
     """lambda of GAE (Schulman et al. 2016): 0 is the one-step TD advantage, 1 Monte Carlo."""
-    clip_range: float = 0.2
+    clip_range: Annotated[float, Range(gt=0, lt=1, note="PPO's epsilon, 0.2 in the paper")] = 0.2
     """epsilon of the clipped surrogate: the ratio pi/pi_old is clipped to [1 - eps, 1 + eps]."""
-    epochs: int = 10
+    epochs: Annotated[int, AT_LEAST_ONE] = 10
     """Passes over each rollout."""
-    minibatch_size: int = 64
+    minibatch_size: Annotated[int, AT_LEAST_ONE] = 64
     """Steps per gradient step; each epoch shuffles the rollout into minibatches of this size
     (the last one smaller)."""
-    ent_coef: float = 0.0
+    ent_coef: Annotated[float, Range(ge=0, note="0: no entropy bonus")] = 0.0
     """Entropy bonus weight (entropy of the Gaussian before tanh); 0: none (CleanRL and SB3's
     default for continuous actions)."""
-    vf_coef: float = 0.5
+    vf_coef: Annotated[float, POSITIVE] = 0.5
     """Weight of the value loss in the joint loss."""
-    max_grad_norm: float = 0.5
+    max_grad_norm: Annotated[float, POSITIVE] = 0.5
     """Global gradient-norm clip of each step."""
-    init_log_std: float = 0.0
+    init_log_std: Annotated[float, Range(ge=-5, le=2)] = 0.0
     """Initial log std of the Gaussian (state-independent, learnt)."""
     normalize_advantage: bool = True
     """Standardise the advantages of each minibatch (mean 0, std 1)."""
@@ -228,7 +251,8 @@ class PPOConfig:
     range of the reward range found at start-up; no clip where that range is unknown."""
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "ppo")
+        checks.check_fields(self, "ppo")
+        checks.check_discount_clip("ppo", self.gamma, self.clip_target)
 
 
 @dataclass(frozen=True)
@@ -245,21 +269,22 @@ class CoopConfig:
     v2: after every swap_every-th round exchange the actors outright (DDPG's online and
     target actor take PPO's mean, PPO's mean takes DDPG's online actor; Adam moments move
     with the weights)."""
-    ppo_from_ddpg_every: int = 1
+    ppo_from_ddpg_every: Annotated[int, Range(ge=0, unit="rounds", note="0: never")] = 1
     """v1: before every N-th round PPO's policy mean becomes a copy of DDPG's actor (the
     seed's every episode: a round is each env's episode). 0: never."""
-    ddpg_from_ppo_every: int = 2
+    ddpg_from_ppo_every: Annotated[int, Range(ge=0, unit="rounds", note="0: never")] = 2
     """v1: after every N-th round DDPG's online actor becomes a copy of PPO's mean (the
     seed's every second PPO round). 0: never."""
-    swap_every: int = 2
+    swap_every: Annotated[int, Range(ge=1, unit="rounds")] = 2
     """v2: after every N-th round the actors swap (the seed's every second PPO round)."""
-    ddpg_act_every: int = 0
+    ddpg_act_every: Annotated[int, Range(ge=0, unit="rounds", note="0: DDPG never acts")] = 0
     """Every N-th round DDPG also collects one batch of episodes with its own exploration
     (ddpg.noise_eps, ddpg.random_eps) into the replay only (PPO never sees them); 0: DDPG
     never acts (the seed acted 1 round in 10 in v1 and more in v2)."""
 
     def __post_init__(self) -> None:
-        checks.check_coop(self)
+        checks.check_fields(self, "coop")
+        checks.check_coop_mode(self.mode, checks.changed_fields(self))
 
 
 @dataclass(frozen=True)
@@ -270,18 +295,23 @@ class RewardConfig:
     kind: Literal["env", "shaped"] = "env"
     """env: the env's own compute_reward; shaped: the paper's section 4.4 reward
     lambda*|g - ag_t|^p - |g - ag_t+1|^p on the achieved goals before and after the step."""
-    shaped_lambda: float = 0.0
+    shaped_lambda: Annotated[float, Range()] = 0.0
     """lambda of the shaped reward (paper: 0 or 1)."""
-    shaped_p: float = 2.0
+    shaped_p: Annotated[float, POSITIVE] = 2.0
     """p of the shaped reward (paper: 1 or 2)."""
-    count_bonus: float = 0.0
+    count_bonus: Annotated[float, Range(ge=0, note="0 turns it off")] = 0.0
     """Count-based exploration: add beta / sqrt(N) for N visits of the next achieved goal's
     cell (the object position on Fetch); 0 turns it off."""
-    count_cell: float = 0.05
+    count_cell: Annotated[float, POSITIVE] = 0.05
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
 
     def __post_init__(self) -> None:
-        checks.validate_section(self, "reward")
+        checks.check_fields(self, "reward")
+
+    @property
+    def is_env_reward(self) -> bool:
+        """Whether the sampler hands out the env's own reward (no shaping, no count bonus)."""
+        return self.kind == "env" and self.count_bonus == 0
 
 
 @dataclass(frozen=True)
@@ -289,7 +319,7 @@ class ReplayConfig:
     """Replay options beyond plain HER (issue 13; see docs/EXTENSIONS.md). All off by
     default: the sampler then takes its one-step path unchanged."""
 
-    n_step: int = 1
+    n_step: Annotated[int, AT_LEAST_ONE] = 1
     """Steps in the return window: the target is sum_{i<k} gamma^i r_{t+i} + gamma^k Q'(s_{t+k})
     with every reward recomputed for the sample's goal; the window stops at termination and at
     the episode's end. 1 is plain one-step TD."""
@@ -300,40 +330,41 @@ class ReplayConfig:
     n_step_goals: Literal["all", "real"] = "all"
     """all: n-step windows for every sample; real: only for samples that kept their real goal,
     one-step for relabeled ones (their window's actions were chosen for another goal)."""
-    her_max_ratio: float = 1.0
+    her_max_ratio: Annotated[float, UNIT] = 1.0
     """Cap on the share of relabeled samples in a batch (the relabel probability becomes
     min(relabel_prob, her_max_ratio)); 1 leaves HER's share as it is."""
-    td_lambda: float = 0.7
+    td_lambda: Annotated[float, UNIT] = 0.7
     """lambda of n_step_mode = lambda (MHER(lambda)'s default)."""
     reward_mode: Literal["scalar", "per_dimension"] = "scalar"
     """scalar: the env's reward; per_dimension: a vector of D sparse rewards (0 where goal
     dimension d is reached within reward_tolerance, else -1), one critic output each; the
     actor maximises their mean. Success is still judged by the env's compute_reward."""
-    reward_tolerance: float = 0.05
+    reward_tolerance: Annotated[float, NON_NEGATIVE] = 0.05
     """Per-dimension tolerance |achieved_d - goal_d| <= this of reward_mode per_dimension."""
-    vector_reward: str | None = None
+    vector_reward: Annotated[str | None, EntryPoint()] = None
     """`module:function` (achieved_goal [B, G], goal [B, G], info) -> rewards [B, D] that
     replaces the per-dimension rule; needs reward_mode = per_dimension."""
     prioritized: bool = False
     """Prioritised replay by TD error (Schaul et al. 2016): transitions drawn with probability
     p^alpha / sum p^alpha, importance weights in the loss."""
-    priority_alpha: float = 0.6
+    priority_alpha: Annotated[float, NON_NEGATIVE] = 0.6
     """How much priorities count (0: uniform)."""
-    priority_beta: float = 0.4
+    priority_beta: Annotated[float, NON_NEGATIVE] = 0.4
     """Importance-weight exponent ((N P(i))^-beta, normalised by the batch maximum)."""
-    priority_beta_final: float | None = None
+    priority_beta_final: Annotated[float | None, Range(ge=0, none="keeps priority_beta")] = None
     """Anneal beta linearly from priority_beta to this over the run's planned updates
     (Schaul et al. use 1.0: unbiased by the end); unset keeps beta constant."""
-    priority_eps: float = 1e-3
+    priority_eps: Annotated[float, POSITIVE] = 1e-3
     """Added to |TD error| so no transition's priority falls to 0."""
-    fresh_frac: float = 0.0
+    fresh_frac: Annotated[float, UNIT] = 0.0
     """Fraction of each batch drawn uniformly from the newest episodes."""
-    fresh_episodes: int = 0
+    fresh_episodes: Annotated[int, Range(ge=0, note="0: one cycle's")] = 0
     """How many of the newest episodes count as fresh; 0: one cycle's (num_envs *
     episodes_per_cycle)."""
 
     def __post_init__(self) -> None:
-        checks.check_replay(self)
+        checks.check_fields(self, "replay")
+        checks.check_vector_reward(self.vector_reward, self.reward_mode)
 
     @property
     def windowed(self) -> bool:
@@ -350,46 +381,50 @@ class ExplorationConfig:
     Ornstein-Uhlenbeck process per env, restarted at each episode, added to the action; noisy:
     a factorised-Gaussian NoisyLinear actor (Fortunato et al.) with one noise sample (head) per
     env, evaluation and the target actor noise-free (DDPG only)."""
-    ou_theta: float = 0.15
+    ou_theta: Annotated[float, POSITIVE] = 0.15
     """OU mean reversion per unit time: x += theta (0 - x) dt + sigma sqrt(dt) N(0, 1)."""
-    ou_sigma: float = 0.3
+    ou_sigma: Annotated[float, NON_NEGATIVE] = 0.3
     """OU noise scale, in [-1, 1] action units."""
-    ou_dt: float = 1.0
+    ou_dt: Annotated[float, POSITIVE] = 1.0
     """OU time step per env step; the stationary std is sigma sqrt(dt / (2 theta dt -
     theta^2 dt^2)), sigma / sqrt(2 theta) as dt -> 0."""
-    noisy_sigma0: float = 0.5
+    noisy_sigma0: Annotated[float, NON_NEGATIVE] = 0.5
     """NoisyLinear init: sigma = noisy_sigma0 / sqrt(fan_in) (Fortunato et al.'s 0.5)."""
     noisy_renoise: Literal["all", "one_layer"] = "one_layer"
     """At each episode start re-draw the env's head noise in every layer (all) or in one layer
     only, cycling through the layers (one_layer: the seed's partial re-noise)."""
 
     def __post_init__(self) -> None:
-        checks.check_exploration(self)
+        checks.check_fields(self, "exploration")
+        checks.check_ou(self.ou_theta, self.ou_dt)
 
 
 @dataclass(frozen=True)
 class EncoderConfig:
     """How observations reach the networks (issue 14)."""
 
-    stack: int = 1
+    stack: Annotated[int, Range(ge=1, note="1 turns it off")] = 1
     """Feed the last N observations (then the goal) to every network; stacks are rebuilt from
     storage indices when sampling and episode starts repeat the first observation. 1: off."""
     kind: Literal["mlp", "gru"] = "mlp"
     """mlp: the (stacked) observations feed the networks directly. gru: a GRU runs over each
     episode's observations and its hidden state, then the goal, feeds the networks (DDPG and
     TD3); trained on stored sequences with burn-in (R2D2), no hidden states stored."""
-    gru_hidden: int = 64
+    gru_hidden: Annotated[int, AT_LEAST_ONE] = 64
     """Width of the GRU's hidden state (encoder.kind = gru)."""
-    burn_in: int = 8
+    burn_in: Annotated[
+        int, Range(ge=0, unit="steps", note="0: no warm-up, the state starts at zero")
+    ] = 8
     """Steps before each trained sequence that the GRU runs without gradient, from a zero
     state, to warm its hidden state (encoder.kind = gru); >= horizon - 1 is exact."""
-    sequence_length: int = 4
+    sequence_length: Annotated[int, Range(ge=1, unit="transitions")] = 4
     """Consecutive transitions per sampled sequence, each with its own loss; gradients flow
     back through at most this many GRU steps. A minibatch holds batch_size / this many
     sequences, so longer ones make it less diverse (encoder.kind = gru)."""
 
     def __post_init__(self) -> None:
-        checks.check_encoder(self)
+        checks.check_fields(self, "encoder")
+        checks.check_gru_stack(self.kind, self.stack)
 
 
 @dataclass(frozen=True)
@@ -398,21 +433,21 @@ class GCSLConfig:
     goal achieved later in the same episode (the sampler's `future` goals), the policy fit by
     maximum likelihood; no critic, no reward."""
 
-    hidden_sizes: tuple[int, ...] = (256, 256)
+    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256)
     """Hidden layer widths of the policy (ReLU)."""
-    lr: float = 1e-3
+    lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the policy."""
-    gamma: float | None = None
+    gamma: Gamma = None
     """Only the discount the sampler attaches to samples; GCSL's loss has none."""
-    clip_target: bool = False
+    clip_target: Annotated[bool, Only(False, "GCSL has no TD target to clip")] = False
     """GCSL has no TD target: must stay false (kept so every learner section has it)."""
-    random_eps: float = 0.3
+    random_eps: Annotated[float, PROBABILITY] = 0.3
     """Exploration: probability of a uniform random action (discrete and Box actions)."""
-    noise_eps: float = 0.2
+    noise_eps: Annotated[float, NON_NEGATIVE] = 0.2
     """Exploration (Box actions): std of Gaussian action noise, in [-1, 1] units."""
 
     def __post_init__(self) -> None:
-        checks.check_gcsl(self)
+        checks.check_fields(self, "gcsl")
 
 
 AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig | PPOConfig
@@ -421,7 +456,7 @@ AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig | PPOCo
 
 @dataclass(frozen=True)
 class TrainConfig:
-    env_id: str = "FetchReach-v4"
+    env_id: Annotated[str, NonBlank("a gymnasium id or module:Class")] = "FetchReach-v4"
     """A registered gymnasium id or a `module:Class` entry point."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Keyword arguments for the env's constructor (a JSON object on the command line)."""
@@ -432,52 +467,56 @@ class TrainConfig:
     """Learner: ddpg, td3, sac, ppo (Box actions), dqn (Discrete actions), gcsl (either),
     coop (PPO explores for DDPG+HER, their actors synced; see the coop section), or auto: sac
     for Box actions, dqn for Discrete ones (measured: benchmarks.goal_envs)."""
-    seed: int = 0
+    seed: Annotated[int, NON_NEGATIVE] = 0
     """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
-    total_steps: int = 100_000
+    total_steps: Annotated[int, AT_LEAST_ONE] = 100_000
     """Total env steps of training (summed over envs)."""
-    time_limit_s: float | None = None
+    time_limit_s: Annotated[float | None, Range(gt=0, unit="seconds", none="no limit")] = None
     """Stop after the first epoch that ends past this many wall seconds (None: no limit). It
     counts the run's wall time across resumes: a resumed run past it trains nothing."""
-    num_envs: int = 2
+    num_envs: Annotated[int, AT_LEAST_ONE] = 2
     """Envs collecting in parallel; each collects one episode per cycle (rollout_batch_size)."""
     vector_mode: Literal["sync", "async"] = "sync"
     """gymnasium vector env kind: sync (one process) or async (one subprocess per env)."""
-    horizon: int | None = None
+    horizon: Annotated[int | None, Range(ge=1, unit="steps", none="the env's time limit")] = None
     """Episode length T; None reads the env's time limit. Above the env's own time limit,
     episodes end at that limit (truncated) and are stored with their real length."""
-    reward_range: tuple[float, ...] | None = None
+    reward_range: Annotated[tuple[float, ...] | None, Pair(strict=False, example="[-1,0]")] = None
     """Declared [low, high] of the env's compute_reward; None probes it at start-up (exact for
     sparse rewards; unknown for shaped ones, which turns TD-target clipping off)."""
     terminate_on_success: bool | None = None
     """For envs without compute_terminated: whether reaching the goal ends an episode (then
     relabeled transitions terminate when they reach their new goal). None detects it."""
-    cycles_per_epoch: int | None = None
+    cycles_per_epoch: Annotated[int | None, Range(ge=1, none="about 2,000 env steps")] = None
     """Cycles between evaluations; None: as many as make about 2,000 env steps of full-length
     episodes (20 for 2 envs of T = 50; the paper's epoch is 50)."""
-    episodes_per_cycle: int = 1
+    episodes_per_cycle: Annotated[int, AT_LEAST_ONE] = 1
     """Episodes each env collects per cycle (baselines: 1 with rollout_batch_size = 2)."""
-    updates_per_step: float = 0.5
+    updates_per_step: Annotated[
+        float, Range(ge=0, unit="updates per env step", note="0 collects only")
+    ] = 0.5
     """The replay ratio: updates per env step collected (per rank); each cycle makes this
     many per step it collected, fractions carried over. Used unless updates_per_cycle is set.
     Measured on benchmarks.goal_envs; 0.4 is the paper's 40 updates per 2 x 50 steps."""
-    updates_per_cycle: int | None = None
+    updates_per_cycle: Annotated[int | None, Range(ge=0, none="updates_per_step")] = None
     """A fixed number of optimisation steps per cycle however long its episodes (the paper's
     schedule, baselines' n_batches; the Fetch presets set 40); None: updates_per_step."""
-    target_update_interval: int = 0
+    target_update_interval: Annotated[
+        int, Range(ge=0, unit="updates", note="0: once per cycle")
+    ] = 0
     """Updates between target-network updates, counted within each cycle (each moves the
     targets by the learner's tau); 0: once per cycle, after its updates (the paper). Value
     travels about one step back per target update, so long episodes (rare cycles) need this:
     MountainCarContinuous, T = 999."""
-    batch_size: int = 256
+    batch_size: Annotated[int, AT_LEAST_ONE] = 256
     """Minibatch size of each update (per rank)."""
-    buffer_size: int = 1_000_000
+    buffer_size: Annotated[int, Range(ge=1, unit="transitions")] = 1_000_000
     """Replay capacity in transitions (rounded down to whole episodes)."""
-    eval_episodes: int = 10
+    eval_episodes: Annotated[int, AT_LEAST_ONE] = 10
     """Deterministic evaluation episodes after each epoch."""
-    torch_threads: int = 1
+    torch_threads: Annotated[int, AT_LEAST_ONE] = 1
     """torch intra-op threads; 1 suits small nets on few cores."""
-    device: str = "cpu"
+    device: Annotated[str, TorchDevice()] = "cpu"
     """torch device of the learner (cpu, cuda)."""
     precision: Literal["fp32", "bf16"] = "fp32"
     """Update arithmetic of DDPG/TD3/SAC: fp32, or bf16 (autocast network forwards; weights,
@@ -487,17 +526,17 @@ class TrainConfig:
     """sync: collect, then update, in one process (exact resume). process: an actor process
     collects the next cycle's episodes with a policy snapshot while this one updates (both
     cores busy; the actor's policy is one cycle stale, logged as `policy_lag_cycles`)."""
-    workers: int = 1
+    workers: Annotated[int, AT_LEAST_ONE] = 1
     """Ranks training together (torch.distributed world size). `--workers P` starts P on this
     machine; under torchrun the launcher decides and this records its world size."""
-    out: str = "runs/default"
+    out: Annotated[str, NonBlank("a directory path")] = "runs/default"
     """The run directory: config.json, progress.csv, checkpoint.pt, learning_curve.png."""
     progress: Literal["auto", "bar", "lines", "none"] = "auto"
     """Console output: auto (a live bar on a terminal, one line per epoch otherwise), bar,
     lines, or none."""
     tensorboard: bool = False
     """Also write TensorBoard event files to OUT/tensorboard (needs the tensorboard package)."""
-    checkpoint_every: int = 0
+    checkpoint_every: Annotated[int, Range(ge=0, note="0 keeps only the latest")] = 0
     """Keep a numbered copy OUT/checkpoints/epoch_N.pt every N epochs (0: only the latest)."""
     save_storage: bool = False
     """Put the replay storage into checkpoints, so a resumed run continues bit for bit."""
@@ -516,9 +555,24 @@ class TrainConfig:
     gcsl: GCSLConfig = field(default_factory=GCSLConfig)
 
     def __post_init__(self) -> None:
-        checks.check_choices(self)
-        checks.validate(self)
-        checks.check_sections_used(self)
+        checks.check_fields(self)
+        if self.horizon is not None:
+            checks.check_horizon(self.buffer_size, self.horizon)
+        r = self.replay
+        uniform_one_step = not (r.windowed or r.prioritized or r.fresh_frac > 0)
+        checks.check_recurrent(self.algo, self.encoder.kind, uniform_one_step)
+        checks.check_prioritized(self.algo, r.prioritized)
+        checks.check_sections_used(self.algo, self)
+        checks.check_on_policy(
+            self.algo,
+            collect_mode=self.collect_mode,
+            workers=self.workers,
+            stack=self.encoder.stack,
+            reward_mode=r.reward_mode,
+            own_reward=self.reward.is_env_reward,
+        )
+        checks.check_exploration_kind(self.exploration.kind, self.algo)
+        checks.check_reward_sources(r.reward_mode, self.reward.is_env_reward)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

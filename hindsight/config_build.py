@@ -14,7 +14,7 @@ import typing
 from functools import cache
 from typing import Any, Literal, Union
 
-from hindsight.config_checks import ConfigError
+from hindsight.config_checks import ConfigError, field_doc
 
 RENAMED = {
     "ddpg.polyak": "ddpg.tau = 1 - polyak (the fraction moved toward the online net)",
@@ -118,7 +118,8 @@ def coerce(hint: Any, value: Any, key: str) -> Any:
 
 def field_docs(cls: type) -> dict[str, str]:
     """The docstrings under a dataclass's fields (the string literal after each field), so
-    `--help` and the docs read them from one place."""
+    `--help` and the docs read them from one place; a field without one takes the text its
+    metadata gives (each learner's gamma: `config_fields.Discount`)."""
     return dict(_field_docs(cls))
 
 
@@ -127,8 +128,12 @@ def _field_docs(cls: type) -> tuple[tuple[str, str], ...]:
     tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
     body = tree.body[0].body  # type: ignore[attr-defined]
     docs = []
-    for node, following in zip(body, body[1:], strict=False):
-        is_doc = isinstance(following, ast.Expr) and isinstance(following.value, ast.Constant)
-        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and is_doc:
-            docs.append((node.target.id, " ".join(str(following.value.value).split())))
+    for node, following in zip(body, [*body[1:], None], strict=True):
+        if not (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)):
+            continue
+        name = node.target.id
+        if isinstance(following, ast.Expr) and isinstance(following.value, ast.Constant):
+            docs.append((name, " ".join(str(following.value.value).split())))
+        elif (shared := field_doc(cls, name)) is not None:
+            docs.append((name, shared))
     return tuple(docs)

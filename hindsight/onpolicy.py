@@ -27,7 +27,6 @@ from hindsight.algos.coop import Coop
 from hindsight.algos.ppo import PPO
 from hindsight.checkpoint import Counters
 from hindsight.config import TrainConfig
-from hindsight.config_checks import ConfigError
 from hindsight.exploration import GaussianExploration
 from hindsight.logger import ProgressLogger
 from hindsight.parts import Parts
@@ -38,24 +37,6 @@ from hindsight.types import Actor, EpisodeBatch, Exploration, RolloutStats
 
 def on_policy(config: TrainConfig) -> bool:
     return config.algo in ("ppo", "coop")
-
-
-def check_on_policy(config: TrainConfig) -> None:
-    """Options the on-policy schedule cannot honour, refused up front."""
-    problems = {
-        "collect_mode process": config.collect_mode == "process",
-        "workers > 1": config.workers > 1,
-        "encoder.stack > 1": config.encoder.stack > 1,
-        "replay.reward_mode per_dimension": config.replay.reward_mode != "scalar",
-        "reward.kind shaped or reward.count_bonus": config.algo == "ppo"
-        and (config.reward.kind != "env" or config.reward.count_bonus > 0),
-    }
-    for option, present in problems.items():
-        if present:
-            raise ConfigError(
-                f"{option} is not supported with algo {config.algo} (PPO learns on-policy, "
-                "one process, from the env's own reward and plain observations); drop it"
-            )
 
 
 def concat_episodes(parts: list[EpisodeBatch]) -> EpisodeBatch:
@@ -73,7 +54,6 @@ def concat_episodes(parts: list[EpisodeBatch]) -> EpisodeBatch:
 
 class OnPolicyTrainer(Trainer):
     def __init__(self, config: TrainConfig, parts: Parts, counters: Counters | None = None):
-        check_on_policy(config)
         super().__init__(config, parts, counters)
         learner = parts.learner
         self.coop = learner if isinstance(learner, Coop) else None

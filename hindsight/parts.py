@@ -70,7 +70,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     # Start-up checks; goal_env decodes replay's flat goals for the env's own compute_reward.
     env_info, goal_env = open_goal_env(config)
     config, defaults_note = resolve_defaults(config, env_info)
-    check_horizon(config, env_info.horizon)  # a buffer of at least one episode
+    check_horizon(config.buffer_size, env_info.horizon)  # a buffer of at least one episode
     check_memory(config, env_info)  # before the buffer is allocated
     termination = TerminationRule(goal_env, env_info)
 
@@ -87,11 +87,6 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     T = env_info.horizon
     sample_reward = build_sample_reward(config.reward, goal_env.compute_reward)
     vector_reward, reward_dim = build_vector_reward(config.replay, env_info.goal_dim)
-    if vector_reward is not None and sample_reward is not None:
-        raise ConfigError(
-            "replay.reward_mode per_dimension replaces the reward: drop reward.kind = shaped "
-            "and reward.count_bonus, or use reward_mode scalar"
-        )
     learner = build_learner(config, env_info, reducer.average_gradients, reward_dim)
     if reducer.world_size > 1:
         # Ranks are seeded apart, so their fresh networks differ: start from rank 0's.

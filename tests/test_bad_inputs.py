@@ -57,6 +57,8 @@ TRAIN_CASES = [
     ("algo-unknown", ["--algo", "a2c"], "unknown algo 'a2c'", "choose one of"),
     ("lr-0", ["--set", "dqn.lr=0"], "dqn.lr must be > 0", "give a value"),
     ("lr-nan", ["--set", "dqn.lr=NaN"], "dqn.lr must be a finite number", "finite value"),
+    ("gcsl-lr-negative", ["--algo", "gcsl", "--set", "gcsl.lr=-1"], "gcsl.lr must be > 0", "give"),
+    ("gcsl-gamma-2", ["--algo", "gcsl", "--set", "gcsl.gamma=2"], "gcsl.gamma must be in", "give"),
     ("random-eps-1.5", ["--set", "ddpg.random_eps=1.5"], "a probability in [0, 1]", "give"),
     ("epsilon-2", ["--set", "dqn.epsilon_start=2"], "a probability in [0, 1]", "give a value"),
     ("td3-tau-0", ["--set", "td3.tau=0"], "td3.tau must be in (0, 1]", "give a value"),

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hindsight.algos.factory import build_exploration
-from hindsight.config import TrainConfig, replace
+from hindsight.config import ConfigError, TrainConfig, replace
 from hindsight.envs import inspect_goal_env
 from hindsight.exploration import GaussianExploration, OrnsteinUhlenbeck
 from hindsight.rollout import collect_episodes, evaluate
@@ -124,8 +124,7 @@ def test_the_rollout_restarts_ou_at_every_episode(rng):
 
 def test_ou_and_noisy_are_refused_for_learners_that_explore_their_own_way():
     for algo, kind in (("sac", "ou"), ("td3", "noisy")):
-        config = replace(TrainConfig(), {"algo": algo, "exploration.kind": kind})
-        with pytest.raises(ValueError, match=f"exploration.kind={kind}"):
-            build_exploration(config, BOX_INFO)
+        with pytest.raises(ConfigError, match=f"exploration.kind={kind}"):
+            replace(TrainConfig(), {"algo": algo, "exploration.kind": kind})
     config = replace(TrainConfig(), {"algo": "td3", "exploration.kind": "ou"})
     assert isinstance(build_exploration(config, BOX_INFO), OrnsteinUhlenbeck)

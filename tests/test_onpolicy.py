@@ -91,9 +91,8 @@ def test_a_resumed_run_continues_bit_for_bit_like_an_uninterrupted_one(tmp_path,
     ],
 )
 def test_options_the_on_policy_schedule_cannot_honour_are_refused(tmp_path, override, message):
-    cfg = config(tmp_path, "ppo", 60, **override)
     with pytest.raises(ConfigError, match=message):
-        make_trainer(cfg, build_parts(cfg))
+        config(tmp_path, "ppo", 60, **override)
 
 
 def test_ppo_start_up_names_its_rollout_minibatches_and_value_clip_not_a_replay_batch(tmp_path):

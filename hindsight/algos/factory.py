@@ -1,5 +1,5 @@
 """Build the learner and its exploration from a run's config: the one place that knows which
-config section feeds which learner, and the discount rule gamma = 1 - 1/T."""
+config section feeds which learner, and so which gamma (`config_fields.resolve_discount`)."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from hindsight.algos.sac import SAC
 from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
 from hindsight.config import AlgoConfig, TrainConfig
+from hindsight.config_fields import resolve_discount
 from hindsight.exploration import (
     EpsilonGreedy,
     GaussianExploration,
@@ -40,8 +41,7 @@ def algo_section(config: TrainConfig) -> AlgoConfig:
 
 def resolve_gamma(config: TrainConfig, horizon: int) -> float:
     """The section's gamma, or 1 - 1/T when unset (0.98 for the Fetch tasks' T = 50)."""
-    gamma = algo_section(config).gamma
-    return gamma if gamma is not None else 1.0 - 1.0 / horizon
+    return resolve_discount(algo_section(config).gamma, horizon)
 
 
 def target_bounds(
@@ -116,8 +116,7 @@ def build_ppo(
 
 def ppo_gamma(config: TrainConfig, env_info: GoalEnvInfo) -> float:
     """PPO's discount: ppo.gamma, else 1 - 1/T (its own also under coop, where DDPG's differs)."""
-    gamma = config.ppo.gamma
-    return gamma if gamma is not None else 1.0 - 1.0 / env_info.horizon
+    return resolve_discount(config.ppo.gamma, env_info.horizon)
 
 
 def ppo_value_bounds(config: TrainConfig, env_info: GoalEnvInfo) -> tuple[float, float] | None:
@@ -148,13 +147,6 @@ def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration
     """DDPG and TD3: Gaussian noise plus random actions, or `exploration.kind` ou / noisy;
     SAC: its own policy's samples; DQN: epsilon-greedy with a linear schedule."""
     explore = config.exploration
-    if explore.kind != "gaussian" and config.algo not in ("ddpg", "td3"):
-        raise ValueError(
-            f"exploration.kind={explore.kind} needs --algo ddpg or td3 ({config.algo} explores "
-            "its own way); drop exploration.kind"
-        )
-    if explore.kind == "noisy" and config.algo != "ddpg":
-        raise ValueError("exploration.kind=noisy has a noisy actor for ddpg only; use --algo ddpg")
     if explore.kind == "ou":
         return OrnsteinUhlenbeck(explore.ou_theta, explore.ou_sigma, explore.ou_dt)
     if explore.kind == "noisy":

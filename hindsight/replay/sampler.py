@@ -92,13 +92,6 @@ class HerSampler:
         self.relabel_prob = (
             0.0 if strategy == "none" else min(relabel_prob, self.replay.her_max_ratio)
         )
-        if sequence is not None and (
-            self.replay.windowed or self.replay.prioritized or self.replay.fresh_frac > 0
-        ):
-            raise ValueError(
-                "sequence sampling (encoder.kind=gru) draws one-step transitions uniformly: "
-                "turn off replay.n_step, replay.prioritized and replay.fresh_frac"
-            )
         self.actual_share = actual_share
         """Share of relabeled goals drawn from stored desired goals (HerConfig.actual_share)."""
         self.vector_reward = vector_reward

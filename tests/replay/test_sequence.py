@@ -4,9 +4,7 @@ burn-in before them, episode starts padded (hidden state zero) and padding rows 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from hindsight.config import ReplayConfig
 from hindsight.replay import HerSampler
 from hindsight.replay.sequence import sequence_starts, window_steps
 from tests.helpers import exact_match_reward, tagged_storage
@@ -80,16 +78,3 @@ def test_the_normaliser_s_samples_of_given_episodes_stay_plain_transitions():
     sampler = HerSampler(exact_match_reward, "future", 0.8, gamma=0.98, sequence=(3, 2))
     batch = sampler.sample(storage, 12, np.random.default_rng(0), episodes=np.array([0, 2]))
     assert batch.sequence is None and len(batch) == 12
-
-
-@pytest.mark.parametrize("replay", [{"n_step": 3}, {"prioritized": True}, {"fresh_frac": 0.5}])
-def test_sequences_refuse_the_replay_options_they_cannot_honour(replay):
-    with pytest.raises(ValueError, match="turn off replay.n_step"):
-        HerSampler(
-            exact_match_reward,
-            "future",
-            0.8,
-            gamma=0.98,
-            replay=ReplayConfig(**replay),
-            sequence=(3, 2),
-        )
