@@ -22,9 +22,13 @@ import numpy as np
 import torch
 
 from benchmarks.common import time_per_call, write_result
-from hindsight.config import ReplayConfig
+from hindsight.config import HerConfig, ReplayConfig
 from hindsight.envs import make_env
 from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.replay.draw import draw_for
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import EnvReward, step_reward
+from hindsight.replay.target import target_for
 from hindsight.replay.vector_reward import per_dimension_reward
 from hindsight.types import EpisodeBatch, TransitionBatch
 
@@ -95,16 +99,26 @@ OPTIONS: dict[str, ReplayConfig] = {
 }
 
 
+def her_sampler(compute_reward: EnvReward, replay: ReplayConfig | None = None) -> HerSampler:
+    """future goals with k = 4 and gamma 0.98, the other parts as `replay` chooses them."""
+    replay = replay or ReplayConfig()
+    vector = per_dimension_reward(0.05) if replay.reward_mode == "per_dimension" else None
+    draw, prioritised = draw_for(replay)
+    return HerSampler(
+        goals=HindsightGoals.from_config(HerConfig(replay_k=4), replay),
+        target=target_for(replay, step_reward(compute_reward, vector=vector), 0.98),
+        draw=draw,
+        prioritised=prioritised,
+    )
+
+
 def option_costs(storage: EpisodeStorage, compute_reward, calls: int) -> None:
     """Microseconds per minibatch of each replay option against the plain sampler."""
     rng = np.random.default_rng(1)
-    plain = HerSampler(compute_reward, "future", 4 / 5, gamma=0.98)
+    plain = her_sampler(compute_reward)
     samplers = {"plain": plain}
     for name, replay in OPTIONS.items():
-        vector = per_dimension_reward(0.05) if replay.reward_mode == "per_dimension" else None
-        sampler = HerSampler(
-            compute_reward, "future", 4 / 5, gamma=0.98, replay=replay, vector_reward=vector
-        )
+        sampler = her_sampler(compute_reward, replay)
         sampler.added(storage, np.arange(storage.size))
         samplers[name] = sampler
 
@@ -151,7 +165,7 @@ def compare_with_sb3(transitions: int, calls: int) -> dict[str, float | int | st
     achieved, desired, obs, actions = synthetic(episodes, horizon)
 
     ours = fill_ours(achieved, desired, obs, actions)
-    sampler = HerSampler(env.unwrapped.compute_reward, "future", 4 / 5, gamma=0.98)
+    sampler = her_sampler(env.unwrapped.compute_reward)
     sb3 = fill_sb3(achieved, desired, obs, actions, DummyVecEnv([lambda: make_env(ENV_ID)]))
 
     figures: dict[str, float | int | str] = {"env": ENV_ID, "transitions": episodes * horizon}

@@ -75,7 +75,7 @@ class OnPolicyTrainer(Trainer):
         achieved goal (padding rows past an episode's end are computed and never read)."""
         E, T, G = episodes.desired_goal.shape
         next_achieved = episodes.achieved_goal[:, 1:].reshape(E * T, G)
-        reward = self.parts.sampler.compute_reward(
+        reward = self.parts.goal_env.compute_reward(
             next_achieved, episodes.desired_goal.reshape(E * T, G), {}
         )
         return np.asarray(reward, np.float32).reshape(E, T)

@@ -27,11 +27,22 @@ from hindsight.config_checks import ConfigError, check_horizon
 from hindsight.defaults import resolve_defaults, schedule_line
 from hindsight.device import check_device
 from hindsight.distributed import step_accounting
-from hindsight.envs import TerminationRule, make_vector_env
+from hindsight.envs import FlatGoalEnv, make_vector_env
 from hindsight.envs.checks import describe_env
 from hindsight.envs.setup import open_goal_env
 from hindsight.replay import EpisodeStorage, HerSampler
-from hindsight.replay.rewards import SampleReward, build_sample_reward
+from hindsight.replay.draw import draw_for
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import (
+    SampleReward,
+    StepReward,
+    build_sample_reward,
+    step_reward,
+    trained_reward_range,
+)
+from hindsight.replay.stack import ObservationStack
+from hindsight.replay.target import target_for
+from hindsight.replay.termination import TerminationRule, rule_for_env
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.seeding import derive_seed
 from hindsight.types import Exploration, GoalEnvInfo, Learner, LocalReducer, Reducer
@@ -50,6 +61,8 @@ class Parts:
     """Shaped reward or count bonus used by the sampler; None keeps the env's own reward."""
     termination: TerminationRule
     """How the sampler decides `terminated` for a goal; learns from rollouts in detect mode."""
+    goal_env: FlatGoalEnv
+    """The env whose compute_reward (on flat goals) replay and the on-policy learners call."""
     learner: Learner
     exploration: Exploration
     reducer: Reducer
@@ -69,10 +82,11 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     rng = np.random.default_rng(derive_seed(config.seed, reducer.rank, "sampling"))
     # Start-up checks; goal_env decodes replay's flat goals for the env's own compute_reward.
     env_info, goal_env = open_goal_env(config)
+    env_info = trained_reward_range(config.reward, env_info)  # shaped or with a bonus
     config, defaults_note = resolve_defaults(config, env_info)
     check_horizon(config.buffer_size, env_info.horizon)  # a buffer of at least one episode
     check_memory(config, env_info)  # before the buffer is allocated
-    termination = TerminationRule(goal_env, env_info)
+    termination = rule_for_env(goal_env, env_info)
 
     def vector(num_envs: int) -> gym.vector.VectorEnv:
         return make_vector_env(
@@ -102,30 +116,42 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             env_info.goal_dim,
             env_info.action_dim,
         ),
-        sampler=HerSampler(
-            goal_env.compute_reward,
-            config.her.strategy,
-            config.her.relabel_prob,
-            transition_reward=sample_reward,
-            gamma=resolve_gamma(config, T),
-            termination=termination,
-            actual_share=config.her.actual_share,
-            replay=config.replay,
-            vector_reward=vector_reward,
-            fresh_episodes=config.replay.fresh_episodes
-            or config.num_envs * config.episodes_per_cycle,
-            stack=config.encoder.stack,
-            sequence=sequence_shape(config),
-            planned_updates=planned_updates(config, T, reducer.world_size),
+        sampler=build_sampler(
+            config,
+            step_reward(goal_env.compute_reward, sample_reward, vector_reward),
+            termination,
+            resolve_gamma(config, T),
+            planned_updates(config, T, reducer.world_size),
         ),
         sample_reward=sample_reward,
         termination=termination,
+        goal_env=goal_env,
         learner=learner,
         exploration=build_exploration(config, env_info),
         reducer=reducer,
         rng=rng,
         config=config,
         defaults_note=defaults_note,
+    )
+
+
+def build_sampler(
+    config: TrainConfig,
+    reward: StepReward,
+    termination: TerminationRule,
+    gamma: float,
+    updates: int,
+) -> HerSampler:
+    """The sampler's three parts from the run's config: what to draw, which goal, what the
+    target is made of. `updates` is the run's planned length (prioritised beta annealing)."""
+    fresh_episodes = config.replay.fresh_episodes or config.num_envs * config.episodes_per_cycle
+    draw, prioritised = draw_for(config.replay, sequence_shape(config), fresh_episodes, updates)
+    return HerSampler(
+        draw=draw,
+        goals=HindsightGoals.from_config(config.her, config.replay),
+        target=target_for(config.replay, reward, gamma, termination),
+        stack=ObservationStack.of(config.encoder.stack),
+        prioritised=prioritised,
     )
 
 

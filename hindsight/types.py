@@ -117,9 +117,10 @@ class SequenceWindow:
     """Leading positions that only warm the hidden state (no gradient, no loss)."""
 
 
-@dataclass
+@dataclass(frozen=True)
 class TransitionBatch:
     """A minibatch for a learner. B rows; `goal` is the (maybe relabeled) desired goal.
+    Frozen: the sampler builds it whole; a changed copy is `dataclasses.replace(batch, ...)`.
 
     The learner's TD target is `reward + discount * V(next_observation, goal)`: the discount
     arrives as data (gamma^n for a pair n steps apart, 0 where the goal's episode ended), so

@@ -6,7 +6,10 @@ import numpy as np
 import torch
 
 from hindsight.algos.encoder import InputEncoder
-from hindsight.replay import EpisodeStorage
+from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import EnvReward, GoalReward
+from hindsight.replay.target import OneStepTarget
 from hindsight.types import EpisodeBatch, GoalEnvInfo, TransitionBatch
 
 
@@ -39,6 +42,17 @@ def tagged_storage(lengths: list[int], horizon: int, capacity: int | None = None
 def exact_match_reward(achieved: np.ndarray, desired: np.ndarray, info: object) -> np.ndarray:
     """0 when the goal equals the achieved goal, else -1 (vectorised, like Fetch's)."""
     return -(np.linalg.norm(achieved - desired, axis=-1) > 1e-6).astype(np.float32)
+
+
+def plain_her(
+    compute_reward: EnvReward, strategy: str = "future", relabel_prob: float = 0.8, gamma=0.98
+) -> HerSampler:
+    """The paper's sampler: uniform draws, `strategy` goals for a share `relabel_prob` of
+    each batch, one-step targets of the env's reward `compute_reward`."""
+    return HerSampler(
+        goals=HindsightGoals(strategy, relabel_prob),
+        target=OneStepTarget(GoalReward(compute_reward), gamma),
+    )
 
 
 def make_learner(cls, config, info, gamma: float = 0.9):

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from benchmarks import sampler
-from hindsight.replay import HerSampler
+from tests.helpers import plain_her
 
 
 def test_a_plain_batch_becomes_tensors_without_its_empty_fields():
     storage = sampler.fill_ours(*sampler.synthetic(4, 50))
-    her = HerSampler(lambda a, d, info: -np.ones(len(a), np.float32), "future", 0.8, gamma=0.98)
+    her = plain_her(lambda a, d, info: -np.ones(len(a), np.float32))
     batch = her.sample(storage, 32, np.random.default_rng(0))
     assert batch.weight is None  # the field that crashed the benchmark
     tensors = sampler.as_tensors(batch)

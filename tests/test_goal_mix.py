@@ -8,14 +8,20 @@ import pytest
 from hindsight.config import HerConfig
 from hindsight.config_checks import ConfigError
 from hindsight.replay import HerSampler
-from tests.helpers import exact_match_reward, tagged_storage
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
+from tests.helpers import exact_match_reward, plain_her, tagged_storage
 
 LENGTHS = [6, 3, 5, 6, 2, 6, 4, 6]
 
 
 def sample(actual_share: float, seed: int = 0, n: int = 4000):
     storage = tagged_storage(LENGTHS, horizon=6)
-    sampler = HerSampler(exact_match_reward, "future", 0.8, gamma=0.9, actual_share=actual_share)
+    sampler = HerSampler(
+        goals=HindsightGoals("future", 0.8, actual_share),
+        target=OneStepTarget(GoalReward(exact_match_reward), 0.9),
+    )
     return sampler.sample(storage, n, np.random.default_rng(seed))
 
 
@@ -35,7 +41,7 @@ def test_actual_goals_are_desired_goals_of_stored_episodes_in_the_given_share():
 
 
 def test_share_zero_draws_exactly_the_plain_her_batch():
-    plain = HerSampler(exact_match_reward, "future", 0.8, gamma=0.9).sample(
+    plain = plain_her(exact_match_reward, gamma=0.9).sample(
         tagged_storage(LENGTHS, 6), 512, np.random.default_rng(3)
     )
     mixed = sample(actual_share=0.0, seed=3, n=512)

@@ -4,14 +4,12 @@ from hindsight.envs.checks import EnvSpecError, GoalEnvInfo, inspect_goal_env
 from hindsight.envs.goal_adapter import GoalAdapter, at_least, within_distance
 from hindsight.envs.goal_env import FlatGoalEnv
 from hindsight.envs.make import make_env, make_vector_env
-from hindsight.envs.termination import TerminationRule
 
 __all__ = [
     "EnvSpecError",
     "FlatGoalEnv",
     "GoalAdapter",
     "GoalEnvInfo",
-    "TerminationRule",
     "at_least",
     "inspect_goal_env",
     "make_env",

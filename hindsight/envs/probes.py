@@ -1,6 +1,7 @@
 """Start-up probes of a goal env's functions: reward range and success value, success
-source, and whether `compute_terminated` is vectorised. Each returns plain values and a note
-for the start-up line; `checks.inspect_goal_env` turns them into `GoalEnvInfo`."""
+source, and whether `compute_terminated` is vectorised (the rule for that is replay's, in
+`replay.termination`). Each returns plain values and a note for the start-up line;
+`checks.inspect_goal_env` turns them into `GoalEnvInfo`."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from hindsight.envs.goal_env import Codec, success_source
+from hindsight.replay.termination import TerminatedShapeError, answer_mode
 
 PROBE_BATCH = 16
 SPARSE_VALUES = 2
@@ -73,12 +75,8 @@ def probe_success_source(env: gym.Env) -> str:
 def probe_terminated(
     fn: Callable[..., Any], goals: tuple[np.ndarray, ...]
 ) -> tuple[str, str | None]:
-    """("env" | "env_rowwise", warning) for a compute_terminated probed on a mixed batch.
-
-    Half the rows reach their goal, half do not. A [B] answer is vectorised; one scalar that
-    each row's own call agrees with is a constant (Fetch answers False); a scalar that the
-    rows contradict comes from a reduction over the whole batch (a norm without an axis):
-    then replay calls it row by row, with a warning."""
+    """("env" | "env_rowwise", warning) for a compute_terminated probed on a mixed batch:
+    half the rows reach their goal, half do not (`replay.termination.answer_mode` decides)."""
     same, others, _ = goals
     half = PROBE_BATCH // 2
     achieved = np.concatenate([same[:half], others[half:]])
@@ -90,27 +88,7 @@ def probe_terminated(
             f"compute_terminated failed on a batch of {PROBE_BATCH} goals ({type(exc).__name__}:"
             f" {exc}); it must accept arrays [B, goal_dim] and return [B] flags"
         ) from exc
-    if batch.shape == (PROBE_BATCH,):
-        return "env", None
-    if batch.ndim != 0:
-        raise ProbeError(
-            f"compute_terminated returned shape {batch.shape} for a batch of {PROBE_BATCH} goals;"
-            f" it must return one flag per row, shape ({PROBE_BATCH},)"
-        )
-    rows = np.array([bool(fn(a, d, {})) for a, d in zip(achieved, desired, strict=True)])
-    if (rows == bool(batch)).all():
-        return "env", None
-    return "env_rowwise", (
-        f"compute_terminated returned one scalar for a batch of {PROBE_BATCH} goals, and "
-        f"{int((rows != bool(batch)).sum())} rows disagree with it: it is not vectorised, so "
-        "replay calls it once per row (slow); vectorise it (reduce with axis=-1) to fix"
-    )
-
-
-def rowwise(fn: Callable[..., Any]) -> Callable[..., np.ndarray]:
-    """A batch call made of one call per row: for a compute_terminated that is not vectorised."""
-
-    def call(achieved: np.ndarray, desired: np.ndarray, info: Any) -> np.ndarray:
-        return np.array([bool(fn(a, d, info)) for a, d in zip(achieved, desired, strict=True)])
-
-    return call
+    try:
+        return answer_mode(fn, batch, achieved, desired, {})
+    except TerminatedShapeError as exc:
+        raise ProbeError(str(exc)) from exc

@@ -1,23 +1,95 @@
-"""Rewards that replace or add to the env's own, computed by the sampler at sample time.
+"""The reward of each sample, computed by the sampler at sample time for the goal it carries.
 
-Both need more than `compute_reward(next_achieved_goal, goal)`: the paper's shaped reward
-(section 4.4) compares the achieved goal before and after the step, and the count bonus (the
-"DDPG + count-based exploration" baseline of section 4.2) depends on visit counts gathered from
-stored episodes. Because the sampler calls them with the goal it chose, relabeled transitions
-get the reward of their new goal, as HER requires.
+The target part asks a `StepReward` for the rewards of steps ag_t -> ag_t+1 under a goal: the
+env's own (`GoalReward`), one that replaces or adds to it (`TransitionReward`), or one reward
+per goal dimension (`VectorReward`). The replacements here need more than
+`compute_reward(next_achieved_goal, goal)`: the paper's shaped reward (section 4.4) compares
+the achieved goal before and after the step, and the count bonus (the "DDPG + count-based
+exploration" baseline of section 4.2) depends on visit counts gathered from stored episodes.
+Because the sampler calls them with the goal it chose, relabeled transitions get the reward of
+their new goal, as HER requires. The range of those rewards (for TD-target clips) is decided
+here too (`trained_reward_range`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from hindsight.config import RewardConfig
-from hindsight.types import EpisodeBatch
+from hindsight.replay.vector_reward import VectorRewardFn
+from hindsight.types import EpisodeBatch, GoalEnvInfo
 
 EnvReward = Callable[[np.ndarray, np.ndarray, Any], Any]
+TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""
+
+
+class StepReward(Protocol):
+    """(ag_t, ag_t+1, goal), each [N, goal_dim] -> float32 rewards [N], or [N, D] when
+    `per_dimension` (one column per critic output)."""
+
+    @property
+    def per_dimension(self) -> bool: ...
+
+    def __call__(
+        self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalReward:
+    """The env's own compute_reward, earned on arrival: it reads the achieved goal of s_t+1."""
+
+    compute_reward: EnvReward
+    per_dimension = False
+
+    def __call__(
+        self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray:
+        return np.asarray(self.compute_reward(next_achieved_goal, goal, {}), dtype=np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class TransitionReward:
+    """A reward that also reads ag_t: the paper's shaped reward, a count bonus (`SampleReward`)."""
+
+    reward: TransitionRewardFn
+    per_dimension = False
+
+    def __call__(
+        self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray:
+        return np.asarray(self.reward(achieved_goal, next_achieved_goal, goal), np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class VectorReward:
+    """D rewards per step (replay.reward_mode per_dimension, `replay.vector_reward`)."""
+
+    reward: VectorRewardFn
+    per_dimension = True
+
+    def __call__(
+        self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray:
+        return np.asarray(self.reward(next_achieved_goal, goal, {}), np.float32)
+
+
+def step_reward(
+    compute_reward: EnvReward,
+    transition: TransitionRewardFn | None = None,
+    vector: VectorRewardFn | None = None,
+) -> StepReward:
+    """The run's reward: per dimension if given, else the transition reward, else the env's."""
+    if vector is not None:
+        return VectorReward(vector)
+    if transition is not None:
+        return TransitionReward(transition)
+    return GoalReward(compute_reward)
 
 
 def shaped_reward(
@@ -125,6 +197,15 @@ def build_sample_reward(config: RewardConfig, compute_reward: EnvReward) -> Samp
     if config.kind == "env" and config.count_bonus == 0:
         return None
     return SampleReward(config, compute_reward)
+
+
+def trained_reward_range(config: RewardConfig, info: GoalEnvInfo) -> GoalEnvInfo:
+    """`info` with the range of the rewards the learner is trained on, for TD-target clips:
+    the env's as start-up found it, unless `config` replaces or adds to the env's reward."""
+    if config.kind == "env" and config.count_bonus == 0:
+        return info
+    low_high, note = sample_reward_range(config, info.reward_range, info.goal_diameter)
+    return dataclasses.replace(info, reward_range=low_high, reward_note=note)
 
 
 def sample_reward_range(

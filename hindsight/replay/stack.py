@@ -10,10 +10,11 @@ n-step window of k steps (k cut at termination and at the episode's end).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from hindsight.replay.storage import EpisodeStorage
-from hindsight.types import TransitionBatch
 
 
 def history_steps(steps: np.ndarray, n: int) -> np.ndarray:
@@ -34,16 +35,28 @@ def gather_history(
     return picked.reshape(*steps.shape, n - 1, -1)
 
 
-def add_history(
-    batch: TransitionBatch,
-    storage: EpisodeStorage,
-    ep: np.ndarray,
-    steps: np.ndarray,
-    next_steps: np.ndarray,
-    n: int,
-) -> None:
-    """Fill `batch.history` (before step t) and `batch.next_history` (before the state the
-    target bootstraps from: t+1 for one-step samples, t+k for an n-step window of k steps,
-    [B, K] steps for lambda-returns' K bootstrap points)."""
-    batch.history = gather_history(storage, ep, steps, n)
-    batch.next_history = gather_history(storage, ep, next_steps, n)
+@dataclass(frozen=True)
+class ObservationStack:
+    """The N-1 observations before s_t and before each state the target bootstraps from
+    (`next_steps`: t+1 for one-step samples, t+k for an n-step window of k steps, [B, K]
+    steps for lambda-returns' K bootstrap points); part of what the sampler draws."""
+
+    n: int
+
+    def __call__(
+        self,
+        storage: EpisodeStorage,
+        episode: np.ndarray,
+        step: np.ndarray,
+        next_steps: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(history [B, N-1, obs_dim], next history [B, (K,) N-1, obs_dim])."""
+        return (
+            gather_history(storage, episode, step, self.n),
+            gather_history(storage, episode, next_steps, self.n),
+        )
+
+    @classmethod
+    def of(cls, n: int) -> ObservationStack | None:
+        """The stack of encoder.stack = n; None for n = 1 (no stack)."""
+        return cls(n) if n > 1 else None

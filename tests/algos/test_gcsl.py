@@ -4,6 +4,7 @@ likelihood; no critic."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -13,14 +14,20 @@ from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.gcsl import GCSL, relabeled_targets
 from hindsight.config import GCSLConfig, TrainConfig, replace
 from hindsight.policy import evaluate_run
-from hindsight.replay import HerSampler
 from hindsight.train import train
-from tests.helpers import BOX_INFO, exact_match_reward, flat, random_batch, tagged_storage
+from tests.helpers import (
+    BOX_INFO,
+    exact_match_reward,
+    flat,
+    plain_her,
+    random_batch,
+    tagged_storage,
+)
 
 
 def test_the_fitted_rows_carry_goals_achieved_later_in_their_own_episode():
     storage = tagged_storage([6, 3, 5], horizon=6)  # achieved_goal[e, t] = (e, t, 0)
-    sampler = HerSampler(exact_match_reward, "future", 0.8, gamma=0.98)
+    sampler = plain_her(exact_match_reward)
     batch = sampler.sample(storage, 512, np.random.default_rng(0))
     rows = relabeled_targets(batch)
     assert 0.7 < rows.size / 512 < 0.9
@@ -52,7 +59,7 @@ def test_box_actions_are_fit_by_mse_toward_the_taken_action(rng):
     batch = random_batch(rng, 64)
     batch.relabeled[:] = True
     unit = np.clip(0.5 * batch.observation[:, :2], -0.9, 0.9)  # a function of the input
-    batch.action = BOX_INFO.action_to_env(unit)
+    batch = dataclasses.replace(batch, action=BOX_INFO.action_to_env(unit))
     losses = [learner.update(batch)["policy_loss"] for _ in range(200)]
     assert losses[-1] < 0.1 * losses[0]
 

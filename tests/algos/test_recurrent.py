@@ -19,6 +19,10 @@ from hindsight.config_checks import ConfigError
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.policy import load
 from hindsight.replay import HerSampler
+from hindsight.replay.draw import SequenceDraw
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
 from hindsight.rollout import collect_episodes
 from hindsight.train import resume, train
 from hindsight.types import SequenceWindow
@@ -100,7 +104,11 @@ def test_burn_in_steps_run_without_gradient_and_the_rest_with_it(rng):
 
 def sequence_batch(prob: float):
     storage = tagged_storage([6, 2, 4], 6)
-    sampler = HerSampler(exact_match_reward, "future", prob, gamma=0.98, sequence=(3, 2))
+    sampler = HerSampler(
+        goals=HindsightGoals("future", prob),
+        target=OneStepTarget(GoalReward(exact_match_reward), 0.98),
+        draw=SequenceDraw(3, 2),
+    )
     return sampler.sample(storage, 60, np.random.default_rng(0))
 
 

@@ -3,6 +3,8 @@ after the stack so relabeling leaves it valid."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -16,7 +18,10 @@ from hindsight.config import (
     replace,
 )
 from hindsight.replay import HerSampler
-from hindsight.replay.stack import history_steps
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.stack import ObservationStack, history_steps
+from hindsight.replay.target import target_for
 from hindsight.train import train
 from tests.helpers import exact_match_reward, tagged_storage
 
@@ -30,7 +35,11 @@ def test_history_steps_repeat_the_first_step_at_episode_starts():
 
 def draw(prob: float, stack: int = 3, seed: int = 0, replay: ReplayConfig | None = None):
     storage = tagged_storage(LENGTHS, HORIZON)  # observation[e, t] = (e, t)
-    sampler = HerSampler(exact_match_reward, "future", prob, gamma=0.98, stack=stack, replay=replay)
+    sampler = HerSampler(
+        goals=HindsightGoals("future", prob),
+        target=target_for(replay or ReplayConfig(), GoalReward(exact_match_reward), 0.98),
+        stack=ObservationStack.of(stack),
+    )
     return sampler.sample(storage, 512, np.random.default_rng(seed))
 
 
@@ -150,8 +159,11 @@ def test_the_stack_encoder_feeds_the_bootstrap_states_stack_to_the_target(mode):
 
 def test_the_stack_encoder_keeps_importance_weights_and_per_dimension_rewards():
     batch = draw(0.5)
-    batch.weight = np.linspace(0.1, 1.0, 512, dtype=np.float32)
-    batch.reward = np.stack([batch.reward, 2 * batch.reward], axis=1)  # [B, D = 2]
+    batch = dataclasses.replace(
+        batch,
+        weight=np.linspace(0.1, 1.0, 512, dtype=np.float32),
+        reward=np.stack([batch.reward, 2 * batch.reward], axis=1),  # [B, D = 2]
+    )
     encoded = StackEncoder(obs_dim=2, goal_dim=3, stack=3).encode_batch(batch)
     assert encoded.weight is not None and encoded.weight.shape == (512, 1)
     assert encoded.reward.shape == (512, 2) and encoded.discount.shape == (512, 1)

@@ -139,7 +139,7 @@ def relabeled_goals_terminate_when_reached(t: Trainer) -> None:
     scalar compute_terminated broadcast to the batch marked none of them)."""
     assert t.parts.termination.active in ("success", "env", "env_rowwise")  # detect has resolved
     batch = t.parts.sampler.sample(t.parts.storage, 512, np.random.default_rng(0))
-    reached = t.parts.sampler.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
+    reached = t.parts.goal_env.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
     np.testing.assert_array_equal(batch.terminated, reached)
     assert (batch.terminated & batch.relabeled).any()
 
@@ -174,7 +174,7 @@ def test_a_crash_ends_the_transition_for_every_goal_and_success_only_its_own(rul
     assert t.parts.termination.active == mode
     batch = t.parts.sampler.sample(t.parts.storage, 4096, np.random.default_rng(0))
     next_cell = np.rint(batch.next_observation[:, 0])
-    reached = t.parts.sampler.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
+    reached = t.parts.goal_env.compute_reward(batch.next_observation, batch.goal, {}) == 0.0
     crashed = next_cell == 0
     np.testing.assert_array_equal(batch.terminated, crashed | reached)
     assert (crashed & batch.relabeled & ~reached).any()  # the case the old rule got wrong

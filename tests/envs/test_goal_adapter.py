@@ -14,7 +14,12 @@ from hindsight.envs import GoalAdapter, at_least, inspect_goal_env, make_env, wi
 from hindsight.envs.state import generator_states, restore_generator_states
 from hindsight.exploration import GaussianExploration
 from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
+from hindsight.replay.termination import BatchTerminated, TerminationRule, terminated_by
 from hindsight.rollout import collect_episodes
+from tests.helpers import plain_her
 
 HORIZON = 8
 
@@ -113,7 +118,7 @@ def test_variable_length_episodes_relabel_only_within_their_real_length():
     lengths = storage.length[rows]
     assert set(lengths.tolist()) == {2, 3, 5}
     np.testing.assert_array_equal(lengths, storage.desired_goal[rows, 0, 0])
-    sampler = HerSampler(line_goal_env().compute_reward, "future", 1.0, gamma=0.9)
+    sampler = plain_her(line_goal_env().compute_reward, "future", 1.0, gamma=0.9)
     rng = np.random.default_rng(1)
     for row in rows:
         batch = sampler.sample(storage, 200, rng, episodes=np.array([row]))
@@ -127,7 +132,12 @@ def test_variable_length_episodes_relabel_only_within_their_real_length():
 def test_termination_is_recomputed_for_relabeled_goals():
     storage, _ = collect_variable_length()
     env = line_goal_env()
-    sampler = HerSampler(env.compute_reward, "future", 0.8, env.compute_terminated, gamma=0.9)
+    sampler = HerSampler(
+        goals=HindsightGoals("future", 0.8),
+        target=OneStepTarget(
+            GoalReward(env.compute_reward), 0.9, terminated_by(env.compute_terminated)
+        ),
+    )
     batch = sampler.sample(storage, 2000, np.random.default_rng(2))
     reached = np.abs(batch.next_observation[:, 0] - batch.goal[:, 0]) <= 0.5
     # Terminal exactly where s_{t+1} reaches the goal in use, whether real or relabeled: a
@@ -150,12 +160,16 @@ def test_a_hand_built_sampler_checks_a_scalar_compute_terminated_before_spreadin
     def batch_norm(achieved, desired, info):
         return bool(np.linalg.norm(achieved - desired) <= 0.5)
 
-    sampler = HerSampler(env.compute_reward, "future", 0.8, batch_norm, gamma=0.9)
+    done = BatchTerminated(batch_norm)
+    sampler = HerSampler(
+        goals=HindsightGoals("future", 0.8),
+        target=OneStepTarget(GoalReward(env.compute_reward), 0.9, TerminationRule("env", done)),
+    )
     batch = sampler.sample(storage, 500, np.random.default_rng(2))
     reached = np.abs(batch.next_observation[:, 0] - batch.goal[:, 0]) <= 0.5
     np.testing.assert_array_equal(batch.terminated, reached)
     assert reached.any() and not reached.all()
-    assert sampler.compute_terminated is not None and sampler.compute_terminated.rowwise
+    assert done.rowwise
 
 
 def test_adapter_rejects_what_it_cannot_wrap():

@@ -12,9 +12,13 @@ import pytest
 import torch
 
 from hindsight.algos.common import td_target
-from hindsight.config import ReplayConfig
+from hindsight.config import HerConfig, ReplayConfig
 from hindsight.config_checks import ConfigError
 from hindsight.replay import HerSampler
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import target_for
+from hindsight.replay.termination import TerminationRule, terminated_by
 from tests.helpers import exact_match_reward, tagged_storage
 
 GAMMA = 0.5
@@ -28,8 +32,10 @@ def sample(replay: ReplayConfig, prob: float, n: int = 4000, terminated_rule=rea
     storage = tagged_storage([5, 3], horizon=6)
     storage.terminated[1, 2] = True  # episode 1 ends at its real goal after step 2 ...
     storage.success[1, 2] = 1.0  # ... on success, so only its own goal ends there
+    termination = TerminationRule() if terminated_rule is None else terminated_by(terminated_rule)
     sampler = HerSampler(
-        exact_match_reward, "future", prob, terminated_rule, gamma=GAMMA, replay=replay
+        goals=HindsightGoals("future", prob),
+        target=target_for(replay, GoalReward(exact_match_reward), GAMMA, termination),
     )
     batch = sampler.sample(storage, n, np.random.default_rng(seed))
     return storage, batch, batch.observation[:, 0].astype(int), batch.observation[:, 1].astype(int)
@@ -102,7 +108,9 @@ def test_goals_real_gives_relabeled_samples_one_step_targets():
 
 
 def test_her_max_ratio_caps_the_relabeled_share():
-    _, batch, _, _ = sample(ReplayConfig(n_step=3, her_max_ratio=0.25), prob=0.8, n=20_000)
+    replay = ReplayConfig(n_step=3, her_max_ratio=0.25)
+    goals = HindsightGoals.from_config(HerConfig(replay_k=4), replay)  # 4/5, capped
+    _, batch, _, _ = sample(replay, prob=goals.relabel_prob, n=20_000)
     assert abs(batch.relabeled.mean() - 0.25) < 0.02
 
 
@@ -114,7 +122,10 @@ def test_the_whole_window_takes_one_batched_reward_call():
         return exact_match_reward(achieved, goal, info)
 
     storage = tagged_storage([5, 3], horizon=6)
-    sampler = HerSampler(spy, "future", 0.8, gamma=GAMMA, replay=ReplayConfig(n_step=4))
+    sampler = HerSampler(
+        goals=HindsightGoals("future", 0.8),
+        target=target_for(ReplayConfig(n_step=4), GoalReward(spy), GAMMA),
+    )
     sampler.sample(storage, 64, np.random.default_rng(0))
     assert calls == [64 * 4]
 

@@ -8,7 +8,11 @@ import pytest
 
 from hindsight.config import ReplayConfig
 from hindsight.replay import HerSampler
+from hindsight.replay.draw import draw_for
+from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.priority import SumTree, TransitionPriorities
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
 from tests.helpers import exact_match_reward, tagged_storage
 
 CHI2_999 = {7: 24.32, 9: 27.88}
@@ -80,14 +84,24 @@ def test_beta_anneals_linearly_to_its_final_value_then_stays(rng):
     assert constant.current_beta == 0.4
 
 
-def prioritized_sampler(**replay):
+def sampler_for(replay: ReplayConfig, relabel_prob: float = 0.8, fresh_episodes: int = 1):
+    draw, prioritised = draw_for(replay, fresh_episodes=fresh_episodes)
     return HerSampler(
-        exact_match_reward,
-        "future",
-        0.8,
-        gamma=0.9,
-        replay=ReplayConfig(prioritized=True, **replay),
+        goals=HindsightGoals("future", relabel_prob),
+        target=OneStepTarget(GoalReward(exact_match_reward), 0.9),
+        draw=draw,
+        prioritised=prioritised,
     )
+
+
+def prioritized_sampler(**replay):
+    return sampler_for(ReplayConfig(prioritized=True, **replay))
+
+
+def table(sampler: HerSampler) -> TransitionPriorities:
+    """The sampler's priorities (built on its first `added`)."""
+    assert sampler.prioritised is not None and sampler.prioritised.priorities is not None
+    return sampler.prioritised.priorities
 
 
 def test_relabeled_samples_use_and_update_the_priority_of_their_transition(rng):
@@ -96,38 +110,31 @@ def test_relabeled_samples_use_and_update_the_priority_of_their_transition(rng):
     sampler.added(storage, np.arange(3))
     # Only transition (episode 1, step 2) keeps a sizeable priority.
     everything = np.arange(storage.capacity * storage.horizon)
-    sampler.priorities.update(everything, np.full(everything.shape, 1e-4))
-    sampler.priorities.update(np.array([1 * 4 + 2]), np.array([10.0]))
+    table(sampler).update(everything, np.full(everything.shape, 1e-4))
+    table(sampler).update(np.array([1 * 4 + 2]), np.array([10.0]))
     batch = sampler.sample(storage, 512, rng)
     hot = (batch.observation[:, 0] == 1) & (batch.observation[:, 1] == 2)
     assert hot.mean() > 0.95 and batch.relabeled[hot].any() and (~batch.relabeled[hot]).any()
     assert (batch.transition == batch.observation[:, 0] * 4 + batch.observation[:, 1]).all()
     # Learning from it again with a tiny error sets the transition's priority back down.
     sampler.update_priorities(batch, np.full(len(batch), 1e-4))
-    assert sampler.priorities.tree.get(np.array([6]))[0] < 1e-3
+    assert table(sampler).tree.get(np.array([6]))[0] < 1e-3
 
 
 def test_new_episodes_enter_at_the_largest_priority_and_padding_at_zero():
     storage = tagged_storage([3, 1], horizon=3)
     sampler = prioritized_sampler(priority_alpha=1.0)
     sampler.added(storage, np.arange(2))
-    sampler.priorities.update(np.array([0]), np.array([5.0]))
+    table(sampler).update(np.array([0]), np.array([5.0]))
     sampler.added(storage, np.array([1]))  # episode row 1 rewritten (length 1)
-    leaves = sampler.priorities.tree.get(np.arange(6))
-    assert leaves[3] == pytest.approx(sampler.priorities.max_priority)
+    leaves = table(sampler).tree.get(np.arange(6))
+    assert leaves[3] == pytest.approx(table(sampler).max_priority)
     assert leaves[4:].tolist() == [0.0, 0.0]
 
 
 def test_fresh_fraction_comes_from_the_newest_episodes(rng):
     storage = tagged_storage([4] * 6, horizon=4, capacity=8)
-    sampler = HerSampler(
-        exact_match_reward,
-        "future",
-        0.0,
-        gamma=0.9,
-        replay=ReplayConfig(fresh_frac=0.5),
-        fresh_episodes=2,
-    )
+    sampler = sampler_for(ReplayConfig(fresh_frac=0.5), relabel_prob=0.0, fresh_episodes=2)
     batch = sampler.sample(storage, 1000, rng)
     episode = batch.observation[:, 0]
     assert np.isin(episode[500:], [4, 5]).all()  # rows 4 and 5 were written last
@@ -138,16 +145,14 @@ def test_priorities_survive_a_state_round_trip_into_a_fresh_sampler(rng):
     storage = tagged_storage([4, 4, 2], horizon=4)
     sampler = prioritized_sampler(priority_alpha=1.0)
     sampler.added(storage, np.arange(3))
-    sampler.priorities.update(np.array([1, 6, 9]), np.array([3.0, 7.0, 0.5]))
+    table(sampler).update(np.array([1, 6, 9]), np.array([3.0, 7.0, 0.5]))
     state = sampler.state_dict()
     fresh = prioritized_sampler(priority_alpha=1.0)
     fresh.load_state_dict(state)
     first = fresh.sample(storage, 256, np.random.default_rng(0))  # rebuilt on first draw
     leaves = np.arange(storage.capacity * storage.horizon)
-    np.testing.assert_array_equal(
-        fresh.priorities.tree.get(leaves), sampler.priorities.tree.get(leaves)
-    )
-    assert fresh.priorities.max_priority == sampler.priorities.max_priority
+    np.testing.assert_array_equal(table(fresh).tree.get(leaves), table(sampler).tree.get(leaves))
+    assert table(fresh).max_priority == table(sampler).max_priority
     again = sampler.sample(storage, 256, np.random.default_rng(0))
     np.testing.assert_array_equal(first.transition, again.transition)
     np.testing.assert_array_equal(first.weight, again.weight)

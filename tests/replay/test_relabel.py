@@ -8,8 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hindsight.config import HerConfig
-from hindsight.replay import HerSampler
-from tests.helpers import exact_match_reward, tagged_storage
+from tests.helpers import exact_match_reward, plain_her, tagged_storage
 
 HORIZON = 6
 layouts = st.lists(st.integers(1, HORIZON), min_size=1, max_size=8)
@@ -18,7 +17,7 @@ seeds = st.integers(0, 2**31 - 1)
 
 def draw(strategy: str, lengths: list[int], seed: int, prob: float = 1.0, n: int = 256):
     storage = tagged_storage(lengths, HORIZON)
-    sampler = HerSampler(exact_match_reward, strategy, prob, gamma=0.98)
+    sampler = plain_her(exact_match_reward, strategy, prob)
     batch = sampler.sample(storage, n, np.random.default_rng(seed))
     episode = batch.observation[:, 0].astype(int)  # the tag: which episode row
     step = batch.observation[:, 1].astype(int)
@@ -120,9 +119,7 @@ def test_future_with_k_relabels_reach_the_goal_sometimes():
 def test_sampling_has_no_side_effects_on_storage():
     storage = tagged_storage([HORIZON, 3, 5], HORIZON)
     before = {k: np.copy(v) for k, v in storage.state_dict().items()}
-    HerSampler(exact_match_reward, "future", 0.8, gamma=0.98).sample(
-        storage, 512, np.random.default_rng(0)
-    )
+    plain_her(exact_match_reward).sample(storage, 512, np.random.default_rng(0))
     for key, value in storage.state_dict().items():
         np.testing.assert_array_equal(value, before[key])
 
@@ -135,7 +132,7 @@ def test_rewards_equal_fetch_compute_reward_on_the_chosen_goals():
     storage = tagged_storage([HORIZON] * 4, HORIZON)
     # Achieved goals close enough that some relabeled goals fall within Fetch's 5 cm threshold.
     storage.achieved_goal[:] = rng.normal(0, 0.05, storage.achieved_goal.shape)
-    batch = HerSampler(env.compute_reward, "future", 0.8, gamma=0.98).sample(storage, 1000, rng)
+    batch = plain_her(env.compute_reward).sample(storage, 1000, rng)
     episode, step = batch.observation[:, 0].astype(int), batch.observation[:, 1].astype(int)
     expected = env.compute_reward(storage.achieved_goal[episode, step + 1], batch.goal, {})
     np.testing.assert_array_equal(batch.reward, expected)

@@ -11,8 +11,21 @@ from hindsight.config_checks import ConfigError
 from hindsight.envs import EnvSpecError, make_vector_env
 from hindsight.envs.single_goal import SingleGoal
 from hindsight.replay import HerSampler
-from hindsight.replay.rewards import CountBonus, SampleReward, build_sample_reward, shaped_reward
-from hindsight.types import EpisodeBatch
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import (
+    CountBonus,
+    GoalReward,
+    SampleReward,
+    TransitionReward,
+    VectorReward,
+    build_sample_reward,
+    shaped_reward,
+    step_reward,
+    trained_reward_range,
+)
+from hindsight.replay.target import OneStepTarget
+from hindsight.replay.vector_reward import per_dimension_reward
+from hindsight.types import EpisodeBatch, GoalEnvInfo
 from tests.helpers import exact_match_reward, tagged_storage
 from tests.toy_envs import PointGoalEnv
 
@@ -33,7 +46,10 @@ def test_sampler_gives_relabeled_transitions_the_shaped_reward_of_their_new_goal
         seen.update(achieved=achieved.copy(), next_achieved=next_achieved.copy())
         return shaped_reward(achieved, next_achieved, goal, 1.0, 2.0)
 
-    sampler = HerSampler(exact_match_reward, "future", 0.8, transition_reward=spy, gamma=0.98)
+    sampler = HerSampler(
+        goals=HindsightGoals("future", 0.8),
+        target=OneStepTarget(TransitionReward(spy), 0.98),
+    )
     batch = sampler.sample(storage, 500, rng)
     assert batch.relabeled.any() and not batch.relabeled.all()
     # The reward sees the achieved goals of s_t and s_t+1 of the very transition sampled
@@ -84,6 +100,31 @@ def test_sample_reward_adds_the_bonus_to_the_env_reward_and_default_is_untouched
     np.testing.assert_allclose(got, [-1.0 + 0.5, -1.0 + 1.0])
     with pytest.raises(ConfigError, match="unknown reward.kind 'dense': choose one of env, shaped"):
         TrainConfig(reward=RewardConfig(kind="dense"))
+
+
+def test_the_sample_s_reward_is_the_vector_then_the_replacement_then_the_env_s():
+    def shaped(a, n, g):
+        return shaped_reward(a, n, g, 1.0, 2.0)
+
+    vector = per_dimension_reward(0.1)
+    assert step_reward(exact_match_reward) == GoalReward(exact_match_reward)
+    assert step_reward(exact_match_reward, shaped) == TransitionReward(shaped)
+    assert step_reward(exact_match_reward, None, vector) == VectorReward(vector)
+    before, after = np.zeros((2, 3)), np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    goal = np.zeros((2, 3))
+    env = GoalReward(exact_match_reward)(before, after, goal)  # reads the state after
+    assert env.dtype == np.float32 and env.tolist() == [0.0, -1.0]
+    per_dim = VectorReward(vector)(before, after, goal)
+    assert VectorReward.per_dimension and per_dim.tolist() == [[0, 0, 0], [-1, 0, 0]]
+
+
+def test_the_trained_reward_range_is_the_env_s_unless_replay_replaces_the_reward():
+    info = GoalEnvInfo(1, 3, 1, 10, None, None, None, (-1.0, 0.0), "probed", goal_diameter=2.0)
+    assert trained_reward_range(RewardConfig(), info) is info
+    shaped = trained_reward_range(RewardConfig(kind="shaped", shaped_lambda=1.0), info)
+    assert shaped.reward_range == (-4.0, 4.0) and "shaped reward" in shaped.reward_note
+    bonus = trained_reward_range(RewardConfig(count_bonus=0.5), info)
+    assert bonus.reward_range == (-1.0, 0.5) and "count bonus" in bonus.reward_note
 
 
 def test_single_goal_fixes_the_goal_the_env_rewards_and_reports():

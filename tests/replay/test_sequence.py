@@ -6,16 +6,28 @@ from __future__ import annotations
 import numpy as np
 
 from hindsight.replay import HerSampler
+from hindsight.replay.draw import SequenceDraw
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import GoalReward
 from hindsight.replay.sequence import sequence_starts, window_steps
+from hindsight.replay.target import OneStepTarget
 from tests.helpers import exact_match_reward, tagged_storage
 
 HORIZON = 6
 LENGTHS = [6, 2, 4]
 
 
+def sequence_sampler(prob: float, length: int = 3, burn_in: int = 2) -> HerSampler:
+    return HerSampler(
+        goals=HindsightGoals("future", prob),
+        target=OneStepTarget(GoalReward(exact_match_reward), 0.98),
+        draw=SequenceDraw(length, burn_in),
+    )
+
+
 def draw(prob: float, length: int = 3, burn_in: int = 2, seed: int = 0):
     storage = tagged_storage(LENGTHS, HORIZON)  # observation[e, t] = (e, t)
-    sampler = HerSampler(exact_match_reward, "future", prob, gamma=0.98, sequence=(length, burn_in))
+    sampler = sequence_sampler(prob, length, burn_in)
     return sampler.sample(storage, 600, np.random.default_rng(seed))
 
 
@@ -75,6 +87,6 @@ def test_relabeling_changes_the_goals_only_never_the_windows():
 
 def test_the_normaliser_s_samples_of_given_episodes_stay_plain_transitions():
     storage = tagged_storage(LENGTHS, HORIZON)
-    sampler = HerSampler(exact_match_reward, "future", 0.8, gamma=0.98, sequence=(3, 2))
+    sampler = sequence_sampler(0.8)
     batch = sampler.sample(storage, 12, np.random.default_rng(0), episodes=np.array([0, 2]))
     assert batch.sequence is None and len(batch) == 12

@@ -9,9 +9,12 @@ from hindsight.config import ReplayConfig
 from hindsight.config_checks import ConfigError
 from hindsight.envs.bitflip import BitFlippingEnv
 from hindsight.replay import EpisodeStorage, HerSampler
+from hindsight.replay.goals import HindsightGoals
+from hindsight.replay.rewards import VectorReward, step_reward
+from hindsight.replay.target import OneStepTarget, target_for
 from hindsight.replay.vector_reward import build_vector_reward, per_dimension_reward
 from hindsight.types import EpisodeBatch
-from tests.helpers import exact_match_reward, tagged_storage
+from tests.helpers import tagged_storage
 
 
 def one_bit_storage(rng: np.random.Generator) -> EpisodeStorage:
@@ -40,13 +43,10 @@ def test_per_dimension_rewards_equal_compute_reward_at_one_dimension(n_step):
     assert dims == 1
 
     def draw(vector_reward):
+        reward = step_reward(env.compute_reward, vector=vector_reward)
         sampler = HerSampler(
-            env.compute_reward,
-            "future",
-            0.8,
-            gamma=0.9,
-            replay=ReplayConfig(n_step=n_step),
-            vector_reward=vector_reward,
+            goals=HindsightGoals("future", 0.8),
+            target=target_for(ReplayConfig(n_step=n_step), reward, 0.9),
         )
         return sampler.sample(storage, 2000, np.random.default_rng(1))
 
@@ -60,7 +60,8 @@ def test_per_dimension_rewards_equal_compute_reward_at_one_dimension(n_step):
 def test_relabeled_goals_get_one_reward_per_reached_dimension(rng):
     storage = tagged_storage([5, 5], horizon=5)
     sampler = HerSampler(
-        exact_match_reward, "future", 1.0, gamma=0.9, vector_reward=per_dimension_reward(0.01)
+        goals=HindsightGoals("future", 1.0),
+        target=OneStepTarget(VectorReward(per_dimension_reward(0.01)), 0.9),
     )
     batch = sampler.sample(storage, 500, rng)
     episode, step = batch.observation[:, 0].astype(int), batch.observation[:, 1].astype(int)

@@ -5,8 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hindsight.envs import FlatGoalEnv, TerminationRule, inspect_goal_env, make_env
-from hindsight.envs.probes import probe_terminated
+from hindsight.envs import FlatGoalEnv, inspect_goal_env, make_env
+from hindsight.replay.termination import (
+    BatchTerminated,
+    TerminatedShapeError,
+    TerminationRule,
+    answer_mode,
+    rule_for_env,
+    terminated_by,
+)
 
 LINE = "tests.envs.synthetic:LineGoalEnv"
 
@@ -14,15 +21,7 @@ LINE = "tests.envs.synthetic:LineGoalEnv"
 def rule_for(**env_kwargs) -> TerminationRule:
     env = make_env(LINE, env_kwargs)
     info = inspect_goal_env(env)
-    return TerminationRule(FlatGoalEnv(env, info.success_source, info.success_reward), info)
-
-
-def test_a_constant_scalar_answer_is_a_continuing_task_not_a_broken_function():
-    g = np.arange(16.0).reshape(16, 1)
-    goals = (g, g + 1.0, g + 100.0)  # (goals, other goals, far goals)
-    assert probe_terminated(lambda a, d, i: False, goals) == ("env", None)
-    mode, warning = probe_terminated(lambda a, d, i: bool(np.linalg.norm(a - d) == 0), goals)
-    assert mode == "env_rowwise" and "not vectorised" in warning
+    return rule_for_env(FlatGoalEnv(env, info.success_source, info.success_reward), info)
 
 
 def test_detection_switches_to_success_and_keeps_it_through_crashes_until_success_goes_on():
@@ -65,7 +64,6 @@ def test_success_that_does_not_end_the_episode_means_a_continuing_goal():
 def test_a_hand_built_sampler_calls_a_batch_reducing_compute_terminated_row_by_row():
     """HerSampler used directly (no trainer probe): a norm over the whole batch answers one
     scalar; the sampler checks it once and then asks row by row instead of spreading it."""
-    from hindsight.replay.terminated import BatchTerminated
 
     def batch_norm(a, d, info):
         return bool(np.linalg.norm(a - d) == 0)
@@ -80,3 +78,45 @@ def test_a_hand_built_sampler_calls_a_batch_reducing_compute_terminated_row_by_r
     assert not constant.rowwise and constant.warning is None
     with pytest.raises(ValueError, match=r"shape \(4, 1\).*shape \(4,\)"):
         BatchTerminated(lambda a, d, info: np.zeros((4, 1), bool))(achieved, desired, {})
+
+
+def test_one_check_decides_whether_compute_terminated_is_vectorised():
+    """`answer_mode` is the rule of both the start-up probe and a hand-built sampler."""
+    achieved = np.array([[0.0], [1.0], [2.0], [3.0]])
+    desired = np.array([[0.0], [5.0], [2.0], [5.0]])
+
+    def vector(a, d, info):
+        return np.linalg.norm(a - d, axis=-1) == 0
+
+    def batch_norm(a, d, info):
+        return bool(np.linalg.norm(a - d) == 0)
+
+    assert answer_mode(vector, vector(achieved, desired, {}), achieved, desired, {}) == (
+        "env",
+        None,
+    )
+    assert answer_mode(lambda a, d, i: False, False, achieved, desired, {}) == ("env", None)
+    mode, warning = answer_mode(batch_norm, False, achieved, desired, {})
+    assert mode == "env_rowwise" and "2 rows disagree" in warning
+    with pytest.raises(TerminatedShapeError, match=r"shape \(4, 1\)"):
+        answer_mode(vector, np.zeros((4, 1), bool), achieved, desired, {})
+
+
+def test_a_rule_built_from_a_bare_function_ends_a_crash_for_any_goal():
+    rule = terminated_by(lambda a, d, info: np.linalg.norm(a - d, axis=-1) == 0)
+    goals = np.array([[0.0], [1.0], [2.0]])
+    next_achieved = np.array([[0.0], [5.0], [5.0]])  # only row 0 reaches its goal
+    stored = np.array([False, True, True])
+    success = np.array([False, False, True])  # row 1 crashed, row 2 ended on success
+    relabeled = np.ones(3, bool)
+    np.testing.assert_array_equal(
+        rule(next_achieved, goals, stored, relabeled, success), [True, True, False]
+    )
+    assert rule.active == "env"
+
+
+def test_a_rule_without_the_function_its_mode_needs_is_refused():
+    with pytest.raises(ValueError, match="needs a compute_terminated"):
+        TerminationRule("env")
+    with pytest.raises(ValueError, match="reached"):
+        TerminationRule("detect")

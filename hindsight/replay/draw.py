@@ -1,0 +1,197 @@
+"""What a minibatch draws: which stored transitions (episode row e, step t) it holds.
+
+The paper's draw is uniform over all stored transitions (`UniformDraw`). Issue 13's options
+change only this part: prioritised replay draws by TD error (`PrioritisedDraw`), a fresh
+share comes from the newest episodes (`FreshDraw`), and a recurrent encoder draws windows of
+consecutive steps (`SequenceDraw`). Each draw takes an explicit generator and reads storage
+without changing it; only the priorities learn, from the learner's TD errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from hindsight.config import ReplayConfig
+from hindsight.replay import relabel
+from hindsight.replay.priority import TransitionPriorities
+from hindsight.replay.sequence import draw_sequences
+from hindsight.replay.storage import EpisodeStorage
+from hindsight.types import SequenceWindow
+
+
+@dataclass(frozen=True)
+class Drawn:
+    """The transitions of one minibatch, B of them."""
+
+    episode: np.ndarray
+    """[B] storage rows."""
+    step: np.ndarray
+    """[B] steps, each below its episode's length."""
+    weight: np.ndarray | None = None
+    """[B] float32 importance weights (prioritised draws); None: all ones."""
+    transition: np.ndarray | None = None
+    """[B] int64 leaf ids e * T + t whose priorities the TD errors update; None: no priorities."""
+    sequence: SequenceWindow | None = None
+    """The observation windows the rows come from (`SequenceDraw`); None: plain transitions."""
+
+
+class Draw(Protocol):
+    def __call__(
+        self, storage: EpisodeStorage, batch_size: int, rng: np.random.Generator
+    ) -> Drawn: ...
+
+
+class UniformDraw:
+    """Uniform over all stored transitions, the paper's buffer R (`relabel.sample_steps`)."""
+
+    def __call__(self, storage: EpisodeStorage, batch_size: int, rng: np.random.Generator) -> Drawn:
+        lengths = storage.length[: storage.size]
+        episode, step = relabel.sample_steps(lengths, batch_size, rng, storage.layout())
+        return Drawn(episode, step)
+
+
+def draw_within(
+    storage: EpisodeStorage, episodes: np.ndarray, batch_size: int, rng: np.random.Generator
+) -> Drawn:
+    """Uniform over the transitions of the rows `episodes` only, whatever the run's draw: the
+    normaliser's sample of the episodes just stored."""
+    local, step = relabel.sample_steps(storage.length[episodes], batch_size, rng)
+    return Drawn(np.asarray(episodes)[local], step)
+
+
+class PrioritisedDraw:
+    """Transitions drawn by priority (`priority.TransitionPriorities`), with importance
+    weights. The priorities are built when the storage's size is first known (its first
+    `added`), from a checkpoint's if one was loaded."""
+
+    def __init__(
+        self,
+        alpha: float,
+        beta: float,
+        eps: float,
+        beta_final: float | None = None,
+        anneal_updates: int = 0,
+    ) -> None:
+        """`anneal_updates`: the run's length in updates, over which beta is annealed."""
+        self.alpha, self.beta, self.eps = alpha, beta, eps
+        self.beta_final, self.anneal_updates = beta_final, anneal_updates
+        self.priorities: TransitionPriorities | None = None
+        self._restored: dict[str, Any] | None = None
+        """Checkpointed priorities waiting for the storage's size (`load_state_dict`)."""
+
+    @classmethod
+    def from_config(cls, replay: ReplayConfig, planned_updates: int) -> PrioritisedDraw:
+        r = replay
+        return cls(
+            r.priority_alpha,
+            r.priority_beta,
+            r.priority_eps,
+            r.priority_beta_final,
+            planned_updates,
+        )
+
+    def added(self, storage: EpisodeStorage, rows: np.ndarray) -> None:
+        """Storage just wrote episodes into `rows`: they enter at the largest priority."""
+        if (
+            self.priorities is None
+            or self.priorities.tree.size != storage.capacity * storage.horizon
+        ):
+            self.priorities = TransitionPriorities(
+                storage.capacity,
+                storage.horizon,
+                self.alpha,
+                self.beta,
+                self.eps,
+                beta_final=self.beta_final,
+                anneal_updates=self.anneal_updates,
+            )
+            if self._restored is not None:  # the checkpoint's priorities, then the new rows
+                self.priorities.load_state_dict(self._restored)
+                self._restored = None
+            else:  # a storage restored without priorities: its episodes start at priority 1
+                rows = np.arange(storage.size)
+        self.priorities.added(rows, storage.length[rows])
+
+    def update(self, transition: np.ndarray, td_error: np.ndarray) -> None:
+        """New priorities of the transitions (leaf ids) from the learner's TD errors."""
+        if self.priorities is not None:
+            self.priorities.update(transition, td_error)
+
+    def state_dict(self) -> dict[str, Any]:
+        if self.priorities is not None:
+            return {"priorities": self.priorities.state_dict()}
+        return {} if self._restored is None else {"priorities": self._restored}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Put back when the storage next adds episodes (its size is known then), so a resumed
+        run draws from the same distribution it left."""
+        self._restored = state.get("priorities")
+        self.priorities = None
+
+    def __call__(self, storage: EpisodeStorage, batch_size: int, rng: np.random.Generator) -> Drawn:
+        if self.priorities is None:  # built from the checkpoint's, or all at priority 1
+            self.added(storage, np.arange(0))
+        assert self.priorities is not None
+        episode, step, weight = self.priorities.sample(batch_size, storage.num_transitions, rng)
+        return Drawn(episode, step, weight, episode * storage.horizon + step)
+
+
+@dataclass(frozen=True)
+class FreshDraw:
+    """round(fraction * B) of each batch uniform over the `episodes` newest episodes, with
+    weight 1; the rest from the `rest` draw (uniform or prioritised), first."""
+
+    rest: Draw
+    fraction: float
+    episodes: int
+
+    def __call__(self, storage: EpisodeStorage, batch_size: int, rng: np.random.Generator) -> Drawn:
+        fresh = int(round(self.fraction * batch_size))
+        drawn = self.rest(storage, batch_size - fresh, rng)
+        if not fresh:
+            return drawn
+        count = min(self.episodes, storage.size)
+        newest = (storage.next_index - 1 - np.arange(count)) % storage.capacity
+        local, fresh_step = relabel.sample_steps(storage.length[newest], fresh, rng)
+        episode = np.concatenate([drawn.episode, newest[local]])
+        step = np.concatenate([drawn.step, fresh_step])
+        if drawn.weight is None:
+            return Drawn(episode, step)
+        weight = np.concatenate([drawn.weight, np.ones(fresh, np.float32)])
+        return Drawn(episode, step, weight, episode * storage.horizon + step)
+
+
+@dataclass(frozen=True)
+class SequenceDraw:
+    """ceil(B / length) windows of `length` consecutive steps after `burn_in` warm-up steps
+    (`replay.sequence`, for encoder.kind = gru); the batch holds every row of every window."""
+
+    length: int
+    burn_in: int
+
+    def __call__(self, storage: EpisodeStorage, batch_size: int, rng: np.random.Generator) -> Drawn:
+        episode, step, window = draw_sequences(storage, batch_size, self.length, self.burn_in, rng)
+        return Drawn(episode, step, sequence=window)
+
+
+def draw_for(
+    replay: ReplayConfig,
+    sequence: tuple[int, int] | None = None,
+    fresh_episodes: int = 1,
+    planned_updates: int = 0,
+) -> tuple[Draw, PrioritisedDraw | None]:
+    """(the run's draw, its prioritised part if any: the sampler passes storage adds, TD
+    errors and checkpoints to it). `sequence` is (length, burn_in) for a recurrent encoder,
+    whose windows the config validator allows only with uniform one-step replay."""
+    if sequence is not None:
+        return SequenceDraw(*sequence), None
+    prioritised = (
+        PrioritisedDraw.from_config(replay, planned_updates) if replay.prioritized else None
+    )
+    draw: Draw = prioritised or UniformDraw()
+    if replay.fresh_frac > 0:
+        draw = FreshDraw(draw, replay.fresh_frac, max(1, fresh_episodes))
+    return draw, prioritised
