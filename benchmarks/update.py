@@ -26,6 +26,7 @@ from benchmarks.common import time_per_call, write_result
 from hindsight.algos import DDPG, build_learner
 from hindsight.algos.common import cpu_has_bf16
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.learner import LearnerSetup
 from hindsight.config import DDPGConfig, TrainConfig
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
@@ -94,7 +95,7 @@ def learner(width: int, precision: str = "fp32", adam: str = "for-loop") -> DDPG
     torch.manual_seed(0)
     config = DDPGConfig(hidden_sizes=(width,) * 3)
     encoder = InputEncoder(OBS, GOAL)
-    ddpg = DDPG(config, INFO, encoder, (-50.0, 0.0), precision=precision)
+    ddpg = DDPG(config, LearnerSetup(INFO, encoder, (-50.0, 0.0), precision=precision))
     if adam != "for-loop":  # rebuild the optimisers with foreach=True or fused=True
         kw = {adam: True}
         ddpg.actor_optim = torch.optim.Adam(ddpg.actor.parameters(), lr=1e-3, **kw)

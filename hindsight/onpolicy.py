@@ -18,13 +18,12 @@ PPO, whose data must come from the policy being improved.
 from __future__ import annotations
 
 import time
-from typing import cast
 
 import numpy as np
 
 from hindsight import guards
 from hindsight.algos.coop import Coop
-from hindsight.algos.ppo import PPO
+from hindsight.algos.factory import rollout_learner
 from hindsight.checkpoint import Counters
 from hindsight.config import TrainConfig
 from hindsight.exploration import GaussianExploration
@@ -33,10 +32,6 @@ from hindsight.parts import Parts
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.train import Trainer
 from hindsight.types import Actor, EpisodeBatch, Exploration, RolloutStats
-
-
-def on_policy(config: TrainConfig) -> bool:
-    return config.algo in ("ppo", "coop")
 
 
 def concat_episodes(parts: list[EpisodeBatch]) -> EpisodeBatch:
@@ -56,8 +51,8 @@ class OnPolicyTrainer(Trainer):
     def __init__(self, config: TrainConfig, parts: Parts, counters: Counters | None = None):
         super().__init__(config, parts, counters)
         learner = parts.learner
-        self.coop = learner if isinstance(learner, Coop) else None
-        self.ppo: PPO = self.coop.ppo if self.coop is not None else cast(PPO, learner)
+        self.coop = learner if learner.kind == "coop" else None
+        self.ppo = rollout_learner(learner)
         ddpg = config.ddpg
         self.ddpg_exploration = GaussianExploration(ddpg.noise_eps, ddpg.random_eps)
         """How DDPG explores in the rounds it collects (coop.ddpg_act_every)."""
@@ -121,7 +116,7 @@ class OnPolicyTrainer(Trainer):
         for episodes in batches:
             self.store(episodes)
         steps = sum(episodes.num_steps for episodes in batches)
-        metrics = self.update_round(coop.update_targets, steps)
+        metrics = self.update_round(steps)
         coop.after_round()
         return {**metrics, **coop.metrics()}
 

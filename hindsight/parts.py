@@ -16,12 +16,15 @@ import numpy as np
 import torch
 
 from hindsight.algos.factory import (
+    RunLearner,
     build_exploration,
     build_learner,
     ppo_value_bounds,
+    require,
     resolve_gamma,
     target_bounds,
 )
+from hindsight.algos.kinds import Capability
 from hindsight.config import TrainConfig
 from hindsight.config_checks import ConfigError, check_horizon
 from hindsight.defaults import resolve_defaults, schedule_line
@@ -34,7 +37,7 @@ from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.rewards import SampleReward, build_sample_reward
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.seeding import derive_seed
-from hindsight.types import Exploration, GoalEnvInfo, Learner, LocalReducer, Reducer
+from hindsight.types import Exploration, GoalEnvInfo, LocalReducer, Reducer
 
 
 @dataclass
@@ -50,7 +53,9 @@ class Parts:
     """Shaped reward or count bonus used by the sampler; None keeps the env's own reward."""
     termination: TerminationRule
     """How the sampler decides `terminated` for a goal; learns from rollouts in detect mode."""
-    learner: Learner
+    learner: RunLearner
+    """What is evaluated and saved (`algos.factory.replay_learner` and `rollout_learner`
+    give the learner of each kind in it)."""
     exploration: Exploration
     reducer: Reducer
     rng: np.random.Generator
@@ -70,6 +75,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     # Start-up checks; goal_env decodes replay's flat goals for the env's own compute_reward.
     env_info, goal_env = open_goal_env(config)
     config, defaults_note = resolve_defaults(config, env_info)
+    check_capabilities(config)  # once algo auto is decided; before any network is built
     check_horizon(config.buffer_size, env_info.horizon)  # a buffer of at least one episode
     check_memory(config, env_info)  # before the buffer is allocated
     termination = TerminationRule(goal_env, env_info)
@@ -127,6 +133,22 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
         config=config,
         defaults_note=defaults_note,
     )
+
+
+def check_capabilities(config: TrainConfig) -> None:
+    """Refuse, in one line with its fix, an option that asks for a capability the chosen
+    learner does not declare (`algos.kinds.Capability`)."""
+    encoder, exploration = config.encoder, config.exploration.kind
+    asked = (
+        (config.replay.prioritized, Capability.TD_ERRORS, "replay.prioritized"),
+        (encoder.kind == "gru", Capability.SEQUENCE_INPUT, "encoder.kind=gru"),
+        (encoder.stack > 1, Capability.STACKED_INPUT, "encoder.stack > 1"),
+        (exploration == "ou", Capability.NOISE_PROCESS, "exploration.kind=ou"),
+        (exploration == "noisy", Capability.NOISY_ACTOR, "exploration.kind=noisy"),
+    )
+    for demanded, capability, option in asked:
+        if demanded:
+            require(config.algo, capability, option)
 
 
 def memory_needed(config: TrainConfig, info: GoalEnvInfo) -> tuple[int, int]:

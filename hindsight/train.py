@@ -10,14 +10,15 @@ from __future__ import annotations
 
 import signal
 import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal, cast
+from typing import Any, Literal
 
 import numpy as np
 
 from hindsight import guards, rundir, runlock, stopping
 from hindsight.actor_process import ActorProcess
+from hindsight.algos.factory import replay_learner
+from hindsight.algos.kinds import OffPolicyLearner, reports_td_errors
 from hindsight.checkpoint import (
     Counters,
     load_checkpoint,
@@ -32,7 +33,7 @@ from hindsight.parts import Parts, build_parts, cycle_line, startup_line, write_
 from hindsight.plots import plot_learning_curve, run_title
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
-from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run, TDErrorSource
+from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run
 
 Start = Literal["new", "overwrite", "resume"]
 
@@ -58,6 +59,11 @@ class Trainer:
     @property
     def out(self) -> Path:
         return Path(self.config.out)
+
+    @property
+    def learner(self) -> OffPolicyLearner:
+        """The learner that replay's minibatches train (coop: its DDPG)."""
+        return replay_learner(self.parts.learner)
 
     @property
     def is_main(self) -> bool:
@@ -110,9 +116,11 @@ class Trainer:
         t0 = time.perf_counter()
         batch = p.sampler.sample(p.storage, self.config.batch_size, p.rng)
         t1 = time.perf_counter()
-        metrics = self.parts.learner.update(batch)
-        if batch.transition is not None:  # prioritised replay: new priorities
-            p.sampler.update_priorities(batch, cast(TDErrorSource, p.learner).td_errors())
+        learner = self.learner
+        metrics = learner.update(batch)
+        # Prioritised replay (refused at start-up for a learner without TD errors): priorities.
+        if batch.transition is not None and reports_td_errors(learner):
+            p.sampler.update_priorities(batch, learner.td_errors())
         guards.check_update(batch, metrics, self.counters.env_steps)
         self.timings["sample"] += t1 - t0
         self.timings["update"] += time.perf_counter() - t1
@@ -287,7 +295,7 @@ class Trainer:
         success = self.collect_cycle()
         steps = (self.counters.env_steps - steps) // self.parts.reducer.world_size
         self.timings["collect"] += time.perf_counter() - t0
-        metrics = self.update_round(self.parts.learner.update_targets, steps)
+        metrics = self.update_round(steps)
         for stats, env_steps in self.collected:
             guards.check_returns(stats, env_steps, "collection")
         self.collected.clear()
@@ -303,16 +311,17 @@ class Trainer:
         c.update_credit = owed - int(owed)
         return int(owed)
 
-    def update_round(self, update_targets: Callable[[], None], steps: int) -> dict[str, float]:
-        """The cycle's updates; targets move after every `target_update_interval`-th of them
-        (counted within the cycle), or once after the last (0)."""
-        metrics, every = {}, self.config.target_update_interval
+    def update_round(self, steps: int) -> dict[str, float]:
+        """The cycle's updates; the learner's `targets` (where the trainer moves them) move
+        after every `target_update_interval`-th of them (counted within the cycle), or once
+        after the last (0)."""
+        metrics, every, targets = {}, self.config.target_update_interval, self.learner.targets
         for i in range(1, self.updates_due(steps) + 1):
             metrics = self.train_step()
-            if every and i % every == 0:
-                update_targets()
-        if not every:
-            update_targets()
+            if targets is not None and every and i % every == 0:
+                targets.update()
+        if targets is not None and not every:
+            targets.update()
         return metrics
 
     def _out_of_time(self, start: float) -> bool:
@@ -326,9 +335,10 @@ class Trainer:
 
 
 def make_trainer(config: TrainConfig, parts: Parts) -> Trainer:
-    from hindsight.onpolicy import OnPolicyTrainer, on_policy  # ppo, coop; imports this module
+    from hindsight.onpolicy import OnPolicyTrainer  # ppo, coop; imports this module
 
-    return OnPolicyTrainer(config, parts) if on_policy(config) else Trainer(config, parts)
+    off_policy = parts.learner.kind == "off_policy"
+    return Trainer(config, parts) if off_policy else OnPolicyTrainer(config, parts)
 
 
 def train(config: TrainConfig, reducer: Reducer | None = None, overwrite: bool = False) -> Run:

@@ -1,8 +1,9 @@
 """The values that travel between the parts of a run, and the protocols of those parts.
 
 Data flows one way: env -> rollout (an `Actor` and an `Exploration`) -> `EpisodeBatch` ->
-storage -> sampler -> `TransitionBatch` -> `Learner.update` -> metrics. This module imports
-nothing else from the package (and no torch), so every part can depend on it alone.
+storage -> sampler -> `TransitionBatch` -> learner (`hindsight.algos.kinds`) -> metrics.
+This module imports nothing else from the package (and no torch), so every part can depend
+on it alone.
 """
 
 from __future__ import annotations
@@ -253,30 +254,6 @@ class InputStatistics(Protocol):
     def local_stats(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
 
     def merge(self, stats: np.ndarray) -> None: ...
-
-
-class Learner(Protocol):
-    """A batch in, metrics out. It never sees HER, storage or processes."""
-
-    @property
-    def encoder(self) -> InputStatistics: ...
-
-    def policy(self) -> Actor: ...
-
-    def update(self, batch: TransitionBatch) -> dict[str, float]: ...
-
-    def update_targets(self) -> None: ...
-
-    def state_dict(self) -> dict[str, Any]: ...
-
-    def load_state_dict(self, state: dict[str, Any]) -> None: ...
-
-
-class TDErrorSource(Protocol):
-    """A learner that reports the per-sample |TD error| of its last weighted update (a batch
-    with `weight`), for prioritised replay."""
-
-    def td_errors(self) -> np.ndarray: ...
 
 
 class Reducer(Protocol):

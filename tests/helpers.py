@@ -6,6 +6,7 @@ import numpy as np
 import torch
 
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.learner import LearnerSetup
 from hindsight.replay import EpisodeStorage
 from hindsight.types import EpisodeBatch, GoalEnvInfo, TransitionBatch
 
@@ -46,7 +47,7 @@ def make_learner(cls, config, info, gamma: float = 0.9):
     [-1/(1-gamma), 0] when the section's clip_target is on."""
     encoder = InputEncoder(info.obs_dim, info.goal_dim)
     bounds = (-1.0 / (1.0 - gamma), 0.0) if config.clip_target else None
-    return cls(config, info, encoder, bounds)
+    return cls(config, LearnerSetup(info, encoder, bounds))
 
 
 def with_discount(batch_fields: dict, gamma: float = 0.9) -> TransitionBatch:

@@ -63,7 +63,7 @@ def _two_rank_training(out: Path, *, reducer: Reducer) -> None:
     trainer.collect()
     for _ in range(3):
         trainer.train_step()
-    parts.learner.update_targets()
+    parts.learner.targets.update()
     result = {
         "initial": initial,
         "final": _flat(parts.learner.state_dict()),

@@ -8,7 +8,7 @@ from dataclasses import replace as replace_info
 import pytest
 
 from hindsight.algos import build_learner
-from hindsight.algos.common import RecordsTDErrors
+from hindsight.algos.learner import RecordsTDErrors
 from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hindsight.config import Algo, HerConfig, TrainConfig, replace
 from hindsight.config_checks import ConfigError

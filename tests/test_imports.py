@@ -98,6 +98,13 @@ def test_the_shared_types_import_nothing_else_from_the_package():
     assert internal_edges("hindsight.types", top_level_only=False) == set()
 
 
+def test_the_learner_kinds_import_only_the_shared_types_and_no_torch():
+    """`algos.kinds` is the contract the trainer and the builders name; the networks come
+    with the package it lives in, not with it."""
+    assert internal_edges("hindsight.algos.kinds", top_level_only=False) == {"hindsight.types"}
+    assert "torch" not in external_imports({"hindsight.algos.kinds"})
+
+
 @pytest.mark.parametrize("learner", LEARNERS)
 def test_learners_import_neither_replay_nor_distributed(learner):
     reached = closure(learner)
@@ -159,6 +166,7 @@ def import_cycles(top_level_only: bool) -> list[set[str]]:
 def test_learners_cover_every_module_of_algos():
     names = {m.rpartition(".")[2] for m in LEARNERS}
     assert {"ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop", "recurrent", "stack"} <= names
+    assert {"kinds", "learner", "common", "factory"} <= names  # the contract and the builders
     assert "noisy" in names and "hindsight.algos" in LEARNERS  # the package's own __init__ too
 
 

@@ -11,6 +11,7 @@ import torch
 
 from hindsight.algos import DDPG, SAC, TD3, common
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.learner import LearnerSetup
 from hindsight.config import DDPGConfig, SACConfig, TD3Config, TrainConfig
 from hindsight.config_checks import ConfigError
 from hindsight.types import GoalEnvInfo, TransitionBatch
@@ -34,7 +35,7 @@ SECTIONS = {
 def build(algo: str, precision: str):
     cls, section = SECTIONS[algo]
     encoder = InputEncoder(INFO.obs_dim, INFO.goal_dim)
-    return cls(section, INFO, encoder, (-50.0, 0.0), precision=precision)
+    return cls(section, LearnerSetup(INFO, encoder, (-50.0, 0.0), precision=precision))
 
 
 def fixed_batch(n: int = 512) -> TransitionBatch:

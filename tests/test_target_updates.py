@@ -37,10 +37,10 @@ def test_targets_move_once_per_cycle_or_every_interval_updates(tmp_path, algo, i
         },
     )
     trainer = make_trainer(config, build_parts(config))
-    learner = trainer.parts.learner
+    targets = trainer.learner.targets  # coop: its DDPG's
     moves = []
-    inner = learner.update_targets
-    learner.update_targets = lambda: (moves.append(trainer.counters.updates), inner())[1]  # type: ignore[method-assign]
+    inner = targets.update
+    targets.update = lambda: (moves.append(trainer.counters.updates), inner())[1]  # type: ignore[method-assign]
     trainer.cycle()
     trainer.cycle()
     assert len(moves) == expected

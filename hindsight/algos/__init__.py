@@ -1,5 +1,7 @@
-"""Off-policy learners over UVFA inputs. Each: a Config dataclass and a learner with
-`update(batch) -> metrics` and `policy()` (its Actor). None of them sees HER or replay."""
+"""Learners over UVFA inputs, of two kinds (`algos.kinds`): off-policy ones with
+`update(batch) -> metrics` (ddpg, td3, sac, dqn, gcsl) and on-policy PPO with
+`learn(episodes, reward, rng)`; each has a Config dataclass, `policy()` (its Actor) and the
+capabilities it declares. None of them sees HER or replay."""
 
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN

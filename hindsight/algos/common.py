@@ -8,7 +8,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -103,6 +102,17 @@ def td_target(
     return target
 
 
+def td_loss(
+    q: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None, huber: bool = False
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """(the mean squared, or Huber, loss of q against target [B, D], None); under
+    prioritised replay (`weight` [B, 1] given), `weighted_td_loss`."""
+    if weight is None:
+        loss_fn = F.smooth_l1_loss if huber else F.mse_loss
+        return loss_fn(q, target), None
+    return weighted_td_loss(q, target, weight, huber)
+
+
 def weighted_td_loss(
     q: torch.Tensor, target: torch.Tensor, weight: torch.Tensor, huber: bool = False
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -119,22 +129,42 @@ def twin_critic_loss(
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """TD3/SAC's loss of both critics against one target, and, under prioritised replay
     (`weight` given), the per-sample |TD error| averaged over the two critics."""
-    if weight is None:
-        return F.mse_loss(q1, target) + F.mse_loss(q2, target), None
-    loss1, td1 = weighted_td_loss(q1, target, weight)
-    loss2, td2 = weighted_td_loss(q2, target, weight)
-    return loss1 + loss2, (td1 + td2) / 2
+    loss1, td1 = td_loss(q1, target, weight)
+    loss2, td2 = td_loss(q2, target, weight)
+    return loss1 + loss2, None if td1 is None or td2 is None else (td1 + td2) / 2
 
 
-class RecordsTDErrors:
-    """Keeps the |TD errors| of the last weighted update for `td_errors()` (TDErrorSource)."""
+def tanh_actor_loss(
+    actor: nn.Module, critic: nn.Module, inputs: torch.Tensor, action_l2: float, cast: Autocast
+) -> torch.Tensor:
+    """DDPG's and TD3's actor loss -Q(s, pi(s)) + action_l2 * mean(pi^2), pi = tanh(actor),
+    forwards under `cast`. The inputs are detached: the actor's loss never trains the
+    encoder."""
+    inputs = inputs.detach()
+    with cast():
+        pi = torch.tanh(actor(inputs)).float()
+        q_pi = critic(torch.cat([inputs, pi], -1)).float()
+    return -q_pi.mean() + action_l2 * pi.pow(2).mean()
 
-    td_error: torch.Tensor | None = None
 
-    def td_errors(self) -> np.ndarray:
-        if self.td_error is None:
-            raise RuntimeError("no TD errors yet: they come with batches that carry `weight`")
-        return self.td_error.float().cpu().numpy()
+class TwinCritics(nn.ModuleList):
+    """TD3's and SAC's two critics Q_i(o || g, a) of one shape (Fujimoto et al. 2018, 4.1);
+    a ModuleList, so their weights save under "0.*" and "1.*"."""
+
+    def __init__(self, in_dim: int, hidden: Sequence[int], out_dim: int) -> None:
+        super().__init__([mlp(in_dim, hidden, out_dim) for _ in range(2)])
+
+    def values(
+        self, inputs: torch.Tensor, action: torch.Tensor, cast: Autocast
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(Q_1, Q_2) [B, D] in fp32, the forwards under `cast`."""
+        sa = torch.cat([inputs, action], -1)
+        with cast():
+            return self[0](sa).float(), self[1](sa).float()
+
+    def smaller(self, inputs: torch.Tensor, action: torch.Tensor, cast: Autocast) -> torch.Tensor:
+        """min(Q_1, Q_2): the twin target, and SAC's actor objective."""
+        return torch.min(*self.values(inputs, action, cast))
 
 
 def optimizer_step(

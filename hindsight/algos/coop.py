@@ -15,22 +15,24 @@ shape and both read one input normaliser:
 
 PPO's log std, value function and DDPG's critic never move. Copies between rounds keep PPO
 on-policy: its rollout is collected, and its old log-probabilities computed, with the
-weights of that round. To the trainer this is a `Learner` (DDPG's face: its policy is
-evaluated and saved, `update` is DDPG's) with the PPO and the sync points beside it.
+weights of that round. To the trainer this is a pair of learners, one of each kind
+(`algos.kinds`): the off-policy schedule's replay updates train `ddpg`, the on-policy rounds
+train `ppo`, and the pair is what is evaluated (DDPG's policy) and saved (both).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar, Literal
 
 import torch
 from torch import nn
 
+from hindsight.algos.actors import TanhActor
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.kinds import Capability
 from hindsight.algos.ppo import PPO
 from hindsight.config import CoopConfig
-from hindsight.types import TransitionBatch
 
 
 def copy_weights(target: nn.Module, source: nn.Module) -> None:
@@ -56,6 +58,11 @@ def swap_weights(
 
 
 class Coop:
+    kind: ClassVar[Literal["coop"]] = "coop"
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
+    """None: PPO, which collects, reads plain observations and explores by sampling its own
+    policy; prioritised replay for DDPG's half is not offered (it was never tried)."""
+
     def __init__(self, config: CoopConfig, ddpg: DDPG, ppo: PPO) -> None:
         if ddpg.encoder is not ppo.encoder:
             raise ValueError("coop: DDPG and PPO must share one input encoder (normaliser)")
@@ -76,14 +83,9 @@ class Coop:
     def encoder(self) -> InputEncoder:
         return self.ddpg.encoder
 
-    def policy(self) -> Any:
+    def policy(self) -> TanhActor:
+        """DDPG's: the policy that is evaluated and that `hindsight.policy` loads."""
         return self.ddpg.policy()
-
-    def update(self, batch: TransitionBatch) -> dict[str, float]:
-        return self.ddpg.update(batch)
-
-    def update_targets(self) -> None:
-        self.ddpg.update_targets()
 
     def before_round(self) -> None:
         """v1: PPO's mean <- DDPG's actor on every `ppo_from_ddpg_every`-th round."""

@@ -181,8 +181,10 @@ class InputEncoder:
         """The encoder's own weights, trained through the critic's loss (a GRU's); none here."""
         return []
 
-    def update_target(self, tau: float) -> None:
-        """Move a target copy of the encoder's weights toward them; nothing to move here."""
+    def target_pairs(self) -> list[tuple[torch.nn.Module, torch.nn.Module]]:
+        """(target copy, online module) of the encoder's own weights, soft-updated with the
+        critic's target (a GRU's); none here."""
+        return []
 
     def to(self, device: torch.device) -> None:
         """Encode on `device` from now on (a snapshot for another process moves to cpu)."""

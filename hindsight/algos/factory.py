@@ -1,7 +1,10 @@
 """Build the learner and its exploration from a run's config: the one place that knows which
-config section feeds which learner, and so which gamma (`config_fields.resolve_discount`)."""
+class and config section each algo builds (and so what it declares, `require`, and its gamma,
+`config_fields.resolve_discount`), and which learner of a run is of which kind."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 from hindsight.algos.common import GradientHook, no_gradient_sync, resolve_precision
 from hindsight.algos.coop import Coop
@@ -9,13 +12,15 @@ from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.gcsl import GCSL
+from hindsight.algos.kinds import Capability, Learner, OffPolicyLearner, OnPolicyLearner
+from hindsight.algos.learner import LearnerSetup
 from hindsight.algos.noisy import NoisyMLP
 from hindsight.algos.ppo import PPO
 from hindsight.algos.recurrent import GRUEncoder
 from hindsight.algos.sac import SAC
 from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
-from hindsight.config import AlgoConfig, TrainConfig
+from hindsight.config import AlgoConfig, ConfigError, TrainConfig
 from hindsight.config_fields import resolve_discount
 from hindsight.exploration import (
     EpsilonGreedy,
@@ -24,7 +29,21 @@ from hindsight.exploration import (
     OrnsteinUhlenbeck,
     PolicySampling,
 )
-from hindsight.types import Exploration, GoalEnvInfo, Learner
+from hindsight.types import Exploration, GoalEnvInfo
+
+RunLearner = OffPolicyLearner | OnPolicyLearner | Coop
+"""What `build_learner` returns: a learner of either kind (`algos.kinds`), or coop's pair."""
+
+LEARNER_CLASSES: dict[str, type[Learner]] = {
+    "ddpg": DDPG,
+    "td3": TD3,
+    "sac": SAC,
+    "dqn": DQN,
+    "gcsl": GCSL,
+    "ppo": PPO,
+    "coop": Coop,
+}
+"""The class each algo builds, for what it declares (`capabilities`) before it is built."""
 
 
 def algo_section(config: TrainConfig) -> AlgoConfig:
@@ -37,6 +56,33 @@ def algo_section(config: TrainConfig) -> AlgoConfig:
         )
     section: AlgoConfig = getattr(config, "ddpg" if config.algo == "coop" else config.algo)
     return section
+
+
+def replay_learner(learner: RunLearner) -> OffPolicyLearner:
+    """The learner that replay's minibatches train: the run's own, or coop's DDPG."""
+    if learner.kind == "on_policy":
+        raise TypeError(f"{type(learner).__name__} learns from its own rounds, not from replay")
+    return learner.ddpg if learner.kind == "coop" else learner
+
+
+def rollout_learner(learner: RunLearner) -> OnPolicyLearner:
+    """The learner that learns from each round's own episodes: PPO, alone or in coop."""
+    if learner.kind == "off_policy":
+        raise TypeError(f"{type(learner).__name__} learns from replay, not from its own rounds")
+    return learner.ppo if learner.kind == "coop" else learner
+
+
+def require(algo: str, capability: Capability, option: str) -> None:
+    """Refuse `option` (how a config asks for `capability`: "encoder.stack > 1") in one line
+    when algo's learner does not declare it: what it needs, which algos have it, the fix."""
+    if capability in LEARNER_CLASSES[algo].capabilities:
+        return
+    able = ", ".join(a for a, cls in LEARNER_CLASSES.items() if capability in cls.capabilities)
+    field = option.split("=")[0].split(" ")[0]
+    raise ConfigError(
+        f"{option} is not supported with algo {algo}: it needs a learner that "
+        f"{capability.value} ({able}); drop {field} or choose one of those algos"
+    )
 
 
 def resolve_gamma(config: TrainConfig, horizon: int) -> float:
@@ -80,38 +126,37 @@ def build_learner(
     env_info: GoalEnvInfo,
     grad_hook: GradientHook = no_gradient_sync,
     reward_dim: int = 1,
-) -> Learner:
+) -> RunLearner:
     """`reward_dim` > 1: critics with one output per reward dimension (multi-reward)."""
     encoder = build_encoder(config, env_info)
     bounds = target_bounds(config, env_info, resolve_gamma(config, env_info.horizon))
-    args = (env_info, encoder, bounds, grad_hook, reward_dim)
-    precision = resolve_precision(config.precision, config.device)  # DQN stays fp32
+    setup = LearnerSetup(env_info, encoder, bounds, grad_hook, reward_dim)
+    # bf16 where the hardware has it, for the learners whose updates autocast; DQN, GCSL and
+    # PPO stay fp32.
+    mixed = replace(setup, precision=resolve_precision(config.precision, config.device))
     match config.algo:
         case "ddpg":
-            actor = noisy_actor(config, encoder, env_info)
-            return DDPG(config.ddpg, *args, precision=precision, actor=actor)
+            return DDPG(config.ddpg, mixed, noisy_actor(config, encoder, env_info))
         case "td3":
-            return TD3(config.td3, *args, precision=precision)
+            return TD3(config.td3, mixed)
         case "sac":
-            return SAC(config.sac, *args, precision=precision)
+            return SAC(config.sac, mixed)
         case "dqn":
-            return DQN(config.dqn, *args)
+            return DQN(config.dqn, setup)
         case "gcsl":
-            return GCSL(config.gcsl, env_info, encoder, bounds, grad_hook)
+            return GCSL(config.gcsl, setup)
         case "ppo":
-            return build_ppo(config, env_info, encoder, grad_hook)
+            return build_ppo(config, setup)
         case "coop":
-            ddpg = DDPG(config.ddpg, *args, precision=precision)
-            return Coop(config.coop, ddpg, build_ppo(config, env_info, encoder, grad_hook))
+            return Coop(config.coop, DDPG(config.ddpg, mixed), build_ppo(config, setup))
     raise ValueError(f"unknown algo {config.algo!r}")
 
 
-def build_ppo(
-    config: TrainConfig, env_info: GoalEnvInfo, encoder: InputEncoder, grad_hook: GradientHook
-) -> PPO:
+def build_ppo(config: TrainConfig, setup: LearnerSetup) -> PPO:
     """PPO with its own gamma (ppo.gamma, else 1 - 1/T) and its return-range clip."""
-    bounds = ppo_value_bounds(config, env_info)
-    return PPO(config.ppo, env_info, encoder, bounds, grad_hook, ppo_gamma(config, env_info))
+    info = setup.env_info
+    bounds = ppo_value_bounds(config, info)
+    return PPO(config.ppo, replace(setup, target_bounds=bounds), ppo_gamma(config, info))
 
 
 def ppo_gamma(config: TrainConfig, env_info: GoalEnvInfo) -> float:
@@ -144,26 +189,39 @@ def noisy_actor(
 
 
 def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration:
-    """DDPG and TD3: Gaussian noise plus random actions, or `exploration.kind` ou / noisy;
-    SAC: its own policy's samples; DQN: epsilon-greedy with a linear schedule."""
-    explore = config.exploration
+    """exploration.kind ou or noisy where the learner declares it (NOISE_PROCESS, NOISY_ACTOR);
+    else each learner's own: Gaussian noise plus random actions (DDPG, TD3 and GCSL's Box
+    actions, each with its section's noise_eps and random_eps), epsilon-greedy (DQN with a
+    linear schedule, GCSL's Discrete actions at random_eps), or sampling its own policy (SAC,
+    PPO, and coop, where PPO collects)."""
+    explore, algo = config.exploration, config.algo
     if explore.kind == "ou":
+        require(algo, Capability.NOISE_PROCESS, "exploration.kind=ou")
         return OrnsteinUhlenbeck(explore.ou_theta, explore.ou_sigma, explore.ou_dt)
     if explore.kind == "noisy":
+        require(algo, Capability.NOISY_ACTOR, "exploration.kind=noisy")
         return NoisyHeads(explore.noisy_renoise)
-    if config.algo == "dqn":
-        dqn = config.dqn
-        if env_info.discrete_actions is None:
-            raise ValueError("DQN needs a Discrete action space; for a Box one use --algo ddpg")
-        return EpsilonGreedy(
-            env_info.discrete_actions, dqn.epsilon_start, dqn.epsilon_end, dqn.epsilon_decay_steps
-        )
-    if config.algo in ("sac", "ppo", "coop"):
-        return PolicySampling()  # coop: PPO's samples (DDPG's own, if it acts, are Gaussian)
-    if config.algo == "gcsl":
-        gcsl = config.gcsl
-        if env_info.discrete_actions is not None:
-            return EpsilonGreedy(env_info.discrete_actions, gcsl.random_eps, gcsl.random_eps, 0)
-        return GaussianExploration(gcsl.noise_eps, gcsl.random_eps)
-    section = config.td3 if config.algo == "td3" else config.ddpg
-    return GaussianExploration(section.noise_eps, section.random_eps)
+    match algo:
+        case "ddpg" | "td3":
+            section = config.td3 if algo == "td3" else config.ddpg
+            return GaussianExploration(section.noise_eps, section.random_eps)
+        case "dqn":
+            return epsilon_greedy(config, env_info)
+        case "gcsl":
+            gcsl = config.gcsl
+            if env_info.discrete_actions is not None:
+                return EpsilonGreedy(env_info.discrete_actions, gcsl.random_eps, gcsl.random_eps, 0)
+            return GaussianExploration(gcsl.noise_eps, gcsl.random_eps)
+        case "sac" | "ppo" | "coop":
+            return PolicySampling()  # coop: PPO's samples (DDPG's own, if it acts, are Gaussian)
+    raise ValueError(f"unknown algo {algo!r}: no exploration for it")
+
+
+def epsilon_greedy(config: TrainConfig, env_info: GoalEnvInfo) -> EpsilonGreedy:
+    """DQN's epsilon-greedy, epsilon falling linearly from epsilon_start to epsilon_end."""
+    dqn = config.dqn
+    if env_info.discrete_actions is None:
+        raise ValueError("DQN needs a Discrete action space; for a Box one use --algo ddpg")
+    return EpsilonGreedy(
+        env_info.discrete_actions, dqn.epsilon_start, dqn.epsilon_end, dqn.epsilon_decay_steps
+    )

@@ -13,26 +13,18 @@ maximum likelihood of a fixed-variance Gaussian).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import ClassVar, Literal
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
 from hindsight.algos.actors import GreedyQActor, TanhActor
-from hindsight.algos.common import (
-    GradientHook,
-    gather_state,
-    mlp,
-    no_gradient_sync,
-    optimizer_step,
-    scatter_state,
-)
-from hindsight.algos.encoder import ActionScale, InputEncoder
+from hindsight.algos.common import mlp, optimizer_step
+from hindsight.algos.kinds import Capability
+from hindsight.algos.learner import LearnerSetup, NetworkLearner
 from hindsight.config import GCSLConfig
-from hindsight.types import GoalEnvInfo, TransitionBatch
-
-STATE = ("net", "optim", "encoder")
+from hindsight.types import TransitionBatch
 
 
 def relabeled_targets(batch: TransitionBatch) -> np.ndarray:
@@ -40,32 +32,25 @@ def relabeled_targets(batch: TransitionBatch) -> np.ndarray:
     return np.flatnonzero(batch.relabeled)
 
 
-class GCSL:
-    def __init__(
-        self,
-        config: GCSLConfig,
-        env_info: GoalEnvInfo,
-        encoder: InputEncoder,
-        target_bounds: tuple[float, float] | None = None,
-        grad_hook: GradientHook = no_gradient_sync,
-    ) -> None:
-        self.config = config
-        self.encoder = encoder
-        self.grad_hook = grad_hook
-        self.discrete = env_info.discrete_actions
-        device = encoder.device
-        out_dim = self.discrete if self.discrete is not None else env_info.action_dim
-        self.net = mlp(encoder.out_dim, config.hidden_sizes, out_dim).to(device)
-        self.optim = torch.optim.Adam(self.net.parameters(), lr=config.lr)
-        self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
-        self._policy: GreedyQActor | TanhActor = (
-            GreedyQActor(encoder, self.net, self.discrete)
-            if self.discrete is not None
-            else TanhActor(encoder, self.net)
-        )
+class GCSL(NetworkLearner[GCSLConfig, GreedyQActor | TanhActor]):
+    kind: ClassVar[Literal["off_policy"]] = "off_policy"
+    capabilities: ClassVar[frozenset[Capability]] = frozenset({Capability.STACKED_INPUT})
+    STATE = ("net", "optim")
+    ENCODER_KEY = "encoder"
+    targets = None
+    """None: supervised, GCSL has no target networks."""
 
-    def policy(self) -> GreedyQActor | TanhActor:
-        return self._policy
+    def __init__(self, config: GCSLConfig, setup: LearnerSetup) -> None:
+        super().__init__(config, setup)
+        self.discrete = setup.env_info.discrete_actions
+        out_dim = self.discrete if self.discrete is not None else setup.env_info.action_dim
+        self.net = mlp(setup.in_dim, config.hidden_sizes, out_dim).to(setup.device)
+        self.optim = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        self._policy = (
+            GreedyQActor(setup.encoder, self.net, self.discrete)
+            if self.discrete is not None
+            else TanhActor(setup.encoder, self.net)
+        )
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         rows = relabeled_targets(batch)
@@ -80,12 +65,3 @@ class GCSL:
             loss = F.mse_loss(torch.tanh(out), self.actions.to_unit(b.action[index]))
         optimizer_step(loss, self.optim, list(self.net.parameters()), self.grad_hook)
         return {"policy_loss": loss.item(), "fitted_rows": float(rows.size)}
-
-    def update_targets(self) -> None:
-        """No targets: GCSL is supervised."""
-
-    def state_dict(self) -> dict[str, Any]:
-        return gather_state(self, STATE)
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        scatter_state(self, state, STATE)

@@ -16,19 +16,20 @@ normaliser that produced the rollout's actions.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import ClassVar, Literal
 
 import numpy as np
 import torch
 from torch import nn
 
 from hindsight.algos.actors import TanhActor
-from hindsight.algos.common import GradientHook, gather_state, mlp, no_gradient_sync, scatter_state
-from hindsight.algos.encoder import ActionScale, InputEncoder, as_tensor
+from hindsight.algos.common import mlp
+from hindsight.algos.encoder import as_tensor
+from hindsight.algos.kinds import Capability
+from hindsight.algos.learner import LearnerSetup, NetworkLearner
 from hindsight.config import PPOConfig
-from hindsight.types import EpisodeBatch, GoalEnvInfo, TransitionBatch
+from hindsight.types import EpisodeBatch
 
-STATE = ("net", "value", "optim", "encoder")
 ATANH_EDGE = 1.0 - 1e-6
 """Stored actions are clamped to +-this before atanh (tanh saturates to 1.0 in float32)."""
 
@@ -106,43 +107,25 @@ class GaussianTanhActor(TanhActor):
         return np.tanh(mean + std * rng.standard_normal(mean.shape))
 
 
-class PPO:
-    def __init__(
-        self,
-        config: PPOConfig,
-        env_info: GoalEnvInfo,
-        encoder: InputEncoder,
-        target_bounds: tuple[float, float] | None = None,
-        grad_hook: GradientHook = no_gradient_sync,
-        gamma: float = 0.98,
-    ) -> None:
-        if env_info.discrete_actions is not None:
-            raise ValueError("PPO here needs a continuous (Box) action space; use --algo dqn")
-        self.config = config
-        self.encoder = encoder
-        self.target_bounds = target_bounds
-        self.grad_hook = grad_hook
+class PPO(NetworkLearner[PPOConfig, GaussianTanhActor]):
+    kind: ClassVar[Literal["on_policy"]] = "on_policy"
+    capabilities: ClassVar[frozenset[Capability]] = frozenset()
+    """None: it learns from plain observations of its own whole episodes, and explores by
+    sampling its own policy."""
+    STATE = ("net", "value", "optim")
+    ENCODER_KEY = "encoder"
+
+    def __init__(self, config: PPOConfig, setup: LearnerSetup, gamma: float = 0.98) -> None:
+        """`setup.target_bounds`: where value targets and bootstrap values are clipped."""
+        act_dim = setup.box_action_dim("PPO")
+        super().__init__(config, setup)
         self.gamma = gamma
-        device = encoder.device
-        self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
-        hidden, act_dim = config.hidden_sizes, env_info.action_dim
-        self.net = GaussianPolicy(encoder.out_dim, hidden, act_dim, config.init_log_std).to(device)
-        self.value = mlp(encoder.out_dim, hidden, 1).to(device)
+        hidden, in_dim = config.hidden_sizes, setup.in_dim
+        self.net = GaussianPolicy(in_dim, hidden, act_dim, config.init_log_std).to(setup.device)
+        self.value = mlp(in_dim, hidden, 1).to(setup.device)
         self.params = [*self.net.parameters(), *self.value.parameters()]
         self.optim = torch.optim.Adam(self.params, lr=config.lr)
-        self._policy = GaussianTanhActor(encoder, self.net)
-
-    def policy(self) -> GaussianTanhActor:
-        return self._policy
-
-    def update(self, batch: TransitionBatch) -> dict[str, float]:
-        raise TypeError(
-            "PPO is on-policy: it learns from whole rollouts (PPO.learn), not replay "
-            "minibatches; train it with --algo ppo or coop, whose schedule calls learn"
-        )
-
-    def update_targets(self) -> None:
-        """No target networks."""
+        self._policy = GaussianTanhActor(setup.encoder, self.net)
 
     @torch.no_grad()
     def values(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -234,9 +217,3 @@ class PPO:
             "ppo_approx_kl": approx_kl.item(),
             "ppo_clip_frac": clip_frac.item(),
         }
-
-    def state_dict(self) -> dict[str, Any]:
-        return gather_state(self, STATE)
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        scatter_state(self, state, STATE)

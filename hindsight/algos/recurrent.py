@@ -14,7 +14,7 @@ burn_in grows (burn_in >= T - 1 replays each episode from its start and is exact
 
 The GRU learns from the critic's loss only (the learners add `parameters()` to the critic
 optimiser and feed the actor detached inputs, as SAC-AE does for its encoder). TD targets
-read a soft-updated target GRU (`update_target`), like the target critic they feed.
+read a soft-updated target GRU (`target_pairs`), moved with the target critic they feed.
 Acting keeps one hidden row per env; `begin_episodes(mask)` zeroes the masked rows.
 """
 
@@ -27,7 +27,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from hindsight.algos.common import soft_update
 from hindsight.algos.encoder import EncodedBatch, InputEncoder, as_tensor
 from hindsight.config import NormalizerConfig
 from hindsight.types import SequenceWindow, TransitionBatch
@@ -52,8 +51,8 @@ class GRUEncoder(InputEncoder):
     def parameters(self) -> list[nn.Parameter]:
         return list(self.gru.parameters())
 
-    def update_target(self, tau: float) -> None:
-        soft_update(self.gru_target, self.gru, tau)
+    def target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
+        return [(self.gru_target, self.gru)]
 
     def to(self, device: torch.device) -> None:
         super().to(device)

@@ -8,45 +8,24 @@ same options as DDPG's; exploration is the stochastic policy itself, evaluation 
 Critic targets are soft-updated inside `update()` after every gradient step (tau small), as SAC
 is usually run: the soft target is only consistent when the target critics trail the online
 ones by a fixed number of gradient steps, not by a cycle whose length the trainer picks. There
-is no actor target, so `update_targets()` is a no-op.
+is no actor target, and the trainer has no targets to move (`targets` is None).
 """
 
 from __future__ import annotations
 
-import copy
 import math
-from typing import Any
+from typing import Any, ClassVar, Literal
 
 import torch
 import torch.nn.functional as F
 
 from hindsight.algos.actors import SquashedGaussianActor
-from hindsight.algos.common import (
-    GradientHook,
-    RecordsTDErrors,
-    autocast,
-    gather_state,
-    mlp,
-    no_gradient_sync,
-    optimizer_step,
-    scatter_state,
-    soft_update,
-    td_target,
-    twin_critic_loss,
-)
-from hindsight.algos.encoder import ActionScale, GoalInputNormalizer, InputEncoder
+from hindsight.algos.common import TwinCritics, mlp, optimizer_step, td_target, twin_critic_loss
+from hindsight.algos.encoder import EncodedBatch
+from hindsight.algos.kinds import TD_LEARNER, Capability
+from hindsight.algos.learner import LearnerSetup, NetworkLearner, RecordsTDErrors, SoftTargets
 from hindsight.config import SACConfig
-from hindsight.types import GoalEnvInfo, TransitionBatch
-
-STATE = (
-    "actor",
-    "critics",
-    "critics_target",
-    "actor_optim",
-    "critic_optim",
-    "alpha_optim",
-    "normalizer",
-)
+from hindsight.types import TransitionBatch
 
 
 def squashed_sample(
@@ -63,35 +42,23 @@ def squashed_sample(
     return torch.tanh(x), (gauss - correction).sum(-1, keepdim=True)
 
 
-class SAC(RecordsTDErrors):
-    def __init__(
-        self,
-        config: SACConfig,
-        env_info: GoalEnvInfo,
-        encoder: InputEncoder,
-        target_bounds: tuple[float, float] | None = None,
-        grad_hook: GradientHook = no_gradient_sync,
-        reward_dim: int = 1,
-        precision: str = "fp32",
-    ) -> None:
-        if env_info.discrete_actions is not None:
-            raise ValueError("SAC needs a continuous (Box) action space; use --algo dqn")
-        self.config = config
-        self.encoder = encoder
-        self.target_bounds = target_bounds
-        self.grad_hook = grad_hook
-        device = encoder.device
-        self.precision = precision
-        """fp32 or bf16 (autocast forwards); `resolve_precision` checks the hardware first."""
-        self.autocast = autocast(precision, device)
-        self.actions = ActionScale(env_info.action_low, env_info.action_high, device)
-        in_dim, act_dim = encoder.out_dim, env_info.action_dim
+class SAC(NetworkLearner[SACConfig, SquashedGaussianActor], RecordsTDErrors):
+    kind: ClassVar[Literal["off_policy"]] = "off_policy"
+    capabilities: ClassVar[frozenset[Capability]] = TD_LEARNER
+    STATE = ("actor", "critics", "critics_target", "actor_optim", "critic_optim", "alpha_optim")
+    """Saved by name, then the encoder as "normalizer" and `log_alpha`."""
+    targets = None
+    """None: the critic targets follow every gradient step inside `update` (module docstring)."""
+
+    def __init__(self, config: SACConfig, setup: LearnerSetup) -> None:
+        act_dim = setup.box_action_dim("SAC")
+        super().__init__(config, setup)
+        hidden, device = config.hidden_sizes, setup.device
         # One head: the first act_dim outputs are the mean, the rest the log std.
-        self.actor = mlp(in_dim, config.hidden_sizes, 2 * act_dim).to(device)
-        self.critics = torch.nn.ModuleList(
-            [mlp(in_dim + act_dim, config.hidden_sizes, reward_dim) for _ in range(2)]
-        ).to(device)
-        self.critics_target = copy.deepcopy(self.critics)
+        self.actor = mlp(setup.in_dim, hidden, 2 * act_dim).to(device)
+        self.critics = TwinCritics(setup.in_dim + act_dim, hidden, setup.reward_dim).to(device)
+        self.soft_targets = SoftTargets(config.tau)
+        self.critics_target = self.soft_targets.follow(self.critics)
         self.log_alpha = torch.tensor(
             math.log(config.init_alpha), device=device, requires_grad=True
         )
@@ -101,14 +68,7 @@ class SAC(RecordsTDErrors):
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
         self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
-        self._policy = SquashedGaussianActor(encoder, self.actor, config.log_std_bounds)
-
-    @property
-    def normalizer(self) -> GoalInputNormalizer:
-        return self.encoder.normalizer
-
-    def policy(self) -> SquashedGaussianActor:
-        return self._policy
+        self._policy = SquashedGaussianActor(setup.encoder, self.actor, config.log_std_bounds)
 
     @property
     def alpha(self) -> float:
@@ -121,41 +81,23 @@ class SAC(RecordsTDErrors):
         return mean.float(), log_std.float()
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:
-        cfg = self.config
         b = self.encoder.encode_batch(batch)
-        inputs, next_inputs = b.inputs, b.next_inputs
-        action = self.actions.to_unit(b.action)
         alpha = self.log_alpha.detach().exp()
-
-        with torch.no_grad():
-            next_u, next_logp = squashed_sample(*self._distribution(next_inputs))
-            next_sa = torch.cat([next_inputs, next_u], -1)
-            with self.autocast():
-                next_q1, next_q2 = self.critics_target[0](next_sa), self.critics_target[1](next_sa)
-            next_q = torch.min(next_q1.float(), next_q2.float())
-            soft_next = next_q - alpha * next_logp
-            target = td_target(b.reward, b.discount, soft_next, self.target_bounds)
-        sa = torch.cat([inputs, action], -1)
-        with self.autocast():
-            q1, q2 = self.critics[0](sa).float(), self.critics[1](sa).float()
+        target = self._target(b, alpha)
+        q1, q2 = self.critics.values(b.inputs, self.actions.to_unit(b.action), self.autocast)
         critic_loss, td_error = twin_critic_loss(q1, q2, target, b.weight)
-        if td_error is not None:
-            self.td_error = td_error
+        self.keep_td_errors(td_error)
         optimizer_step(
             critic_loss, self.critic_optim, list(self.critics.parameters()), self.grad_hook
         )
-
-        u, logp = squashed_sample(*self._distribution(inputs))
-        pi_sa = torch.cat([inputs, u], -1)
-        with self.autocast():
-            q_pi = torch.min(self.critics[0](pi_sa).float(), self.critics[1](pi_sa).float())
-        actor_loss = (alpha * logp - q_pi).mean() + cfg.action_l2 * u.pow(2).mean()
+        u, logp = squashed_sample(*self._distribution(b.inputs))
+        q_pi = self.critics.smaller(b.inputs, u, self.autocast)
+        actor_loss = (alpha * logp - q_pi).mean() + self.config.action_l2 * u.pow(2).mean()
         optimizer_step(actor_loss, self.actor_optim, list(self.actor.parameters()), self.grad_hook)
-
         # Temperature: raise alpha when entropy (-log pi) falls below the target, lower it above.
         alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
         optimizer_step(alpha_loss, self.alpha_optim, [self.log_alpha], self.grad_hook)
-        soft_update(self.critics_target, self.critics, cfg.tau)
+        self.soft_targets.update()
         return {
             "critic_loss": critic_loss.item(),
             "actor_loss": actor_loss.item(),
@@ -164,13 +106,17 @@ class SAC(RecordsTDErrors):
             "entropy": -logp.detach().mean().item(),
         }
 
-    def update_targets(self) -> None:
-        """No-op: critic targets follow every gradient step inside `update()` (see module)."""
+    @torch.no_grad()
+    def _target(self, b: EncodedBatch, alpha: torch.Tensor) -> torch.Tensor:
+        """The soft target r + discount * (min Q'(s', a') - alpha log pi(a'|s')), a' ~ pi."""
+        next_u, next_logp = squashed_sample(*self._distribution(b.next_inputs))
+        next_q = self.critics_target.smaller(b.next_inputs, next_u, self.autocast)
+        return td_target(b.reward, b.discount, next_q - alpha * next_logp, self.target_bounds)
 
     def state_dict(self) -> dict[str, Any]:
-        return {**gather_state(self, STATE), "log_alpha": self.log_alpha.detach().clone()}
+        return {**super().state_dict(), "log_alpha": self.log_alpha.detach().clone()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        scatter_state(self, state, STATE)
+        super().load_state_dict(state)
         with torch.no_grad():
             self.log_alpha.copy_(torch.as_tensor(state["log_alpha"]))

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from hindsight.algos.coop import Coop
-from hindsight.algos.factory import build_learner
+from hindsight.algos.factory import build_learner, replay_learner, rollout_learner
 from hindsight.config import TrainConfig, replace
 from tests.helpers import BOX_INFO as INFO
 from tests.helpers import flat, random_batch
@@ -92,11 +92,12 @@ def flat_param(p: torch.Tensor) -> torch.Tensor:
     return p.detach().clone().flatten()
 
 
-def test_coop_is_ddpg_to_the_trainer_and_its_state_keeps_the_sync_clock(rng):
+def test_coop_is_ddpg_to_the_replay_and_its_state_keeps_the_sync_clock(rng):
     learner = coop()
     assert learner.policy() is learner.ddpg.policy()
     assert learner.encoder is learner.ppo.encoder  # one normaliser for both actors
-    assert "critic_loss" in learner.update(random_batch(rng))
+    assert replay_learner(learner) is learner.ddpg and rollout_learner(learner) is learner.ppo
+    assert "critic_loss" in replay_learner(learner).update(random_batch(rng))
     learner.after_round()
     other = coop()
     other.load_state_dict(learner.state_dict())

@@ -55,7 +55,7 @@ def test_targets_move_by_tau_only_when_the_trainer_asks(rng):
     learner.update(random_batch(rng))
     assert torch.equal(target_before, flat(learner.critic_target))
     online = flat(learner.critic)
-    learner.update_targets()
+    learner.targets.update()
     torch.testing.assert_close(flat(learner.critic_target), 0.75 * target_before + 0.25 * online)
 
 

@@ -105,12 +105,12 @@ def test_a_gradient_step_moves_q_toward_the_target():
     assert after < 0.1 * before
 
 
-def test_update_targets_copies_with_tau_one_and_blends_otherwise():
+def test_the_target_update_copies_with_tau_one_and_blends_otherwise():
     dqn = learner_with([1.0, 1.0, 1.0], [0.0, 0.0, 0.0])
-    dqn.update_targets()
+    dqn.targets.update()
     torch.testing.assert_close(dqn.q_target[-1].bias, dqn.q[-1].bias)
     blend = learner_with([1.0, 1.0, 1.0], [0.0, 0.0, 0.0], tau=0.25)
-    blend.update_targets()
+    blend.targets.update()
     torch.testing.assert_close(blend.q_target[-1].bias, torch.full((3,), 0.25))
 
 

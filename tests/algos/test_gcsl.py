@@ -11,6 +11,7 @@ import torch
 
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.gcsl import GCSL, relabeled_targets
+from hindsight.algos.learner import LearnerSetup
 from hindsight.config import GCSLConfig, TrainConfig, replace
 from hindsight.policy import evaluate_run
 from hindsight.replay import HerSampler
@@ -30,9 +31,8 @@ def test_the_fitted_rows_carry_goals_achieved_later_in_their_own_episode():
 
 def test_rows_with_the_original_goal_do_not_move_the_policy(rng):
     torch.manual_seed(0)
-    learner = GCSL(
-        GCSLConfig(hidden_sizes=(16,)), BOX_INFO, InputEncoder(BOX_INFO.obs_dim, BOX_INFO.goal_dim)
-    )
+    encoder = InputEncoder(BOX_INFO.obs_dim, BOX_INFO.goal_dim)
+    learner = GCSL(GCSLConfig(hidden_sizes=(16,)), LearnerSetup(BOX_INFO, encoder))
     twin = copy.deepcopy(learner)
     batch = random_batch(rng, 64)
     batch.relabeled[:] = np.arange(64) % 2 == 0
@@ -46,9 +46,8 @@ def test_rows_with_the_original_goal_do_not_move_the_policy(rng):
 
 def test_box_actions_are_fit_by_mse_toward_the_taken_action(rng):
     torch.manual_seed(0)
-    learner = GCSL(
-        GCSLConfig(hidden_sizes=(32,)), BOX_INFO, InputEncoder(BOX_INFO.obs_dim, BOX_INFO.goal_dim)
-    )
+    encoder = InputEncoder(BOX_INFO.obs_dim, BOX_INFO.goal_dim)
+    learner = GCSL(GCSLConfig(hidden_sizes=(32,)), LearnerSetup(BOX_INFO, encoder))
     batch = random_batch(rng, 64)
     batch.relabeled[:] = True
     unit = np.clip(0.5 * batch.observation[:, :2], -0.9, 0.9)  # a function of the input

@@ -8,11 +8,12 @@ import pytest
 import torch
 
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.factory import replay_learner
+from hindsight.algos.learner import LearnerSetup
 from hindsight.algos.ppo import PPO, GaussianPolicy, clipped_surrogate, gae
 from hindsight.config import PPOConfig
 from hindsight.types import EpisodeBatch
 from tests.helpers import BOX_INFO as INFO
-from tests.helpers import random_batch
 
 
 def test_gae_matches_a_hand_computation_with_a_termination_and_a_truncation():
@@ -72,7 +73,8 @@ def test_policy_log_prob_and_entropy_are_the_gaussians():
 
 def make_ppo(**fields) -> PPO:
     config = PPOConfig(hidden_sizes=(16,), **fields)
-    return PPO(config, INFO, InputEncoder(INFO.obs_dim, INFO.goal_dim), (-10.0, 0.0), gamma=0.9)
+    encoder = InputEncoder(INFO.obs_dim, INFO.goal_dim)
+    return PPO(config, LearnerSetup(INFO, encoder, (-10.0, 0.0)), gamma=0.9)
 
 
 def test_evaluation_takes_tanh_of_the_mean_and_exploration_samples_from_rng(rng):
@@ -125,10 +127,11 @@ def test_learn_starts_at_ratio_one_and_raises_the_likelihood_of_advantaged_actio
     assert mean_first_dim() > before + 0.2
 
 
-def test_ppo_refuses_replay_minibatches_and_round_trips_its_state(rng):
+def test_ppo_offers_no_replay_update_and_round_trips_its_state(rng):
     ppo = make_ppo()
-    with pytest.raises(TypeError, match="on-policy"):
-        ppo.update(random_batch(rng))
+    assert ppo.kind == "on_policy" and not hasattr(ppo, "update")  # it learns by `learn`
+    with pytest.raises(TypeError, match="learns from its own rounds, not from replay"):
+        replay_learner(ppo)  # what an off-policy schedule would ask of it
     other = make_ppo()
     other.load_state_dict(ppo.state_dict())
     obs, goal = rng.normal(size=(2, 3)), rng.normal(size=(2, 2))

@@ -125,7 +125,8 @@ def test_the_critic_trains_the_gru_and_the_target_gru_follows_by_tau(cls, sectio
     online, target = flat(encoder.gru), flat(encoder.gru_target)
     for _ in range(2):  # TD3 moves its targets after every second critic step
         learner.update(sequence_batch(0.5))
-        learner.update_targets()
+        if learner.targets is not None:  # DDPG's, which the trainer moves; TD3 moves its own
+            learner.targets.update()
     assert not torch.equal(online, flat(encoder.gru))
     tau = getattr(config, section).tau
     moved = flat(encoder.gru_target) - target

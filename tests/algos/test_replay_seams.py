@@ -15,6 +15,7 @@ from hindsight.algos.common import weighted_td_loss
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.learner import LearnerSetup
 from hindsight.algos.sac import SAC
 from hindsight.algos.td3 import TD3
 from hindsight.config import DDPGConfig, DQNConfig, SACConfig, TD3Config
@@ -81,7 +82,9 @@ def test_zero_weight_samples_do_not_move_the_critic(rng):
 
 def test_dqn_with_d_outputs_ranks_actions_by_their_mean(rng):
     learner = make_learner(DQN, DQNConfig(hidden_sizes=(16,)), DISCRETE, gamma=0.9)
-    wide = DQN(DQNConfig(hidden_sizes=(16,)), DISCRETE, InputEncoder(2, 2), None, reward_dim=2)
+    wide = DQN(
+        DQNConfig(hidden_sizes=(16,)), LearnerSetup(DISCRETE, InputEncoder(2, 2), reward_dim=2)
+    )
     assert wide.q[-1].out_features == 3 * 2 and learner.q[-1].out_features == 3
     with torch.no_grad():  # action 0: (1, -3), action 1: (0, 0), action 2: (2, -1)
         wide.q[-1].weight.zero_()
@@ -94,7 +97,7 @@ def test_dqn_with_d_outputs_ranks_actions_by_their_mean(rng):
 
 @pytest.mark.parametrize(("cls", "config"), BOX)
 def test_box_critics_with_d_outputs_learn_from_vector_rewards(cls, config, rng):
-    learner = cls(config, BOX_INFO, InputEncoder(3, 2), (-10.0, 0.0), reward_dim=3)
+    learner = cls(config, LearnerSetup(BOX_INFO, InputEncoder(3, 2), (-10.0, 0.0), reward_dim=3))
     batch = random_batch(rng, 16)
     batch = dataclasses.replace(batch, reward=np.repeat(batch.reward[:, None], 3, 1))
     metrics = learner.update(batch)

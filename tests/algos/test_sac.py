@@ -77,9 +77,7 @@ def test_targets_follow_each_step_and_state_round_trips(rng):
     target = flat(learner.critics_target)
     learner.update(random_batch(rng))
     assert not torch.equal(target, flat(learner.critics_target))
-    moved = flat(learner.critics_target)
-    learner.update_targets()  # per-cycle call is a no-op
-    assert torch.equal(moved, flat(learner.critics_target))
+    assert learner.targets is None  # nothing for the trainer to move: they follow update()
     learner.normalizer.merge(
         learner.normalizer.local_stats(rng.normal(size=(9, 3)), rng.normal(size=(9, 2)))
     )

@@ -48,10 +48,7 @@ def test_actor_and_targets_move_only_every_policy_delay_steps(rng):
     assert not torch.equal(actor, flat(learner.actor))
     assert not torch.equal(actor_t, flat(learner.actor_target))
     assert not torch.equal(critic_t, flat(learner.critics_target))
-    # The trainer's per-cycle call leaves the targets alone (they follow update()).
-    before = flat(learner.critics_target)
-    learner.update_targets()
-    assert torch.equal(before, flat(learner.critics_target))
+    assert learner.targets is None  # nothing for the trainer to move: they follow update()
 
 
 def test_critic_target_takes_the_smaller_twin_and_is_clipped(rng):

@@ -96,7 +96,7 @@ def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path
     # checkpoint and plot: those are the same code for every env and cost most of the time.
     train_success = trainer.collect().success_rate
     metrics = [trainer.train_step() for _ in range(config.updates_per_cycle)][-1]
-    trainer.parts.learner.update_targets()
+    trainer.learner.targets.update()
     stats = trainer.evaluate(1)
     assert trainer.counters.env_steps == 10 and np.isfinite(list(metrics.values())).all()
     assert stats.success.shape == (1,) and stats.success[0] in (0.0, 1.0)

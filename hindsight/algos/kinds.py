@@ -1,0 +1,109 @@
+"""The two kinds of learner and the capabilities a config can ask of them.
+
+An `OffPolicyLearner` learns from the replay's minibatches (`update`); an `OnPolicyLearner`
+learns from the episodes its own policy just collected (`learn`). Beyond that, each learner
+class declares its `capabilities`, and building a run (`hindsight.parts`) refuses in one
+line a config that asks for one its learner lacks, before any network is built. The trainer
+reads declarations, never probes for methods: a learner offers nothing it cannot do.
+
+These protocols live with the learners that implement them (this module itself imports no
+torch and nothing of the package but `hindsight.types`), so the trainer and the builders
+name one contract. The two kinds are runtime_checkable for the tests' conformance checks;
+the run itself reads `kind`.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Any, ClassVar, Literal, Protocol, TypeGuard, runtime_checkable
+
+import numpy as np
+
+from hindsight.types import Actor, EpisodeBatch, InputStatistics, TransitionBatch
+
+
+class Capability(Enum):
+    """What a config can ask of a learner. The value completes "needs a learner that ..."."""
+
+    TD_ERRORS = "reports per-sample TD errors"
+    """replay.prioritized: priorities are set from each update's |TD errors|."""
+    SEQUENCE_INPUT = "trains a recurrent encoder through its critic"
+    """encoder.kind=gru: the GRU learns from the critic's loss on sequence windows."""
+    STACKED_INPUT = "reads stacked observations in its updates"
+    """encoder.stack > 1: updates encode the sampler's stacks of past observations."""
+    NOISE_PROCESS = "adds the chosen noise to a deterministic actor"
+    """exploration.kind=ou: Ornstein-Uhlenbeck noise on a deterministic actor's actions."""
+    NOISY_ACTOR = "has an actor of noisy layers"
+    """exploration.kind=noisy: a NoisyLinear actor with one noise head per env."""
+
+
+TD_LEARNER = frozenset({Capability.TD_ERRORS, Capability.STACKED_INPUT})
+"""What every TD learner here has (DQN, SAC): per-sample TD errors, and updates that read
+the encoder's batches, stacked ones too."""
+ACTOR_CRITIC = TD_LEARNER | {Capability.SEQUENCE_INPUT, Capability.NOISE_PROCESS}
+"""DDPG's and TD3's besides: a critic whose loss trains a GRU encoder, and a deterministic
+actor that explores with the noise the config chooses."""
+
+
+class Learner(Protocol):
+    """What every learner offers the run: the statistics of its inputs (the normaliser), a
+    policy that acts, and its state (weights, optimisers, normaliser) for checkpoints."""
+
+    capabilities: ClassVar[frozenset[Capability]]
+
+    @property
+    def encoder(self) -> InputStatistics: ...
+
+    def policy(self) -> Actor: ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class TargetNetworks(Protocol):
+    """Target copies that trail a learner's networks; `update` moves them toward the online
+    ones."""
+
+    def update(self) -> None: ...
+
+
+@runtime_checkable
+class OffPolicyLearner(Learner, Protocol):
+    """A minibatch in, metrics out; it never sees HER, storage or processes (ddpg, td3, sac,
+    dqn, gcsl)."""
+
+    kind: ClassVar[Literal["off_policy"]]
+
+    def update(self, batch: TransitionBatch) -> dict[str, float]: ...
+
+    @property
+    def targets(self) -> TargetNetworks | None:
+        """The targets the trainer moves on its schedule (target_update_interval; once per
+        cycle in the paper); None where the learner moves its own inside `update` (TD3,
+        SAC) or has none (GCSL)."""
+        ...
+
+
+@runtime_checkable
+class OnPolicyLearner(Learner, Protocol):
+    """Whole episodes of its own policy in, metrics out, once per round (ppo)."""
+
+    kind: ClassVar[Literal["on_policy"]]
+
+    def learn(
+        self, episodes: EpisodeBatch, reward: np.ndarray, rng: np.random.Generator
+    ) -> dict[str, float]:
+        """`reward` [E, T]: each step's reward for its episode's own goal."""
+        ...
+
+
+class TDErrorSource(Protocol):
+    """The per-sample |TD error| [B] of the last weighted update (a batch with `weight`)."""
+
+    def td_errors(self) -> np.ndarray: ...
+
+
+def reports_td_errors(learner: Learner) -> TypeGuard[TDErrorSource]:
+    """Whether `learner` declares `Capability.TD_ERRORS`, and so reports them."""
+    return Capability.TD_ERRORS in learner.capabilities
