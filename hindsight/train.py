@@ -118,7 +118,8 @@ class Trainer:
         t1 = time.perf_counter()
         learner = self.learner
         metrics = learner.update(batch)
-        # Prioritised replay (refused at start-up for a learner without TD errors): priorities.
+        # Prioritised replay's new priorities; a learner that reports no TD errors is refused
+        # prioritised replay at start-up (parts.check_capabilities).
         if batch.transition is not None and reports_td_errors(learner):
             p.sampler.update_priorities(batch, learner.td_errors())
         guards.check_update(batch, metrics, self.counters.env_steps)
