@@ -103,7 +103,7 @@ def her_sampler(compute_reward: EnvReward, replay: ReplayConfig | None = None) -
     """future goals with k = 4 and gamma 0.98, the other parts as `replay` chooses them."""
     replay = replay or ReplayConfig()
     vector = per_dimension_reward(0.05) if replay.reward_mode == "per_dimension" else None
-    draw, prioritised = draw_for(replay)
+    draw, prioritised, _ = draw_for(replay)
     return HerSampler(
         goals=HindsightGoals.from_config(HerConfig(replay_k=4), replay),
         target=target_for(replay, step_reward(compute_reward, vector=vector), 0.98),

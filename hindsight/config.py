@@ -361,10 +361,19 @@ class ReplayConfig:
     fresh_episodes: Annotated[int, Range(ge=0, note="0: one cycle's")] = 0
     """How many of the newest episodes count as fresh; 0: one cycle's (num_envs *
     episodes_per_cycle)."""
+    movement_share: Annotated[float, UNIT] = 0.0
+    """Fraction of each batch drawn from episodes in proportion to how far their achieved goal
+    moved (per-step moves clipped at movement_clip), the rest uniformly: episodes in which the
+    agent changed what it is judged on (an object it pushed) are replayed more, as in
+    energy-based prioritisation (Zhao & Tresp 2018). 0: off."""
+    movement_clip: Annotated[float, Range(gt=0, unit="env units")] = 0.05
+    """Largest per-step move of the achieved goal that counts toward an episode's movement
+    (env units), so a falling object does not take over the draws."""
 
     def __post_init__(self) -> None:
         checks.check_fields(self, "replay")
         checks.check_vector_reward(self.vector_reward, self.reward_mode)
+        checks.check_draw_shares(self.prioritized, self.fresh_frac, self.movement_share)
 
     @property
     def windowed(self) -> bool:
@@ -559,7 +568,9 @@ class TrainConfig:
         if self.horizon is not None:
             checks.check_horizon(self.buffer_size, self.horizon)
         r = self.replay
-        uniform_one_step = not (r.windowed or r.prioritized or r.fresh_frac > 0)
+        uniform_one_step = not (
+            r.windowed or r.prioritized or r.fresh_frac > 0 or r.movement_share > 0
+        )
         checks.check_recurrent(self.algo, self.encoder.kind, uniform_one_step)
         checks.check_prioritized(self.algo, r.prioritized)
         checks.check_sections_used(self.algo, self)

@@ -139,6 +139,20 @@ def check_vector_reward(vector_reward: str | None, reward_mode: str) -> None:
         raise ConfigError("replay.vector_reward needs replay.reward_mode = per_dimension")
 
 
+def check_draw_shares(prioritized: bool, fresh_frac: float, movement_share: float) -> None:
+    """Movement draws replace the uniform part of a batch, so not with prioritised draws, and
+    the fresh and movement shares split one batch."""
+    if movement_share > 0 and prioritized:
+        raise ConfigError(
+            "replay.movement_share and replay.prioritized both choose what to draw: use one of them"
+        )
+    if fresh_frac + movement_share > 1:
+        raise ConfigError(
+            f"replay.fresh_frac + replay.movement_share must be <= 1 (got {fresh_frac} + "
+            f"{movement_share}): they are shares of one batch"
+        )
+
+
 def check_ou(theta: float, dt: float) -> None:
     """An Ornstein-Uhlenbeck process that converges: theta dt < 2."""
     if theta * dt >= 2:
@@ -182,7 +196,7 @@ def check_recurrent(algo: str, encoder_kind: str, uniform_one_step: bool) -> Non
     if not uniform_one_step:
         raise ConfigError(
             "encoder.kind=gru samples uniform one-step sequences: drop replay.n_step, "
-            "replay.prioritized and replay.fresh_frac"
+            "replay.prioritized, replay.fresh_frac and replay.movement_share"
         )
 
 

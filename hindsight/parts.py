@@ -151,13 +151,16 @@ def build_sampler(
     """The sampler's three parts from the run's config: what to draw, which goal, what the
     target is made of. `updates` is the run's planned length (prioritised beta annealing)."""
     fresh_episodes = config.replay.fresh_episodes or config.num_envs * config.episodes_per_cycle
-    draw, prioritised = draw_for(config.replay, sequence_shape(config), fresh_episodes, updates)
+    draw, prioritised, movement = draw_for(
+        config.replay, sequence_shape(config), fresh_episodes, updates
+    )
     return HerSampler(
         draw=draw,
         goals=HindsightGoals.from_config(config.her, config.replay),
         target=target_for(config.replay, reward, gamma, termination),
         stack=ObservationStack.of(config.encoder.stack),
         prioritised=prioritised,
+        movement=movement,
     )
 
 

@@ -2,7 +2,8 @@
 
 The paper's draw is uniform over all stored transitions (`UniformDraw`). Issue 13's options
 change only this part: prioritised replay draws by TD error (`PrioritisedDraw`), a fresh
-share comes from the newest episodes (`FreshDraw`), and a recurrent encoder draws windows of
+share comes from the newest episodes (`FreshDraw`), a moved share from episodes whose
+achieved goal moved (`MovementDraw`), and a recurrent encoder draws windows of
 consecutive steps (`SequenceDraw`). Each draw takes an explicit generator and reads storage
 without changing it; only the priorities learn, from the learner's TD errors.
 """
@@ -10,12 +11,13 @@ without changing it; only the priorities learn, from the learner's TD errors.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from hindsight.config import ReplayConfig
 from hindsight.replay import relabel
+from hindsight.replay.movement import draw_by_movement, episode_movement
 from hindsight.replay.priority import TransitionPriorities
 from hindsight.replay.sequence import draw_sequences
 from hindsight.replay.storage import EpisodeStorage
@@ -164,6 +166,39 @@ class FreshDraw:
         return Drawn(episode, step, weight, episode * storage.horizon + step)
 
 
+class MovementDraw:
+    """round(share * B) of each batch from episodes in proportion to how far their achieved
+    goal moved (`replay.movement`), the rest from the `rest` draw, first. Each episode's
+    movement is computed once, when storage writes it; after a resume it is rebuilt from the
+    storage itself, so checkpoints carry nothing of it."""
+
+    def __init__(self, rest: Draw, share: float, clip: float) -> None:
+        self.rest, self.share, self.clip = rest, share, clip
+        self.movement: np.ndarray | None = None
+        """[capacity] per storage row; built on first use."""
+
+    def added(self, storage: EpisodeStorage, rows: np.ndarray) -> None:
+        """Movement of the episodes just written to `rows` (of every stored row on first use)."""
+        if self.movement is None or self.movement.shape[0] != storage.capacity:
+            self.movement = np.zeros(storage.capacity, np.float64)
+            rows = np.arange(storage.size)
+        self.movement[rows] = episode_movement(
+            storage.achieved_goal[rows], storage.length[rows], self.clip
+        )
+
+    def __call__(self, storage: EpisodeStorage, batch_size: int, rng: np.random.Generator) -> Drawn:
+        moved = int(round(self.share * batch_size))
+        drawn = self.rest(storage, batch_size - moved, rng)
+        if not moved:
+            return drawn
+        if self.movement is None or self.movement.shape[0] != storage.capacity:
+            self.added(storage, np.arange(0))
+        assert self.movement is not None
+        size = storage.size
+        episode, step = draw_by_movement(self.movement[:size], storage.length[:size], moved, rng)
+        return Drawn(np.concatenate([drawn.episode, episode]), np.concatenate([drawn.step, step]))
+
+
 @dataclass(frozen=True)
 class SequenceDraw:
     """ceil(B / length) windows of `length` consecutive steps after `burn_in` warm-up steps
@@ -177,21 +212,33 @@ class SequenceDraw:
         return Drawn(episode, step, sequence=window)
 
 
+class DrawParts(NamedTuple):
+    draw: Draw
+    """The run's draw, composed."""
+    prioritised: PrioritisedDraw | None
+    """Its prioritised part, if any: the sampler passes storage adds, TD errors and
+    checkpoints to it."""
+    movement: MovementDraw | None
+    """Its movement part, if any: the sampler passes storage adds to it."""
+
+
 def draw_for(
     replay: ReplayConfig,
     sequence: tuple[int, int] | None = None,
     fresh_episodes: int = 1,
     planned_updates: int = 0,
-) -> tuple[Draw, PrioritisedDraw | None]:
-    """(the run's draw, its prioritised part if any: the sampler passes storage adds, TD
-    errors and checkpoints to it). `sequence` is (length, burn_in) for a recurrent encoder,
-    whose windows the config validator allows only with uniform one-step replay."""
+) -> DrawParts:
+    """The run's draw and its stateful parts. `sequence` is (length, burn_in) for a recurrent
+    encoder, whose windows the config validator allows only with uniform one-step replay."""
     if sequence is not None:
-        return SequenceDraw(*sequence), None
+        return DrawParts(SequenceDraw(*sequence), None, None)
     prioritised = (
         PrioritisedDraw.from_config(replay, planned_updates) if replay.prioritized else None
     )
     draw: Draw = prioritised or UniformDraw()
+    movement = None
+    if replay.movement_share > 0:
+        draw = movement = MovementDraw(draw, replay.movement_share, replay.movement_clip)
     if replay.fresh_frac > 0:
         draw = FreshDraw(draw, replay.fresh_frac, max(1, fresh_episodes))
-    return draw, prioritised
+    return DrawParts(draw, prioritised, movement)

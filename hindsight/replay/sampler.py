@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from hindsight.replay.draw import Draw, PrioritisedDraw, UniformDraw, draw_within
+from hindsight.replay.draw import Draw, MovementDraw, PrioritisedDraw, UniformDraw, draw_within
 from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.stack import ObservationStack
 from hindsight.replay.storage import EpisodeStorage
@@ -32,6 +32,7 @@ class HerSampler:
     `stack` adds the observations before each sample's states (encoder.stack). `prioritised`
     is the prioritised draw inside `draw`, if there is one: storage adds, the learner's TD
     errors and checkpoints reach it through `added`, `update_priorities` and `state_dict`.
+    `movement` is the movement draw inside `draw`, if there is one: storage adds reach it.
     """
 
     def __init__(
@@ -42,12 +43,14 @@ class HerSampler:
         draw: Draw | None = None,
         stack: ObservationStack | None = None,
         prioritised: PrioritisedDraw | None = None,
+        movement: MovementDraw | None = None,
     ) -> None:
         self.draw: Draw = draw or UniformDraw()
         self.goals = goals
         self.target = target
         self.stack = stack
         self.prioritised = prioritised
+        self.movement = movement
 
     def sample(
         self,
@@ -95,6 +98,8 @@ class HerSampler:
         """Storage just wrote episodes into `rows` (the trainer calls this after each add)."""
         if self.prioritised is not None:
             self.prioritised.added(storage, rows)
+        if self.movement is not None:
+            self.movement.added(storage, rows)
 
     def update_priorities(self, batch: TransitionBatch, td_error: np.ndarray) -> None:
         """New priorities from the learner's per-sample TD errors on `batch`."""

@@ -87,9 +87,14 @@ def test_a_sequence_draw_holds_every_row_of_whole_windows():
 
 
 def test_the_run_s_draw_follows_its_replay_config():
-    draw, prioritised = draw_for(ReplayConfig())
+    draw, prioritised, _ = draw_for(ReplayConfig())
     assert isinstance(draw, UniformDraw) and prioritised is None
-    draw, prioritised = draw_for(ReplayConfig(prioritized=True, fresh_frac=0.5), fresh_episodes=3)
+    draw, prioritised, _ = draw_for(
+        ReplayConfig(prioritized=True, fresh_frac=0.5), fresh_episodes=3
+    )
     assert isinstance(draw, FreshDraw) and draw.rest is prioritised and draw.episodes == 3
-    draw, _ = draw_for(ReplayConfig(), sequence=(4, 2))
+    draw, _, movement = draw_for(ReplayConfig(movement_share=0.5, fresh_frac=0.25))
+    assert isinstance(draw, FreshDraw) and draw.rest is movement
+    assert isinstance(movement.rest, UniformDraw) and movement.share == 0.5
+    draw, _, _ = draw_for(ReplayConfig(), sequence=(4, 2))
     assert draw == SequenceDraw(4, 2)

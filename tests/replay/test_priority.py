@@ -85,7 +85,7 @@ def test_beta_anneals_linearly_to_its_final_value_then_stays(rng):
 
 
 def sampler_for(replay: ReplayConfig, relabel_prob: float = 0.8, fresh_episodes: int = 1):
-    draw, prioritised = draw_for(replay, fresh_episodes=fresh_episodes)
+    draw, prioritised, _ = draw_for(replay, fresh_episodes=fresh_episodes)
     return HerSampler(
         goals=HindsightGoals("future", relabel_prob),
         target=OneStepTarget(GoalReward(exact_match_reward), 0.9),

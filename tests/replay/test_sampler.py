@@ -64,7 +64,7 @@ def test_sampling_an_empty_storage_is_refused():
 
 def test_a_sample_of_given_episodes_is_uniform_over_them_whatever_the_draw():
     storage = tagged_storage(LENGTHS, 6)
-    draw, prioritised = draw_for(ReplayConfig(prioritized=True, fresh_frac=0.5))
+    draw, prioritised, _ = draw_for(ReplayConfig(prioritized=True, fresh_frac=0.5))
     sampler = HerSampler(
         goals=HindsightGoals("future", 0.8),
         target=OneStepTarget(GoalReward(exact_match_reward), 0.9),
