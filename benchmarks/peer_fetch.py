@@ -96,6 +96,10 @@ def sb3_recipe(config: TrainConfig, horizon: int) -> tuple[dict[str, Any], dict[
         unmatched["critic_lr"] = f"SB3 has one learning rate; used actor_lr {section.actor_lr}"
     if config.her.actual_share:
         unmatched["her.actual_share"] = "SB3 has no futureactual goals; future only"
+    if config.replay.n_step > 1:
+        unmatched["replay.n_step"] = f"{config.replay.n_step}: SB3's HER replay is one-step TD"
+    if config.replay.movement_share:
+        unmatched["replay.movement_share"] = "SB3 draws transitions uniformly"
     kwargs: dict[str, Any] = {
         "batch_size": config.batch_size,
         "buffer_size": config.buffer_size,

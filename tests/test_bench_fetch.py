@@ -14,6 +14,9 @@ from benchmarks.flops import flatten
 from hindsight import presets
 from hindsight.config import TrainConfig, with_overrides
 
+PRESET = "fetch-push-3x256"
+"""The previous fetch-push recipe: 3x256 nets, the FLOP figures below."""
+RUN = f"{PRESET}-t"
 FETCH_ENV = {"obs_dim": 25, "goal_dim": 3, "action_dim": 4, "horizon": 50}
 
 
@@ -21,7 +24,7 @@ def finished_run(root: Path, name: str, seed: int, overrides: dict, success: lis
     """A run directory as benchmarks.fetch leaves it, one epoch of 4,000 steps per eval."""
     run = root / f"{name}_s{seed}"
     run.mkdir(parents=True)
-    base = flatten(presets.load("fetch-push"))
+    base = flatten(presets.load(PRESET))
     config = with_overrides(TrainConfig().to_dict(), {**base, "seed": seed, **overrides})
     (run / "config.json").write_text(config.to_json())
     (run / "env.json").write_text(json.dumps({**FETCH_ENV, "discrete_actions": None}))
@@ -35,7 +38,7 @@ def finished_run(root: Path, name: str, seed: int, overrides: dict, success: lis
 
 
 def summarize(monkeypatch, tmp_path: Path, *extra: str) -> dict:
-    argv = ["fetch", "--preset", "fetch-push", "--tag", "t", "--summarize-only", "--threshold"]
+    argv = ["fetch", "--preset", PRESET, "--tag", "t", "--summarize-only", "--threshold"]
     argv += ["0.9", "--runs", str(tmp_path / "runs"), "--results", str(tmp_path / "out"), *extra]
     monkeypatch.setattr(sys, "argv", argv)
     fetch.main()
@@ -46,8 +49,8 @@ def summarize(monkeypatch, tmp_path: Path, *extra: str) -> dict:
 @pytest.mark.slow
 def test_seeds_trained_apart_are_found_and_described_by_their_config(monkeypatch, tmp_path):
     recipe = {"batch_size": 512, "ddpg.hidden_sizes": [128, 128, 128]}
-    finished_run(tmp_path / "runs", "fetch-push-t", 0, recipe, [0.0, 0.9, 0.95])
-    finished_run(tmp_path / "runs", "fetch-push-t", 2, recipe, [0.0, 0.5, 0.9])
+    finished_run(tmp_path / "runs", RUN, 0, recipe, [0.0, 0.9, 0.95])
+    finished_run(tmp_path / "runs", RUN, 2, recipe, [0.0, 0.5, 0.9])
     figures = summarize(monkeypatch, tmp_path)
     assert [e["seed"] for e in figures["seeds"]] == [0, 2]
     assert figures["overrides"] == ["batch_size=512", "ddpg.hidden_sizes=[128,128,128]"]
@@ -59,7 +62,7 @@ def test_seeds_trained_apart_are_found_and_described_by_their_config(monkeypatch
 
 @pytest.mark.slow
 def test_cost_fields_follow_the_flop_count(monkeypatch, tmp_path):
-    finished_run(tmp_path / "runs", "fetch-push-t", 0, {}, [0.0, 0.9])
+    finished_run(tmp_path / "runs", RUN, 0, {}, [0.0, 0.9])
     figures = summarize(monkeypatch, tmp_path)
     seed = figures["seeds"][0]
     assert seed["gflop_per_update"] == pytest.approx(2.824, abs=1e-3)  # 3x256, batch 1024
@@ -71,15 +74,15 @@ def test_cost_fields_follow_the_flop_count(monkeypatch, tmp_path):
 
 @pytest.mark.slow
 def test_runs_without_a_recorded_machine_get_this_one_marked_so(monkeypatch, tmp_path):
-    finished_run(tmp_path / "runs", "fetch-push-t", 0, {}, [0.0])
+    finished_run(tmp_path / "runs", RUN, 0, {}, [0.0])
     figures = summarize(monkeypatch, tmp_path)
     assert figures["machine"]["recorded"].startswith("at summary time")
-    assert figures["machine"]["torch_threads"] == 2  # the run's own: fetch-push has 2
+    assert figures["machine"]["torch_threads"] == 2  # the run's own: the preset has 2
     assert figures["median_steps_to_threshold"] is None
 
 
 def test_a_named_seed_without_a_final_eval_is_refused(monkeypatch, tmp_path):
-    run = finished_run(tmp_path / "runs", "fetch-push-t", 0, {}, [0.0])
+    run = finished_run(tmp_path / "runs", RUN, 0, {}, [0.0])
     (run / "final_eval_100.json").unlink()
     with pytest.raises(SystemExit, match="no finished run"):
         summarize(monkeypatch, tmp_path, "--seeds", "0")

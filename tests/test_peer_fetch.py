@@ -21,7 +21,7 @@ def test_checkpoints_fall_on_cycle_ends():
 
 
 def test_fetch_push_maps_its_schedule_and_names_what_sb3_lacks():
-    kwargs, settings = sb3_recipe(resolve("fetch-push", []), 50)
+    kwargs, settings = sb3_recipe(resolve("fetch-push-3x256", []), 50)
     assert kwargs["batch_size"] == 1024
     assert kwargs["train_freq"] == (50, "step")  # vec steps: 8 envs x 50 = one cycle
     assert kwargs["gradient_steps"] == 40
@@ -36,13 +36,19 @@ def test_fetch_push_maps_its_schedule_and_names_what_sb3_lacks():
     assert {"clip_target", "action_l2"} <= set(settings["unmatched"])
 
 
+def test_the_fetch_push_recipe_s_n_step_and_movement_draws_are_unmatched():
+    kwargs, settings = sb3_recipe(resolve("fetch-push", []), 50)
+    assert kwargs["policy_kwargs"] == {"net_arch": [128, 128, 128]}
+    assert {"replay.n_step", "replay.movement_share"} <= set(settings["unmatched"])
+
+
 def test_the_candidate_s_futureactual_and_layer_norm_are_unmatched():
     _, settings = sb3_recipe(resolve("fetch-push-fa", []), 50)
     assert {"her.actual_share", "ddpg.layer_norm"} <= set(settings["unmatched"])
 
 
 def test_td3_and_sac_keep_their_own_target_rates():
-    td3, _ = sb3_recipe(resolve("fetch-push", ["algo=td3"]), 50)
+    td3, _ = sb3_recipe(resolve("fetch-push-3x256", ["algo=td3"]), 50)
     assert (td3["tau"], td3["policy_delay"], td3["target_policy_noise"]) == (0.005, 2, 0.2)
     sac, settings = sb3_recipe(resolve("fetch-reach", []), 50)
     assert (sac["tau"], sac["ent_coef"], sac["target_entropy"]) == (0.005, "auto_0.1", "auto")
