@@ -331,6 +331,14 @@ class ReplayConfig:
     fresh_episodes: int = 0
     """How many of the newest episodes count as fresh; 0: one cycle's (num_envs *
     episodes_per_cycle)."""
+    movement_share: float = 0.0
+    """Fraction of each batch drawn from episodes in proportion to how far their achieved goal
+    moved (per-step moves clipped at movement_clip), the rest uniformly: episodes in which the
+    agent changed what it is judged on (an object it pushed) are replayed more, as in
+    energy-based prioritisation (Zhao & Tresp 2018). 0: off."""
+    movement_clip: float = 0.05
+    """Largest per-step move of the achieved goal that counts toward an episode's movement
+    (env units), so a falling object does not take over the draws."""
 
     def __post_init__(self) -> None:
         checks.check_replay(self)

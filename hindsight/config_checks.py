@@ -73,10 +73,10 @@ def check_recurrent(config: TrainConfig) -> None:
             f"(not {config.algo}), or drop encoder.kind"
         )
     r = config.replay
-    if r.windowed or r.prioritized or r.fresh_frac > 0:
+    if r.windowed or r.prioritized or r.fresh_frac > 0 or r.movement_share > 0:
         raise ConfigError(
             "encoder.kind=gru samples uniform one-step sequences: drop replay.n_step, "
-            "replay.prioritized and replay.fresh_frac"
+            "replay.prioritized, replay.fresh_frac and replay.movement_share"
         )
 
 
@@ -296,7 +296,7 @@ def check_replay(r: ReplayConfig) -> None:
     """Ranges of the replay options, and vector_reward only with per-dimension rewards."""
     if r.n_step < 1:
         raise ConfigError(f"replay.n_step must be >= 1 (got {r.n_step})")
-    for name in ("her_max_ratio", "td_lambda", "fresh_frac"):
+    for name in ("her_max_ratio", "td_lambda", "fresh_frac", "movement_share"):
         if not 0.0 <= getattr(r, name) <= 1.0:
             raise ConfigError(f"replay.{name} must be in [0, 1] (got {getattr(r, name)})")
     if r.priority_beta_final is not None and r.priority_beta_final < 0:
@@ -310,6 +310,17 @@ def check_replay(r: ReplayConfig) -> None:
         )
     if r.priority_eps <= 0 or r.fresh_episodes < 0:
         raise ConfigError("replay.priority_eps must be > 0 and replay.fresh_episodes >= 0")
+    if r.movement_clip <= 0:
+        raise ConfigError(f"replay.movement_clip must be > 0 (got {r.movement_clip})")
+    if r.movement_share > 0 and r.prioritized:
+        raise ConfigError(
+            "replay.movement_share and replay.prioritized both choose what to draw: use one of them"
+        )
+    if r.fresh_frac + r.movement_share > 1:
+        raise ConfigError(
+            f"replay.fresh_frac + replay.movement_share must be <= 1 (got {r.fresh_frac} + "
+            f"{r.movement_share}): they are shares of one batch"
+        )
     if r.vector_reward is not None and r.reward_mode != "per_dimension":
         raise ConfigError("replay.vector_reward needs replay.reward_mode = per_dimension")
     if r.vector_reward is not None and ":" not in r.vector_reward:

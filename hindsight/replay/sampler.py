@@ -19,6 +19,7 @@ import numpy as np
 
 from hindsight.config import ReplayConfig
 from hindsight.replay import relabel, window
+from hindsight.replay.movement import draw_by_movement, episode_movement
 from hindsight.replay.priority import TransitionPriorities
 from hindsight.replay.sequence import draw_sequences
 from hindsight.replay.stack import add_history
@@ -93,7 +94,10 @@ class HerSampler:
             0.0 if strategy == "none" else min(relabel_prob, self.replay.her_max_ratio)
         )
         if sequence is not None and (
-            self.replay.windowed or self.replay.prioritized or self.replay.fresh_frac > 0
+            self.replay.windowed
+            or self.replay.prioritized
+            or self.replay.fresh_frac > 0
+            or self.replay.movement_share > 0
         ):
             raise ValueError(
                 "sequence sampling (encoder.kind=gru) draws one-step transitions uniformly: "
@@ -108,10 +112,15 @@ class HerSampler:
         """Built on the first `added` call, when the storage's size is known."""
         self._restored: dict[str, Any] | None = None
         """Checkpointed priorities waiting for the storage's size (`load_state_dict`)."""
+        self.movement: np.ndarray | None = None
+        """Per storage row, how far its achieved goal moved (replay.movement_share > 0); rebuilt
+        from the storage itself, so a resumed run needs nothing from the checkpoint."""
 
     def added(self, storage: EpisodeStorage, rows: np.ndarray) -> None:
         """Storage just wrote episodes into `rows` (the trainer calls this after each add)."""
         r = self.replay
+        if r.movement_share > 0:
+            self._moved(storage, rows)
         if not r.prioritized:
             return
         if (
@@ -133,6 +142,15 @@ class HerSampler:
             else:  # a storage restored without priorities: its episodes start at priority 1
                 rows = np.arange(storage.size)
         self.priorities.added(rows, storage.length[rows])
+
+    def _moved(self, storage: EpisodeStorage, rows: np.ndarray) -> None:
+        """Movement of the episodes just written to `rows` (all stored rows on first use)."""
+        if self.movement is None or self.movement.shape[0] != storage.capacity:
+            self.movement = np.zeros(storage.capacity, np.float64)
+            rows = np.arange(storage.size)
+        self.movement[rows] = episode_movement(
+            storage.achieved_goal[rows], storage.length[rows], self.replay.movement_clip
+        )
 
     def state_dict(self) -> dict[str, Any]:
         """The priorities (prioritised replay only; empty otherwise)."""
@@ -162,7 +180,9 @@ class HerSampler:
         if storage.size == 0:
             raise ValueError("cannot sample from an empty storage")
         weight = transition = window = None
-        if episodes is None and (self.replay.prioritized or self.replay.fresh_frac > 0):
+        if episodes is None and (
+            self.replay.prioritized or self.replay.fresh_frac > 0 or self.replay.movement_share > 0
+        ):
             ep, steps, drawn_weight = self._draw(storage, batch_size, rng)
             if self.replay.prioritized:
                 weight, transition = drawn_weight, ep * storage.horizon + steps
@@ -245,7 +265,8 @@ class HerSampler:
         fresh part is uniform over the newest episodes, with weight 1."""
         r = self.replay
         fresh = int(round(r.fresh_frac * batch_size))
-        rest = batch_size - fresh
+        moved = int(round(r.movement_share * batch_size))
+        rest = batch_size - fresh - moved
         if r.prioritized:
             if self.priorities is None:  # built from the checkpoint's, or all at priority 1
                 self.added(storage, np.arange(0))
@@ -255,6 +276,17 @@ class HerSampler:
             lengths = storage.length[: storage.size]
             ep, steps = relabel.sample_steps(lengths, rest, rng, storage.layout())
             weight = np.ones(rest, np.float32)
+        if moved:
+            if self.movement is None or self.movement.shape[0] != storage.capacity:
+                self._moved(storage, np.arange(0))
+            assert self.movement is not None
+            size = storage.size
+            move_ep, move_steps = draw_by_movement(
+                self.movement[:size], storage.length[:size], moved, rng
+            )
+            ep = np.concatenate([ep, move_ep])
+            steps = np.concatenate([steps, move_steps])
+            weight = np.concatenate([weight, np.ones(moved, np.float32)])
         if fresh:
             count = min(self.fresh_episodes, storage.size)
             newest = (storage.next_index - 1 - np.arange(count)) % storage.capacity
