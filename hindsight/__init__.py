@@ -10,7 +10,8 @@ from hindsight.config import (
     TrainConfig,
 )
 from hindsight.policy import Policy, load
-from hindsight.train import Run, resume, train
+from hindsight.runs import resume, train
+from hindsight.types import Run
 
 __all__ = [
     "DDPGConfig",

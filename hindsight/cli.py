@@ -173,7 +173,7 @@ def _at_least_one(**values: int) -> None:
 
 def _train(args: argparse.Namespace, context: dict[str, Path]) -> int:
     from hindsight.distributed import launch
-    from hindsight.train import continue_run, train, train_overwriting
+    from hindsight.runs import continue_run, train, train_overwriting
 
     if args.resume and args.overwrite:
         raise ConfigError("--overwrite deletes a run and --resume continues one: give one")

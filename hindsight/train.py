@@ -3,7 +3,8 @@
 
 Data flows one way: env -> rollout -> EpisodeBatch -> storage -> sampler -> TransitionBatch
 -> learner.update -> metrics -> progress.csv. The parts come built (`hindsight.parts`); this
-module only decides when each is called.
+module only decides when each is called. Starting and resuming a run is `hindsight.runs`'s,
+and the bookkeeping around the epochs (OUT, logger, result) is `hindsight.session`'s.
 """
 
 from __future__ import annotations
@@ -15,25 +16,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hindsight import guards, rundir, runlock, stopping
+from hindsight import guards, rundir, session, stopping
 from hindsight.actor_process import ActorProcess
 from hindsight.algos.factory import replay_learner
 from hindsight.algos.kinds import OffPolicyLearner, reports_td_errors
-from hindsight.checkpoint import (
-    Counters,
-    load_checkpoint,
-    restore_run,
-    resumed_config,
-    save_run,
-    weights_only,
-)
+from hindsight.checkpoint import Counters, save_run
 from hindsight.config import TrainConfig
 from hindsight.logger import ProgressLogger
-from hindsight.parts import Parts, build_parts, cycle_line, startup_line, write_env_report
-from hindsight.plots import plot_learning_curve, run_title
+from hindsight.parts import Parts, write_env_report
 from hindsight.rollout import collect_episodes, evaluate
 from hindsight.seeding import derive_seed
-from hindsight.types import EpisodeBatch, Reducer, RolloutStats, Run
+from hindsight.types import EpisodeBatch, RolloutStats, Run
 
 Start = Literal["new", "overwrite", "resume"]
 
@@ -51,7 +44,7 @@ class Trainer:
         """new: OUT must hold no run; overwrite: an old run there is deleted; resume."""
         self.saved_row: dict[str, Any] | None = None
         """The progress row the resumed checkpoint recorded (put back if it was torn)."""
-        self._clock = 0.0
+        self.clock = 0.0
         self.collected: list[tuple[RolloutStats, int]] = []
         """This cycle's rollout figures, checked for non-finite env rewards after its
         updates (a NaN from compute_reward is then named as such first)."""
@@ -137,101 +130,24 @@ class Trainer:
         return stats
 
     def run(self) -> Run:
-        try:
-            if self.is_main:
-                self.prepare_out()
-            return self._run()
-        finally:
-            runlock.release(self.out)
-
-    def prepare_out(self) -> None:
-        """Create OUT and lock it for this writer, then (new run) check it holds no run or
-        (overwrite) delete the old one, all under the lock; then write config.json."""
-        self.out.mkdir(parents=True, exist_ok=True)
-        runlock.acquire(self.out)
-        if self.start != "resume":
-            runlock.check_new_run(self.out, overwrite=self.start == "overwrite")
-        if self.start == "overwrite":
-            runlock.clear_run(self.out)
-        rundir.remove_orphans(self.out)
-        rundir.atomic_write_text(self.out / "config.json", self.config.to_json())
-        write_env_report(self.out, self.config, self.parts)
-
-    def _run(self) -> Run:
+        """Epochs until total_steps (or time_limit_s), each logged and, by rank 0,
+        checkpointed; OUT, the logger and the result are `session`'s."""
         cfg, c = self.config, self.counters
-        logger = ProgressLogger(
-            self.out / "progress.csv",
-            cfg.total_steps,
-            enabled=self.is_main,
-            progress=cfg.progress,
-            tensorboard_dir=self.out / "tensorboard" if cfg.tensorboard else None,
-            resume_epoch=c.epoch,
-            saved_row=self.saved_row,
-            resuming=self.start == "resume",
-        )
-        logger.message(cycle_line(cfg, self.parts))
-        logger.message(startup_line(cfg, self.parts))
-        if c.epoch or c.cycle:
-            logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
-        self._clock = time.perf_counter() - c.wall_seconds
-        untrained = self._nothing_to_train(self._clock)
-        if untrained:
-            logger.message(f"nothing trained: {untrained}")
-        history: list[dict[str, float]] = []
-        if cfg.collect_mode == "process":
-            snapshot = self.parts.learner.policy().snapshot()
-            self.actor_process = ActorProcess(cfg, snapshot, self.parts.reducer.rank, c.epoch)
-            logger.message("collect_mode process: an actor process collects, one cycle stale")
-        stopping.set_hint(f"resume with: hindsight train --resume {self.out}")
-        stopping.defer()  # a signal now asks for a stop at the next safe point
-        try:
-            while c.env_steps < cfg.total_steps and not self._out_of_time(self._clock):
-                row = self.run_epoch(logger)
-                row["wall_seconds"] = round(time.perf_counter() - self._clock, 3)
-                history.append(row)
-                logger.log(row)
-                if self.is_main:
-                    c.wall_seconds = row["wall_seconds"]
-                    self.save(logger.last_row)
-                    rundir.crash_point("saved")
-                if c.env_steps < cfg.total_steps:
-                    self.stop_if_asked()
-        finally:
-            stopping.defer(False)
-            logger.close()
-            if self.actor_process is not None:
-                self.actor_process.close()
-                self.actor_process = None
-        if self.is_main and history:
-            plot_learning_curve(
-                self.out / "progress.csv",
-                self.out / "learning_curve.png",
-                title=run_title(cfg),
-            )
-        # A resumed run that trains nothing reports its logged results, not zeros.
-        logged = [h["eval_success_rate"] for h in history] or [
-            float(row["eval_success_rate"])
-            for row in rundir.progress_rows(self.out / "progress.csv")
-        ]
-        final, best = (logged[-1], max(logged)) if logged else (0.0, 0.0)
-        return Run(self.out, c.env_steps, final, best, history, untrained)
-
-    def _nothing_to_train(self, start: float) -> str:
-        """Why the run would train nothing now ('' if it will train): a resumed run whose
-        budget or time limit is spent. time_limit_s counts the wall time of all resumes."""
-        cfg, c = self.config, self.counters
-        if c.env_steps >= cfg.total_steps:
-            return (
-                f"the run already has {c.env_steps} env steps of total_steps {cfg.total_steps}; "
-                "resume with a larger --total-steps to train on"
-            )
-        if cfg.time_limit_s is not None and time.perf_counter() - start >= cfg.time_limit_s:
-            return (
-                f"the run already spent {c.wall_seconds:.0f} s of time_limit_s "
-                f"{cfg.time_limit_s:g} (it counts across resumes); resume with a larger "
-                "--time-limit-s to train on"
-            )
-        return ""
+        with session.out_locked(self):
+            with session.epochs_logged(self) as (logger, untrained):
+                history: list[dict[str, float]] = []
+                while c.env_steps < cfg.total_steps and not session.out_of_time(self):
+                    row = self.run_epoch(logger)
+                    row["wall_seconds"] = round(time.perf_counter() - self.clock, 3)
+                    history.append(row)
+                    logger.log(row)
+                    if self.is_main:
+                        c.wall_seconds = row["wall_seconds"]
+                        self.save(logger.last_row)
+                        rundir.crash_point("saved")
+                    if c.env_steps < cfg.total_steps:
+                        self.stop_if_asked()
+            return session.finish(self, history, untrained)
 
     def stop_if_asked(self, logger: ProgressLogger | None = None) -> None:
         """Raise `Interrupted` if a signal asked any rank to stop; with `logger` (a stop
@@ -240,7 +156,7 @@ class Trainer:
         if self.parts.reducer.mean(float(signum is not None)) == 0.0:
             return
         if logger is not None and self.is_main:
-            self.counters.wall_seconds = round(time.perf_counter() - self._clock, 3)
+            self.counters.wall_seconds = round(time.perf_counter() - self.clock, 3)
             self.save(logger.last_row)
         raise stopping.Interrupted(signum or signal.SIGINT, self.counters.env_steps)
 
@@ -325,51 +241,5 @@ class Trainer:
             targets.update()
         return metrics
 
-    def _out_of_time(self, start: float) -> bool:
-        limit = self.config.time_limit_s
-        over = limit is not None and time.perf_counter() - start >= limit
-        # Clocks differ between ranks: all stop once one is over (or the rest would hang).
-        return self.parts.reducer.mean(float(over)) > 0.0
-
     def save(self, row: dict[str, Any] | None = None) -> Path:
         return save_run(self.out, self.config, self.parts, self.counters, row)
-
-
-def make_trainer(config: TrainConfig, parts: Parts) -> Trainer:
-    from hindsight.onpolicy import OnPolicyTrainer  # ppo, coop; imports this module
-
-    off_policy = parts.learner.kind == "off_policy"
-    return Trainer(config, parts) if off_policy else OnPolicyTrainer(config, parts)
-
-
-def train(config: TrainConfig, reducer: Reducer | None = None, overwrite: bool = False) -> Run:
-    """Train with `config`; outputs go to `config.out`, which may hold no run unless
-    `overwrite` (then the old run is deleted once this one's parts are built)."""
-    trainer = make_trainer(config, build_parts(config, reducer))
-    trainer.start = "overwrite" if overwrite else "new"
-    return trainer.run()
-
-
-def train_overwriting(config: TrainConfig, reducer: Reducer | None = None) -> Run:
-    """`train` with `overwrite`: a plain function, so that spawned ranks can receive it."""
-    return train(config, reducer, overwrite=True)
-
-
-def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
-    """Continue the run in `config.out` from its latest checkpoint. Every rank loads rank 0's
-    weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
-    data = load_checkpoint(config.out)
-    trainer = make_trainer(config, build_parts(config, reducer))
-    rundir.check_spaces(config.out, data["env_info"], trainer.parts.env_info)
-    state = data if trainer.is_main else weights_only(data)
-    trainer.counters = restore_run(state, trainer.parts, config)
-    trainer.start, trainer.saved_row = "resume", data.get("progress")
-    return trainer.run()
-
-
-def resume(
-    run_dir: str | Path, overrides: dict[str, object] | None = None, reducer: Reducer | None = None
-) -> Run:
-    """Continue a run from its latest checkpoint. With `save_storage` the result is bit for
-    bit that of an uninterrupted run; without it the replay storage restarts empty."""
-    return continue_run(resumed_config(run_dir, overrides), reducer)

@@ -9,7 +9,7 @@ import torch
 
 from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hindsight.config import ReplayConfig, TrainConfig
-from hindsight.train import resume, train
+from hindsight.runs import resume, train
 
 TINY = dict(
     env_id="FetchReach-v4",

@@ -26,10 +26,6 @@ MODULES = {module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
 LEARNERS = tuple(m for m in MODULES if m.startswith("hindsight.algos"))
 """Every module of `hindsight.algos`: the learners and the networks and encoders they are built
 from, read from the directory so that a new learner is covered without editing this list."""
-KNOWN_CYCLE = {"hindsight.train", "hindsight.onpolicy"}
-"""`train.make_trainer` imports `onpolicy` inside the function, and `onpolicy.OnPolicyTrainer`
-subclasses `train.Trainer` at module level. It works (the function runs after both modules have
-loaded) but couples the two; issue 23's package restructuring is to remove it."""
 
 
 def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
@@ -171,29 +167,25 @@ def test_learners_cover_every_module_of_algos():
 
 
 def test_function_level_imports_are_read():
-    assert "hindsight.onpolicy" in imports_of("hindsight.train")  # inside make_trainer
-    assert "hindsight.onpolicy" not in imports_of("hindsight.train", top_level_only=True)
+    assert "hindsight.runs" in imports_of("hindsight.cli")  # inside cli._train
+    assert "hindsight.runs" not in imports_of("hindsight.cli", top_level_only=True)
 
 
 def test_there_are_no_module_level_import_cycles():
     assert import_cycles(top_level_only=True) == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="train.make_trainer imports onpolicy, whose OnPolicyTrainer subclasses train.Trainer "
-    "(train <-> onpolicy); issue 23's restructuring removes the cycle and flips this test",
-)
 def test_there_are_no_import_cycles_counting_imports_inside_functions():
     assert import_cycles(top_level_only=False) == []
-
-
-def test_the_only_cycle_through_function_level_imports_is_the_known_one():
-    """While the xfail above stands, a second cycle would hide behind it; this one fails."""
-    assert all(group <= KNOWN_CYCLE for group in import_cycles(top_level_only=False))
 
 
 def test_config_error_is_still_importable_from_config():
     from hindsight import config, config_checks
 
     assert config.ConfigError is config_checks.ConfigError
+
+
+def test_the_off_policy_schedule_does_not_know_the_on_policy_one():
+    """`runs.make_trainer` picks between them; `onpolicy` builds on `train`, not back."""
+    assert "hindsight.onpolicy" not in closure("hindsight.train")
+    assert {"hindsight.train", "hindsight.onpolicy"} <= internal_edges("hindsight.runs", False)

@@ -8,7 +8,7 @@ import pytest
 
 from hindsight.config import TrainConfig
 from hindsight.logger import ProgressLogger
-from hindsight.train import train
+from hindsight.runs import train
 
 ROW = {
     "env_steps": 100,

@@ -11,7 +11,7 @@ from hindsight.config_checks import ConfigError
 from hindsight.onpolicy import OnPolicyTrainer
 from hindsight.parts import build_parts, cycle_line, startup_line
 from hindsight.plots import run_title
-from hindsight.train import make_trainer, resume, train
+from hindsight.runs import make_trainer, resume, train
 
 TINY = {
     "env_id": "tests.toy_envs:WidePointGoalEnv",

@@ -11,7 +11,7 @@ import hindsight
 from hindsight.config import TrainConfig, replace
 from hindsight.envs import FlatGoalEnv
 from hindsight.policy import Policy
-from hindsight.train import train
+from hindsight.runs import train
 from hindsight.video import record_video
 from tests.envs.synthetic import LineGoalEnv
 

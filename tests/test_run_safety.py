@@ -26,7 +26,7 @@ from hindsight import runlock
 from hindsight.checkpoint import load_checkpoint
 from hindsight.config import TrainConfig, replace
 from hindsight.logger import ProgressLogger
-from hindsight.train import resume, train
+from hindsight.runs import resume, train
 from tests.test_bad_inputs import BIT, run_cli, tree
 
 TINY = [

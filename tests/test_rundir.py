@@ -11,7 +11,7 @@ from hindsight.config import TrainConfig
 from hindsight.logger import _truncate_after
 from hindsight.plots import plot_runs
 from hindsight.rundir import check_out_dir, remove_orphans
-from hindsight.train import resume, train
+from hindsight.runs import resume, train
 
 TINY = dict(
     env_id="BitFlipping-v0",

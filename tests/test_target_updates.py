@@ -8,7 +8,7 @@ import pytest
 from hindsight.config import TrainConfig, replace
 from hindsight.config_checks import ConfigError
 from hindsight.parts import build_parts
-from hindsight.train import make_trainer
+from hindsight.runs import make_trainer
 
 TINY = {
     "env_id": "tests.toy_envs:WidePointGoalEnv",

@@ -24,7 +24,7 @@ from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.rewards import GoalReward
 from hindsight.replay.target import OneStepTarget
 from hindsight.rollout import collect_episodes
-from hindsight.train import resume, train
+from hindsight.runs import resume, train
 from hindsight.types import SequenceWindow
 from tests.helpers import BOX_INFO, exact_match_reward, flat, tagged_storage
 

@@ -9,7 +9,7 @@ import pytest
 from hindsight.config import TrainConfig, replace
 from hindsight.parts import build_parts
 from hindsight.policy import evaluate_run
-from hindsight.train import make_trainer
+from hindsight.runs import make_trainer
 
 POINT = {
     "env_id": "tests.toy_envs:WidePointGoalEnv",

@@ -97,7 +97,7 @@ def test_unloadable_vector_reward_names_the_fix():
 def test_a_per_dimension_run_trains_and_its_saved_policy_loads_and_acts(tmp_path):
     from hindsight.config import TrainConfig, replace
     from hindsight.policy import load
-    from hindsight.train import train
+    from hindsight.runs import train
 
     overrides = {
         "env_id": "BitFlipping-v0",
