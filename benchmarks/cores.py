@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import RESULTS, machine, run_train, write_result
-from hindsight import presets
-from hindsight.plots import read_progress
+from hindsight.config import presets
+from hindsight.runio.plots import read_progress
 
 WAYS: dict[str, list[str]] = {
     "sync_1thread": ["torch_threads=1", "collect_mode=sync"],

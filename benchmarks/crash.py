@@ -4,7 +4,7 @@ the result is that of an uninterrupted run with the same seed.
     python -m benchmarks.crash [--kills 12] [--seed 0] [--workdir runs/crash]
 
 Kills land at random moments and, through the HINDSIGHT_CRASH_POINT test hook
-(hindsight/rundir.py), exactly while a checkpoint is being written, between a numbered copy
+(hindsight/runio/rundir.py), exactly while a checkpoint is being written, between a numbered copy
 and the latest checkpoint, while progress.csv is rewritten on resume and while a row is
 appended to it. Signal stops (SIGINT, SIGTERM at a random moment, SIGINT while a checkpoint
 is written) must exit 130 or 143 with a checkpoint; a power cut (kill -9 just after a

@@ -158,8 +158,8 @@ def noise_probe(episodes: int = 40, seed: int = 0) -> None:
     import numpy as np
 
     from hindsight.envs import inspect_goal_env, make_env
-    from hindsight.exploration import GaussianExploration, OrnsteinUhlenbeck
-    from hindsight.rollout import collect_episodes
+    from hindsight.training.exploration import GaussianExploration, OrnsteinUhlenbeck
+    from hindsight.training.rollout import collect_episodes
 
     class Zero:
         def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:

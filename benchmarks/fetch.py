@@ -40,8 +40,8 @@ from benchmarks.fetch_summary import (
     summarize,
     write_seed_csv,
 )
-from hindsight import presets
-from hindsight.plots import read_progress
+from hindsight.config import presets
+from hindsight.runio.plots import read_progress
 
 
 def parse_stop_rule(text: str) -> tuple[int, float] | None:

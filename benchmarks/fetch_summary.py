@@ -19,10 +19,9 @@ import numpy as np  # noqa: E402
 
 from benchmarks.common import machine  # noqa: E402
 from benchmarks.flops import run_cost  # noqa: E402
-from hindsight import presets  # noqa: E402
-from hindsight.config import TrainConfig, with_overrides  # noqa: E402
-from hindsight.config_build import flatten  # noqa: E402
-from hindsight.plots import read_progress  # noqa: E402
+from hindsight.config import TrainConfig, presets, with_overrides  # noqa: E402
+from hindsight.config.build import flatten  # noqa: E402
+from hindsight.runio.plots import read_progress  # noqa: E402
 
 EPS = 1e-6
 """Rates are means of float32 flags: 0.9 may be stored as 0.89999998."""

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from hindsight.config import TrainConfig
-from hindsight.config_build import flatten
+from hindsight.config.build import flatten
 
 ALGOS = ("ddpg", "td3", "sac", "dqn")
 """Learners whose update is counted; the rest (ppo, gcsl, coop) have other schedules."""
@@ -170,8 +170,7 @@ def run_cost(config: dict[str, Any], env_report: dict[str, Any]) -> UpdateCost |
 
 
 def main() -> None:
-    from hindsight import presets
-    from hindsight.config import with_overrides
+    from hindsight.config import presets, with_overrides
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="fetch-push")

@@ -15,9 +15,9 @@ import numpy as np
 import torch
 
 from hindsight.algos.factory import build_learner
-from hindsight.checkpoint import env_info_from_dict, load_checkpoint
 from hindsight.config import with_overrides
 from hindsight.replay.vector_reward import build_vector_reward
+from hindsight.runio.checkpoint import env_info_from_dict, load_checkpoint
 
 
 def main() -> None:

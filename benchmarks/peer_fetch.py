@@ -24,12 +24,11 @@ from typing import Any
 from benchmarks.common import RESULTS, evaluate, machine, run_train
 from benchmarks.flops import EnvSizes, update_cost
 from benchmarks.peer_sb3 import FINAL_SEED, run_sb3
-from hindsight import presets
 from hindsight.algos.factory import resolve_gamma
-from hindsight.config import TrainConfig, with_overrides
-from hindsight.config_build import flatten
+from hindsight.config import TrainConfig, presets, with_overrides
+from hindsight.config.build import flatten
 from hindsight.envs import make_env
-from hindsight.plots import read_progress
+from hindsight.runio.plots import read_progress
 
 SB3_STRATEGIES = ("future", "final", "episode")
 

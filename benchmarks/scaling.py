@@ -30,7 +30,7 @@ from benchmarks.common import RESULTS, run_train, write_result  # noqa: E402
 from hindsight.algos.common import mlp  # noqa: E402
 from hindsight.distributed import spawn  # noqa: E402
 from hindsight.envs import inspect_goal_env, make_env  # noqa: E402
-from hindsight.plots import read_progress  # noqa: E402
+from hindsight.runio.plots import read_progress  # noqa: E402
 from hindsight.types import Reducer  # noqa: E402
 
 

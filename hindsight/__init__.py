@@ -10,7 +10,7 @@ from hindsight.config import (
     TrainConfig,
 )
 from hindsight.policy import Policy, load
-from hindsight.runs import resume, train
+from hindsight.training.runs import resume, train
 from hindsight.types import Run
 
 __all__ = [

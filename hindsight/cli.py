@@ -12,12 +12,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from hindsight import failures, presets, runlock, stopping
-from hindsight.config import HerConfig, TrainConfig, replace
-from hindsight.config_build import field_docs, flatten
-from hindsight.config_checks import ConfigError
-from hindsight.failures import BAD_INPUT, CRASHED, STOPPED
-from hindsight.rundir import check_out_dir
+from hindsight.config import HerConfig, TrainConfig, presets, replace
+from hindsight.config.build import field_docs, flatten
+from hindsight.config.checks import ConfigError
+from hindsight.runio import failures, runlock
+from hindsight.runio.failures import BAD_INPUT, CRASHED, STOPPED
+from hindsight.runio.rundir import check_out_dir
+from hindsight.training import stopping
 
 __all__ = ["BAD_INPUT", "CRASHED", "STOPPED", "build_parser", "config_from_args", "main"]
 ALIASES = {"env": "env_id", "strategy": "her.strategy", "replay_k": "her.replay_k"}
@@ -92,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
     overrides = overrides_from_args(args)
     if args.resume:
-        from hindsight.checkpoint import resumed_config
+        from hindsight.runio.checkpoint import resumed_config
 
         overrides.pop("out", None)
         return resumed_config(args.resume, overrides)
@@ -117,7 +118,7 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Exit statuses: see `hindsight.failures` (0 done, 1 crash, 2 refused input, 3
+    """Exit statuses: see `hindsight.runio.failures` (0 done, 1 crash, 2 refused input, 3
     non-finite, 128+N a signal)."""
     args = build_parser().parse_args(argv)
     stopping.reset()
@@ -139,12 +140,12 @@ def _command(args: argparse.Namespace, context: dict[str, Path]) -> int:
     if args.command == "eval":
         return _eval(args)
     if args.command == "plot":
-        from hindsight.plots import plot_runs
+        from hindsight.runio.plots import plot_runs
 
         print(f"wrote {plot_runs(args.run_dirs, args.output, x=args.x)}")
         return 0
     if args.command == "video":
-        from hindsight.video import record_video
+        from hindsight.runio.video import record_video
 
         _at_least_one(episodes=args.episodes, fps=args.fps)
         _seed(args.seed)
@@ -173,7 +174,7 @@ def _at_least_one(**values: int) -> None:
 
 def _train(args: argparse.Namespace, context: dict[str, Path]) -> int:
     from hindsight.distributed import launch
-    from hindsight.runs import continue_run, train, train_overwriting
+    from hindsight.training.runs import continue_run, train, train_overwriting
 
     if args.resume and args.overwrite:
         raise ConfigError("--overwrite deletes a run and --resume continues one: give one")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from hindsight.config_checks import ConfigError, check_device_name
+from hindsight.config.checks import ConfigError, check_device_name
 
 
 def check_device(name: str) -> None:

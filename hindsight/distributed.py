@@ -30,7 +30,7 @@ import torch.distributed as dist
 import torch.multiprocessing as mp
 
 from hindsight.config import TrainConfig, replace
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.types import LocalReducer, Run
 
 T = TypeVar("T")

@@ -9,13 +9,13 @@ import numpy as np
 import torch
 
 from hindsight.algos.factory import build_learner
-from hindsight.checkpoint import CheckpointError, env_info_from_dict, load_checkpoint
 from hindsight.config import TrainConfig, with_overrides
 from hindsight.device import usable_device
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.envs.spaces import codec_for, space_from_spec
 from hindsight.replay.vector_reward import build_vector_reward
-from hindsight.rollout import evaluate
+from hindsight.runio.checkpoint import CheckpointError, env_info_from_dict, load_checkpoint
+from hindsight.training.rollout import evaluate
 from hindsight.types import Actor, EpisodicActor, GoalEnvInfo, RolloutStats
 
 

@@ -20,7 +20,7 @@ import torch
 
 from hindsight.cli import main
 from hindsight.config import TrainConfig
-from hindsight.runs import train
+from hindsight.training.runs import train
 
 BIT = ["--env", "BitFlipping-v0", "--env-kwargs", '{"n_bits": 4}', "--algo", "dqn"]
 """A run that would train in a second if the input were good."""

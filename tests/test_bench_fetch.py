@@ -11,8 +11,7 @@ import pytest
 
 from benchmarks import fetch
 from benchmarks.flops import flatten
-from hindsight import presets
-from hindsight.config import TrainConfig, with_overrides
+from hindsight.config import TrainConfig, presets, with_overrides
 
 FETCH_ENV = {"obs_dim": 25, "goal_dim": 3, "action_dim": 4, "horizon": 50}
 

@@ -7,9 +7,9 @@ import os
 import pytest
 import torch
 
-from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hindsight.config import ReplayConfig, TrainConfig
-from hindsight.runs import resume, train
+from hindsight.runio.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from hindsight.training.runs import resume, train
 
 TINY = dict(
     env_id="FetchReach-v4",

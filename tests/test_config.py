@@ -12,7 +12,6 @@ from pathlib import Path
 
 import pytest
 
-from hindsight import config_checks, config_fields
 from hindsight.config import (
     DDPGConfig,
     DQNConfig,
@@ -23,9 +22,11 @@ from hindsight.config import (
     TrainConfig,
     replace,
 )
-from hindsight.config_build import field_docs
-from hindsight.config_checks import ConfigError, field_specs
-from hindsight.config_fields import Discount, Range, resolve_discount
+from hindsight.config import checks as config_checks
+from hindsight.config import fields as config_fields
+from hindsight.config.build import field_docs
+from hindsight.config.checks import ConfigError, field_specs
+from hindsight.config.fields import Discount, Range, resolve_discount
 
 HINTS = typing.get_type_hints(TrainConfig)
 SECTIONS = {name: hint for name, hint in HINTS.items() if dataclasses.is_dataclass(hint)}
@@ -127,7 +128,7 @@ def test_gamma_has_one_rule_and_one_docstring():
         == "Discount; None resolves to 1 - 1/horizon (0.98 for T = 50)."
     )
     assert field_docs(GCSLConfig)["gamma"].startswith("Only the discount")  # its own words
-    source = Path(config_checks.__file__).with_name("config.py").read_text()
+    source = Path(config_checks.__file__).with_name("__init__.py").read_text()
     assert "1 - 1/horizon" not in source and "1.0 / horizon" not in source
 
 
@@ -168,9 +169,9 @@ def test_algo_auto_defers_the_algo_rules_until_the_env_decides():
 
 
 def test_the_config_modules_import_in_one_direction():
-    """config imports config_build, config_checks and config_fields; config_build imports
-    config_checks, which imports config_fields, which imports nothing of the package (not
-    even for annotations): no cycle among them."""
+    """config (the package's __init__) imports build, checks and fields; build imports
+    checks, which imports fields, which imports nothing of the package (not even for
+    annotations): no cycle among them."""
 
     def package_imports(module: str) -> set[str]:
         path = Path(config_checks.__file__).with_name(f"{module}.py")
@@ -182,6 +183,6 @@ def test_the_config_modules_import_in_one_direction():
                 found.update(a.name for a in node.names if a.name.startswith("hindsight"))
         return found
 
-    assert package_imports("config_fields") == set()
-    assert package_imports("config_checks") == {"hindsight.config_fields"}
-    assert package_imports("config_build") == {"hindsight.config_checks"}
+    assert package_imports("fields") == set()
+    assert package_imports("checks") == {"hindsight.config.fields"}
+    assert package_imports("build") == {"hindsight.config.checks"}

@@ -17,8 +17,8 @@ from torch.distributed.elastic.utils.distributed import get_free_port
 from hindsight.algos import build_learner
 from hindsight.config import TrainConfig, replace
 from hindsight.distributed import launch, spawn, step_accounting
-from hindsight.parts import build_parts
-from hindsight.train import Trainer
+from hindsight.training.parts import build_parts
+from hindsight.training.train import Trainer
 from hindsight.types import LocalReducer, Reducer, Run
 
 TINY = {

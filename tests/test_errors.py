@@ -9,10 +9,10 @@ import pytest
 
 from hindsight.algos import build_learner
 from hindsight.algos.learner import RecordsTDErrors
-from hindsight.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hindsight.config import Algo, HerConfig, TrainConfig, replace
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.envs import EnvSpecError, inspect_goal_env, make_env
+from hindsight.runio.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from tests.helpers import BOX_INFO
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hindsight.config import HerConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.replay import HerSampler
 from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.rewards import GoalReward

@@ -10,9 +10,9 @@ import pytest
 import torch
 
 import hindsight
-from hindsight.checkpoint import load_checkpoint, save_checkpoint
 from hindsight.cli import STOPPED, main
-from hindsight.guards import NonFiniteError
+from hindsight.runio.checkpoint import load_checkpoint, save_checkpoint
+from hindsight.training.guards import NonFiniteError
 
 TINY = [
     "--num-envs", "1",

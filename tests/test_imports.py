@@ -87,7 +87,9 @@ def external_imports(names: set[str]) -> set[str]:
 
 
 def test_the_graph_covers_the_whole_package():
-    assert {"hindsight.types", "hindsight.train", "hindsight.replay.sampler"} <= set(MODULES)
+    assert {"hindsight.types", "hindsight.training.train", "hindsight.replay.sampler"} <= set(
+        MODULES
+    )
 
 
 def test_the_shared_types_import_nothing_else_from_the_package():
@@ -115,12 +117,12 @@ def test_replay_imports_no_torch_even_indirectly():
 
 
 def test_rollout_imports_no_learner():
-    assert not {m for m in closure("hindsight.rollout") if m.startswith("hindsight.algos")}
+    assert not {m for m in closure("hindsight.training.rollout") if m.startswith("hindsight.algos")}
 
 
 def test_policy_imports_no_trainer():
     reached = closure("hindsight.policy")
-    assert "hindsight.train" not in reached and "hindsight.parts" not in reached
+    assert "hindsight.training.train" not in reached and "hindsight.training.parts" not in reached
 
 
 def test_only_distributed_imports_torch_distributed():
@@ -167,8 +169,8 @@ def test_learners_cover_every_module_of_algos():
 
 
 def test_function_level_imports_are_read():
-    assert "hindsight.runs" in imports_of("hindsight.cli")  # inside cli._train
-    assert "hindsight.runs" not in imports_of("hindsight.cli", top_level_only=True)
+    assert "hindsight.training.runs" in imports_of("hindsight.cli")  # inside cli._train
+    assert "hindsight.training.runs" not in imports_of("hindsight.cli", top_level_only=True)
 
 
 def test_there_are_no_module_level_import_cycles():
@@ -180,12 +182,15 @@ def test_there_are_no_import_cycles_counting_imports_inside_functions():
 
 
 def test_config_error_is_still_importable_from_config():
-    from hindsight import config, config_checks
+    from hindsight import config
+    from hindsight.config import checks as config_checks
 
     assert config.ConfigError is config_checks.ConfigError
 
 
 def test_the_off_policy_schedule_does_not_know_the_on_policy_one():
     """`runs.make_trainer` picks between them; `onpolicy` builds on `train`, not back."""
-    assert "hindsight.onpolicy" not in closure("hindsight.train")
-    assert {"hindsight.train", "hindsight.onpolicy"} <= internal_edges("hindsight.runs", False)
+    assert "hindsight.training.onpolicy" not in closure("hindsight.training.train")
+    assert {"hindsight.training.train", "hindsight.training.onpolicy"} <= internal_edges(
+        "hindsight.training.runs", False
+    )

@@ -7,8 +7,8 @@ import io
 import pytest
 
 from hindsight.config import TrainConfig
-from hindsight.logger import ProgressLogger
-from hindsight.runs import train
+from hindsight.runio.logger import ProgressLogger
+from hindsight.training.runs import train
 
 ROW = {
     "env_steps": 100,

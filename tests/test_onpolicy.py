@@ -5,13 +5,13 @@ from __future__ import annotations
 import pytest
 import torch
 
-from hindsight.checkpoint import load_checkpoint
 from hindsight.config import TrainConfig, replace
-from hindsight.config_checks import ConfigError
-from hindsight.onpolicy import OnPolicyTrainer
-from hindsight.parts import build_parts, cycle_line, startup_line
-from hindsight.plots import run_title
-from hindsight.runs import make_trainer, resume, train
+from hindsight.config.checks import ConfigError
+from hindsight.runio.checkpoint import load_checkpoint
+from hindsight.runio.plots import run_title
+from hindsight.training.onpolicy import OnPolicyTrainer
+from hindsight.training.parts import build_parts, cycle_line, startup_line
+from hindsight.training.runs import make_trainer, resume, train
 
 TINY = {
     "env_id": "tests.toy_envs:WidePointGoalEnv",

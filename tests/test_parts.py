@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from hindsight.config import TrainConfig, replace
-from hindsight.parts import build_sampler
 from hindsight.replay.draw import FreshDraw, PrioritisedDraw, SequenceDraw, UniformDraw
 from hindsight.replay.rewards import GoalReward
 from hindsight.replay.stack import ObservationStack
 from hindsight.replay.target import LambdaTarget, NStepTarget, OneStepTarget
 from hindsight.replay.termination import TerminationRule
+from hindsight.training.parts import build_sampler
 from tests.helpers import exact_match_reward
 
 REWARD = GoalReward(exact_match_reward)

@@ -11,8 +11,8 @@ import hindsight
 from hindsight.config import TrainConfig, replace
 from hindsight.envs import FlatGoalEnv
 from hindsight.policy import Policy
-from hindsight.runs import train
-from hindsight.video import record_video
+from hindsight.runio.video import record_video
+from hindsight.training.runs import train
 from tests.envs.synthetic import LineGoalEnv
 
 ENTRY = "tests.envs.synthetic:LineGoalEnv"

@@ -13,7 +13,7 @@ from hindsight.algos import DDPG, SAC, TD3, common
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.learner import LearnerSetup
 from hindsight.config import DDPGConfig, SACConfig, TD3Config, TrainConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
 INFO = GoalEnvInfo(

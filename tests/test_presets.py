@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from hindsight import presets
-from hindsight.config import TrainConfig, replace
-from hindsight.config_build import flatten
+from hindsight.config import TrainConfig, presets, replace
+from hindsight.config.build import flatten
 
 
 @pytest.mark.parametrize("name", sorted(presets.available()))

@@ -22,11 +22,11 @@ from pathlib import Path
 import pytest
 import torch
 
-from hindsight import runlock
-from hindsight.checkpoint import load_checkpoint
 from hindsight.config import TrainConfig, replace
-from hindsight.logger import ProgressLogger
-from hindsight.runs import resume, train
+from hindsight.runio import runlock
+from hindsight.runio.checkpoint import load_checkpoint
+from hindsight.runio.logger import ProgressLogger
+from hindsight.training.runs import resume, train
 from tests.test_bad_inputs import BIT, run_cli, tree
 
 TINY = [
@@ -164,7 +164,7 @@ def test_overwrite_and_resume_together_are_refused(capsys, copy, tmp_path):
 
 
 def test_the_library_refuses_an_existing_run_too(copy):
-    from hindsight.config_checks import ConfigError
+    from hindsight.config.checks import ConfigError
 
     before = tree(copy)
     with pytest.raises(ConfigError, match="already holds a run"):
@@ -437,7 +437,8 @@ def test_a_buffer_or_batch_too_large_for_memory_is_refused_with_the_figure(
 def full_disk(monkeypatch, free: int = 1000) -> None:
     usage = shutil.disk_usage("/")
     monkeypatch.setattr(
-        "hindsight.rundir.shutil.disk_usage", lambda _: type(usage)(usage.total, usage.total, free)
+        "hindsight.runio.rundir.shutil.disk_usage",
+        lambda _: type(usage)(usage.total, usage.total, free),
     )
 
 
@@ -463,7 +464,7 @@ def test_a_full_disk_at_a_progress_row_names_the_file(capsys, tmp_path, monkeypa
         if name == "progress-append":
             raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr("hindsight.logger.crash_point", no_space)
+    monkeypatch.setattr("hindsight.runio.logger.crash_point", no_space)
     out = tmp_path / "run"
     line = one_line(capsys, train_argv(out), 1, f"no space left to write {out / 'progress.csv'}")
     assert "free some space" in line
@@ -480,7 +481,7 @@ def test_plot_and_video_on_a_full_disk_leave_no_empty_file(
         monkeypatch.setattr("matplotlib.figure.Figure.savefig", no_space)
         target = tmp_path / "curve.png"
     else:
-        monkeypatch.setattr("hindsight.video._write", no_space)
+        monkeypatch.setattr("hindsight.runio.video._write", no_space)
         target = tmp_path / "policy.gif"
     one_line(
         capsys, [command, str(run), "-o", str(target)], 1, "no space left to write", str(target)
@@ -510,7 +511,9 @@ def test_plot_into_an_existing_folder_writes_inside_it(capsys, run, tmp_path):
 
 
 def test_video_into_a_folder_writes_inside_it(capsys, run, tmp_path, monkeypatch):
-    monkeypatch.setattr("hindsight.video._write", lambda path, frames, fps: path.write_bytes(b"v"))
+    monkeypatch.setattr(
+        "hindsight.runio.video._write", lambda path, frames, fps: path.write_bytes(b"v")
+    )
     assert run_cli(["video", str(run), "-o", str(tmp_path), "--episodes", "1"]) == 0
     assert str(tmp_path / "policy.mp4") in capsys.readouterr().out
     assert (tmp_path / "policy.mp4").read_bytes() == b"v"
@@ -530,7 +533,7 @@ def test_a_mujoco_gl_that_cannot_render_names_egl(capsys, run, tmp_path, monkeyp
     def broken(*args, **kwargs):
         raise RuntimeError(error)
 
-    monkeypatch.setattr("hindsight.video._render_env", broken)
+    monkeypatch.setattr("hindsight.runio.video._render_env", broken)
     line = refused(
         capsys, ["video", str(run), "-o", str(tmp_path / "v.gif")], tmp_path, f"MUJOCO_GL={gl}"
     )

@@ -6,12 +6,12 @@ from __future__ import annotations
 import matplotlib.axes
 import pytest
 
-from hindsight.checkpoint import load_checkpoint, save_checkpoints
 from hindsight.config import TrainConfig
-from hindsight.logger import _truncate_after
-from hindsight.plots import plot_runs
-from hindsight.rundir import check_out_dir, remove_orphans
-from hindsight.runs import resume, train
+from hindsight.runio.checkpoint import load_checkpoint, save_checkpoints
+from hindsight.runio.logger import _truncate_after
+from hindsight.runio.plots import plot_runs
+from hindsight.runio.rundir import check_out_dir, remove_orphans
+from hindsight.training.runs import resume, train
 
 TINY = dict(
     env_id="BitFlipping-v0",
@@ -51,7 +51,7 @@ def test_a_numbered_copy_survives_a_kill_before_the_latest_is_replaced(tmp_path,
         if name == "numbered":
             raise KeyboardInterrupt("kill -9")
 
-    monkeypatch.setattr("hindsight.checkpoint.crash_point", killed)
+    monkeypatch.setattr("hindsight.runio.checkpoint.crash_point", killed)
     with pytest.raises(KeyboardInterrupt):
         save_checkpoints(latest, {"counters": {"epoch": 2}}, numbered)
     assert load_checkpoint(latest)["counters"]["epoch"] == 1  # still valid, one epoch behind

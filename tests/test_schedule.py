@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import pytest
 
-from hindsight import presets
-from hindsight.config import TrainConfig, replace
-from hindsight.config_build import flatten
-from hindsight.config_checks import ConfigError
-from hindsight.parts import build_parts, startup_line
-from hindsight.train import Trainer
+from hindsight.config import TrainConfig, presets, replace
+from hindsight.config.build import flatten
+from hindsight.config.checks import ConfigError
+from hindsight.training.parts import build_parts, startup_line
+from hindsight.training.train import Trainer
 
 LINE = "tests.envs.synthetic:LineGoalEnv"
 

@@ -3,8 +3,8 @@ cycles, or after the checkpoint being written), with a checkpoint, one line that
 resume, and exit status 130, 143 or 129. Resumed, the run ends exactly like one that was never
 interrupted. A second SIGINT exits at once, still without a traceback; so does Ctrl-C in eval.
 
-The signals land at exact moments through the HINDSIGHT_CRASH_POINT hook (hindsight/rundir.py):
-the writer pauses there, the test sends the signal, the writer goes on.
+The signals land at exact moments through the HINDSIGHT_CRASH_POINT hook
+(hindsight/runio/rundir.py): the writer pauses there, the test sends the signal, the writer goes on.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.crash import checkpoint_state, compare, progress_rows
-from hindsight.checkpoint import load_checkpoint
+from hindsight.runio.checkpoint import load_checkpoint
 from tests.test_bad_inputs import BIT
 
 pytestmark = pytest.mark.slow  # every test trains or evaluates in a subprocess and signals it

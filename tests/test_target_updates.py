@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 
 from hindsight.config import TrainConfig, replace
-from hindsight.config_checks import ConfigError
-from hindsight.parts import build_parts
-from hindsight.runs import make_trainer
+from hindsight.config.checks import ConfigError
+from hindsight.training.parts import build_parts
+from hindsight.training.runs import make_trainer
 
 TINY = {
     "env_id": "tests.toy_envs:WidePointGoalEnv",

@@ -1,6 +1,6 @@
 """Build the learner and its exploration from a run's config: the one place that knows which
 class and config section each algo builds (and so what it declares, `require`, and its gamma,
-`config_fields.resolve_discount`), and which learner of a run is of which kind."""
+`config.fields.resolve_discount`), and which learner of a run is of which kind."""
 
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ from hindsight.algos.sac import SAC
 from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
 from hindsight.config import AlgoConfig, ConfigError, TrainConfig
-from hindsight.config_fields import resolve_discount
-from hindsight.exploration import (
+from hindsight.config.fields import resolve_discount
+from hindsight.training.exploration import (
     EpsilonGreedy,
     GaussianExploration,
     NoisyHeads,
@@ -51,7 +51,7 @@ def algo_section(config: TrainConfig) -> AlgoConfig:
     replay learner is DDPG, so its gamma and target clip come from `config.ddpg`)."""
     if config.algo == "auto":
         raise ValueError(
-            "algo auto is decided once the env is inspected (hindsight.defaults."
+            "algo auto is decided once the env is inspected (hindsight.training.defaults."
             "resolve_defaults, called by build_parts); resolve it first or give algo"
         )
     section: AlgoConfig = getattr(config, "ddpg" if config.algo == "coop" else config.algo)

@@ -2,7 +2,7 @@
 
 An `OffPolicyLearner` learns from the replay's minibatches (`update`); an `OnPolicyLearner`
 learns from the episodes its own policy just collected (`learn`). Beyond that, each learner
-class declares its `capabilities`, and building a run (`hindsight.parts`) refuses in one
+class declares its `capabilities`, and building a run (`hindsight.training.parts`) refuses in one
 line a config that asks for one its learner lacks, before any network is built. The trainer
 reads declarations, never probes for methods: a learner offers nothing it cannot do.
 

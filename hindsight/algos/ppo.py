@@ -8,9 +8,9 @@ log-likelihood of a stored action a is that of x = atanh(a) under the Gaussian; 
 Jacobian is the same for old and new policies and cancels in the ratio, so it is left out.
 
 PPO learns from whole episodes (`learn(episodes, reward)`), not from replay minibatches: the
-on-policy schedule (`hindsight.onpolicy`) calls it once per round. The old log-probabilities
-and values are computed at the start of `learn`, before any step, from the same weights and
-normaliser that produced the rollout's actions.
+on-policy schedule (`hindsight.training.onpolicy`) calls it once per round. The old
+log-probabilities and values are computed at the start of `learn`, before any step, from the
+same weights and normaliser that produced the rollout's actions.
 """
 
 from __future__ import annotations

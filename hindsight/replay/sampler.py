@@ -5,7 +5,7 @@
 3. what the target is made of (`replay.target`): reward, discount and bootstrap state for
    that goal, one step ahead or over a window.
 
-`hindsight.parts` builds the parts from the run's config; a replay option changes one part.
+`hindsight.training.parts` builds the parts from the run's config; a replay option changes one part.
 Sampling has no side effects on storage, and every random draw comes from the generator
 passed in, in the order above.
 """

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from hindsight.config import ReplayConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 
 VectorRewardFn = Callable[[np.ndarray, np.ndarray, Any], np.ndarray]
 """(achieved_goal [N, G], goal [N, G], info) -> rewards [N, D] float32."""

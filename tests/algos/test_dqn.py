@@ -12,8 +12,8 @@ from torch import nn
 from hindsight.algos.dqn import DQN
 from hindsight.cli import main
 from hindsight.config import DQNConfig, TrainConfig, replace
-from hindsight.config_checks import ConfigError
-from hindsight.exploration import EpsilonGreedy
+from hindsight.config.checks import ConfigError
+from hindsight.training.exploration import EpsilonGreedy
 from hindsight.types import GoalEnvInfo
 from tests.helpers import make_learner, with_discount
 

@@ -15,7 +15,7 @@ from hindsight.algos.gcsl import GCSL, relabeled_targets
 from hindsight.algos.learner import LearnerSetup
 from hindsight.config import GCSLConfig, TrainConfig, replace
 from hindsight.policy import evaluate_run
-from hindsight.runs import train
+from hindsight.training.runs import train
 from tests.helpers import (
     BOX_INFO,
     exact_match_reward,

@@ -12,13 +12,13 @@ import textwrap
 import numpy as np
 import pytest
 
-from hindsight import parts
 from hindsight.algos.factory import LEARNER_CLASSES, build_learner, replay_learner, rollout_learner
 from hindsight.algos.kinds import Capability, OffPolicyLearner, OnPolicyLearner
 from hindsight.cli import main
 from hindsight.config import EncoderConfig, ExplorationConfig, ReplayConfig, TrainConfig, replace
-from hindsight.config_checks import ConfigError
-from hindsight.parts import build_parts, check_capabilities
+from hindsight.config.checks import ConfigError
+from hindsight.training import parts
+from hindsight.training.parts import build_parts, check_capabilities
 from tests.helpers import BOX_INFO, random_batch
 
 DISCRETE_INFO = dataclasses.replace(

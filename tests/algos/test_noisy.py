@@ -10,7 +10,7 @@ from hindsight.algos import build_learner
 from hindsight.algos.actors import NoisyTanhActor
 from hindsight.algos.noisy import NoisyLinear, NoisyMLP, scaled
 from hindsight.config import TrainConfig, replace
-from hindsight.exploration import NoisyHeads
+from hindsight.training.exploration import NoisyHeads
 from tests.helpers import BOX_INFO, random_batch
 
 

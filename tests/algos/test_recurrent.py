@@ -13,9 +13,8 @@ import torch
 from hindsight.algos import DDPG, TD3
 from hindsight.algos.factory import build_encoder, build_learner
 from hindsight.algos.recurrent import GRUEncoder
-from hindsight.checkpoint import load_checkpoint
 from hindsight.config import EncoderConfig, TrainConfig, replace
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.policy import load
 from hindsight.replay import HerSampler
@@ -23,8 +22,9 @@ from hindsight.replay.draw import SequenceDraw
 from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.rewards import GoalReward
 from hindsight.replay.target import OneStepTarget
-from hindsight.rollout import collect_episodes
-from hindsight.runs import resume, train
+from hindsight.runio.checkpoint import load_checkpoint
+from hindsight.training.rollout import collect_episodes
+from hindsight.training.runs import resume, train
 from hindsight.types import SequenceWindow
 from tests.helpers import BOX_INFO, exact_match_reward, flat, tagged_storage
 

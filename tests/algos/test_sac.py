@@ -12,8 +12,8 @@ from hindsight.algos import SAC, build_learner
 from hindsight.algos.sac import squashed_sample
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import SACConfig
-from hindsight.config_checks import ConfigError
-from hindsight.exploration import PolicySampling
+from hindsight.config.checks import ConfigError
+from hindsight.training.exploration import PolicySampling
 from tests.helpers import BOX_INFO as INFO
 from tests.helpers import constant, flat, make_learner, random_batch
 

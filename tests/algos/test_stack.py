@@ -22,7 +22,7 @@ from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.rewards import GoalReward
 from hindsight.replay.stack import ObservationStack, history_steps
 from hindsight.replay.target import target_for
-from hindsight.runs import train
+from hindsight.training.runs import train
 from tests.helpers import exact_match_reward, tagged_storage
 
 HORIZON = 6

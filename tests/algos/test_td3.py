@@ -9,8 +9,8 @@ import torch
 from hindsight.algos import TD3, build_learner
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import TD3Config
-from hindsight.config_checks import ConfigError
-from hindsight.exploration import GaussianExploration
+from hindsight.config.checks import ConfigError
+from hindsight.training.exploration import GaussianExploration
 from hindsight.types import GoalEnvInfo
 from tests.helpers import BOX_INFO as INFO
 from tests.helpers import constant, flat, make_learner, random_batch

@@ -11,8 +11,8 @@ import pytest
 
 from hindsight.config import TrainConfig, replace
 from hindsight.envs import EnvSpecError
-from hindsight.parts import build_parts, startup_line
-from hindsight.train import Trainer
+from hindsight.training.parts import build_parts, startup_line
+from hindsight.training.train import Trainer
 
 ENTRY = "tests.envs.synthetic:LineGoalEnv"
 

@@ -12,13 +12,13 @@ from hindsight.algos import build_learner
 from hindsight.config import TrainConfig
 from hindsight.envs import GoalAdapter, at_least, inspect_goal_env, make_env, within_distance
 from hindsight.envs.state import generator_states, restore_generator_states
-from hindsight.exploration import GaussianExploration
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.rewards import GoalReward
 from hindsight.replay.target import OneStepTarget
 from hindsight.replay.termination import BatchTerminated, TerminationRule, terminated_by
-from hindsight.rollout import collect_episodes
+from hindsight.training.exploration import GaussianExploration
+from hindsight.training.rollout import collect_episodes
 from tests.helpers import plain_her
 
 HORIZON = 8

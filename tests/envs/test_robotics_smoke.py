@@ -20,9 +20,9 @@ import pytest
 from hindsight.config import TrainConfig, replace
 from hindsight.envs import EnvSpecError, make_env
 from hindsight.envs.make import _register_builtin
-from hindsight.parts import build_parts
 from hindsight.seeding import derive_seed
-from hindsight.train import Trainer
+from hindsight.training.parts import build_parts
+from hindsight.training.train import Trainer
 
 GOAL_FAMILIES = {
     "gymnasium_robotics.envs.fetch": "is_success",

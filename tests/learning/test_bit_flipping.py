@@ -6,7 +6,7 @@ import pytest
 
 from hindsight.config import TrainConfig, replace
 from hindsight.policy import evaluate_run
-from hindsight.runs import train
+from hindsight.training.runs import train
 
 
 def bitflip_config(n_bits: int, steps: int, strategy: str, out: str) -> TrainConfig:

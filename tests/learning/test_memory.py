@@ -8,7 +8,7 @@ import pytest
 
 from hindsight.config import TrainConfig, replace
 from hindsight.policy import evaluate_run
-from hindsight.runs import train
+from hindsight.training.runs import train
 
 
 def flipped_line_success(kind: str, out: str) -> float:

@@ -7,9 +7,9 @@ from __future__ import annotations
 import pytest
 
 from hindsight.config import TrainConfig, replace
-from hindsight.parts import build_parts
 from hindsight.policy import evaluate_run
-from hindsight.runs import make_trainer
+from hindsight.training.parts import build_parts
+from hindsight.training.runs import make_trainer
 
 POINT = {
     "env_id": "tests.toy_envs:WidePointGoalEnv",

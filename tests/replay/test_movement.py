@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hindsight.config import ReplayConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.replay import HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.goals import HindsightGoals

@@ -13,7 +13,7 @@ import torch
 
 from hindsight.algos.common import td_target
 from hindsight.config import HerConfig, ReplayConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.replay import HerSampler
 from hindsight.replay.goals import HindsightGoals
 from hindsight.replay.rewards import GoalReward

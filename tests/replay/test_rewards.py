@@ -7,7 +7,7 @@ import pytest
 
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import RewardConfig, TrainConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.envs import EnvSpecError, make_vector_env
 from hindsight.envs.single_goal import SingleGoal
 from hindsight.replay import HerSampler

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hindsight.config import ReplayConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.envs.bitflip import BitFlippingEnv
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.goals import HindsightGoals
@@ -97,7 +97,7 @@ def test_unloadable_vector_reward_names_the_fix():
 def test_a_per_dimension_run_trains_and_its_saved_policy_loads_and_acts(tmp_path):
     from hindsight.config import TrainConfig, replace
     from hindsight.policy import load
-    from hindsight.runs import train
+    from hindsight.training.runs import train
 
     overrides = {
         "env_id": "BitFlipping-v0",

@@ -4,7 +4,7 @@
 the 1 - 1/T rule, `resolve_discount`, in one place); `Widths`, `Pair`, `NonBlank`,
 `TorchDevice`, `EntryPoint` and `Only` cover the rest. Each marker says what is wrong with a
 value (`problem`: the message naming the key, the value, what is allowed and the fix, or
-None); `hindsight.config_checks.check_fields` is the one validator that asks them. This
+None); `hindsight.config.checks.check_fields` is the one validator that asks them. This
 module imports nothing from the package.
 """
 

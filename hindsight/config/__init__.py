@@ -2,11 +2,11 @@
 
 Every number of the training recipe is a field here (no literals in the learners), with the
 paper / openai-baselines `her` defaults, and declares what it may hold beside itself
-(`Annotated` metadata from `hindsight.config_fields`; every gamma a `Discount`). Each section
-runs the one validator, `hindsight.config_checks.check_fields`, and the named rules between its
+(`Annotated` metadata from `hindsight.config.fields`; every gamma a `Discount`). Each section
+runs the one validator, `hindsight.config.checks.check_fields`, and the named rules between its
 fields when it is built; TrainConfig adds the rules across sections. The resolved config of
 every run is written to `config.json` beside its results and travels inside each checkpoint;
-`hindsight.config_build` turns a config.json and `--set` overrides into a TrainConfig.
+`hindsight.config.build` turns a config.json and `--set` overrides into a TrainConfig.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import typing
 from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
-from hindsight import config_checks as checks
-from hindsight.config_build import apply_overrides, build
-from hindsight.config_fields import (
+from hindsight.config import checks
+from hindsight.config.build import apply_overrides, build
+from hindsight.config.fields import (
     AT_LEAST_ONE,
     NON_NEGATIVE,
     POSITIVE,

@@ -13,16 +13,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from hindsight import rundir
 from hindsight.config import TrainConfig, with_overrides
 from hindsight.envs.state import generator_states, restore_generator_states
-from hindsight.guards import check_finite_state
-from hindsight.rundir import TEMP_SUFFIX, crash_point
+from hindsight.runio import rundir
+from hindsight.runio.rundir import TEMP_SUFFIX, crash_point
 from hindsight.seeding import derive_seed
+from hindsight.training.guards import check_finite_state
 from hindsight.types import GoalEnvInfo
 
 if TYPE_CHECKING:  # acting from a checkpoint (policy.py) needs no builders
-    from hindsight.parts import Parts
+    from hindsight.training.parts import Parts
 
 FORMAT = "hindsight-checkpoint"
 VERSION = 2

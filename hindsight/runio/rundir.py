@@ -21,8 +21,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from hindsight.config_build import flatten
-from hindsight.config_checks import ConfigError
+from hindsight.config.build import flatten
+from hindsight.config.checks import ConfigError
 
 TEMP_SUFFIX = ".tmp"
 IDENTITY_KEYS = ("algo", "env_id", "horizon")

@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hindsight.rundir import atomic_output  # noqa: E402
+from hindsight.runio.rundir import atomic_output  # noqa: E402
 
 if TYPE_CHECKING:
     from hindsight.config import TrainConfig

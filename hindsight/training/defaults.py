@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 
 from hindsight.config import TrainConfig
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.types import GoalEnvInfo
 
 EPOCH_STEPS = 2_000

@@ -18,7 +18,7 @@ import os
 import shutil
 from pathlib import Path
 
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 
 RUN_FILES = (
     "config.json",

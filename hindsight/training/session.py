@@ -11,15 +11,16 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
-from hindsight import rundir, runlock, stopping
-from hindsight.actor_process import ActorProcess
-from hindsight.logger import ProgressLogger
-from hindsight.parts import cycle_line, startup_line, write_env_report
-from hindsight.plots import plot_learning_curve, run_title
+from hindsight.runio import rundir, runlock
+from hindsight.runio.logger import ProgressLogger
+from hindsight.runio.plots import plot_learning_curve, run_title
+from hindsight.training import stopping
+from hindsight.training.actor_process import ActorProcess
+from hindsight.training.parts import cycle_line, startup_line, write_env_report
 from hindsight.types import Run
 
 if TYPE_CHECKING:
-    from hindsight.train import Trainer
+    from hindsight.training.train import Trainer
 
 
 @contextmanager

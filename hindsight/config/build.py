@@ -14,7 +14,7 @@ import typing
 from functools import cache
 from typing import Any, Literal, Union
 
-from hindsight.config_checks import ConfigError, field_doc
+from hindsight.config.checks import ConfigError, field_doc
 
 RENAMED = {
     "ddpg.polyak": "ddpg.tau = 1 - polyak (the fraction moved toward the online net)",
@@ -119,7 +119,7 @@ def coerce(hint: Any, value: Any, key: str) -> Any:
 def field_docs(cls: type) -> dict[str, str]:
     """The docstrings under a dataclass's fields (the string literal after each field), so
     `--help` and the docs read them from one place; a field without one takes the text its
-    metadata gives (each learner's gamma: `config_fields.Discount`)."""
+    metadata gives (each learner's gamma: `config.fields.Discount`)."""
     return dict(_field_docs(cls))
 
 

@@ -29,8 +29,8 @@ from hindsight.algos.factory import build_exploration
 from hindsight.config import TrainConfig
 from hindsight.envs import make_vector_env
 from hindsight.envs.setup import open_goal_env
-from hindsight.rollout import collect_episodes
 from hindsight.seeding import derive_seed
+from hindsight.training.rollout import collect_episodes
 from hindsight.types import Actor, EpisodeBatch, RolloutStats
 
 Request = tuple[Actor, int] | None

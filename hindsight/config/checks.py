@@ -1,7 +1,7 @@
 """The checks of the run configuration: the one validator and the rules between fields.
 
 Each field of `hindsight.config` declares what it may hold beside itself
-(`hindsight.config_fields`: Range, Discount, ...; a Literal type names its choices).
+(`hindsight.config.fields`: Range, Discount, ...; a Literal type names its choices).
 `check_fields` is the one validator that reads those declarations, run by every section when
 it is built. The rules that relate fields to each other are the named `check_*` functions
 after it, each called with the values it relates; `check_horizon` needs the env's episode
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from functools import cache
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
-from hindsight.config_fields import RULE_TYPES, Discount, FieldRule, TorchDevice
+from hindsight.config.fields import RULE_TYPES, Discount, FieldRule, TorchDevice
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance

@@ -21,16 +21,16 @@ import time
 
 import numpy as np
 
-from hindsight import guards
 from hindsight.algos.coop import Coop
 from hindsight.algos.factory import rollout_learner
-from hindsight.checkpoint import Counters
 from hindsight.config import TrainConfig
-from hindsight.exploration import GaussianExploration
-from hindsight.logger import ProgressLogger
-from hindsight.parts import Parts
-from hindsight.rollout import collect_episodes, evaluate
-from hindsight.train import Trainer
+from hindsight.runio.checkpoint import Counters
+from hindsight.runio.logger import ProgressLogger
+from hindsight.training import guards
+from hindsight.training.exploration import GaussianExploration
+from hindsight.training.parts import Parts
+from hindsight.training.rollout import collect_episodes, evaluate
+from hindsight.training.train import Trainer
 from hindsight.types import Actor, EpisodeBatch, Exploration, RolloutStats
 
 

@@ -2,9 +2,9 @@
 -> target update; evaluate after each epoch; log, plot and checkpoint.
 
 Data flows one way: env -> rollout -> EpisodeBatch -> storage -> sampler -> TransitionBatch
--> learner.update -> metrics -> progress.csv. The parts come built (`hindsight.parts`); this
-module only decides when each is called. Starting and resuming a run is `hindsight.runs`'s,
-and the bookkeeping around the epochs (OUT, logger, result) is `hindsight.session`'s.
+-> learner.update -> metrics -> progress.csv. The parts come built (`training.parts`); this
+module only decides when each is called. Starting and resuming a run is `training.runs`'s,
+and the bookkeeping around the epochs (OUT, logger, result) is `training.session`'s.
 """
 
 from __future__ import annotations
@@ -16,16 +16,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hindsight import guards, rundir, session, stopping
-from hindsight.actor_process import ActorProcess
 from hindsight.algos.factory import replay_learner
 from hindsight.algos.kinds import OffPolicyLearner, reports_td_errors
-from hindsight.checkpoint import Counters, save_run
 from hindsight.config import TrainConfig
-from hindsight.logger import ProgressLogger
-from hindsight.parts import Parts, write_env_report
-from hindsight.rollout import collect_episodes, evaluate
+from hindsight.runio import rundir
+from hindsight.runio.checkpoint import Counters, save_run
+from hindsight.runio.logger import ProgressLogger
 from hindsight.seeding import derive_seed
+from hindsight.training import guards, session, stopping
+from hindsight.training.actor_process import ActorProcess
+from hindsight.training.parts import Parts, write_env_report
+from hindsight.training.rollout import collect_episodes, evaluate
 from hindsight.types import EpisodeBatch, RolloutStats, Run
 
 Start = Literal["new", "overwrite", "resume"]

@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from hindsight.config_checks import ConfigError
+from hindsight.config.checks import ConfigError
 from hindsight.envs import make_env
 from hindsight.policy import load
-from hindsight.rundir import atomic_output
+from hindsight.runio.rundir import atomic_output
 
 CELL = 24
 

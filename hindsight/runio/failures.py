@@ -18,9 +18,9 @@ import time
 import traceback
 from pathlib import Path
 
-from hindsight import stopping
-from hindsight.config_checks import ConfigError
-from hindsight.guards import NonFiniteError
+from hindsight.config.checks import ConfigError
+from hindsight.training import stopping
+from hindsight.training.guards import NonFiniteError
 
 CRASHED = 1
 BAD_INPUT = 2
@@ -48,7 +48,7 @@ def report(exc: BaseException, run_dir: Path | None, started: bool) -> int:
 def _refused_input(exc: BaseException, started: bool) -> bool:
     if started:
         return False
-    from hindsight.checkpoint import CheckpointError
+    from hindsight.runio.checkpoint import CheckpointError
 
     if isinstance(exc, CheckpointError):
         return True
@@ -60,7 +60,7 @@ def _refused_input(exc: BaseException, started: bool) -> bool:
 
 
 def _cause(exc: BaseException, started: bool) -> str:
-    from hindsight.rundir import DiskFullError
+    from hindsight.runio.rundir import DiskFullError
 
     if isinstance(exc, DiskFullError):
         return exc.strerror or str(exc)

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from hindsight.rundir import atomic_write_text, crash_point, disk_full_error, read_raw
+from hindsight.runio.rundir import atomic_write_text, crash_point, disk_full_error, read_raw
 
 
 class ProgressLogger:

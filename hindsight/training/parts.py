@@ -26,8 +26,7 @@ from hindsight.algos.factory import (
 )
 from hindsight.algos.kinds import Capability
 from hindsight.config import TrainConfig
-from hindsight.config_checks import ConfigError, check_horizon
-from hindsight.defaults import resolve_defaults, schedule_line
+from hindsight.config.checks import ConfigError, check_horizon
 from hindsight.device import check_device
 from hindsight.distributed import step_accounting
 from hindsight.envs import FlatGoalEnv, make_vector_env
@@ -48,6 +47,7 @@ from hindsight.replay.target import target_for
 from hindsight.replay.termination import TerminationRule, rule_for_env
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.seeding import derive_seed
+from hindsight.training.defaults import resolve_defaults, schedule_line
 from hindsight.types import Exploration, GoalEnvInfo, LocalReducer, Reducer
 
 
@@ -74,7 +74,7 @@ class Parts:
     rng: np.random.Generator
     """Sampling, exploration and evaluation draws of this rank."""
     config: TrainConfig
-    """The run's config with the env-dependent defaults decided (`hindsight.defaults`)."""
+    """The run's config with the env-dependent defaults decided (`hindsight.training.defaults`)."""
     defaults_note: str = ""
     """What those defaults decided and why (the start-up line), or empty."""
 

@@ -6,12 +6,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hindsight import rundir
-from hindsight.checkpoint import load_checkpoint, restore_run, resumed_config, weights_only
 from hindsight.config import TrainConfig
-from hindsight.onpolicy import OnPolicyTrainer
-from hindsight.parts import Parts, build_parts
-from hindsight.train import Trainer
+from hindsight.runio import rundir
+from hindsight.runio.checkpoint import load_checkpoint, restore_run, resumed_config, weights_only
+from hindsight.training.onpolicy import OnPolicyTrainer
+from hindsight.training.parts import Parts, build_parts
+from hindsight.training.train import Trainer
 from hindsight.types import Reducer, Run
 
 
