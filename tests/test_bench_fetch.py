@@ -11,8 +11,7 @@ import pytest
 
 from benchmarks import fetch
 from benchmarks.flops import flatten
-from hindsight import presets
-from hindsight.config import TrainConfig, with_overrides
+from hindsight.config import TrainConfig, presets, with_overrides
 
 PRESET = "fetch-push-3x256"
 """The previous fetch-push recipe: 3x256 nets, the FLOP figures below."""
