@@ -56,6 +56,17 @@ def start_train(out: Path, args: Sequence[str], log: Path | None = None) -> subp
     return subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT)
 
 
+def resume_train(run: Path, args: Sequence[str]) -> subprocess.Popen[bytes]:
+    """Continue `run` from its latest checkpoint (`hindsight train --resume RUN ARGS...`); its
+    output is appended to RUN/train.log after a line with the command."""
+    cmd = [sys.executable, "-m", "hindsight", "train", "--resume", str(run), *args]
+    handle: IO[bytes] = open(run / "train.log", "ab")  # noqa: SIM115 (closed with the process)
+    handle.write((" ".join(cmd) + "\n").encode())
+    handle.flush()
+    print(" ".join(cmd[2:]), flush=True)
+    return subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT)
+
+
 def run_train(out: Path, args: Sequence[str]) -> None:
     """Train into a fresh `out` and wait; a failed run raises and names its log."""
     code = start_train(out, args).wait()

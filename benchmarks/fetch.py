@@ -21,6 +21,13 @@ config.json (`overrides`: the keys that differ from the preset) and the `machine
 re-summarises finished run directories under --runs without training (all PRESET-TAG_sN that
 hold a final evaluation, unless --seeds names them), also when the seeds were trained by
 separate invocations.
+
+A finished seed (one with final_eval_100.json) is never trained again: the same command run
+twice only re-summarises it. A seed that was stopped part-way (Ctrl-C, SIGTERM, a crash, the
+end of a session) continues from its checkpoint, bit for bit, because every run keeps its
+replay storage in the checkpoint (`--save-storage`); its benchmark arguments are kept in
+RUN/benchmark_args.json and a continuation with other arguments is refused. So a 2M-step
+FetchSlide seed can be spread over several sittings by repeating one command.
 """
 
 from __future__ import annotations
@@ -29,9 +36,10 @@ import argparse
 import json
 import signal
 import subprocess
+import time
 from pathlib import Path
 
-from benchmarks.common import RESULTS, evaluate, machine, start_train
+from benchmarks.common import RESULTS, cpu_model, evaluate, machine, resume_train, start_train
 from benchmarks.fetch_summary import (
     EPS,
     finished_seeds,
@@ -75,11 +83,58 @@ def hopeless(progress: Path, rule: tuple[int, float] | None) -> bool:
     return max(late) <= rule[1] + EPS
 
 
-def train_seed(run: Path, args: list[str], rule: tuple[int, float] | None) -> bool:
-    """Train one seed into a fresh `run`; stop it when `rule` says the run is hopeless (SIGTERM:
-    a job started in the background ignores SIGINT), then wait for its checkpoint.
+ARGS_FILE = "benchmark_args.json"
+"""What a seed was started with (preset, seed, --set items, stop rule); a continuation must
+match it."""
+
+
+def launch(run: Path, seed: int, args: argparse.Namespace) -> subprocess.Popen[bytes]:
+    """Start seed `seed` into a fresh `run`, or continue it from its checkpoint when `run`
+    holds a stopped seed of the same arguments."""
+    recorded = {"preset": args.preset, "seed": seed, "set": args.set, "stop_below": args.stop_below}
+    limit = ["--set", f"time_limit_s={args.minutes * 60}"]
+    if (run / "checkpoint.pt").exists():
+        saved = run / ARGS_FILE
+        if not saved.exists():
+            raise SystemExit(
+                f"{run} holds a stopped run without {ARGS_FILE} (started by an older "
+                f"benchmarks.fetch): continue it with `hindsight train --resume {run}`, or "
+                "delete it to start the seed again"
+            )
+        before = json.loads(saved.read_text())
+        if before != recorded:
+            raise SystemExit(
+                f"{run} was started with {before}, not {recorded}: repeat its arguments to "
+                "continue it, or give another --tag"
+            )
+        print(f"{run.name}: continuing from its checkpoint", flush=True)
+        note_sitting(run)
+        return resume_train(run, ["--progress", "lines", *limit])
+    train = ["--preset", args.preset, "--seed", str(seed), "--progress", "lines", *limit]
+    train.append("--save-storage")  # a stopped seed continues bit for bit
+    for item in args.set:
+        train += ["--set", item]
+    proc = start_train(run, train)
+    (run / ARGS_FILE).write_text(json.dumps(recorded, indent=2) + "\n")
+    note_sitting(run)
+    return proc
+
+
+def note_sitting(run: Path) -> None:
+    """Append this start to RUN/sittings.jsonl (when, which CPU, from which env step), so the
+    wall seconds of a seed spread over several sittings say which machines they came from."""
+    progress = run / "progress.csv"
+    data = read_progress(progress) if progress.exists() else None
+    steps = int(data["env_steps"][-1]) if data and len(data["env_steps"]) else 0
+    line = {"started": time.strftime("%Y-%m-%dT%H:%M:%S"), "cpu": cpu_model(), "from_step": steps}
+    with open(run / "sittings.jsonl", "a") as handle:
+        handle.write(json.dumps(line) + "\n")
+
+
+def train_seed(proc: subprocess.Popen[bytes], run: Path, rule: tuple[int, float] | None) -> bool:
+    """Wait for one seed's training `proc`; stop it when `rule` says the run is hopeless
+    (SIGTERM: a job started in the background ignores SIGINT), then wait for its checkpoint.
     Returns whether it was stopped by the rule."""
-    proc = start_train(run, args)
     stopped = False
     while proc.poll() is None:
         try:
@@ -125,18 +180,21 @@ def parse_args() -> argparse.Namespace:
 
 def train_and_evaluate(run: Path, seed: int, args: argparse.Namespace) -> None:
     """Train one seed (output in RUN/train.log), evaluate its final policy and record the
-    machine it ran on, all inside RUN, so the run can be summarised again later on its own."""
+    machine it ran on, all inside RUN, so the run can be summarised again later on its own.
+    A finished seed is left alone; a stopped one continues (see the module docstring)."""
+    if (run / "final_eval_100.json").exists():
+        print(f"{run.name}: finished earlier; kept as it is", flush=True)
+        return
     rule = parse_stop_rule(args.stop_below)
-    train = ["--preset", args.preset, "--seed", str(seed), "--progress", "lines"]
-    train += ["--set", f"time_limit_s={args.minutes * 60}"]
-    for item in args.set:
-        train += ["--set", item]
-    stopped = train_seed(run, train, rule)
+    stopped = train_seed(launch(run, seed, args), run, rule)
     final: dict[str, object] = {**evaluate(run, args.episodes), "stopped_by_rule": stopped}
     final["stop_rule"] = args.stop_below or None
     (run / "final_eval_100.json").write_text(json.dumps(final))
     config = json.loads((run / "config.json").read_text())
     host = machine(int(config["torch_threads"]), str(config["device"]))
+    sittings = run / "sittings.jsonl"
+    if sittings.exists():
+        host["sittings"] = [json.loads(line) for line in sittings.read_text().splitlines()]
     (run / "machine.json").write_text(json.dumps(host, indent=2) + "\n")
 
 

@@ -85,3 +85,83 @@ def test_a_named_seed_without_a_final_eval_is_refused(monkeypatch, tmp_path):
     (run / "final_eval_100.json").unlink()
     with pytest.raises(SystemExit, match="no finished run"):
         summarize(monkeypatch, tmp_path, "--seeds", "0")
+
+
+class Launches:
+    """Stands in for the two launchers, recording what benchmarks.fetch asked of them."""
+
+    def __init__(self, monkeypatch):
+        self.calls: list[tuple[str, list[str]]] = []
+        monkeypatch.setattr(fetch, "start_train", self.record("start"))
+        monkeypatch.setattr(fetch, "resume_train", self.record("resume"))
+        monkeypatch.setattr(fetch, "cpu_model", lambda: "test cpu")
+
+    def record(self, kind: str):
+        def launcher(run: Path, args: list[str]):
+            if kind == "start":
+                run.mkdir(parents=True, exist_ok=True)
+            self.calls.append((kind, list(args)))
+            return "process"
+
+        return launcher
+
+
+def bench_args(monkeypatch, tmp_path: Path, *extra: str):
+    argv = ["fetch", "--preset", PRESET, "--tag", "t", "--runs", str(tmp_path), *extra]
+    monkeypatch.setattr(sys, "argv", argv)
+    return fetch.parse_args()
+
+
+def test_a_fresh_seed_keeps_its_storage_and_records_its_arguments(monkeypatch, tmp_path):
+    launches = Launches(monkeypatch)
+    args = bench_args(monkeypatch, tmp_path, "--set", "batch_size=512")
+    run = tmp_path / f"{RUN}_s3"
+    assert fetch.launch(run, 3, args) == "process"
+    kind, train = launches.calls[0]
+    assert kind == "start" and "--save-storage" in train
+    assert train[train.index("--seed") + 1] == "3" and "batch_size=512" in train
+    recorded = json.loads((run / fetch.ARGS_FILE).read_text())
+    assert recorded == {"preset": PRESET, "seed": 3, "set": ["batch_size=512"], "stop_below": ""}
+    assert json.loads((run / "sittings.jsonl").read_text())["from_step"] == 0
+
+
+def test_a_stopped_seed_continues_from_its_checkpoint(monkeypatch, tmp_path):
+    launches = Launches(monkeypatch)
+    args = bench_args(monkeypatch, tmp_path, "--set", "batch_size=512", "--minutes", "30")
+    run = tmp_path / f"{RUN}_s0"
+    fetch.launch(run, 0, args)
+    (run / "checkpoint.pt").write_bytes(b"")
+    (run / "progress.csv").write_text("env_steps,wall_seconds,eval_success_rate\n8000,20,0.1\n")
+    fetch.launch(run, 0, args)
+    kind, train = launches.calls[1]
+    assert kind == "resume"
+    assert "--seed" not in train and "time_limit_s=1800.0" in train  # the rest is in the run
+    sittings = (run / "sittings.jsonl").read_text().splitlines()
+    assert [json.loads(line)["from_step"] for line in sittings] == [0, 8000]
+
+
+def test_a_continuation_with_other_arguments_is_refused(monkeypatch, tmp_path):
+    Launches(monkeypatch)
+    run = tmp_path / f"{RUN}_s0"
+    fetch.launch(run, 0, bench_args(monkeypatch, tmp_path, "--set", "batch_size=512"))
+    (run / "checkpoint.pt").write_bytes(b"")
+    other = bench_args(monkeypatch, tmp_path, "--set", "batch_size=256")
+    with pytest.raises(SystemExit, match="repeat its arguments"):
+        fetch.launch(run, 0, other)
+
+
+def test_a_stopped_run_of_an_older_benchmark_is_not_guessed_at(monkeypatch, tmp_path):
+    Launches(monkeypatch)
+    run = tmp_path / f"{RUN}_s0"
+    run.mkdir()
+    (run / "checkpoint.pt").write_bytes(b"")
+    with pytest.raises(SystemExit, match="hindsight train --resume"):
+        fetch.launch(run, 0, bench_args(monkeypatch, tmp_path))
+
+
+def test_a_finished_seed_is_never_trained_again(monkeypatch, tmp_path):
+    launches = Launches(monkeypatch)
+    run = finished_run(tmp_path, RUN, 0, {}, [0.0, 0.95])
+    before = (run / "progress.csv").read_text()
+    fetch.train_and_evaluate(run, 0, bench_args(monkeypatch, tmp_path))
+    assert launches.calls == [] and (run / "progress.csv").read_text() == before
