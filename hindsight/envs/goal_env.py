@@ -58,7 +58,8 @@ class FlatGoalEnv(gym.Wrapper):
         self.source = source
         self.success_reward = success_reward
         self.goal_layout = goal_layout
-        self._env_reward = env.unwrapped.compute_reward  # type: ignore[attr-defined]
+        self.env_reward: GoalFn = env.unwrapped.compute_reward  # type: ignore[attr-defined]
+        """The env's own compute_reward, on goals in its own format."""
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -73,7 +74,7 @@ class FlatGoalEnv(gym.Wrapper):
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> Any:
         """The env's reward for flat goals [B, goal_dim], decoded to the env's format first."""
-        return self._env_reward(self.env_goals(achieved_goal), self.env_goals(desired_goal), info)
+        return self.env_reward(self.env_goals(achieved_goal), self.env_goals(desired_goal), info)
 
     def on_flat_goals(self, fn: GoalFn) -> GoalFn:
         """`fn` of the env called with flat goals [B, goal_dim], decoded to its format first."""
@@ -82,6 +83,18 @@ class FlatGoalEnv(gym.Wrapper):
             return fn(self.env_goals(achieved_goal), self.env_goals(desired_goal), info)
 
         return call
+
+    @property
+    def goal_cast(self) -> np.dtype[Any] | None:
+        """The env's goal dtype when a cast alone turns flat goal rows into its own format (a
+        1-D float Box taken as rows: every Fetch task, float64); None when the codec's
+        decoding is needed. Replay then calls the env's functions through
+        `replay.target.CastGoals`, with the values `env_goals` would give."""
+        space = self.codecs["achieved_goal"].space
+        flat_box = isinstance(space, gym.spaces.Box) and len(space.shape) == 1
+        if flat_box and np.issubdtype(space.dtype, np.floating) and self.goal_layout == "rows":
+            return np.dtype(space.dtype)
+        return None
 
     def env_goals(self, flat: np.ndarray) -> np.ndarray:
         """Flat goals [B, goal_dim] -> the env's own format, in the layout its functions take."""

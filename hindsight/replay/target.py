@@ -24,6 +24,43 @@ TerminatedFn = Callable[[np.ndarray, np.ndarray, Any], Any]
 """compute_terminated(achieved_goal [B, G], desired_goal [B, G], info) -> flags [B]."""
 ReachedFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """(achieved_goal, desired_goal) flat [B, G] -> [B] bool: the goal is reached (success)."""
+GoalFn = Callable[[np.ndarray, np.ndarray, Any], Any]
+"""One of the env's goal functions: fn(achieved_goal, desired_goal, info)."""
+
+
+# The env's goal functions on replay's goals.
+
+
+class FlatGoals(Protocol):
+    """What `on_flat_goals` needs of the run's goal env (`envs.goal_env.FlatGoalEnv`)."""
+
+    @property
+    def goal_cast(self) -> np.dtype[Any] | None: ...
+
+    def on_flat_goals(self, fn: GoalFn) -> GoalFn: ...
+
+
+@dataclass(frozen=True)
+class CastGoals:
+    """An env goal function called on replay's float32 goal rows [B, G] cast to the env's own
+    float dtype (Fetch: float64): for a goal space that is a flat float Box, the cast is all
+    that decoding them means."""
+
+    fn: GoalFn
+    dtype: np.dtype[Any]
+
+    def __call__(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> Any:
+        cast = self.dtype
+        return self.fn(np.asarray(achieved_goal, cast), np.asarray(desired_goal, cast), info)
+
+
+def on_flat_goals(env: FlatGoals, fn: GoalFn) -> GoalFn:
+    """`fn` of the env (its compute_reward, compute_terminated) taking replay's flat goals: a
+    plain cast when the env's goals allow it (`FlatGoalEnv.goal_cast`; every Fetch task), so
+    the sampler calls the env directly, else through the goal env's codecs (one-hot and
+    shaped goals, goals an env takes as a column)."""
+    dtype = env.goal_cast
+    return CastGoals(fn, dtype) if dtype is not None else env.on_flat_goals(fn)
 
 
 # The reward.

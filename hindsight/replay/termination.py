@@ -15,7 +15,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from hindsight.replay.target import TerminatedFn, TerminationRule
+from hindsight.replay.target import FlatGoals, TerminatedFn, TerminationRule, on_flat_goals
 from hindsight.types import GoalEnvInfo
 
 
@@ -106,22 +106,20 @@ def terminated_by(fn: TerminatedFn) -> TerminationRule:
     return TerminationRule("env", BatchTerminated(fn))
 
 
-class GoalFunctions(Protocol):
+class GoalFunctions(FlatGoals, Protocol):
     """What the rule reads from the run's goal env (`envs.goal_env.FlatGoalEnv`)."""
 
     @property
     def unwrapped(self) -> Any: ...
 
-    def on_flat_goals(self, fn: TerminatedFn) -> TerminatedFn: ...
-
     def reached(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray: ...
 
 
 def rule_for_env(env: GoalFunctions, info: GoalEnvInfo) -> TerminationRule:
-    """The rule start-up decided (`info.termination`), over flat goals that the goal env
-    decodes to its own format for its compute_terminated."""
+    """The rule start-up decided (`info.termination`), over flat goals that reach the env's
+    compute_terminated in its own format (`target.on_flat_goals`)."""
     fn = getattr(env.unwrapped, "compute_terminated", None)
     if fn is None:
         return TerminationRule(info.termination, None, env.reached)
     batch_fn = rowwise(fn) if info.termination == "env_rowwise" else fn
-    return TerminationRule(info.termination, env.on_flat_goals(batch_fn), env.reached)
+    return TerminationRule(info.termination, on_flat_goals(env, batch_fn), env.reached)

@@ -41,7 +41,7 @@ from hindsight.replay.rewards import (
     trained_reward_range,
 )
 from hindsight.replay.stack import ObservationStack
-from hindsight.replay.target import StepReward, TerminationRule
+from hindsight.replay.target import StepReward, TerminationRule, on_flat_goals
 from hindsight.replay.termination import rule_for_env
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.replay.window import target_for
@@ -64,7 +64,8 @@ class Parts:
     termination: TerminationRule
     """How the sampler decides `terminated` for a goal; learns from rollouts in detect mode."""
     goal_env: FlatGoalEnv
-    """The env whose compute_reward (on flat goals) replay and the on-policy learners call."""
+    """The run's goal env: its compute_reward on flat goals is what the on-policy learners
+    call; replay calls the env's own functions through `replay.target.on_flat_goals`."""
     learner: RunLearner
     """What is evaluated and saved (`algos.factory.replay_learner` and `rollout_learner`
     give the learner of each kind in it)."""
@@ -84,7 +85,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(derive_seed(config.seed, reducer.rank, "torch"))
     rng = np.random.default_rng(derive_seed(config.seed, reducer.rank, "sampling"))
-    # Start-up checks; goal_env decodes replay's flat goals for the env's own compute_reward.
+    # Start-up checks; goal_env brings replay's flat goals into the env's own format.
     env_info, goal_env = open_goal_env(config)
     env_info = trained_reward_range(config.reward, env_info)  # shaped or with a bonus
     config, defaults_note = resolve_defaults(config, env_info)
@@ -107,7 +108,8 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
         )
 
     T = env_info.horizon
-    sample_reward = build_sample_reward(config.reward, goal_env.compute_reward)
+    env_reward = on_flat_goals(goal_env, goal_env.env_reward)  # on replay's goals
+    sample_reward = build_sample_reward(config.reward, env_reward)
     vector_reward, reward_dim = build_vector_reward(config.replay, env_info.goal_dim)
     learner = build_learner(config, env_info, reducer.average_gradients, reward_dim)
     if reducer.world_size > 1:
@@ -126,7 +128,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
         ),
         sampler=build_sampler(
             config,
-            step_reward(goal_env.compute_reward, sample_reward, vector_reward),
+            step_reward(env_reward, sample_reward, vector_reward),
             termination,
             resolve_gamma(config, T),
             planned_updates(config, T, reducer.world_size),

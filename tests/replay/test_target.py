@@ -127,3 +127,37 @@ def test_the_run_s_target_follows_replay_n_step_and_its_mode():
     assert isinstance(floating, NStepTarget) and floating.floating and floating.window.n == 2
     lam = target_for(ReplayConfig(n_step=3, n_step_mode="lambda", td_lambda=0.3), REWARD, GAMMA)
     assert isinstance(lam, LambdaTarget) and lam.td_lambda == 0.3
+
+
+# The env's goal functions on replay's goals.
+
+CAST = {"box32": np.float32, "box64": np.float64}
+"""Goal spaces whose flat rows reach the env by a cast alone; the rest need the codec."""
+
+
+GOALS = ["box32", "box64", "int", "grid", "discrete", "multibinary"]
+"""Goal spaces of the synthetic task; the scalar ones also as an env that reads a column."""
+
+
+@pytest.mark.parametrize(
+    "goal, column",
+    [(g, False) for g in GOALS] + [(g, True) for g in ("box32", "box64", "int", "discrete")],
+)
+def test_replay_calls_the_env_itself_where_a_cast_is_all_decoding_means(goal, column):
+    from hindsight.envs.goal_env import FlatGoalEnv
+    from hindsight.replay.target import CastGoals, on_flat_goals
+    from tests.envs.synthetic import CELLS, Encoding, LineGoalEnv
+
+    env = FlatGoalEnv(LineGoalEnv(goal=goal), goal_layout="column" if column else "rows")
+    cast = None if column or goal not in CAST else np.dtype(CAST[goal])
+    assert env.goal_cast == cast
+    fn = on_flat_goals(env, env.env_reward)
+    assert isinstance(fn, CastGoals) == (cast is not None)
+    # Every pair of cells: the env's rewards as through the codec (its own functions assert
+    # they get goals in their own format, so a wrong dtype or shape fails here).
+    achieved, desired = (g.ravel() for g in np.meshgrid(np.arange(CELLS), np.arange(CELLS)))
+    codec = env.codecs["achieved_goal"]
+    flat_ag, flat_dg = (codec.encode(Encoding(goal).encode(p)) for p in (achieved, desired))
+    rewards = np.asarray(fn(flat_ag, flat_dg, {}))
+    np.testing.assert_array_equal(rewards, env.compute_reward(flat_ag, flat_dg, {}))
+    assert (rewards.reshape(-1) == 0).sum() == CELLS  # sparse: 0 only on the goal cell
