@@ -19,6 +19,11 @@ PUSH_STEPS = 384_000
 """The issue's budget for every Push figure: 2x the median 192k env steps at which the
 fetch-push recipe (3x128, 3-step returns, movement draws) first reached 0.9 eval success
 (benchmarks/results/fetch_fetchpush.json, seeds 0-2)."""
+PNP_STEPS = 848_000
+"""FetchPickAndPlace's budget by the same rule: 2x the median 424k env steps at which the
+fetch-pickandplace recipe (the fetch-push recipe with half the training episodes starting
+with the box in the gripper, the paper's aid) first reached 0.9 eval success
+(benchmarks/results/fetch_fetchpickandplace.json, seeds 0-2)."""
 COUNT_BONUS = 0.5
 """beta of the count bonus (our choice; the paper does not state its value)."""
 COUNT = ("--set", f"reward.count_bonus={COUNT_BONUS}", "--set", "reward.count_cell=0.05")
@@ -40,7 +45,7 @@ def her_needed(
 FIGURE = experiment.Figure(
     name="multi_goal",
     title="Multiple goals (paper Fig. 3)",
-    budgets={"FetchPush-v4": PUSH_STEPS, "FetchPickAndPlace-v4": 600_000},
+    budgets={"FetchPush-v4": PUSH_STEPS, "FetchPickAndPlace-v4": PNP_STEPS},
     variants=VARIANTS,
     findings=(
         Finding(
