@@ -142,11 +142,12 @@ def _preset_note(args: argparse.Namespace) -> str | None:
     if not unread:
         return None
     algo = own.get("algo", preset.get("algo"))
-    values = {k: json.dumps(preset[k], separators=(",", ":")) for k in unread}
+    values = {k: json.dumps(preset[k], separators=(",", ":")) for k in unread if "." in k}
     same = " ".join(f"--set {algo}.{k.partition('.')[2]}={v}" for k, v in values.items())
+    keep = f"; to keep them, give {same} (where {algo} has such a field)" if same else ""
     return (
         f"note: preset {args.preset} sets {', '.join(unread)}, which algo {algo} does not "
-        f"read: left out; to keep them, give {same} (where {algo} has such a field)"
+        f"read: left out{keep}"
     )
 
 

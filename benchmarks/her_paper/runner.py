@@ -78,6 +78,14 @@ class Run:
         return int(self.args[self.args.index("--total-steps") + 1])
 
 
+SYNC = ("--set", "collect_mode=sync")
+"""Paper runs collect in their own process whatever the preset says: two runs already share the
+two cores, and every run of a figure must learn the same way (the fetch-push preset's actor
+process acts one cycle stale). The first six Push runs of Figure 3 were made before this was
+written out, when the preset collected in-process anyway (their config.json: "sync"); their
+markers were given the flag on 2026-12-17."""
+
+
 def run_args(
     env: str, variant: Variant, seed: int, steps: int, preset: str | None, extra: Sequence[str]
 ) -> tuple[str, ...]:
@@ -85,7 +93,7 @@ def run_args(
     name = preset or PRESETS.get(env)
     head = ["--preset", name] if name else []
     fixed = ["--env", env, "--seed", str(seed), "--total-steps", str(steps)]
-    exact = ["--set", "save_storage=true", "--set", "torch_threads=1", "--progress", "lines"]
+    exact = ["--set", "save_storage=true", "--set", "torch_threads=1", *SYNC, "--progress", "lines"]
     return (*head, *fixed, *exact, *extra, *variant.args)
 
 

@@ -233,14 +233,20 @@ def sections_read(algo: str) -> tuple[str, ...]:
     return SECTIONS_READ.get(algo, (algo,))
 
 
+ON_POLICY = ("ppo", "coop")
+"""The algos trained by the on-policy schedule, which collects in its own process."""
+
+
 def unread_keys(keys: Collection[str], algo: str | None) -> list[str]:
-    """The dotted keys among `keys` that belong to a learner section `algo` does not read
-    (none while the learner is still to be decided: algo None or auto)."""
+    """The dotted keys among `keys` that belong to a learner section `algo` does not read,
+    and `collect_mode` for the on-policy algos, whose schedule has no actor process (none
+    while the learner is still to be decided: algo None or auto)."""
     if algo in (None, "auto"):
         return []
     read = sections_read(algo)
     sections = (*LEARNER_SECTIONS, "coop")
-    return [k for k in keys if k.split(".")[0] in sections and k.split(".")[0] not in read]
+    unread = [k for k in keys if k.split(".")[0] in sections and k.split(".")[0] not in read]
+    return unread + [k for k in keys if k == "collect_mode" and algo in ON_POLICY]
 
 
 def check_sections_used(algo: str, config: DataclassInstance) -> None:
@@ -265,7 +271,7 @@ def check_on_policy(
     """PPO's schedule (ppo, coop) learns on-policy, in one process, and (ppo) from the env's
     own reward (`own_reward`: no shaping, no count bonus). Plain observations (no stack) are
     its learners' declaration (`check_capabilities`)."""
-    if algo not in ("ppo", "coop"):
+    if algo not in ON_POLICY:
         return
     unsupported = {
         "collect_mode process": collect_mode == "process",

@@ -52,6 +52,17 @@ def test_a_preset_tuned_for_ddpg_serves_another_algo_without_its_ddpg_values(alg
     assert "ddpg.hidden_sizes" in note and f"--set {algo}.hidden_sizes=[128,128,128]" in note
 
 
+@pytest.mark.parametrize("algo", ["ppo", "coop"])
+def test_an_on_policy_algo_leaves_the_presets_actor_process_out(algo):
+    """fetch-push collects with an actor process; PPO's schedule has none, so the preset's
+    collect_mode is left out with a note, while the user's own is still refused."""
+    assert config_of("--preset", "fetch-push", "--algo", algo).collect_mode == "sync"
+    note = _preset_note(parser().parse_args(["train", "--preset", "fetch-push", "--algo", algo]))
+    assert note is not None and "collect_mode" in note
+    with pytest.raises(ConfigError, match="collect_mode process is not supported"):
+        config_of("--preset", "fetch-push", "--algo", algo, "--set", "collect_mode=process")
+
+
 def test_the_preset_values_its_own_algo_reads_stay_and_need_no_note():
     assert config_of("--preset", "fetch-push").ddpg.hidden_sizes == (128, 128, 128)
     assert _preset_note(parser().parse_args(["train", "--preset", "fetch-push"])) is None
