@@ -133,7 +133,11 @@ def test_workers_two_writes_one_set_of_outputs(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == [
-        "checkpoint.pt", "config.json", "env.json", "learning_curve.png", "progress.csv"
+        "checkpoint.pt", "config.json", "env.json", "learning_curve.png", "progress.csv", "ranks"
+    ]  # fmt: skip
+    # Rank 1 writes only its own checkpoint, for resume (tests/training/test_rank_resume.py).
+    assert sorted(p.relative_to(out).as_posix() for p in (out / "ranks").rglob("*")) == [
+        "ranks/rank_1", "ranks/rank_1/checkpoint.pt"
     ]  # fmt: skip
     assert json.loads((out / "config.json").read_text())["workers"] == 2
     with open(out / "progress.csv") as f:

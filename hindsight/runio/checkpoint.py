@@ -57,7 +57,8 @@ def run_payload(
 ) -> dict[str, Any]:
     """Everything a resume needs: weights, optimisers, normaliser, exploration, counters,
     every generator, the latest progress.csv row (`row`, which a resume puts back if a power
-    cut tore it) and (with `save_storage`) the replay storage."""
+    cut tore it), (with `save_storage`) the replay storage and, in a multi-rank run, which
+    rank of how many saved it (`runio.ranks` checks that on resume)."""
     payload: dict[str, Any] = {
         "config": json.loads(config.to_json()),
         "env_info": env_info_dict(parts.env_info),
@@ -73,6 +74,8 @@ def run_payload(
     }
     if row is not None:
         payload["progress"] = row
+    if parts.reducer.world_size > 1:  # absent alone: single-process files stay as they were
+        payload["rank"] = {"rank": parts.reducer.rank, "world_size": parts.reducer.world_size}
     if parts.sample_reward is not None:
         payload["sample_reward"] = parts.sample_reward.state_dict()
     payload["termination"] = parts.termination.state_dict()
@@ -90,7 +93,8 @@ def save_run(
     row: dict[str, Any] | None = None,
 ) -> Path:
     """OUT/checkpoint.pt (atomic), plus a numbered copy every `checkpoint_every` epochs (not
-    for a stop mid-epoch: the copy of that epoch is written when it ends)."""
+    for a stop mid-epoch: the copy of that epoch is written when it ends). A rank other than
+    0 passes its own folder as `out` (`runio.ranks.rank_home`)."""
     payload = run_payload(config, parts, counters, row)
     every, epoch = config.checkpoint_every, counters.epoch
     numbered = out / "checkpoints" / f"epoch_{epoch:04d}.pt"
@@ -100,7 +104,8 @@ def save_run(
 
 def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Counters:
     """Put a checkpoint's state back into freshly built `parts`; returns its counters. Data
-    without generator states (what ranks other than 0 get) reseeds from the epoch instead."""
+    without generator states (what a rank gets whose own file is missing or does not fit,
+    `runio.ranks.resume_state`) reseeds from the epoch instead."""
     parts.learner.load_state_dict(data["learner"])
     parts.exploration.load_state_dict(data["exploration"])
     counters = Counters(**data["counters"])
@@ -110,7 +115,7 @@ def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Coun
     if "numpy" in rng:
         parts.rng.bit_generator.state = rng["numpy"]
         torch.set_rng_state(rng["torch"])
-    else:  # a rank other than 0: fresh streams, not a replay of this rank's first epochs
+    else:  # no state of this rank's own: fresh streams, not a replay of its first epochs
         parts.rng = np.random.default_rng(derive_seed(config.seed, rank, stream))
         torch.manual_seed(derive_seed(config.seed, rank, "torch" + stream))
     for envs, key in ((parts.envs, "envs"), (parts.eval_envs, "eval_envs")):
@@ -124,11 +129,6 @@ def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Coun
         parts.storage.load_state_dict(data["storage"])
         parts.sampler.load_state_dict(data.get("sampler", {}))
     return counters
-
-
-def weights_only(data: dict[str, Any]) -> dict[str, Any]:
-    """A checkpoint without its generators and storage: what ranks other than 0 resume from."""
-    return {k: v for k, v in data.items() if k not in ("rng", "storage", "sampler")}
 
 
 def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None) -> TrainConfig:

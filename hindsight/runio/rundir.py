@@ -72,9 +72,11 @@ def check_out_dir(out: str | Path) -> None:
 
 
 def remove_orphans(out: str | Path) -> list[Path]:
-    """Delete temp files that a killed writer left in `out` and `out/checkpoints`."""
+    """Delete temp files that a killed writer left in `out` and `out/checkpoints`, and in
+    those two folders of each rank's own `out/ranks/rank_K` (`runio.ranks`)."""
     removed = []
-    for folder in (Path(out), Path(out) / "checkpoints"):
+    homes = [Path(out), *sorted(Path(out).glob("ranks/rank_*"))]
+    for folder in [f for home in homes for f in (home, home / "checkpoints")]:
         if folder.is_dir():
             for tmp in folder.glob(f"*{TEMP_SUFFIX}"):
                 tmp.unlink(missing_ok=True)

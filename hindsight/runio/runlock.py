@@ -28,7 +28,8 @@ RUN_FILES = (
     "learning_curve.png",
     "error.log",
 )
-RUN_FOLDERS = ("checkpoints", "tensorboard")
+RUN_FOLDERS = ("checkpoints", "tensorboard", "ranks")
+"""ranks: the checkpoints of ranks other than 0 (`runio.ranks`)."""
 _held: dict[Path, int] = {}
 """Run directories this process holds the lock of -> the locked descriptor."""
 

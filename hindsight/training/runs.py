@@ -8,7 +8,8 @@ from pathlib import Path
 
 from hindsight.config import TrainConfig
 from hindsight.runio import rundir
-from hindsight.runio.checkpoint import load_checkpoint, restore_run, resumed_config, weights_only
+from hindsight.runio.checkpoint import load_checkpoint, restore_run, resumed_config
+from hindsight.runio.ranks import resume_state
 from hindsight.training.onpolicy import OnPolicyTrainer
 from hindsight.training.parts import Parts, build_parts
 from hindsight.training.train import Trainer
@@ -34,14 +35,18 @@ def train_overwriting(config: TrainConfig, reducer: Reducer | None = None) -> Ru
 
 
 def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
-    """Continue the run in `config.out` from its latest checkpoint. Every rank loads rank 0's
-    weights; only rank 0 takes back the saved generator states and storage (others reseed)."""
+    """Continue the run in `config.out` from its latest checkpoint. Every rank takes back its
+    own saved state (rank K from OUT/ranks/rank_K, `runio.ranks`); a rank whose file is
+    missing or belongs to another moment or number of ranks resumes from rank 0's weights,
+    reseeded and with an empty storage, and says so."""
     data = load_checkpoint(config.out)
     trainer = make_trainer(config, build_parts(config, reducer))
     rundir.check_spaces(config.out, data["env_info"], trainer.parts.env_info)
-    state = data if trainer.is_main else weights_only(data)
+    rank, world_size = trainer.parts.reducer.rank, trainer.parts.reducer.world_size
+    state = resume_state(trainer.out, data, rank, world_size)
     trainer.counters = restore_run(state, trainer.parts, config)
     trainer.start, trainer.saved_row = "resume", data.get("progress")
+    del data, state  # the parts hold their state now: free the loaded files for the run
     return trainer.run()
 
 
@@ -49,5 +54,6 @@ def resume(
     run_dir: str | Path, overrides: dict[str, object] | None = None, reducer: Reducer | None = None
 ) -> Run:
     """Continue a run from its latest checkpoint. With `save_storage` the result is bit for
-    bit that of an uninterrupted run; without it the replay storage restarts empty."""
+    bit that of an uninterrupted run (of every rank, resumed by as many ranks as saved it);
+    without it the replay storage restarts empty."""
     return continue_run(resumed_config(run_dir, overrides), reducer)

@@ -22,6 +22,7 @@ from hindsight.config import TrainConfig
 from hindsight.runio import rundir
 from hindsight.runio.checkpoint import Counters, save_run
 from hindsight.runio.logger import ProgressLogger
+from hindsight.runio.ranks import rank_home
 from hindsight.seeding import derive_seed
 from hindsight.training import guards, session, stopping
 from hindsight.training.actor_process import ActorProcess
@@ -60,7 +61,8 @@ class Trainer:
 
     @property
     def is_main(self) -> bool:
-        """Rank 0 alone writes outputs (config, progress, checkpoints, plots)."""
+        """Rank 0 alone writes the run's outputs (config, progress, checkpoint.pt, plots);
+        every other rank writes only its own checkpoint (`runio.ranks`)."""
         return self.parts.reducer.rank == 0
 
     def _seed(self, stream: str) -> int:
@@ -126,8 +128,8 @@ class Trainer:
         return stats
 
     def run(self) -> Run:
-        """Epochs until total_steps (or time_limit_s), each logged and, by rank 0,
-        checkpointed; OUT, the logger and the result are `session`'s."""
+        """Epochs until total_steps (or time_limit_s), each logged by rank 0 and
+        checkpointed by every rank; OUT, the logger and the result are `session`'s."""
         cfg, c = self.config, self.counters
         with session.out_locked(self):
             with session.epochs_logged(self) as (logger, untrained):
@@ -137,9 +139,9 @@ class Trainer:
                     row["wall_seconds"] = round(time.perf_counter() - self.clock, 3)
                     history.append(row)
                     logger.log(row)
+                    c.wall_seconds = row["wall_seconds"]
+                    self.save(logger.last_row)
                     if self.is_main:
-                        c.wall_seconds = row["wall_seconds"]
-                        self.save(logger.last_row)
                         rundir.crash_point("saved")
                     if c.env_steps < cfg.total_steps:
                         self.stop_if_asked()
@@ -147,11 +149,11 @@ class Trainer:
 
     def stop_if_asked(self, logger: ProgressLogger | None = None) -> None:
         """Raise `Interrupted` if a signal asked any rank to stop; with `logger` (a stop
-        between two cycles) write a checkpoint of the epoch so far first."""
+        between two cycles) every rank writes a checkpoint of the epoch so far first."""
         signum = stopping.requested()
         if self.parts.reducer.mean(float(signum is not None)) == 0.0:
             return
-        if logger is not None and self.is_main:
+        if logger is not None:
             self.counters.wall_seconds = round(time.perf_counter() - self.clock, 3)
             self.save(logger.last_row)
         raise stopping.Interrupted(signum or signal.SIGINT, self.counters.env_steps)
@@ -239,4 +241,8 @@ class Trainer:
         return metrics
 
     def save(self, row: dict[str, Any] | None = None) -> Path:
-        return save_run(self.out, self.config, self.parts, self.counters, row)
+        """This rank's checkpoint: rank 0's in OUT with the progress row it logged, rank K's
+        in OUT/ranks/rank_K (its logger writes no rows, so it keeps none)."""
+        home = rank_home(self.out, self.parts.reducer.rank)
+        row = row if self.is_main else None
+        return save_run(home, self.config, self.parts, self.counters, row)
