@@ -37,8 +37,10 @@ def rank_home(out: str | Path, rank: int) -> Path:
 
 
 def saved_world_size(data: dict[str, Any]) -> int:
-    """The number of ranks that saved `data` (a single-process checkpoint names none)."""
-    return int(data.get("rank", {}).get("world_size", 1))
+    """The number of ranks that saved `data`. Single-process checkpoints name none, nor do
+    those written before per-rank files: their config's `workers` says it."""
+    workers = data.get("config", {}).get("workers", 1)
+    return int(data.get("rank", {}).get("world_size", workers))
 
 
 def mismatch(main: dict[str, Any], own: dict[str, Any], rank: int) -> str:

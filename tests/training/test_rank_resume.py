@@ -104,6 +104,14 @@ def test_a_single_process_checkpoint_names_no_world_size_and_one_process_resumes
     assert capsys.readouterr().err == ""
 
 
+def test_a_checkpoint_from_before_rank_files_is_known_by_its_workers(tmp_path, capsys):
+    main = saved({"seed": 3, "workers": 2}, 4, 0)
+    del main["rank"]  # written by 2 ranks before ranks saved files of their own
+    assert "storage" not in resume_state(tmp_path, main, 1, 2)
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("hindsight: note: rank 1 resumes") and "does not exist" in line
+
+
 def test_temp_files_in_rank_folders_are_removed_and_overwrite_deletes_them(tmp_path):
     orphans = [
         rank_home(tmp_path, 1) / "checkpoint.pt.abc.tmp",
