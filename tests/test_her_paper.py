@@ -1,10 +1,13 @@
 """The HER-paper pipeline without training: the verdict rule on synthetic scores, skipping and
-resuming runs, and the summary JSON written from synthetic CSVs."""
+resuming runs, starting only runs that finish before --until, and the summary JSON written
+from synthetic CSVs."""
 
 from __future__ import annotations
 
 import csv
 import json
+import time
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +18,7 @@ from benchmarks.her_paper import (
     markers,
     multi_goal,
     runner,
+    schedule,
     seed_report,
     single_goal,
     stats,
@@ -239,3 +243,81 @@ def test_a_finished_process_gets_its_csv_then_its_marker(
     assert runner.state(run) == "done"
     with open(run.csv, newline="") as f:
         assert [r["eval_success_rate"] for r in csv.DictReader(f)] == ["0.1", "0.3"]
+
+
+class Launched(Exception):
+    """Raised by a stand-in `launch`: the runner decided to start this run."""
+
+
+def refuse_launch(run: runner.Run) -> None:
+    raise Launched(run.run_dir.name)
+
+
+def test_until_reads_a_clock_time_a_span_or_a_date_and_refuses_the_past() -> None:
+    now = datetime(2026, 12, 17, 7, 0)
+    assert schedule.parse_until("09:30", now) == datetime(2026, 12, 17, 9, 30).timestamp()
+    assert schedule.parse_until("+90m", now) == datetime(2026, 12, 17, 8, 30).timestamp()
+    assert schedule.parse_until("+2h", now) == datetime(2026, 12, 17, 9, 0).timestamp()
+    assert (
+        schedule.parse_until("2026-12-18T06:30", now) == datetime(2026, 12, 18, 6, 30).timestamp()
+    )
+    with pytest.raises(SystemExit, match="already past"):
+        schedule.parse_until("06:30", now)
+    with pytest.raises(SystemExit, match="is not a time; give HH:MM"):
+        schedule.parse_until("soon", now)
+
+
+def test_the_expected_speed_is_the_median_of_the_tasks_own_finished_runs(tmp_path: Path) -> None:
+    runs = tiny_plan(tmp_path, "--seeds", "3", "--variants", "ddpg")
+    for run, rate, eval_s in zip(runs, (100.0, 300.0, 200.0), (10.0, 30.0, 20.0), strict=True):
+        fake_finished(run, [0.0])
+        marker = json.loads(run.marker.read_text())
+        marker.update(env_steps_per_s=rate, final_eval_seconds=eval_s)
+        run.marker.write_text(json.dumps(marker))
+    copy = runs[0].marker.parent.parent / "other_fig" / runs[0].marker.name
+    copy.parent.mkdir()
+    copy.write_text(json.dumps({**marker, "env_steps_per_s": 1.0, "shared_from": "x"}))
+    (speed,) = schedule.speeds(runs[0].marker.parent.parent).values()
+    assert (speed.env_steps_per_s, speed.eval_seconds, speed.runs) == (200.0, 20.0, 3)
+
+
+def test_until_starts_a_run_only_if_it_finishes_in_time(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    runs = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")  # 800 steps
+    monkeypatch.setattr(runner, "launch", refuse_launch)
+    speed = {runs[0].env: schedule.Speed(env_steps_per_s=10.0, eval_seconds=20.0, runs=2)}
+    now = time.time()
+    runner.execute(runs, jobs=1, deadline=schedule.Deadline(now + 90, speed))  # needs 100 s
+    assert "needs ~2 min (800 steps at 10/s, median of 2 finished runs)" in capsys.readouterr().out
+    with pytest.raises(Launched):
+        runner.execute(runs, jobs=1, deadline=schedule.Deadline(now + 110, speed))
+
+
+def test_until_counts_only_the_steps_a_partial_run_has_left(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
+    run.run_dir.mkdir(parents=True)
+    (run.run_dir / "checkpoint.pt").write_bytes(b"")
+    (run.run_dir / runner.PLANNED).write_text(json.dumps(list(run.args)))
+    (run.run_dir / "progress.csv").write_text("env_steps,epoch\n400,1\n600,2\n")
+    monkeypatch.setattr(runner, "launch", refuse_launch)
+    speed = {run.env: schedule.Speed(env_steps_per_s=10.0, eval_seconds=0.0, runs=1)}
+    with pytest.raises(Launched):  # 200 steps left: 20 s, within 30 s
+        runner.execute([run], jobs=1, deadline=schedule.Deadline(time.time() + 30, speed))
+
+
+def test_until_without_a_known_speed_asks_for_rate(tmp_path: Path) -> None:
+    runs = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg", "--until", "+1h")
+    args = experiment.parser(single_goal.FIGURE).parse_args(
+        ["--out", str(tmp_path / "out"), "--until", "+1h"]
+    )
+    with pytest.raises(SystemExit, match="no finished run of it .* give --rate"):
+        experiment.deadline(args, runs)
+    args.rate = 50.0
+    (speed,) = experiment.deadline(args, runs).speeds.values()  # type: ignore[union-attr]
+    assert speed == schedule.Speed(50.0, 0.0, 0)
+    args.until = None
+    with pytest.raises(SystemExit, match="give --until too"):
+        experiment.deadline(args, runs)

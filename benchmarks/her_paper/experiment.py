@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from benchmarks.her_paper import markers, report, runner
+from benchmarks.her_paper import markers, report, runner, schedule
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,14 @@ def parser(figure: Figure) -> argparse.ArgumentParser:
         nargs="+",
         help=f"run only these variants (default: {' '.join(v.name for v in figure.planned)})",
     )
+    p.add_argument(
+        "--until",
+        help="start a run only if it is expected to finish before this time: HH:MM (local), "
+        "+90m, +2h or 2026-12-18T06:30; speed from the task's finished runs, or --rate",
+    )
+    p.add_argument(
+        "--rate", type=float, help="env steps/s a run is expected to make (with --until)"
+    )
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
     p.add_argument("--out", type=Path, default=runner.RESULTS, help="results folder")
     p.add_argument("--runs", type=Path, default=runner.RUNS, help="run directories")
@@ -94,6 +102,18 @@ def plan(figure: Figure, args: argparse.Namespace) -> list[runner.Run]:
     return runner.plan(name, budgets, variants, args.seeds, preset, extra, args.out, args.runs)
 
 
+def deadline(args: argparse.Namespace, runs: Sequence[runner.Run]) -> schedule.Deadline | None:
+    """--until as a deadline with each task's expected speed (refused without one)."""
+    if args.until is None:
+        if args.rate is not None:
+            raise SystemExit("--rate is the speed --until plans with; give --until too")
+        return None
+    if args.rate is not None and args.rate <= 0:
+        raise SystemExit(f"--rate must be > 0 env steps/s, got {args.rate}")
+    at = schedule.parse_until(args.until)
+    return schedule.Deadline.of(at, args.out, args.rate, {r.env for r in runs})
+
+
 def finalize(runs: Sequence[runner.Run]) -> None:
     """Before the statistics (with --report-only too): share runs that other figures have
     finished since, and score on 100 episodes the finished runs whose marker lacks it."""
@@ -108,7 +128,7 @@ def main(figure: Figure, argv: Sequence[str] | None = None) -> dict[str, object]
     start = time.perf_counter()
     if not args.report_only:
         print(f"{name}: {' '.join(runs[0].args)} ... (first run's arguments)", flush=True)
-        runner.execute(runs, args.jobs)
+        runner.execute(runs, args.jobs, deadline(args, runs))
     finalize(runs)
     data = report.summary(name, figure.title, runs, figure.findings, figure.budgets, args.reps)
     paths = report.write(name, data, runs, args.out, args.reps)

@@ -13,6 +13,8 @@ Resuming: a rerun of the same command skips every run with a marker, continues e
 directory holds a checkpoint with `hindsight train --resume` (runs save their replay storage,
 so a resumed run continues bit for bit), and starts the rest. A marker or a partial run made
 with other arguments stops the command with a one-line error rather than mixing budgets.
+With `--until TIME` a run starts only if it is expected to finish before TIME
+(`schedule.Deadline`), so a sitting of known length leaves no half-finished run.
 
 Before a run starts, a finished run of another figure with the same complete arguments is
 looked for; if there is one its CSV and marker are copied instead (`markers.share_finished`).
@@ -34,7 +36,7 @@ from pathlib import Path
 from typing import Literal
 
 from benchmarks.common import train_command
-from benchmarks.her_paper import markers
+from benchmarks.her_paper import markers, schedule
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results" / "her_paper"
@@ -193,10 +195,11 @@ def finish(run: Run) -> dict[str, object]:
     return marker
 
 
-def execute(runs: Sequence[Run], jobs: int) -> None:
+def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None = None) -> None:
     """Run what is not done, `jobs` at a time. SIGINT/SIGTERM stop the children (each keeps
     its last epoch's checkpoint) and exit with a message, so the same command resumes later.
-    A run that another figure has finished with the same arguments is shared, not trained."""
+    A run that another figure has finished with the same arguments is shared, not trained.
+    With a `deadline`, a run starts only if it is expected to finish before it."""
     shared = len(markers.share_finished(runs))
     states = {run: state(run) for run in runs}
     todo = [r for r in runs if states[r] != "done"]
@@ -208,7 +211,7 @@ def execute(runs: Sequence[Run], jobs: int) -> None:
         flush=True,
     )
     running: dict[Run, subprocess.Popen[bytes]] = {}
-    failed = []
+    failed, later = [], []
     previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         while todo or running:
@@ -216,6 +219,13 @@ def execute(runs: Sequence[Run], jobs: int) -> None:
                 run = todo.pop(0)
                 if states[run] == "new" and markers.share_finished([run]):
                     continue  # another figure finished it meanwhile
+                if deadline is not None:
+                    done = schedule.steps_done(run.run_dir) if states[run] == "partial" else 0
+                    fits, why = deadline.fits(run.env, run.total_steps - done)
+                    if not fits:
+                        later.append(run)
+                        print(f"later   {run.run_dir}: {why}", flush=True)
+                        continue
                 print(f"{states[run]:7s} {run.run_dir}", flush=True)
                 running[run] = launch(run)
             time.sleep(0.5)
@@ -242,6 +252,8 @@ def execute(runs: Sequence[Run], jobs: int) -> None:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    if later:
+        print(f"{len(later)} run(s) not started: they would not finish before --until", flush=True)
     if failed:
         raise SystemExit(f"{len(failed)} run(s) failed; their train.log says why")
 

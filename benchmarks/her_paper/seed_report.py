@@ -69,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = experiment.parser(FIGURE).parse_args(argv)
     runs = experiment.plan(FIGURE, args)
     if not args.report_only:
-        runner.execute(runs, args.jobs)
+        runner.execute(runs, args.jobs, experiment.deadline(args, runs))
     experiment.finalize(runs)
     name = FIGURE.name + args.tag
     data = report.summary(name, FIGURE.title, runs, (), FIGURE.budgets, args.reps)
