@@ -274,10 +274,15 @@ def test_the_expected_speed_is_the_median_of_the_tasks_own_finished_runs(tmp_pat
         marker = json.loads(run.marker.read_text())
         marker.update(env_steps_per_s=rate, final_eval_seconds=eval_s)
         run.marker.write_text(json.dumps(marker))
-    copy = runs[0].marker.parent.parent / "other_fig" / runs[0].marker.name
+    results = runs[0].marker.parent.parent
+    copy = results / "other_fig" / runs[0].marker.name
     copy.parent.mkdir()
     copy.write_text(json.dumps({**marker, "env_steps_per_s": 1.0, "shared_from": "x"}))
-    (speed,) = schedule.speeds(runs[0].marker.parent.parent).values()
+    other_budget = [*marker["args"]]
+    other_budget[other_budget.index("--total-steps") + 1] = "4000"
+    tiny = results / "other_fig" / "tiny.done.json"
+    tiny.write_text(json.dumps({**marker, "args": other_budget, "env_steps_per_s": 1.0}))
+    speed = schedule.speeds(results)[schedule.kind(runs[0].args)]
     assert (speed.env_steps_per_s, speed.eval_seconds, speed.runs) == (200.0, 20.0, 3)
 
 
@@ -286,7 +291,9 @@ def test_until_starts_a_run_only_if_it_finishes_in_time(
 ) -> None:
     runs = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")  # 800 steps
     monkeypatch.setattr(runner, "launch", refuse_launch)
-    speed = {runs[0].env: schedule.Speed(env_steps_per_s=10.0, eval_seconds=20.0, runs=2)}
+    speed = {
+        schedule.kind(runs[0].args): schedule.Speed(env_steps_per_s=10.0, eval_seconds=20.0, runs=2)
+    }
     now = time.time()
     runner.execute(runs, jobs=1, deadline=schedule.Deadline(now + 90, speed))  # needs 100 s
     assert "needs ~2 min (800 steps at 10/s, median of 2 finished runs)" in capsys.readouterr().out
@@ -303,7 +310,9 @@ def test_until_counts_only_the_steps_a_partial_run_has_left(
     (run.run_dir / runner.PLANNED).write_text(json.dumps(list(run.args)))
     (run.run_dir / "progress.csv").write_text("env_steps,epoch\n400,1\n600,2\n")
     monkeypatch.setattr(runner, "launch", refuse_launch)
-    speed = {run.env: schedule.Speed(env_steps_per_s=10.0, eval_seconds=0.0, runs=1)}
+    speed = {
+        schedule.kind(run.args): schedule.Speed(env_steps_per_s=10.0, eval_seconds=0.0, runs=1)
+    }
     with pytest.raises(Launched):  # 200 steps left: 20 s, within 30 s
         runner.execute([run], jobs=1, deadline=schedule.Deadline(time.time() + 30, speed))
 
@@ -313,7 +322,7 @@ def test_until_without_a_known_speed_asks_for_rate(tmp_path: Path) -> None:
     args = experiment.parser(single_goal.FIGURE).parse_args(
         ["--out", str(tmp_path / "out"), "--until", "+1h"]
     )
-    with pytest.raises(SystemExit, match="no finished run of it .* give --rate"):
+    with pytest.raises(SystemExit, match="no finished run of FetchPush-v4 .* give --rate"):
         experiment.deadline(args, runs)
     args.rate = 50.0
     (speed,) = experiment.deadline(args, runs).speeds.values()  # type: ignore[union-attr]

@@ -111,7 +111,7 @@ def deadline(args: argparse.Namespace, runs: Sequence[runner.Run]) -> schedule.D
     if args.rate is not None and args.rate <= 0:
         raise SystemExit(f"--rate must be > 0 env steps/s, got {args.rate}")
     at = schedule.parse_until(args.until)
-    return schedule.Deadline.of(at, args.out, args.rate, {r.env for r in runs})
+    return schedule.Deadline.of(at, args.out, args.rate, runs)
 
 
 def finalize(runs: Sequence[runner.Run]) -> None:

@@ -221,7 +221,7 @@ def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None =
                     continue  # another figure finished it meanwhile
                 if deadline is not None:
                     done = schedule.steps_done(run.run_dir) if states[run] == "partial" else 0
-                    fits, why = deadline.fits(run.env, run.total_steps - done)
+                    fits, why = deadline.fits(run, run.total_steps - done)
                     if not fits:
                         later.append(run)
                         print(f"later   {run.run_dir}: {why}", flush=True)

@@ -3,8 +3,9 @@
 half-finished run behind (issue 24).
 
 The expected time of a run is its env steps still to train divided by the speed of the
-finished runs of its task in the same results folder (the median `env_steps_per_s` of their
-markers, copies shared between figures counted once), plus their median final-eval seconds.
+finished runs of its kind (task, recipe, budget and workers) in the same results folder: the
+median `env_steps_per_s` of their markers, copies shared between figures counted once, plus
+their median final-eval seconds.
 Those speeds were measured the way the next run will be trained (same recipe, same machine,
 the same number of runs side by side) unless the machine changed; `--rate` gives the speed
 where a task has no finished run yet, or overrides a stale one.
@@ -17,9 +18,14 @@ import json
 import re
 import statistics
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from benchmarks.her_paper.runner import Run
 
 SUFFIX = ".done.json"
 
@@ -50,6 +56,24 @@ def parse_until(text: str, now: datetime | None = None) -> float:
     return at.timestamp()
 
 
+Kind = tuple[str | None, ...]
+"""What a run's speed depends on, from its arguments: task, recipe, budget, workers."""
+
+
+def kind(args: Sequence[str]) -> Kind:
+    def value(flag: str) -> str | None:
+        return args[args.index(flag) + 1] if flag in args else None
+
+    return (value("--env"), value("--preset"), value("--total-steps"), value("--workers"))
+
+
+def describe(k: Kind) -> str:
+    env, preset, steps, workers = k
+    return f"{env} on {preset or 'its own preset'}, {steps} steps" + (
+        f", {workers} workers" if workers else ""
+    )
+
+
 @dataclass(frozen=True)
 class Speed:
     env_steps_per_s: float
@@ -58,22 +82,21 @@ class Speed:
     """How many finished runs the figures come from (0: given by --rate)."""
 
 
-def speeds(results: Path) -> dict[str, Speed]:
-    """Per task: the median speed and final-eval seconds of the finished runs under `results`
-    (each figure's folder), copies shared from another figure left out."""
-    rates: dict[str, list[float]] = {}
-    evals: dict[str, list[float]] = {}
+def speeds(results: Path) -> dict[Kind, Speed]:
+    """Per kind of run: the median speed and final-eval seconds of the finished runs under
+    `results` (each figure's folder), copies shared from another figure left out."""
+    rates: dict[Kind, list[float]] = {}
+    evals: dict[Kind, list[float]] = {}
     for path in sorted(results.glob(f"*/*{SUFFIX}")):
         marker = json.loads(path.read_text())
-        args = marker.get("args") or []
-        if marker.get("shared_from") or not marker.get("env_steps_per_s") or "--env" not in args:
+        if marker.get("shared_from") or not marker.get("env_steps_per_s"):
             continue
-        env = args[args.index("--env") + 1]
-        rates.setdefault(env, []).append(float(marker["env_steps_per_s"]))
-        evals.setdefault(env, []).append(float(marker.get("final_eval_seconds", 0.0)))
+        k = kind(marker.get("args") or [])
+        rates.setdefault(k, []).append(float(marker["env_steps_per_s"]))
+        evals.setdefault(k, []).append(float(marker.get("final_eval_seconds", 0.0)))
     return {
-        env: Speed(statistics.median(r), statistics.median(evals[env]), len(r))
-        for env, r in rates.items()
+        k: Speed(statistics.median(r), statistics.median(evals[k]), len(r))
+        for k, r in rates.items()
     }
 
 
@@ -91,33 +114,31 @@ def steps_done(run_dir: Path) -> int:
 class Deadline:
     at: float
     """Unix time by which every started run should be finished."""
-    speeds: dict[str, Speed]
+    speeds: dict[Kind, Speed]
 
     @classmethod
-    def of(cls, at: float, results: Path, rate: float | None, envs: set[str]) -> Deadline:
-        """The deadline with each task's speed; a task without one is refused in one line."""
+    def of(cls, at: float, results: Path, rate: float | None, runs: Sequence[Run]) -> Deadline:
+        """The deadline with the speed of each kind of run in `runs`: from finished runs of
+        that kind, or `rate`; a kind without a speed is refused in one line."""
         known = speeds(results)
+        kinds = {kind(r.args) for r in runs}
         if rate is not None:
-            eval_s = {e: known[e].eval_seconds if e in known else 0.0 for e in envs}
-            known = {e: Speed(rate, eval_s[e], 0) for e in envs}
-        missing = sorted(envs - set(known))
+            known = {k: Speed(rate, known[k].eval_seconds if k in known else 0.0, 0) for k in kinds}
+        missing = sorted(describe(k) for k in kinds - set(known))
         if missing:
             raise SystemExit(
-                f"--until needs a speed for {' '.join(missing)}: no finished run of it in "
-                f"{results}; give --rate ENV_STEPS_PER_S (e.g. --rate 230)"
+                f"--until needs a speed: no finished run of {'; '.join(missing)} in {results}; "
+                "give --rate ENV_STEPS_PER_S (e.g. --rate 230)"
             )
-        return cls(at, known)
+        return cls(at, {k: known[k] for k in kinds})
 
-    def expected_seconds(self, env: str, steps_left: int) -> float:
-        speed = self.speeds[env]
-        return steps_left / speed.env_steps_per_s + speed.eval_seconds
-
-    def fits(self, env: str, steps_left: int, now: float | None = None) -> tuple[bool, str]:
-        """Whether a run with `steps_left` env steps to go would finish in time, and a line
+    def fits(self, run: Run, steps_left: int, now: float | None = None) -> tuple[bool, str]:
+        """Whether `run` with `steps_left` env steps to go would finish in time, and a line
         saying how long it needs and how long is left."""
         now = time.time() if now is None else now
-        need, left = self.expected_seconds(env, steps_left), self.at - now
-        speed = self.speeds[env]
+        speed = self.speeds[kind(run.args)]
+        need = steps_left / speed.env_steps_per_s + speed.eval_seconds
+        left = self.at - now
         source = f"median of {speed.runs} finished runs" if speed.runs else "--rate"
         why = (
             f"needs ~{need / 60:.0f} min ({steps_left:,} steps at "
