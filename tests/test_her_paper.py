@@ -145,13 +145,19 @@ def test_a_marker_of_another_budget_is_refused(tmp_path: Path) -> None:
         runner.state(run)
 
 
-def test_a_run_with_a_checkpoint_is_resumed(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def partial_run(tmp_path: Path) -> runner.Run:
+    """A run stopped part-way: its planned arguments and a checkpoint."""
     run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
     run.run_dir.mkdir(parents=True)
     (run.run_dir / "checkpoint.pt").write_bytes(b"")
     (run.run_dir / runner.PLANNED).write_text(json.dumps(list(run.args)))
+    return run
+
+
+def test_a_run_with_a_checkpoint_is_resumed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = partial_run(tmp_path)
     started: list[list[str]] = []
     monkeypatch.setattr(runner.subprocess, "Popen", lambda cmd, **kw: started.append(cmd))
     assert runner.state(run) == "partial"
@@ -304,10 +310,7 @@ def test_until_starts_a_run_only_if_it_finishes_in_time(
 def test_until_counts_only_the_steps_a_partial_run_has_left(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
-    run.run_dir.mkdir(parents=True)
-    (run.run_dir / "checkpoint.pt").write_bytes(b"")
-    (run.run_dir / runner.PLANNED).write_text(json.dumps(list(run.args)))
+    run = partial_run(tmp_path)
     (run.run_dir / "progress.csv").write_text("env_steps,epoch\n400,1\n600,2\n")
     monkeypatch.setattr(runner, "launch", refuse_launch)
     speed = {
