@@ -307,14 +307,33 @@ def test_the_tables_fill_the_rows_that_ran_and_say_not_run_yet_for_the_others(
     fig = extensions_push.FIGURE
     data = report.summary(fig.name, fig.title, runs, fig.findings, fig.budgets, reps=200)
     text = tables.section(fig, json.loads(json.dumps(data)), "")
-    fresh = [line for line in text.splitlines() if "fresh > her-future-k4" in line]
-    assert len(fresh) == 1 and "0.80 [0.80, 0.80]" in fresh[0] and "final_success_100" in fresh[0]
-    assert "800 (3/3) / not reached (0/3)" in fresh[0]  # steps to 0.9: fresh / baseline
+    fresh, speed = [line for line in text.splitlines() if "fresh > her-future-k4" in line]
+    assert "0.80 [0.80, 0.80]" in fresh and "final_success_100" in fresh
+    assert "800 (3/3) / not reached (0/3)" in fresh  # steps to 0.9: fresh / baseline
+    assert "| inconclusive |" in fresh  # both end at 0.8 over 100 episodes
+    # learning speed: the mean eval over the run, 0.70 against 0.55
+    assert "(learning speed)" in speed and "| auc |" in speed and "| confirmed |" in speed
+    assert "0.70 [0.70, 0.70] / 0.70 [0.70, 0.70] (n = 3)" in speed
+    assert "0.55 [0.55, 0.55]" in speed
     gcsl = [line for line in text.splitlines() if "gcsl > her-future-k4" in line]
     assert "not run yet" in gcsl[0] and "3 seeds x 384k" in gcsl[0]
     assert "Recipe fetch-push" in text
     empty = tables.section(fig, None, "")
     assert empty.count("not run yet") == 2 * len(fig.findings)
+
+
+def test_a_speed_claim_without_a_gap_says_so_instead_of_asking_for_steps() -> None:
+    """Two methods with the same curve: more env steps would not make one learn faster."""
+    finding = report.Finding("f", "paper", (report.Claim("E", "a", "b", measure="auc"),))
+    curve = report.Curve(np.array([4.0, 8.0]), np.array([1.0, 2.0]), np.array([0.5, 1.0]))
+    curves = {("E", "a"): [curve] * 3, ("E", "b"): [curve] * 3}
+    aucs = {k: np.array([[c.auc] for c in curves[("E", k)]]) for k in ("a", "b")}
+    est = stats.final_estimates({f"E|{k}": v for k, v in aucs.items()}, 200)
+    out = report.judge(finding, {}, curves, {"E": 8}, {("E", "a"): 3, ("E", "b"): 3}, est)
+    (claim,) = out["claims"]
+    assert claim["verdict"] == "inconclusive" and claim["scores"] == ["auc", "auc"]
+    assert "needed" not in claim and claim["note"].startswith("no gap")
+    assert curve.auc == 0.75
 
 
 def test_a_claim_waits_for_every_planned_run_before_a_verdict() -> None:

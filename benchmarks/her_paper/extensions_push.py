@@ -21,6 +21,11 @@ shared, not trained again (runner.share_finished). Each row adds one change to t
 - gcsl: goal-conditioned supervised learning instead of DDPG (`--algo gcsl`), with the
   recipe's 3x128 net (`gcsl.hidden_sizes`) and the recipe's replay.
 
+Each row has two findings: it ends higher (the final policy's 100-episode success), and it
+learns faster (each run's mean periodic eval over the 384k steps, the area under its learning
+curve). The recipe ends near 1.0 at this budget, so the first can at best be inconclusive for
+an option that only speeds learning up; the second is where such an option shows.
+
 docs/EXTENSIONS.md holds the table (`python -m benchmarks.her_paper.tables`).
 """
 
@@ -61,12 +66,21 @@ FIGURE = experiment.Figure(
     budgets={ENV: multi_goal.PUSH_STEPS},
     variants=(BASELINE, *(v for v, _ in ROWS)),
     findings=tuple(
-        Finding(
-            f"ext: {label}",
-            f"{label} ({v.name}) ends with a higher success than the recipe (her-future-k4)",
-            (Claim(ENV, v.name, BASELINE.name),),
-        )
+        finding
         for v, label in ROWS
+        for finding in (
+            Finding(
+                f"ext: {label}",
+                f"{label} ({v.name}) ends with a higher success than the recipe (her-future-k4)",
+                (Claim(ENV, v.name, BASELINE.name),),
+            ),
+            Finding(
+                f"ext: {label}, speed",
+                f"{label} ({v.name}) learns faster than the recipe: a higher mean eval success "
+                "over the run (the area under its learning curve)",
+                (Claim(ENV, v.name, BASELINE.name, measure="auc"),),
+            ),
+        )
     ),
 )
 

@@ -5,6 +5,10 @@ and wall seconds, performance profile).
 A method's score is each run's `final_success_100` (its final policy on 100 fresh episodes,
 `markers.score`) when every finished run of the method has one, else each run's last periodic
 eval (10 episodes); `score` in the method's entry says which, and the claims name both sides'.
+A claim of learning speed (`Claim.measure == "auc"`) compares instead each run's mean periodic
+eval success over the whole run, the area under its learning curve: where both methods end at
+the ceiling, as the extensions on FetchPush do at twice the recipe's steps to 0.9, the final
+score cannot tell them apart but the curve can.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -26,15 +30,20 @@ THRESHOLD = 0.9
 """Steps to THRESHOLD: the env steps of a run's first periodic eval at or above it."""
 LAST_EVAL = "last_eval"
 """The score of a method some of whose runs lack final_success_100: each run's last eval."""
+AUC = "auc"
+"""The score of a learning-speed claim: each run's mean periodic eval success over the run."""
+Measure = Literal["final", "auc"]
 
 
 @dataclass(frozen=True)
 class Claim:
-    """The paper's claim that `better` ends with a higher success than `worse` on `env`."""
+    """The claim that `better` ends with a higher success than `worse` on `env` (measure
+    "final"), or learns faster: a higher mean eval success over the run (measure "auc")."""
 
     env: str
     better: str
     worse: str
+    measure: Measure = "final"
 
 
 @dataclass(frozen=True)
@@ -59,6 +68,12 @@ class Curve:
     def steps_to_threshold(self) -> int | None:
         hits = np.flatnonzero(self.success >= THRESHOLD)
         return int(self.env_steps[hits[0]]) if hits.size else None
+
+    @property
+    def auc(self) -> float:
+        """Mean periodic eval success over the run: evals are equally spaced in env steps, so
+        this is the area under the learning curve over the budget, scaled to [0, 1]."""
+        return float(self.success.mean())
 
     @property
     def processes(self) -> int:
@@ -128,13 +143,17 @@ def summary(
     curves = load(runs)
     by_method = {f"{e}|{v}": np.array(scores(cs))[:, None] for (e, v), cs in curves.items()}
     est = stats.final_estimates(by_method, reps) if by_method else {}
+    aucs = {f"{e}|{v}": np.array([c.auc for c in cs])[:, None] for (e, v), cs in curves.items()}
+    est_auc = stats.final_estimates(aucs, reps) if aucs else {}
     methods = [
-        method(env, variant, cs, est[f"{env}|{variant}"]) for (env, variant), cs in curves.items()
+        method(env, variant, cs, est[key], est_auc[key])
+        for (env, variant), cs in curves.items()
+        for key in [f"{env}|{variant}"]
     ]
     planned: dict[tuple[str, str], int] = {}
     for r in runs:
         planned[(r.env, r.variant)] = planned.get((r.env, r.variant), 0) + 1
-    judged = [judge(f, est, curves, full_steps, planned) for f in findings]
+    judged = [judge(f, est, curves, full_steps, planned, est_auc) for f in findings]
     everything = [c for cs in curves.values() for c in cs]
     shared = [c for c in everything if "shared_from" in c.marker]
     return {
@@ -151,7 +170,8 @@ def summary(
         "rule": "claim A > B, once every planned run of A and B has finished: confirmed if IQM "
         "CI of A lies above B's, refuted if below, inconclusive if they overlap (before that: "
         "inconclusive, with the runs still missing); a finding: refuted if any claim is, "
-        "confirmed if all are",
+        "confirmed if all are. A learning-speed claim (measure auc) applies the rule to each "
+        "run's mean periodic eval success over the run instead of its score",
         "threshold": THRESHOLD,
         "planned_runs": len(runs),
         "finished_runs": len(everything),
@@ -167,7 +187,11 @@ def summary(
 
 
 def method(
-    env: str, variant: str, cs: Sequence[Curve], est: dict[str, stats.Estimate]
+    env: str,
+    variant: str,
+    cs: Sequence[Curve],
+    est: dict[str, stats.Estimate],
+    est_auc: dict[str, stats.Estimate],
 ) -> dict[str, object]:
     """One method's entry of the summary."""
     steps = [c.steps_to_threshold for c in cs]
@@ -183,6 +207,11 @@ def method(
         markers.SCORE: final_100 if any(v is not None for v in final_100) else None,
         "iqm": est["iqm"].as_dict(),
         "mean": est["mean"].as_dict(),
+        AUC: {
+            "runs": [round(c.auc, 4) for c in cs],
+            "iqm": est_auc["iqm"].as_dict(),
+            "mean": est_auc["mean"].as_dict(),
+        },
         f"steps_to_{THRESHOLD}": steps,
         f"steps_to_{THRESHOLD}_median": median_steps(steps),
         "shared_from": [c.marker.get("shared_from") for c in cs],
@@ -204,30 +233,31 @@ def judge(
     curves: dict[tuple[str, str], list[Curve]],
     full_steps: dict[str, int],
     planned: dict[tuple[str, str], int] | None = None,
+    est_auc: dict[str, dict[str, stats.Estimate]] | None = None,
 ) -> dict[str, object]:
-    """One finding's claims, judged on the IQM; claims whose methods did not run are listed.
-    A claim is judged only once both sides have all their `planned` runs: with fewer, CIs
-    over one or two points can look separated by chance, so it stays inconclusive."""
+    """One finding's claims, judged on the IQM (of the score, or for a learning-speed claim of
+    the mean eval over the run); claims whose methods did not run are listed. A claim is
+    judged only once both sides have all their `planned` runs: with fewer, CIs over one or two
+    points can look separated by chance, so it stays inconclusive."""
     judged, missing, needs = [], [], []
     for c in finding.claims:
-        a, b = est.get(f"{c.env}|{c.better}"), est.get(f"{c.env}|{c.worse}")
+        table = (est_auc or {}) if c.measure == AUC else est
+        a, b = table.get(f"{c.env}|{c.better}"), table.get(f"{c.env}|{c.worse}")
         if a is None or b is None:
             missing.append(asdict(c))
             continue
         v = stats.verdict(a["iqm"], b["iqm"])
         row: dict[str, object] = {**asdict(c), "verdict": v}
+        gap = round(a["iqm"].point - b["iqm"].point, 4)
+        row["scores"], row["gap"] = _claim_scores(c, curves), gap
         have = {x: len(curves[(c.env, x)]) for x in (c.better, c.worse)}
         want = {x: (planned or {}).get((c.env, x), 0) for x in (c.better, c.worse)}
         if any(have[x] < want[x] for x in have):
             row["verdict"] = "inconclusive"
             row["incomplete"] = ", ".join(f"{x}: {have[x]} of {want[x]} runs" for x in have)
-            row["scores"] = [score_name(curves[(c.env, x)]) for x in (c.better, c.worse)]
-            row["gap"] = round(a["iqm"].point - b["iqm"].point, 4)
-            judged.append(row)
-            continue
-        row["scores"] = [score_name(curves[(c.env, x)]) for x in (c.better, c.worse)]
-        row["gap"] = round(a["iqm"].point - b["iqm"].point, 4)
-        if v == "inconclusive":
+        elif v == "inconclusive" and c.measure == AUC and abs(gap) < stats.MIN_GAP:
+            row["note"] = f"no gap (under {stats.MIN_GAP}): the same speed within this budget"
+        elif v == "inconclusive":
             seeds = min(len(curves[(c.env, c.better)]), len(curves[(c.env, c.worse)]))
             steps = int(min(x.env_steps[-1] for x in curves[(c.env, c.better)]))
             need = stats.needed_budget(a["iqm"], b["iqm"], seeds, steps, full_steps[c.env])
@@ -251,6 +281,12 @@ def judge(
     out["claims"] = judged
     out["not_run"] = missing
     return out
+
+
+def _claim_scores(c: Claim, curves: dict[tuple[str, str], list[Curve]]) -> list[str]:
+    if c.measure == AUC:
+        return [AUC, AUC]
+    return [score_name(curves[(c.env, x)]) for x in (c.better, c.worse)]
 
 
 def write(

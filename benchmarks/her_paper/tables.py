@@ -1,8 +1,9 @@
 """The Markdown tables of docs/REPRODUCTION.md and docs/EXTENSIONS.md, made from the figures'
 summary JSONs: per claim of each finding the IQM and mean with 95% bootstrap CIs of both
-methods, the score they are of, median steps to 0.9, the verdict and what an inconclusive
-claim needs; per finding the core-hours of its runs; a claim whose methods have no finished
-runs says "not run yet" and the runs planned for it.
+methods, the score they are of (`auc`, the mean eval over the run, for a learning-speed
+claim), median steps to 0.9, the verdict and what an inconclusive claim needs; per finding
+the core-hours of its runs; a claim whose methods have no finished runs says "not run yet"
+and the runs planned for it.
 
     python -m benchmarks.her_paper.multi_goal --report-only   # each figure: its summary
     python -m benchmarks.her_paper.tables [--out DIR] [--tag _tiny] [--figures NAME ...]
@@ -83,13 +84,20 @@ def claim_row(
     b: dict[str, Any] | None,
     judged: dict[str, Any] | None,
 ) -> str:
-    label = f"{claim.env}: {claim.better} > {claim.worse}"
+    speed = claim.measure == report.AUC
+    label = f"{claim.env}: {claim.better} > {claim.worse}" + (" (learning speed)" if speed else "")
     if a is None or b is None or judged is None:
         return f"| {label} | | | | | not run yet | {planned_line(fig, claim.env)} | |"
-    both = [f"{estimate(m['iqm'])} / {estimate(m['mean'])} (n = {m['runs']})" for m in (a, b)]
-    scores = " / ".join(dict.fromkeys(m.get("score", "last_eval") for m in (a, b)))
+    of = [m[report.AUC] if speed else m for m in (a, b)]
+    both = [
+        f"{estimate(e['iqm'])} / {estimate(e['mean'])} (n = {m['runs']})"
+        for e, m in zip(of, (a, b), strict=True)
+    ]
+    names = [report.AUC] if speed else [m.get("score", "last_eval") for m in (a, b)]
+    scores = " / ".join(dict.fromkeys(names))
     need = judged.get("needed")
     needs = f"{need['seeds']} seeds x {need['env_steps'] / 1000:.0f}k" if need else ""
+    needs = judged.get("note", needs)
     if judged.get("incomplete"):
         needs = f"the rest of the planned runs ({judged['incomplete']})"
     return (
