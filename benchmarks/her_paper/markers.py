@@ -117,6 +117,13 @@ def _read_or_empty(path: Path) -> dict[str, Any]:
     return read(path) if path.exists() else {}
 
 
+def progress_steps(run_dir: Path) -> int | None:
+    """The env steps of the last row of a run directory's progress.csv (None: no rows)."""
+    with open(run_dir / "progress.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return int(float(rows[-1]["env_steps"])) if rows else None
+
+
 def _score_if_final(run: Run, env_steps: int | None, run_dir: Path) -> dict[str, Any]:
     """`score_or_none` of `run_dir` if its checkpoint is the policy marked at `env_steps`;
     else no fields and a line why."""
@@ -124,9 +131,7 @@ def _score_if_final(run: Run, env_steps: int | None, run_dir: Path) -> dict[str,
     if not (run_dir / "checkpoint.pt").exists() or not (run_dir / "progress.csv").exists():
         why = f"{run_dir} holds no checkpoint.pt and progress.csv"
     else:
-        with open(run_dir / "progress.csv", newline="") as f:
-            rows = list(csv.DictReader(f))
-        last = int(float(rows[-1]["env_steps"])) if rows else None
+        last = progress_steps(run_dir)
         if last != env_steps:  # the checkpoint is saved right after each epoch's progress row
             why = f"its last epoch is at {last} env steps, the marker's at {env_steps}"
     if why:

@@ -13,8 +13,6 @@ where a task has no finished run yet, or overrides a stale one.
 
 from __future__ import annotations
 
-import csv
-import json
 import re
 import statistics
 import time
@@ -24,10 +22,10 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from benchmarks.her_paper import markers
+
 if TYPE_CHECKING:
     from benchmarks.her_paper.runner import Run
-
-SUFFIX = ".done.json"
 
 
 def parse_until(text: str, now: datetime | None = None) -> float:
@@ -87,8 +85,8 @@ def speeds(results: Path) -> dict[Kind, Speed]:
     `results` (each figure's folder), copies shared from another figure left out."""
     rates: dict[Kind, list[float]] = {}
     evals: dict[Kind, list[float]] = {}
-    for path in sorted(results.glob(f"*/*{SUFFIX}")):
-        marker = json.loads(path.read_text())
+    for path in sorted(results.glob(f"*/*{markers.SUFFIX}")):
+        marker = markers.read(path)
         if marker.get("shared_from") or not marker.get("env_steps_per_s"):
             continue
         k = kind(marker.get("args") or [])
@@ -103,11 +101,9 @@ def speeds(results: Path) -> dict[Kind, Speed]:
 def steps_done(run_dir: Path) -> int:
     """Env steps a partial run has behind it: its progress.csv's last row (0 if none)."""
     try:
-        with open(run_dir / "progress.csv", newline="") as f:
-            rows = list(csv.DictReader(f))
+        return markers.progress_steps(run_dir) or 0
     except OSError:
         return 0
-    return int(float(rows[-1]["env_steps"])) if rows else 0
 
 
 @dataclass(frozen=True)
