@@ -121,6 +121,19 @@ def fake_finished(run: runner.Run, success: list[float], args: list[str] | None 
     run.marker.write_text(json.dumps({"args": list(run.args) if args is None else args}))
 
 
+def test_a_command_that_trains_some_variants_summarises_the_whole_matrix(tmp_path: Path) -> None:
+    argv = ["--seeds", "2", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+    asked = [*argv, "--variants", "ddpg+count"]
+    args = experiment.parser(single_goal.FIGURE).parse_args(asked)
+    assert [r.variant for r in experiment.plan(single_goal.FIGURE, args)] == ["ddpg+count"] * 2
+    covered = [(r.variant, r.seed) for r in experiment.scope(single_goal.FIGURE, args)]
+    assert covered == [(v, s) for v in ("ddpg", "ddpg+count", "her-future-k4") for s in (1, 2)]
+    one_task = [*argv, "--envs", "FetchPush-v4", "--variants", "ddpg"]
+    args = experiment.parser(multi_goal.FIGURE).parse_args(one_task)
+    tasks = {(r.env, r.variant) for r in experiment.scope(multi_goal.FIGURE, args)}
+    assert tasks == {(e, v.name) for e in multi_goal.ENVS for v in multi_goal.VARIANTS}
+
+
 def test_no_seeds_is_refused_in_one_line(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="--seeds and --budget must be >= 1"):
         tiny_plan(tmp_path, "--seeds", "0")

@@ -102,6 +102,16 @@ def plan(figure: Figure, args: argparse.Namespace) -> list[runner.Run]:
     return runner.plan(name, budgets, variants, args.seeds, preset, extra, args.out, args.runs)
 
 
+def scope(figure: Figure, args: argparse.Namespace) -> list[runner.Run]:
+    """The runs a summary covers: every task and matrix variant of the figure (with the flags'
+    seeds and budget) and whatever else the flags name. A command that trains a few variants
+    (two lanes share a figure) thus never replaces the figure's summary with one of those few."""
+    asked = set(args.variants or ())
+    names = [v.name for v in figure.variants if v in figure.planned or v.name in asked]
+    envs = list(dict.fromkeys([*figure.budgets, *(args.envs or ())]))
+    return plan(figure, argparse.Namespace(**{**vars(args), "variants": names, "envs": envs}))
+
+
 def deadline(args: argparse.Namespace, runs: Sequence[runner.Run]) -> schedule.Deadline | None:
     """--until as a deadline with each task's expected speed (refused without one)."""
     if args.until is None:
@@ -129,6 +139,7 @@ def main(figure: Figure, argv: Sequence[str] | None = None) -> dict[str, object]
     if not args.report_only:
         print(f"{name}: {' '.join(runs[0].args)} ... (first run's arguments)", flush=True)
         runner.execute(runs, args.jobs, deadline(args, runs))
+    runs = scope(figure, args)
     finalize(runs)
     data = report.summary(name, figure.title, runs, figure.findings, figure.budgets, args.reps)
     paths = report.write(name, data, runs, args.out, args.reps)

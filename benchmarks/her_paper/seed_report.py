@@ -70,6 +70,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     runs = experiment.plan(FIGURE, args)
     if not args.report_only:
         runner.execute(runs, args.jobs, experiment.deadline(args, runs))
+    runs = experiment.scope(FIGURE, args)
     experiment.finalize(runs)
     name = FIGURE.name + args.tag
     data = report.summary(name, FIGURE.title, runs, (), FIGURE.budgets, args.reps)
