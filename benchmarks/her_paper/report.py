@@ -23,7 +23,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from benchmarks.her_paper import markers, stats
+from benchmarks.her_paper import markers, runner, stats
 from benchmarks.her_paper.runner import Run
 
 THRESHOLD = 0.9
@@ -77,9 +77,7 @@ class Curve:
 
     @property
     def processes(self) -> int:
-        """Processes of the run: 1, or the --workers of a distributed run."""
-        args = list(self.marker.get("args") or [])
-        return int(args[args.index("--workers") + 1]) if "--workers" in args else 1
+        return runner.processes(self.marker.get("args") or [])
 
 
 def read_curve(path: Path) -> Curve:

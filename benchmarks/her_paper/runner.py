@@ -79,6 +79,15 @@ class Run:
     def total_steps(self) -> int:
         return int(self.args[self.args.index("--total-steps") + 1])
 
+    @property
+    def processes(self) -> int:
+        return processes(self.args)
+
+
+def processes(args: Sequence[str]) -> int:
+    """Processes of a run from its arguments: 1, or the ranks of a distributed run (--workers)."""
+    return int(args[list(args).index("--workers") + 1]) if "--workers" in args else 1
+
 
 SYNC = ("--set", "collect_mode=sync")
 """Paper runs collect in their own process whatever the preset says: two runs already share the
@@ -195,11 +204,18 @@ def finish(run: Run) -> dict[str, object]:
     return marker
 
 
+def slots(run: Run, jobs: int) -> int:
+    """The job slots a run takes: one per process, at most all of them."""
+    return min(run.processes, jobs)
+
+
 def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None = None) -> None:
     """Run what is not done, `jobs` at a time. SIGINT/SIGTERM stop the children (each keeps
     its last epoch's checkpoint) and exit with a message, so the same command resumes later.
     A run that another figure has finished with the same arguments is shared, not trained.
-    With a `deadline`, a run starts only if it is expected to finish before it."""
+    With a `deadline`, a run starts only if it is expected to finish before it. A run of N
+    ranks takes min(N, jobs) of the slots, and waits, with the runs queued behind it, until
+    they are free: runs start in the order given."""
     shared = len(markers.share_finished(runs))
     states = {run: state(run) for run in runs}
     todo = [r for r in runs if states[r] != "done"]
@@ -215,7 +231,7 @@ def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None =
     previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         while todo or running:
-            while todo and len(running) < jobs:
+            while todo and sum(slots(r, jobs) for r in running) + slots(todo[0], jobs) <= jobs:
                 run = todo.pop(0)
                 if states[run] == "new" and markers.share_finished([run]):
                     continue  # another figure finished it meanwhile

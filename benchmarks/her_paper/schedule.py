@@ -128,10 +128,26 @@ class Deadline:
             )
         return cls(at, {k: known[k] for k in kinds})
 
+    @classmethod
+    def filling(cls, at: float, results: Path, rate: float | None, runs: Sequence[Run]) -> Deadline:
+        """The deadline for a queue of many kinds (`matrix`): the finished runs' speed where a
+        kind has one, `rate` only for the kinds that have none (without it, their runs wait
+        for a later sitting rather than stop the queue)."""
+        known = speeds(results)
+        kinds = {kind(r.args) for r in runs}
+        if rate is not None:
+            known = {**{k: Speed(rate, 0.0, 0) for k in kinds}, **known}
+        return cls(at, {k: known[k] for k in kinds if k in known})
+
     def fits(self, run: Run, steps_left: int, now: float | None = None) -> tuple[bool, str]:
         """Whether `run` with `steps_left` env steps to go would finish in time, and a line
         saying how long it needs and how long is left."""
         now = time.time() if now is None else now
+        if kind(run.args) not in self.speeds:
+            return False, (
+                f"no finished run of {describe(kind(run.args))} to plan with; "
+                "give --rate ENV_STEPS_PER_S"
+            )
         speed = self.speeds[kind(run.args)]
         need = steps_left / speed.env_steps_per_s + speed.eval_seconds
         left = self.at - now

@@ -1,0 +1,146 @@
+"""Issue 24's whole matrix as one queue, for sittings of known length: every figure's runs in an
+order that fills the acceptance rows first, `--jobs` at a time, each started only when it is
+expected to finish before `--until`; then every figure's summary and PNGs.
+
+    python -m benchmarks.her_paper.matrix --list                 # done, left, hours left
+    python -m benchmarks.her_paper.matrix --jobs 2 --until 12:20  # one sitting
+    python -m benchmarks.her_paper.matrix --jobs 2 --until +3h --rate 120
+
+The order: Fig 3 on FetchPush, Fig 4, Fig 5, Fig 6, the extensions, Fig 3 on
+FetchPickAndPlace, the seed report; within a figure seed 1 of every variant before seed 2, so a
+sitting cut short leaves every row with a seed rather than some rows with three. A run whose
+arguments an earlier run of the queue has (Fig 5's `her-sparse` is Fig 3's `her-future-k4`) is
+not queued again: the report copies it (`markers.share_finished`). The seed report's 8 ranks
+take every job slot, so it runs alone. Speeds come from the finished runs of each kind, as for
+one figure's `--until` (schedule.py); `--rate` is used only for the kinds none of whose runs
+has finished, and without it those runs wait for a sitting that has one.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from benchmarks.her_paper import (
+    experiment,
+    extensions_push,
+    multi_goal,
+    runner,
+    schedule,
+    seed_report,
+    shaped_reward,
+    single_goal,
+    strategies,
+)
+
+QUEUE: tuple[tuple[experiment.Figure, tuple[str, ...] | None], ...] = (
+    (multi_goal.FIGURE, ("FetchPush-v4",)),
+    (single_goal.FIGURE, None),
+    (shaped_reward.FIGURE, None),
+    (strategies.FIGURE, None),
+    (extensions_push.FIGURE, None),
+    (multi_goal.FIGURE, ("FetchPickAndPlace-v4",)),
+    (seed_report.FIGURE, None),
+)
+"""(figure, its tasks in this place of the queue; None: all of them), in the order run."""
+
+
+def _reporter(figure: experiment.Figure) -> Callable[[list[str]], object]:
+    if figure is seed_report.FIGURE:
+        return seed_report.main
+    return lambda argv: experiment.main(figure, argv)
+
+
+def queue(out: Path, runs: Path) -> list[tuple[experiment.Figure, runner.Run]]:
+    """Every run of the matrix with its figure, in the order they are run (module docstring),
+    each set of complete arguments once."""
+    seen: set[tuple[str, ...]] = set()
+    order: list[tuple[experiment.Figure, runner.Run]] = []
+    for figure, envs in QUEUE:
+        argv = ["--out", str(out), "--runs", str(runs), *(["--envs", *envs] if envs else [])]
+        planned = experiment.plan(figure, experiment.parser(figure).parse_args(argv))
+        for run in sorted(planned, key=lambda r: r.seed):  # stable: variants keep their order
+            if run.args not in seen:
+                seen.add(run.args)
+                order.append((figure, run))
+    return order
+
+
+def listing(todo: Sequence[tuple[experiment.Figure, runner.Run]], out: Path) -> list[str]:
+    """Per place in the queue: runs done and left, env steps left, and the run-hours left
+    (each run's expected duration at its kind's finished speed, summed; "?" where no run of
+    the kind has finished)."""
+    known = schedule.speeds(out)
+    rows = ["| figure | task | done | left | env steps left | run-hours left |", "|---" * 6 + "|"]
+    total, unknown = 0.0, False
+    for figure, envs in QUEUE:
+        mine = [r for f, r in todo if f is figure and (envs is None or r.env in envs)]
+        left = [r for r in mine if runner.state(r) != "done"]
+        steps = [r.total_steps - schedule.steps_done(r.run_dir) for r in left]
+        speed = [known.get(schedule.kind(r.args)) for r in left]
+        pairs = zip(steps, speed, strict=True)
+        hours = [n / s.env_steps_per_s + s.eval_seconds for n, s in pairs if s]
+        shown = f"{sum(hours) / 3600:.1f}" if len(hours) == len(left) else "?"
+        unknown |= shown == "?"
+        total += sum(hours) / 3600
+        rows.append(
+            f"| {figure.name} | {', '.join(envs or tuple(figure.budgets))} | "
+            f"{len(mine) - len(left)} | {len(left)} | {sum(steps) / 1e6:.2f}M | {shown} |"
+        )
+    more = ", plus the ? rows (no finished run of their kind yet)" if unknown else ""
+    rows.append(
+        f"\n{total:.1f} run-hours left{more}; one-process runs side by side share them out "
+        "(--jobs), the seed report's ranked runs take every slot."
+    )
+    return rows
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
+    p.add_argument(
+        "--until",
+        help="start a run only if it is expected to finish before this time: HH:MM, +90m, "
+        "+2h or 2026-12-18T06:30 (without it the queue runs to its end)",
+    )
+    p.add_argument(
+        "--rate",
+        type=float,
+        help="env steps/s for the kinds of run none of which has finished yet (with --until)",
+    )
+    p.add_argument("--list", action="store_true", help="print what is done and left; no runs")
+    p.add_argument("--no-report", action="store_true", help="skip the summaries at the end")
+    p.add_argument("--out", type=Path, default=runner.RESULTS, help="results folder")
+    p.add_argument("--runs", type=Path, default=runner.RUNS, help="run directories")
+    p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    if args.jobs < 1:
+        raise SystemExit(f"--jobs must be >= 1, got {args.jobs}")
+    if args.rate is not None and (args.until is None or args.rate <= 0):
+        raise SystemExit("--rate is the speed --until plans with: give --until and a rate > 0")
+    todo = queue(args.out, args.runs)
+    if args.list:
+        print("\n".join(listing(todo, args.out)))
+        return
+    runs = [r for _, r in todo]
+    deadline = None
+    if args.until is not None:
+        at = schedule.parse_until(args.until)
+        deadline = schedule.Deadline.filling(at, args.out, args.rate, runs)
+    runner.execute(runs, args.jobs, deadline)
+    if args.no_report:
+        return
+    common = ["--out", str(args.out), "--runs", str(args.runs), "--reps", str(args.reps)]
+    figures = {f.name: f for f, _ in QUEUE}
+    for figure in figures.values():
+        if any(r.marker.exists() for f, r in todo if f is figure):
+            _reporter(figure)([*common, "--report-only"])
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""Issue 24's matrix as one queue (`benchmarks.her_paper.matrix`): the order rows fill in, each
+set of run arguments once, ranked runs alone, and speeds only where a kind has finished."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pytest
+
+from benchmarks.her_paper import (
+    experiment,
+    matrix,
+    multi_goal,
+    runner,
+    schedule,
+    seed_report,
+    shaped_reward,
+    single_goal,
+)
+
+
+def test_the_queue_fills_every_row_with_a_seed_before_any_row_gets_a_second(
+    tmp_path: Path,
+) -> None:
+    todo = matrix.queue(tmp_path / "out", tmp_path / "runs")
+    first = [(f.name, r.env, r.variant, r.seed) for f, r in todo[:5]]
+    assert first == [
+        ("multi_goal", "FetchPush-v4", v, 1)
+        for v in ("ddpg", "ddpg+count", "her-final-k1", "her-future-k4")
+    ] + [("multi_goal", "FetchPush-v4", "ddpg", 2)]
+    places = [f.name if f is not multi_goal.FIGURE else f"multi_goal {r.env}" for f, r in todo]
+    assert list(dict.fromkeys(places)) == [
+        "multi_goal FetchPush-v4",
+        "single_goal",
+        "shaped_reward",
+        "strategies",
+        "extensions_push",
+        "multi_goal FetchPickAndPlace-v4",
+        "seed_report",
+    ]
+
+
+def test_the_queue_holds_every_planned_run_once_by_its_arguments(tmp_path: Path) -> None:
+    todo = matrix.queue(tmp_path / "out", tmp_path / "runs")
+    queued = [r.args for _, r in todo]
+    assert len(queued) == len(set(queued))
+    for figure in {f.name: f for f, _ in matrix.QUEUE}.values():
+        argv = ["--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+        planned = experiment.plan(figure, experiment.parser(figure).parse_args(argv))
+        assert {r.args for r in planned} <= set(queued), figure.name
+    assert not any(f is shaped_reward.FIGURE and r.variant == "her-sparse" for f, r in todo)
+
+
+def test_a_ranked_run_waits_for_every_slot_and_holds_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    argv = [
+        "--budget",
+        "800",
+        "--seeds",
+        "1",
+        "--out",
+        str(tmp_path / "o"),
+        "--runs",
+        str(tmp_path),
+    ]
+    one, two = experiment.plan(
+        single_goal.FIGURE, experiment.parser(single_goal.FIGURE).parse_args(argv)
+    )
+    (ranked,) = experiment.plan(
+        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
+    )
+    assert (ranked.processes, runner.slots(ranked, 2), runner.slots(ranked, 16)) == (8, 2, 8)
+    log: list[str] = []
+
+    class Child:  # exits (with a failure, so no marker is written) when first polled
+        def __init__(self, run: runner.Run) -> None:
+            self.name, self.returncode = run.env, None
+            log.append(f"start {self.name}")
+
+        def poll(self) -> int | None:
+            if self.returncode is None:
+                self.returncode = 1
+                log.append(f"end {self.name}")
+            return self.returncode
+
+    monkeypatch.setattr(runner, "launch", Child)
+    monkeypatch.setattr(runner.time, "sleep", lambda s: None)
+    with pytest.raises(SystemExit, match="3 run\\(s\\) failed"):
+        runner.execute([one, ranked, two], jobs=2)
+    assert log == [
+        "start FetchPush-v4",
+        "end FetchPush-v4",
+        "start FetchSlide-v4",  # the ranked run, alone
+        "end FetchSlide-v4",
+        "start FetchPush-v4",
+        "end FetchPush-v4",
+    ]
+
+
+def test_a_kind_with_no_finished_run_waits_unless_rate_gives_its_speed(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    todo = matrix.queue(out, tmp_path / "runs")
+    push, pnp = todo[0][1], next(r for _, r in todo if r.env == "FetchPickAndPlace-v4")
+    marker = out / "multi_goal" / "done_push.done.json"
+    marker.parent.mkdir(parents=True)
+    marker.write_text(json.dumps({"args": list(push.args), "env_steps_per_s": 200.0}))
+    later = schedule.Deadline.filling(time.time() + 3600, out, None, [push, pnp])
+    assert later.fits(push, push.total_steps)[0]  # 384k at 200/s: 32 min
+    fits, why = later.fits(pnp, pnp.total_steps)
+    assert not fits and "no finished run of FetchPickAndPlace-v4" in why and "--rate" in why
+    rated = schedule.Deadline.filling(time.time() + 3600, out, 1000.0, [push, pnp])
+    assert rated.speeds[schedule.kind(push.args)].env_steps_per_s == 200.0  # measured wins
+    assert rated.speeds[schedule.kind(pnp.args)].env_steps_per_s == 1000.0
+    assert rated.fits(pnp, pnp.total_steps)[0]  # 848k at 1000/s: 14 min
+
+
+def test_the_list_counts_done_runs_and_hours_left_at_the_measured_speed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    argv = ["--out", str(out), "--runs", str(tmp_path / "runs"), "--list"]
+    todo = matrix.queue(out, tmp_path / "runs")
+    push = todo[0][1]
+    push.marker.parent.mkdir(parents=True)
+    marker = {"args": list(push.args), "env_steps_per_s": 384_000 / 3600, "final_eval_seconds": 0}
+    push.marker.write_text(json.dumps(marker))
+    matrix.main(argv)
+    rows = [line.strip("| ").split(" | ") for line in capsys.readouterr().out.splitlines()]
+    by_place = {(row[0], row[1]): row[2:] for row in rows if len(row) == 6}
+    assert by_place[("multi_goal", "FetchPush-v4")] == ["1", "11", "4.22M", "11.0"]  # 1 h a run
+    assert by_place[("seed_report", "FetchSlide-v4")] == ["0", "3", "6.00M", "?"]
+
+
+def test_rate_without_until_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="give --until"):
+        matrix.main(["--out", str(tmp_path), "--rate", "100"])
