@@ -280,7 +280,9 @@ def test_steps_to_0_9_are_the_first_eval_at_it_and_their_median_counts_misses_as
     assert methods["ddpg"]["steps_to_0.9_median"] is None
 
 
-def test_core_hours_are_the_runs_wall_seconds_times_processes(tmp_path: Path) -> None:
+def test_core_hours_are_the_runs_wall_seconds_times_the_cores_its_processes_used(
+    tmp_path: Path,
+) -> None:
     runs = planned(
         tmp_path, single_goal.FIGURE, "--budget", "1200", "--variants", "ddpg", "her-future-k4"
     )
@@ -294,6 +296,8 @@ def test_core_hours_are_the_runs_wall_seconds_times_processes(tmp_path: Path) ->
     assert data["recipe"] == ["fetch-push"]
     eight = dataclasses.replace(report.read_curve(runs[1].csv), marker={"args": ["--workers", "8"]})
     assert report.core_hours([eight]) == pytest.approx(8 * 300 / 3600)
+    on_two = dataclasses.replace(eight, marker={**eight.marker, "cpus": 2})
+    assert report.core_hours([on_two]) == pytest.approx(2 * 300 / 3600)  # 8 ranks on 2 cores
 
 
 def test_the_tables_fill_the_rows_that_ran_and_say_not_run_yet_for_the_others(

@@ -76,8 +76,11 @@ class Curve:
         return float(self.success.mean())
 
     @property
-    def processes(self) -> int:
-        return runner.processes(self.marker.get("args") or [])
+    def cores(self) -> int:
+        """Cores the run kept busy: one per process, at most the CPUs of the machine it ran on
+        (the marker's `cpus`; 8 ranks on 2 cores use 2)."""
+        n = runner.processes(self.marker.get("args") or [])
+        return min(n, int(self.marker["cpus"])) if self.marker.get("cpus") else n
 
 
 def read_curve(path: Path) -> Curve:
@@ -123,8 +126,8 @@ def median_steps(steps: Sequence[int | None]) -> float | None:
 
 
 def core_hours(curves: Sequence[Curve]) -> float:
-    """Training wall seconds x processes / 3600 (one process with torch_threads=1 per run)."""
-    return sum(float(c.wall_seconds[-1]) * c.processes for c in curves) / 3600
+    """Training wall seconds x cores used / 3600 (one process with torch_threads=1 per run)."""
+    return sum(float(c.wall_seconds[-1]) * c.cores for c in curves) / 3600
 
 
 def summary(
@@ -176,8 +179,9 @@ def summary(
         "shared_runs": len(shared),
         "core_hours": round(core_hours(everything), 2),
         "core_hours_shared": round(core_hours(shared), 2),
-        "core_hours_note": "training wall seconds x processes / 3600 of the finished runs (one "
-        "process per run with torch_threads=1; a run of N workers counts N); "
+        "core_hours_note": "training wall seconds x cores used / 3600 of the finished runs (one "
+        "process per run with torch_threads=1; a run of N workers counts N, at most the "
+        "machine's CPUs); "
         "core_hours_shared is the part trained by another figure (shared_from)",
         "methods": methods,
         "findings": judged,

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -197,6 +198,7 @@ def finish(run: Run) -> dict[str, object]:
         "env_steps_per_s": round(steps / wall, 1) if wall > 0 else None,
         "final_success": float(last["eval_success_rate"]),
         "resumes": log.count("--resume"),
+        "cpus": os.cpu_count(),
         "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **markers.score_or_none(run.run_dir),
     }
