@@ -53,25 +53,24 @@ def test_the_queue_holds_every_planned_run_once_by_its_arguments(tmp_path: Path)
     assert not any(f is shaped_reward.FIGURE and r.variant == "her-sparse" for f, r in todo)
 
 
+class Launched(Exception):
+    """Raised by a stand-in launch: the runner got this far."""
+
+
+def small_runs(tmp_path: Path) -> tuple[runner.Run, runner.Run, runner.Run]:
+    """Fig 4's ddpg at 800 steps, the seed report's 8-rank run at its 2M, Fig 4's HER at 800."""
+    argv = ["--seeds", "1", "--out", str(tmp_path / "o"), "--runs", str(tmp_path / "r")]
+    fig4 = experiment.parser(single_goal.FIGURE).parse_args([*argv, "--budget", "800"])
+    one, two = experiment.plan(single_goal.FIGURE, fig4)
+    report_args = experiment.parser(seed_report.FIGURE).parse_args(argv)
+    (ranked,) = experiment.plan(seed_report.FIGURE, report_args)
+    return one, ranked, two
+
+
 def test_a_ranked_run_waits_for_every_slot_and_holds_them(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    argv = [
-        "--budget",
-        "800",
-        "--seeds",
-        "1",
-        "--out",
-        str(tmp_path / "o"),
-        "--runs",
-        str(tmp_path),
-    ]
-    one, two = experiment.plan(
-        single_goal.FIGURE, experiment.parser(single_goal.FIGURE).parse_args(argv)
-    )
-    (ranked,) = experiment.plan(
-        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
-    )
+    one, ranked, two = small_runs(tmp_path)
     assert (ranked.processes, runner.slots(ranked, 2), runner.slots(ranked, 16)) == (8, 2, 8)
     log: list[str] = []
 
@@ -98,6 +97,25 @@ def test_a_ranked_run_waits_for_every_slot_and_holds_them(
         "start FetchPush-v4",
         "end FetchPush-v4",
     ]
+
+
+def test_a_ranked_run_that_will_not_fit_leaves_its_slots_to_the_runs_behind_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    one, ranked, two = small_runs(tmp_path)
+    started: list[runner.Run] = []
+
+    def launch(run: runner.Run) -> None:
+        started.append(run)
+        if len(started) == 2:
+            raise Launched()  # both one-process runs are running at once
+
+    monkeypatch.setattr(runner, "launch", launch)
+    known = {schedule.kind(r.args): schedule.Speed(10.0, 0.0, 1) for r in (one, ranked)}
+    with pytest.raises(Launched):  # 800 steps at 10/s: 80 s, in time; the ranked 2M: not
+        runner.execute([one, ranked, two], 2, schedule.Deadline(time.time() + 600, known))
+    assert started == [one, two]
+    assert "later" in capsys.readouterr().out
 
 
 def test_a_kind_with_no_finished_run_waits_unless_rate_gives_its_speed(tmp_path: Path) -> None:

@@ -230,21 +230,26 @@ def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None =
     )
     running: dict[Run, subprocess.Popen[bytes]] = {}
     failed, later = [], []
+    looked: set[Run] = set()  # heads already looked for elsewhere (a waiting head is not again)
     previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         while todo or running:
-            while todo and sum(slots(r, jobs) for r in running) + slots(todo[0], jobs) <= jobs:
-                run = todo.pop(0)
-                if states[run] == "new" and markers.share_finished([run]):
+            while todo:
+                run = todo[0]
+                if states[run] == "new" and run not in looked and markers.share_finished([run]):
+                    todo.pop(0)
                     continue  # another figure finished it meanwhile
-                if deadline is not None:
+                looked.add(run)
+                if deadline is not None:  # before waiting for slots: no slot idles for a run
                     done = schedule.steps_done(run.run_dir) if states[run] == "partial" else 0
                     fits, why = deadline.fits(run, run.total_steps - done)
-                    if not fits:
-                        later.append(run)
+                    if not fits:  # that will not fit later either
+                        later.append(todo.pop(0))
                         print(f"later   {run.run_dir}: {why}", flush=True)
                         continue
-                print(f"{states[run]:7s} {run.run_dir}", flush=True)
+                if sum(slots(r, jobs) for r in running) + slots(run, jobs) > jobs:
+                    break
+                print(f"{states[todo.pop(0)]:7s} {run.run_dir}", flush=True)
                 running[run] = launch(run)
             time.sleep(0.5)
             for run, proc in [(r, p) for r, p in running.items() if p.poll() is not None]:
