@@ -13,14 +13,16 @@ torch.distributed.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import pickle
+import signal
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -31,6 +33,7 @@ import torch.multiprocessing as mp
 
 from hindsight.config import TrainConfig, replace
 from hindsight.config.checks import ConfigError
+from hindsight.training import stopping
 from hindsight.types import LocalReducer, Run
 
 T = TypeVar("T")
@@ -142,16 +145,59 @@ def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu"
     """Run `fn(*args, reducer=reducer)` on `world_size` new processes of this machine, each in the
     process group, and return rank 0's result. A failing rank stops all and re-raises here.
 
+    A stop signal (SIGINT, SIGTERM, SIGHUP) to this process goes to every rank once (the ranks
+    have their own process group, so a terminal's Ctrl-C does not reach them twice): they stop
+    together at the next safe point, each with its checkpoint, and `stopping.Interrupted`
+    is raised here as in a one-process run. A rank whose parent dies is sent SIGTERM.
+
     `fn` and `args` must pickle (a module-level function and plain data)."""
     with tempfile.TemporaryDirectory(prefix="hindsight-rdzv-") as tmp:
         folder = Path(tmp)
+        ranks = (world_size, folder, device, fn, args)
+        context = mp.start_processes(_spawned_rank, ranks, world_size, join=False)
+        forwarded: list[int] = []
         try:
-            mp.spawn(_spawned_rank, (world_size, folder, device, fn, args), world_size)
+            with _signals_forwarded([p.pid for p in context.processes], forwarded):
+                while not context.join():
+                    pass
         except (mp.ProcessRaisedException, mp.ProcessExitedException) as exc:
+            if forwarded:  # stopped before training began: nothing was saved
+                raise stopping.Interrupted(forwarded[0]) from None
             raise RuntimeError(_first_failure(folder, world_size, exc)) from exc
+        if (folder / "interrupted.json").exists():
+            stop = json.loads((folder / "interrupted.json").read_text())
+            raise stopping.Interrupted(stop["signum"], stop["env_steps"])
         with open(folder / "result.pkl", "rb") as f:
             result: T = pickle.load(f)
     return result
+
+
+@contextmanager
+def _signals_forwarded(pids: Sequence[int], forwarded: list[int]) -> Iterator[None]:
+    """While the ranks run, each stop signal this process gets is sent on to every rank (and
+    appended to `forwarded`)."""
+
+    def forward(signum: int, frame: object) -> None:
+        forwarded.append(signum)
+        for pid in pids:
+            with suppress(ProcessLookupError):
+                os.kill(pid, signum)
+
+    previous: dict[int, Any] = {s: signal.signal(s, forward) for s in stopping.SIGNALS}
+    try:
+        yield
+    finally:
+        stopping.restore(previous)
+
+
+def _own_group_and_parent_watch() -> None:
+    """A rank's signals come from its parent alone, and the parent's death stops it."""
+    os.setpgrp()
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the parent died before prctl
+            os.kill(os.getpid(), signal.SIGTERM)
 
 
 def _spawned_rank(
@@ -165,10 +211,20 @@ def _spawned_rank(
     # Rank 0's return value goes through a file: mp.spawn returns nothing, and a pipe would
     # block on results larger than its buffer until the parent reads, which is after join.
     os.environ["LOCAL_RANK"] = str(rank)
+    _own_group_and_parent_watch()
+    stopping.install()
     init = (folder / "rendezvous").resolve().as_uri()
     with process_group(device, init, rank, world_size) as reducer:
         try:
             result = fn(*args, reducer=reducer)
+        except stopping.Interrupted as stop:
+            # Every rank stops at the same safe point (the trainer agrees on it through the
+            # reducer) with its checkpoint saved; returning, not raising, keeps the parent
+            # from terminating a rank that is still writing its own.
+            if rank == 0:
+                record = {"signum": int(stop.signum), "env_steps": stop.env_steps}
+                (folder / "interrupted.json").write_text(json.dumps(record))
+            return
         except BaseException as exc:
             # When one rank fails its peers fail too, in their next collective ("connection
             # closed by peer"); the time stamp lets the parent name the rank that failed first.

@@ -6,8 +6,10 @@ of ranks) is not used, and a line says which and why."""
 from __future__ import annotations
 
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -193,3 +195,36 @@ def test_a_resume_by_another_number_of_ranks_says_so_and_runs_on(runs):
     assert rank[0]["counters"]["env_steps"] == 200 + 300  # one more epoch, of 3 x 2 x 50
     # Rank 0 kept its episodes of epoch 1; ranks 1 and 2 hold only those of epoch 2.
     assert [r["storage"]["size"] for r in rank] == [4, 2, 2]
+
+
+@pytest.mark.slow
+def test_sigterm_stops_every_rank_at_one_cycle_and_the_resume_is_the_uninterrupted_run(tmp_path):
+    """A stop signal to `hindsight train --workers 2` reaches both ranks once; they stop
+    between two cycles of an epoch with their checkpoints saved, exit 143, and the resumed
+    run ends exactly as the run that was never stopped."""
+    flags = ["--set", "cycles_per_epoch=4"]  # 800 env steps an epoch: stops land mid-epoch
+    train(tmp_path / "whole", 8000, *flags)
+    out = tmp_path / "stopped"
+    cmd = [sys.executable, "-m", "hindsight", "train", "--out", str(out), "--workers", "2",
+           *FLAGS, *flags, "--total-steps", "8000"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while len(progress_rows(out / "progress.csv") if (out / "progress.csv").exists() else []) < 1:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 143, err
+    (line,) = [x for x in err.splitlines() if x.startswith("hindsight: interrupted")]
+    steps = int(line.split(" at step ")[1].split(";")[0])
+    assert "checkpoint saved" in line and 800 <= steps < 8000
+    for rank in range(2):  # both ranks saved the same moment
+        counters = checkpoint_state(rank_home(out, rank) / "checkpoint.pt")["counters"]
+        assert counters["env_steps"] == steps
+    err = train(out, 8000, resume=True)
+    assert "hindsight: note" not in err, err  # every rank had its own file, and it fit
+    whole, resumed = run_state(tmp_path / "whole"), run_state(out)
+    assert whole.keys() == resumed.keys()
+    for path in whole:
+        assert compare(whole[path], resumed[path], path) == []
+    assert progress_rows(tmp_path / "whole" / "progress.csv") == progress_rows(out / "progress.csv")
