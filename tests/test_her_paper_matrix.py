@@ -4,6 +4,7 @@ set of run arguments once, ranked runs alone, and speeds only where a kind has f
 from __future__ import annotations
 
 import json
+import signal
 import time
 from pathlib import Path
 
@@ -155,3 +156,55 @@ def test_the_list_counts_done_runs_and_hours_left_at_the_measured_speed(
 def test_rate_without_until_is_refused(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="give --until"):
         matrix.main(["--out", str(tmp_path), "--rate", "100"])
+
+
+def test_with_span_a_run_longer_than_the_sitting_starts_and_one_that_would_fit_another_waits(
+    tmp_path: Path,
+) -> None:
+    _, ranked, _ = small_runs(tmp_path)  # 2M env steps
+    speed = {schedule.kind(ranked.args): schedule.Speed(200.0, 60.0, 1)}  # ~2.8 h
+    now = time.time()
+    three_hours = schedule.Deadline(now + 3 * 3600, speed)
+    assert three_hours.decide(ranked, ranked.total_steps, now, span=True)[0] == "start"
+    two_hours = schedule.Deadline(now + 2 * 3600, speed)
+    assert two_hours.decide(ranked, ranked.total_steps, now, span=False)[0] == "later"
+    verdict, why = two_hours.decide(ranked, ranked.total_steps, now, span=True)
+    assert verdict == "span" and "longer than the sitting" in why
+    # Opened 2 h ago with 1 h left: the run fits a fresh sitting of 3 h, so it waits for one.
+    assert two_hours.decide(ranked, ranked.total_steps, now - 3600, span=True)[0] == "later"
+
+
+def test_a_spanning_run_is_stopped_at_until_and_left_to_resume(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _, ranked, _ = small_runs(tmp_path)
+    signals: list[int] = []
+
+    class Child:  # trains until signalled, then saves and exits 143 as `hindsight train` does
+        returncode: int | None = None
+
+        def __init__(self, run: runner.Run) -> None:
+            run.run_dir.mkdir(parents=True)
+            (run.run_dir / runner.PLANNED).write_text(json.dumps(list(run.args)))
+            (run.run_dir / "progress.csv").write_text("env_steps,wall_seconds\n40000,200.0\n")
+
+        def send_signal(self, signum: int) -> None:
+            signals.append(signum)
+            (ranked.run_dir / "checkpoint.pt").write_bytes(b"")
+            self.returncode = 143
+
+        def poll(self) -> int | None:
+            return self.returncode
+
+    monkeypatch.setattr(runner, "launch", Child)
+    speed = {schedule.kind(ranked.args): schedule.Speed(200.0, 60.0, 1)}
+    runner.execute([ranked], 2, schedule.Deadline(time.time() + 1.0, speed), span=True)
+    out = capsys.readouterr().out
+    assert signals == [signal.SIGTERM] and runner.state(ranked) == "partial"
+    assert "span " in out and "stop " in out and "paused " in out and "FAILED" not in out
+    assert "40,000 of 2,000,000 env steps" in out and not ranked.marker.exists()
+    # The next sitting plans the rest at the run's own speed so far: 200 env steps/s.
+    own = schedule.own_speed(ranked.run_dir)
+    assert own is not None and own.env_steps_per_s == 200.0
+    later = schedule.Deadline.filling(time.time() + 60, tmp_path / "o", None, [ranked])
+    assert "its own so far" in later.fits(ranked, ranked.total_steps - 40_000)[1]

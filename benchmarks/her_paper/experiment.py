@@ -64,6 +64,12 @@ def parser(figure: Figure) -> argparse.ArgumentParser:
     p.add_argument(
         "--rate", type=float, help="env steps/s a run is expected to make (with --until)"
     )
+    p.add_argument(
+        "--span",
+        action="store_true",
+        help="with --until: a run longer than the whole sitting starts anyway, is stopped at "
+        "TIME with its checkpoint, and the next sitting resumes it (the seed report's runs)",
+    )
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
     p.add_argument("--out", type=Path, default=runner.RESULTS, help="results folder")
     p.add_argument("--runs", type=Path, default=runner.RUNS, help="run directories")
@@ -115,8 +121,8 @@ def scope(figure: Figure, args: argparse.Namespace) -> list[runner.Run]:
 def deadline(args: argparse.Namespace, runs: Sequence[runner.Run]) -> schedule.Deadline | None:
     """--until as a deadline with each task's expected speed (refused without one)."""
     if args.until is None:
-        if args.rate is not None:
-            raise SystemExit("--rate is the speed --until plans with; give --until too")
+        if args.rate is not None or args.span:
+            raise SystemExit("--rate and --span plan a sitting that --until ends; give --until too")
         return None
     if args.rate is not None and args.rate <= 0:
         raise SystemExit(f"--rate must be > 0 env steps/s, got {args.rate}")
@@ -138,7 +144,7 @@ def main(figure: Figure, argv: Sequence[str] | None = None) -> dict[str, object]
     start = time.perf_counter()
     if not args.report_only:
         print(f"{name}: {' '.join(runs[0].args)} ... (first run's arguments)", flush=True)
-        runner.execute(runs, args.jobs, deadline(args, runs))
+        runner.execute(runs, args.jobs, deadline(args, runs), args.span)
     runs = scope(figure, args)
     finalize(runs)
     data = report.summary(name, figure.title, runs, figure.findings, figure.budgets, args.reps)

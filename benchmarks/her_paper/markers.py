@@ -117,11 +117,17 @@ def _read_or_empty(path: Path) -> dict[str, Any]:
     return read(path) if path.exists() else {}
 
 
-def progress_steps(run_dir: Path) -> int | None:
-    """The env steps of the last row of a run directory's progress.csv (None: no rows)."""
+def last_progress(run_dir: Path) -> dict[str, str] | None:
+    """The last row of a run directory's progress.csv (None: no rows)."""
     with open(run_dir / "progress.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    return int(float(rows[-1]["env_steps"])) if rows else None
+    return rows[-1] if rows else None
+
+
+def progress_steps(run_dir: Path) -> int | None:
+    """The env steps of the last row of a run directory's progress.csv (None: no rows)."""
+    row = last_progress(run_dir)
+    return int(float(row["env_steps"])) if row else None
 
 
 def _score_if_final(run: Run, env_steps: int | None, run_dir: Path) -> dict[str, Any]:

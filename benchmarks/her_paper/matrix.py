@@ -109,6 +109,12 @@ def parser() -> argparse.ArgumentParser:
         type=float,
         help="env steps/s for the kinds of run none of which has finished yet (with --until)",
     )
+    p.add_argument(
+        "--span",
+        action="store_true",
+        help="with --until: a run longer than the whole sitting (a seed-report run) starts "
+        "anyway, is stopped at TIME with its checkpoint, and the next sitting resumes it",
+    )
     p.add_argument("--list", action="store_true", help="print what is done and left; no runs")
     p.add_argument("--no-report", action="store_true", help="skip the summaries at the end")
     p.add_argument("--out", type=Path, default=runner.RESULTS, help="results folder")
@@ -121,8 +127,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser().parse_args(argv)
     if args.jobs < 1:
         raise SystemExit(f"--jobs must be >= 1, got {args.jobs}")
-    if args.rate is not None and (args.until is None or args.rate <= 0):
-        raise SystemExit("--rate is the speed --until plans with: give --until and a rate > 0")
+    if (args.rate is not None or args.span) and args.until is None:
+        raise SystemExit("--rate and --span plan a sitting that --until ends; give --until too")
+    if args.rate is not None and args.rate <= 0:
+        raise SystemExit(f"--rate must be > 0 env steps/s, got {args.rate}")
     todo = queue(args.out, args.runs)
     if args.list:
         print("\n".join(listing(todo, args.out)))
@@ -132,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.until is not None:
         at = schedule.parse_until(args.until)
         deadline = schedule.Deadline.filling(at, args.out, args.rate, runs)
-    runner.execute(runs, args.jobs, deadline)
+    runner.execute(runs, args.jobs, deadline, args.span)
     if args.no_report:
         return
     common = ["--out", str(args.out), "--runs", str(args.runs), "--reps", str(args.reps)]

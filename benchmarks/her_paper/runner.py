@@ -211,13 +211,21 @@ def slots(run: Run, jobs: int) -> int:
     return min(run.processes, jobs)
 
 
-def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None = None) -> None:
+def execute(
+    runs: Sequence[Run],
+    jobs: int,
+    deadline: schedule.Deadline | None = None,
+    span: bool = False,
+) -> None:
     """Run what is not done, `jobs` at a time. SIGINT/SIGTERM stop the children (each keeps
-    its last epoch's checkpoint) and exit with a message, so the same command resumes later.
+    its checkpoint) and exit with a message, so the same command resumes later.
     A run that another figure has finished with the same arguments is shared, not trained.
-    With a `deadline`, a run starts only if it is expected to finish before it. A run of N
-    ranks takes min(N, jobs) of the slots, and waits, with the runs queued behind it, until
-    they are free: runs start in the order given."""
+    With a `deadline`, a run starts only if it is expected to finish before it; with `span`
+    too, a run longer than the whole sitting (from now to the deadline) starts anyway and is
+    stopped at the deadline (SIGTERM: every rank saves between two cycles) for the next
+    sitting to resume. A run of N ranks takes min(N, jobs) of the slots, and waits, with the
+    runs queued behind it, until they are free: runs start in the order given."""
+    opened = time.time()
     shared = len(markers.share_finished(runs))
     states = {run: state(run) for run in runs}
     todo = [r for r in runs if states[r] != "done"]
@@ -231,6 +239,8 @@ def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None =
     running: dict[Run, subprocess.Popen[bytes]] = {}
     failed, later = [], []
     looked: set[Run] = set()  # heads already looked for elsewhere (a waiting head is not again)
+    pause_at: dict[Run, float] = {}  # spanning runs: when to stop them
+    pausing: set[Run] = set()
     previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         while todo or running:
@@ -242,30 +252,28 @@ def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None =
                 looked.add(run)
                 if deadline is not None:  # before waiting for slots: no slot idles for a run
                     done = schedule.steps_done(run.run_dir) if states[run] == "partial" else 0
-                    fits, why = deadline.fits(run, run.total_steps - done)
-                    if not fits:  # that will not fit later either
+                    verdict, why = deadline.decide(run, run.total_steps - done, opened, span)
+                    if verdict == "later":  # that will not fit later either
                         later.append(todo.pop(0))
                         print(f"later   {run.run_dir}: {why}", flush=True)
                         continue
+                    if verdict == "span" and run not in pause_at:
+                        print(f"span    {run.run_dir}: {why}", flush=True)
+                        pause_at[run] = deadline.at
                 if sum(slots(r, jobs) for r in running) + slots(run, jobs) > jobs:
                     break
                 print(f"{states[todo.pop(0)]:7s} {run.run_dir}", flush=True)
                 running[run] = launch(run)
             time.sleep(0.5)
+            for run in [r for r in running if r in pause_at and r not in pausing]:
+                if time.time() >= pause_at[run]:
+                    print(f"stop    {run.run_dir}: --until reached", flush=True)
+                    running[run].send_signal(signal.SIGTERM)
+                    pausing.add(run)
             for run, proc in [(r, p) for r, p in running.items() if p.poll() is not None]:
                 del running[run]
-                if proc.returncode != 0:
+                if not _ended(run, proc.returncode, run in pausing):
                     failed.append(run)
-                    print(f"FAILED  {run.run_dir} (exit {proc.returncode}; see train.log)")
-                    continue
-                m = finish(run)
-                final = f", {m[markers.SCORE]:.2f} on 100 episodes" if markers.SCORE in m else ""
-                print(
-                    f"done    {run.env} {run.variant} s{run.seed}: success "
-                    f"{m['final_success']:.2f}{final} at {m['env_steps']} steps, "
-                    f"{m['wall_seconds']} s, {m['env_steps_per_s']} env steps/s",
-                    flush=True,
-                )
     except KeyboardInterrupt:
         for proc in running.values():
             proc.terminate()
@@ -279,6 +287,31 @@ def execute(runs: Sequence[Run], jobs: int, deadline: schedule.Deadline | None =
         print(f"{len(later)} run(s) not started: they would not finish before --until", flush=True)
     if failed:
         raise SystemExit(f"{len(failed)} run(s) failed; their train.log says why")
+
+
+def _ended(run: Run, returncode: int | None, stopped: bool) -> bool:
+    """Say how a child ended (done with its marker written, paused at --until, or failed);
+    False if it failed."""
+    if stopped and returncode == 128 + signal.SIGTERM and state(run) == "partial":
+        steps = schedule.steps_done(run.run_dir)
+        print(
+            f"paused  {run.run_dir}: checkpoint saved, {steps:,} of {run.total_steps:,} env "
+            "steps at its last epoch; rerun to resume",
+            flush=True,
+        )
+        return True
+    if returncode != 0:
+        print(f"FAILED  {run.run_dir} (exit {returncode}; see train.log)", flush=True)
+        return False
+    m = finish(run)
+    final = f", {m[markers.SCORE]:.2f} on 100 episodes" if markers.SCORE in m else ""
+    print(
+        f"done    {run.env} {run.variant} s{run.seed}: success "
+        f"{m['final_success']:.2f}{final} at {m['env_steps']} steps, "
+        f"{m['wall_seconds']} s, {m['env_steps_per_s']} env steps/s",
+        flush=True,
+    )
+    return True
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from benchmarks.her_paper import markers
 
@@ -77,7 +77,7 @@ class Speed:
     env_steps_per_s: float
     eval_seconds: float
     runs: int
-    """How many finished runs the figures come from (0: given by --rate)."""
+    """How many finished runs the figures come from (0: given by --rate; -1: the run's own)."""
 
 
 def speeds(results: Path) -> dict[Kind, Speed]:
@@ -96,6 +96,18 @@ def speeds(results: Path) -> dict[Kind, Speed]:
         k: Speed(statistics.median(r), statistics.median(evals[k]), len(r))
         for k, r in rates.items()
     }
+
+
+def own_speed(run_dir: Path) -> Speed | None:
+    """A partial run's env steps per second so far (its progress.csv's last row; the wall clock
+    continues across resumes), with `runs` -1; None before its first epoch."""
+    try:
+        row = markers.last_progress(run_dir)
+    except OSError:
+        return None
+    if row is None or float(row["wall_seconds"]) <= 0:
+        return None
+    return Speed(float(row["env_steps"]) / float(row["wall_seconds"]), 0.0, -1)
 
 
 def steps_done(run_dir: Path) -> int:
@@ -120,7 +132,8 @@ class Deadline:
         kinds = {kind(r.args) for r in runs}
         if rate is not None:
             known = {k: Speed(rate, known[k].eval_seconds if k in known else 0.0, 0) for k in kinds}
-        missing = sorted(describe(k) for k in kinds - set(known))
+        spanned = {kind(r.args) for r in runs if own_speed(r.run_dir)}  # partial: their own
+        missing = sorted(describe(k) for k in kinds - set(known) - spanned)
         if missing:
             raise SystemExit(
                 f"--until needs a speed: no finished run of {'; '.join(missing)} in {results}; "
@@ -139,19 +152,48 @@ class Deadline:
             known = {**{k: Speed(rate, 0.0, 0) for k in kinds}, **known}
         return cls(at, {k: known[k] for k in kinds if k in known})
 
+    def speed(self, run: Run) -> Speed | None:
+        """The speed `run` is planned at: its kind's, else its own so far (a partial run that
+        has spanned sittings), else None."""
+        return self.speeds.get(kind(run.args)) or own_speed(run.run_dir)
+
+    def need(self, run: Run, steps_left: int) -> float | None:
+        """Seconds `run` needs for `steps_left` env steps and its final eval (None: no speed)."""
+        speed = self.speed(run)
+        return None if speed is None else steps_left / speed.env_steps_per_s + speed.eval_seconds
+
+    def decide(
+        self, run: Run, steps_left: int, opened: float, span: bool, now: float | None = None
+    ) -> tuple[Literal["start", "span", "later"], str]:
+        """Start `run` now (it fits), start it to be stopped at the deadline ("span": with
+        `span`, a run longer than the whole sitting, from `opened` to the deadline), or leave
+        it for a later sitting; with the line that says why."""
+        fits, why = self.fits(run, steps_left, now)
+        if fits:
+            return "start", why
+        need = self.need(run, steps_left)
+        if span and need is not None and need > self.at - opened:
+            return "span", f"{why}; longer than the sitting: stopped at --until, resumed next"
+        return "later", why
+
     def fits(self, run: Run, steps_left: int, now: float | None = None) -> tuple[bool, str]:
         """Whether `run` with `steps_left` env steps to go would finish in time, and a line
         saying how long it needs and how long is left."""
         now = time.time() if now is None else now
-        if kind(run.args) not in self.speeds:
+        speed, need = self.speed(run), self.need(run, steps_left)
+        if speed is None or need is None:
             return False, (
                 f"no finished run of {describe(kind(run.args))} to plan with; "
                 "give --rate ENV_STEPS_PER_S"
             )
-        speed = self.speeds[kind(run.args)]
-        need = steps_left / speed.env_steps_per_s + speed.eval_seconds
         left = self.at - now
-        source = f"median of {speed.runs} finished runs" if speed.runs else "--rate"
+        source = (
+            f"median of {speed.runs} finished runs"
+            if speed.runs > 0
+            else "--rate"
+            if speed.runs == 0
+            else "its own so far"
+        )
         why = (
             f"needs ~{need / 60:.0f} min ({steps_left:,} steps at "
             f"{speed.env_steps_per_s:.0f}/s, {source}), {max(left, 0) / 60:.0f} min left"

@@ -69,7 +69,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = experiment.parser(FIGURE).parse_args(argv)
     runs = experiment.plan(FIGURE, args)
     if not args.report_only:
-        runner.execute(runs, args.jobs, experiment.deadline(args, runs))
+        runner.execute(runs, args.jobs, experiment.deadline(args, runs), args.span)
     runs = experiment.scope(FIGURE, args)
     experiment.finalize(runs)
     name = FIGURE.name + args.tag
