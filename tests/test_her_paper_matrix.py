@@ -172,6 +172,9 @@ def test_with_span_a_run_longer_than_the_sitting_starts_and_one_that_would_fit_a
     assert verdict == "span" and "longer than the sitting" in why
     # Opened 2 h ago with 1 h left: the run fits a fresh sitting of 3 h, so it waits for one.
     assert two_hours.decide(ranked, ranked.total_steps, now - 3600, span=True)[0] == "later"
+    # With under SPAN_MIN_SECONDS left a part would be mostly start-up and saving: none starts.
+    nearly_over = schedule.Deadline(now + schedule.SPAN_MIN_SECONDS - 1, speed)
+    assert nearly_over.decide(ranked, ranked.total_steps, now, span=True)[0] == "later"
 
 
 def test_a_spanning_run_is_stopped_at_until_and_left_to_resume(
@@ -198,6 +201,7 @@ def test_a_spanning_run_is_stopped_at_until_and_left_to_resume(
 
     monkeypatch.setattr(runner, "launch", Child)
     speed = {schedule.kind(ranked.args): schedule.Speed(200.0, 60.0, 1)}
+    monkeypatch.setattr(schedule, "SPAN_MIN_SECONDS", 0.5)
     runner.execute([ranked], 2, schedule.Deadline(time.time() + 1.0, speed), span=True)
     out = capsys.readouterr().out
     assert signals == [signal.SIGTERM] and runner.state(ranked) == "partial"

@@ -54,6 +54,10 @@ def parse_until(text: str, now: datetime | None = None) -> float:
     return at.timestamp()
 
 
+SPAN_MIN_SECONDS = 600.0
+"""A run that spans sittings starts only with at least this long left: each part costs a
+start-up and a checkpoint write of every rank, and a few minutes would be mostly those."""
+
 Kind = tuple[str | None, ...]
 """What a run's speed depends on, from its arguments: task, recipe, budget, workers."""
 
@@ -168,11 +172,13 @@ class Deadline:
         """Start `run` now (it fits), start it to be stopped at the deadline ("span": with
         `span`, a run longer than the whole sitting, from `opened` to the deadline), or leave
         it for a later sitting; with the line that says why."""
+        now = time.time() if now is None else now
         fits, why = self.fits(run, steps_left, now)
         if fits:
             return "start", why
         need = self.need(run, steps_left)
-        if span and need is not None and need > self.at - opened:
+        long = need is not None and need > self.at - opened
+        if span and long and self.at - now >= SPAN_MIN_SECONDS:
             return "span", f"{why}; longer than the sitting: stopped at --until, resumed next"
         return "later", why
 
