@@ -193,12 +193,8 @@ class Deadline:
                 "give --rate ENV_STEPS_PER_S"
             )
         left = self.at - now
-        source = (
-            f"median of {speed.runs} finished runs"
-            if speed.runs > 0
-            else "--rate"
-            if speed.runs == 0
-            else "its own so far"
+        source = {0: "--rate", -1: "its own so far"}.get(
+            speed.runs, f"median of {speed.runs} finished runs"
         )
         why = (
             f"needs ~{need / 60:.0f} min ({steps_left:,} steps at "
