@@ -152,6 +152,14 @@ def test_the_list_counts_done_runs_and_hours_left_at_the_measured_speed(
     assert by_place[("multi_goal", "FetchPush-v4")] == ["1", "11", "4.22M", "11.0"]  # 1 h a run
     assert by_place[("seed_report", "FetchSlide-v4")] == ["0", "3", "6.00M", "?"]
 
+    slide = next(r for f, r in todo if f.name == "seed_report")  # a first part: 1M in 2 h
+    slide.run_dir.mkdir(parents=True)
+    (slide.run_dir / "progress.csv").write_text("env_steps,wall_seconds\n1000000,7200\n")
+    matrix.main(argv)
+    rows = [line.strip("| ").split(" | ") for line in capsys.readouterr().out.splitlines()]
+    by_place = {(row[0], row[1]): row[2:] for row in rows if len(row) == 6}
+    assert by_place[("seed_report", "FetchSlide-v4")] == ["0", "3", "5.00M", "2.0 + ?"]
+
 
 def test_rate_without_until_is_refused(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="give --until"):

@@ -69,8 +69,9 @@ def queue(out: Path, runs: Path) -> list[tuple[experiment.Figure, runner.Run]]:
 
 def listing(todo: Sequence[tuple[experiment.Figure, runner.Run]], out: Path) -> list[str]:
     """Per place in the queue: runs done and left, env steps left, and the run-hours left
-    (each run's expected duration at its kind's finished speed, summed; "?" where no run of
-    the kind has finished)."""
+    (each run's expected duration at its kind's finished speed, or at its own speed so far
+    when it is partial and none of its kind has finished, as the queue plans it; "?" where
+    neither is known)."""
     known = schedule.speeds(out)
     rows = ["| figure | task | done | left | env steps left | run-hours left |", "|---" * 6 + "|"]
     total, unknown = 0.0, False
@@ -78,17 +79,18 @@ def listing(todo: Sequence[tuple[experiment.Figure, runner.Run]], out: Path) -> 
         mine = [r for f, r in todo if f is figure and (envs is None or r.env in envs)]
         left = [r for r in mine if runner.state(r) != "done"]
         steps = [r.total_steps - schedule.steps_done(r.run_dir) for r in left]
-        speed = [known.get(schedule.kind(r.args)) for r in left]
+        speed = [known.get(schedule.kind(r.args)) or schedule.own_speed(r.run_dir) for r in left]
         pairs = zip(steps, speed, strict=True)
         hours = [n / s.env_steps_per_s + s.eval_seconds for n, s in pairs if s]
-        shown = f"{sum(hours) / 3600:.1f}" if len(hours) == len(left) else "?"
-        unknown |= shown == "?"
+        shown = f"{sum(hours) / 3600:.1f}" if hours or not left else ""
+        if len(hours) < len(left):  # some runs' speed unknown: what is known, then "?"
+            shown, unknown = f"{shown} + ?" if shown else "?", True
         total += sum(hours) / 3600
         rows.append(
             f"| {figure.name} | {', '.join(envs or tuple(figure.budgets))} | "
             f"{len(mine) - len(left)} | {len(left)} | {sum(steps) / 1e6:.2f}M | {shown} |"
         )
-    more = ", plus the ? rows (no finished run of their kind yet)" if unknown else ""
+    more = ", plus the ? rows (no speed measured for some of their runs yet)" if unknown else ""
     rows.append(
         f"\n{total:.1f} run-hours left{more}; one-process runs side by side share them out "
         "(--jobs), the seed report's ranked runs take every slot."
