@@ -340,6 +340,26 @@ def test_a_speed_claim_without_a_gap_says_so_instead_of_asking_for_steps() -> No
     assert curve.auc == 0.75
 
 
+def test_a_score_claim_without_a_gap_at_the_full_budget_asks_for_nothing_more() -> None:
+    """Both sides solve the task within the issue's budget (Fig 4 here): asking for that same
+    budget again would say nothing; short of it, the full budget is what it needs."""
+    finding = report.Finding("f", "paper", (report.Claim("E", "a", "b"),))
+
+    def ending(*ends: float) -> list[report.Curve]:
+        steps, wall = np.array([4.0, 8.0]), np.array([1.0, 2.0])
+        return [report.Curve(steps, wall, np.array([0.5, end])) for end in ends]
+
+    curves = {("E", "a"): ending(0.99, 0.99, 0.95), ("E", "b"): ending(0.93, 0.96, 0.96)}
+    scores = {f"E|{k}": np.array(report.scores(curves[("E", k)]))[:, None] for k in "ab"}
+    est = stats.final_estimates(scores, 200)
+    planned = {("E", "a"): 3, ("E", "b"): 3}
+    (spent,) = report.judge(finding, est, curves, {"E": 8}, planned)["claims"]
+    assert spent["verdict"] == "inconclusive" and "needed" not in spent
+    assert "at the full budget" in spent["note"] and "budget is spent" in spent["note"]
+    (short,) = report.judge(finding, est, curves, {"E": 16}, planned)["claims"]
+    assert short["needed"]["env_steps"] == 16 and "note" not in short
+
+
 def test_a_claim_waits_for_every_planned_run_before_a_verdict() -> None:
     """One run a side gives point CIs that always look separated: not a verdict."""
     finding = report.Finding("f", "paper", (report.Claim("E", "a", "b"),))

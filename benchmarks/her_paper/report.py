@@ -259,6 +259,11 @@ def judge(
             row["incomplete"] = ", ".join(f"{x}: {have[x]} of {want[x]} runs" for x in have)
         elif v == "inconclusive" and c.measure == AUC and abs(gap) < stats.MIN_GAP:
             row["note"] = f"no gap (under {stats.MIN_GAP}): the same speed within this budget"
+        elif v == "inconclusive" and abs(gap) < stats.MIN_GAP and _ran_full(c, curves, full_steps):
+            row["note"] = (  # asking for the budget the runs already had would say nothing
+                f"no gap (under {stats.MIN_GAP}) at the full budget: more seeds cannot "
+                "separate them, and the issue's budget is spent"
+            )
         elif v == "inconclusive":
             seeds = min(len(curves[(c.env, c.better)]), len(curves[(c.env, c.worse)]))
             steps = int(min(x.env_steps[-1] for x in curves[(c.env, c.better)]))
@@ -283,6 +288,12 @@ def judge(
     out["claims"] = judged
     out["not_run"] = missing
     return out
+
+
+def _ran_full(c: Claim, curves: dict[tuple[str, str], list[Curve]], full: dict[str, int]) -> bool:
+    """Every run on both sides of the claim reached the figure's full budget."""
+    ends = [x.env_steps[-1] for v in (c.better, c.worse) for x in curves[(c.env, v)]]
+    return min(ends) >= full[c.env]
 
 
 def _claim_scores(c: Claim, curves: dict[tuple[str, str], list[Curve]]) -> list[str]:
