@@ -374,7 +374,9 @@ def test_a_claim_waits_for_every_planned_run_before_a_verdict() -> None:
     assert whole["verdict"] == "confirmed"
 
 
-def test_a_finding_with_claims_not_run_is_not_confirmed() -> None:
+def test_a_finding_with_planned_claims_not_run_is_not_confirmed() -> None:
+    """Claims the matrix plans but has not run keep the finding open; claims outside the
+    reduced matrix (Fig 5's six other shapes) do not: its verdict is on the planned ones."""
     finding = report.Finding(
         "f", "paper", (report.Claim("E", "a", "b"), report.Claim("F", "a", "b"))
     )
@@ -383,7 +385,13 @@ def test_a_finding_with_claims_not_run_is_not_confirmed() -> None:
         ("E", "b"): [report.Curve(np.array([4.0]), np.array([1.0]), np.array([0.0]))],
     }
     est = stats.final_estimates({"E|a": np.array([[1.0]]), "E|b": np.array([[0.0]])}, 200)
-    out = report.judge(finding, est, curves, {"E": 4, "F": 4}, {("E", "a"): 1, ("E", "b"): 1})
-    assert out["claims"][0]["verdict"] == "confirmed"
-    assert out["verdict"] == "inconclusive"
-    assert out["partial"] == "1 of 2 claims confirmed, 1 not run yet"
+    on_e = {("E", "a"): 1, ("E", "b"): 1}
+    waiting = report.judge(
+        finding, est, curves, {"E": 4, "F": 4}, {**on_e, ("F", "a"): 1, ("F", "b"): 1}
+    )
+    assert waiting["claims"][0]["verdict"] == "confirmed"
+    assert waiting["verdict"] == "inconclusive"
+    assert waiting["partial"] == "1 of 2 claims confirmed, 1 not run yet"
+    reduced = report.judge(finding, est, curves, {"E": 4, "F": 4}, on_e)
+    assert reduced["verdict"] == "confirmed"
+    assert reduced["partial"] == "on the 1 planned of 2 claims (1 outside the planned matrix)"

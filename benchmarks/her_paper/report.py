@@ -274,12 +274,18 @@ def judge(
     out: dict[str, object] = {"name": finding.name, "paper": finding.paper}
     out["verdict"] = stats.combine([r["verdict"] for r in judged]) if judged else "not run"  # type: ignore[misc]
     confirmed = sum(r["verdict"] == "confirmed" for r in judged)
-    if missing and judged:
+    outside = [m for m in missing if planned is not None and not _planned(m, planned)]
+    if missing and judged and len(outside) < len(missing):
         out["partial"] = (
             f"{confirmed} of {len(finding.claims)} claims confirmed, {len(missing)} not run yet"
         )
-        if out["verdict"] == "confirmed":  # a finding is confirmed only by all of its claims
+        if out["verdict"] == "confirmed":  # confirmed only by all of its planned claims
             out["verdict"] = "inconclusive"
+    elif outside and judged:  # the reduced matrix leaves them out: its verdict is on the rest
+        out["partial"] = (
+            f"on the {len(judged)} planned of {len(finding.claims)} claims "
+            f"({len(outside)} outside the planned matrix)"
+        )
     if needs:
         out["needed"] = {
             "env_steps": max(n.env_steps for n in needs),
@@ -288,6 +294,11 @@ def judge(
     out["claims"] = judged
     out["not_run"] = missing
     return out
+
+
+def _planned(claim: dict[str, Any], planned: dict[tuple[str, str], int]) -> bool:
+    """Both sides of the claim have runs in the figure's planned matrix."""
+    return all((claim["env"], claim[x]) in planned for x in ("better", "worse"))
 
 
 def _ran_full(c: Claim, curves: dict[tuple[str, str], list[Curve]], full: dict[str, int]) -> bool:
