@@ -79,12 +79,11 @@ def listing(todo: Sequence[tuple[experiment.Figure, runner.Run]], out: Path) -> 
         mine = [r for f, r in todo if f is figure and (envs is None or r.env in envs)]
         left = [r for r in mine if runner.state(r) != "done"]
         steps = [r.total_steps - schedule.steps_done(r.run_dir) for r in left]
-        speed = [known.get(schedule.kind(r.args)) or schedule.own_speed(r.run_dir) for r in left]
-        pairs = zip(steps, speed, strict=True)
-        hours = [n / s.env_steps_per_s + s.eval_seconds for n, s in pairs if s]
-        shown = f"{sum(hours) / 3600:.1f}" if hours or not left else ""
+        needs = [schedule.needed_seconds(r, n, known) for r, n in zip(left, steps, strict=True)]
+        hours = [s for s in needs if s is not None]
+        shown = f"{sum(hours) / 3600:.1f}"
         if len(hours) < len(left):  # some runs' speed unknown: what is known, then "?"
-            shown, unknown = f"{shown} + ?" if shown else "?", True
+            shown, unknown = f"{shown} + ?" if hours else "?", True
         total += sum(hours) / 3600
         rows.append(
             f"| {figure.name} | {', '.join(envs or tuple(figure.budgets))} | "

@@ -274,8 +274,9 @@ def judge(
     out: dict[str, object] = {"name": finding.name, "paper": finding.paper}
     out["verdict"] = stats.combine([r["verdict"] for r in judged]) if judged else "not run"  # type: ignore[misc]
     confirmed = sum(r["verdict"] == "confirmed" for r in judged)
-    outside = [m for m in missing if planned is not None and not _planned(m, planned)]
-    if missing and judged and len(outside) < len(missing):
+    waiting = [m for m in missing if planned is None or _planned(m, planned)]
+    outside = len(missing) - len(waiting)
+    if waiting and judged:
         out["partial"] = (
             f"{confirmed} of {len(finding.claims)} claims confirmed, {len(missing)} not run yet"
         )
@@ -284,7 +285,7 @@ def judge(
     elif outside and judged:  # the reduced matrix leaves them out: its verdict is on the rest
         out["partial"] = (
             f"on the {len(judged)} planned of {len(finding.claims)} claims "
-            f"({len(outside)} outside the planned matrix)"
+            f"({outside} outside the planned matrix)"
         )
     if needs:
         out["needed"] = {

@@ -122,6 +122,18 @@ def steps_done(run_dir: Path) -> int:
         return 0
 
 
+def planned_speed(run: Run, speeds: dict[Kind, Speed]) -> Speed | None:
+    """The speed `run` is planned at: its kind's, else its own so far (a partial run that
+    has spanned sittings), else None."""
+    return speeds.get(kind(run.args)) or own_speed(run.run_dir)
+
+
+def needed_seconds(run: Run, steps_left: int, speeds: dict[Kind, Speed]) -> float | None:
+    """Seconds `run` needs for `steps_left` env steps and its final eval (None: no speed)."""
+    speed = planned_speed(run, speeds)
+    return None if speed is None else steps_left / speed.env_steps_per_s + speed.eval_seconds
+
+
 @dataclass(frozen=True)
 class Deadline:
     at: float
@@ -157,14 +169,10 @@ class Deadline:
         return cls(at, {k: known[k] for k in kinds if k in known})
 
     def speed(self, run: Run) -> Speed | None:
-        """The speed `run` is planned at: its kind's, else its own so far (a partial run that
-        has spanned sittings), else None."""
-        return self.speeds.get(kind(run.args)) or own_speed(run.run_dir)
+        return planned_speed(run, self.speeds)
 
     def need(self, run: Run, steps_left: int) -> float | None:
-        """Seconds `run` needs for `steps_left` env steps and its final eval (None: no speed)."""
-        speed = self.speed(run)
-        return None if speed is None else steps_left / speed.env_steps_per_s + speed.eval_seconds
+        return needed_seconds(run, steps_left, self.speeds)
 
     def decide(
         self, run: Run, steps_left: int, opened: float, span: bool, now: float | None = None
