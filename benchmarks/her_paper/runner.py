@@ -228,7 +228,6 @@ def execute(
     opened = time.time()
     shared = len(markers.share_finished(runs))
     states = {run: state(run) for run in runs}
-    todo = [r for r in runs if states[r] != "done"]
     counts = {s: sum(v == s for v in states.values()) for s in ("done", "partial", "new")}
     print(
         f"{len(runs)} runs: {counts['done']} done (skipped; {shared} shared just now), "
@@ -236,57 +235,105 @@ def execute(
         f"{counts['new']} to start; {jobs} at a time",
         flush=True,
     )
-    running: dict[Run, subprocess.Popen[bytes]] = {}
-    failed, later = [], []
-    looked: set[Run] = set()  # heads already looked for elsewhere (a waiting head is not again)
-    pause_at: dict[Run, float] = {}  # spanning runs: when to stop them
-    pausing: set[Run] = set()
+    sitting = _Sitting(jobs, deadline, span, opened, states)
     previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        while todo or running:
-            while todo:
-                run = todo[0]
-                if states[run] == "new" and run not in looked and markers.share_finished([run]):
-                    todo.pop(0)
-                    continue  # another figure finished it meanwhile
-                looked.add(run)
-                if deadline is not None:  # before waiting for slots: no slot idles for a run
-                    done = schedule.steps_done(run.run_dir) if states[run] == "partial" else 0
-                    verdict, why = deadline.decide(run, run.total_steps - done, opened, span)
-                    if verdict == "later":  # that will not fit later either
-                        later.append(todo.pop(0))
-                        print(f"later   {run.run_dir}: {why}", flush=True)
-                        continue
-                    if verdict == "span" and run not in pause_at:
-                        print(f"span    {run.run_dir}: {why}", flush=True)
-                        pause_at[run] = deadline.at
-                if sum(slots(r, jobs) for r in running) + slots(run, jobs) > jobs:
-                    break
-                print(f"{states[todo.pop(0)]:7s} {run.run_dir}", flush=True)
-                running[run] = launch(run)
+        while sitting.todo or sitting.running:
+            sitting.fill()
             time.sleep(0.5)
-            for run in [r for r in running if r in pause_at and r not in pausing]:
-                if time.time() >= pause_at[run]:
-                    print(f"stop    {run.run_dir}: --until reached", flush=True)
-                    running[run].send_signal(signal.SIGTERM)
-                    pausing.add(run)
-            for run, proc in [(r, p) for r, p in running.items() if p.poll() is not None]:
-                del running[run]
-                if not _ended(run, proc.returncode, run in pausing):
-                    failed.append(run)
+            sitting.pause_due()
+            sitting.reap()
     except KeyboardInterrupt:
-        for proc in running.values():
-            proc.terminate()
-        for proc in running.values():
-            proc.wait()
-        raise SystemExit(f"interrupted: {len(running)} run(s) stopped; rerun to resume") from None
+        stopped = sitting.stop_all()
+        raise SystemExit(f"interrupted: {stopped} run(s) stopped; rerun to resume") from None
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    if later:
-        print(f"{len(later)} run(s) not started: they would not finish before --until", flush=True)
-    if failed:
-        raise SystemExit(f"{len(failed)} run(s) failed; their train.log says why")
+    if sitting.later:
+        print(
+            f"{len(sitting.later)} run(s) not started: they would not finish before --until",
+            flush=True,
+        )
+    if sitting.failed:
+        raise SystemExit(f"{len(sitting.failed)} run(s) failed; their train.log says why")
+
+
+class _Sitting:
+    """One call of `execute`: the queue in the order given, the children running, and what
+    became of each run (failed, left for a later sitting, to be paused at the deadline)."""
+
+    def __init__(
+        self,
+        jobs: int,
+        deadline: schedule.Deadline | None,
+        span: bool,
+        opened: float,
+        states: dict[Run, State],
+    ) -> None:
+        self.jobs, self.deadline, self.span, self.opened = jobs, deadline, span, opened
+        self.states = states
+        self.todo = [r for r in states if states[r] != "done"]
+        self.running: dict[Run, subprocess.Popen[bytes]] = {}
+        self.failed: list[Run] = []
+        self.later: list[Run] = []
+        self.looked: set[Run] = set()  # heads already looked for elsewhere (not again)
+        self.pause_at: dict[Run, float] = {}  # spanning runs: when to stop them
+        self.pausing: set[Run] = set()
+
+    def fill(self) -> None:
+        """Start runs from the head of the queue while their slots are free. The deadline is
+        asked before the slots, so no slot idles waiting for a run that cannot fit."""
+        while self.todo:
+            run = self.todo[0]
+            if not self._admit(run):
+                self.todo.pop(0)
+                continue
+            if sum(slots(r, self.jobs) for r in self.running) + slots(run, self.jobs) > self.jobs:
+                return
+            print(f"{self.states[self.todo.pop(0)]:7s} {run.run_dir}", flush=True)
+            self.running[run] = launch(run)
+
+    def _admit(self, run: Run) -> bool:
+        """False when the head leaves the queue: another figure finished it meanwhile (it is
+        shared), or it would not finish before the deadline (a later sitting's)."""
+        if self.states[run] == "new" and run not in self.looked and markers.share_finished([run]):
+            return False
+        self.looked.add(run)
+        if self.deadline is None:
+            return True
+        done = schedule.steps_done(run.run_dir) if self.states[run] == "partial" else 0
+        verdict, why = self.deadline.decide(run, run.total_steps - done, self.opened, self.span)
+        if verdict == "later":  # that will not fit later in this sitting either
+            self.later.append(run)
+            print(f"later   {run.run_dir}: {why}", flush=True)
+            return False
+        if verdict == "span" and run not in self.pause_at:
+            print(f"span    {run.run_dir}: {why}", flush=True)
+            self.pause_at[run] = self.deadline.at
+        return True
+
+    def pause_due(self) -> None:
+        """SIGTERM the spanning runs whose deadline has come (each saves its checkpoint)."""
+        for run in [r for r in self.running if r in self.pause_at and r not in self.pausing]:
+            if time.time() >= self.pause_at[run]:
+                print(f"stop    {run.run_dir}: --until reached", flush=True)
+                self.running[run].send_signal(signal.SIGTERM)
+                self.pausing.add(run)
+
+    def reap(self) -> None:
+        """Collect the children that have exited: mark and report each, note the failures."""
+        for run, proc in [(r, p) for r, p in self.running.items() if p.poll() is not None]:
+            del self.running[run]
+            if not _ended(run, proc.returncode, run in self.pausing):
+                self.failed.append(run)
+
+    def stop_all(self) -> int:
+        """Terminate the children and wait for each to save; returns how many there were."""
+        for proc in self.running.values():
+            proc.terminate()
+        for proc in self.running.values():
+            proc.wait()
+        return len(self.running)
 
 
 def _ended(run: Run, returncode: int | None, stopped: bool) -> bool:
