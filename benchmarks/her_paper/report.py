@@ -248,27 +248,11 @@ def judge(
         if a is None or b is None:
             missing.append(asdict(c))
             continue
-        v = stats.verdict(a["iqm"], b["iqm"])
-        row: dict[str, object] = {**asdict(c), "verdict": v}
-        gap = round(a["iqm"].point - b["iqm"].point, 4)
-        row["scores"], row["gap"] = _claim_scores(c, curves), gap
-        have = {x: len(curves[(c.env, x)]) for x in (c.better, c.worse)}
-        want = {x: (planned or {}).get((c.env, x), 0) for x in (c.better, c.worse)}
-        if any(have[x] < want[x] for x in have):
-            row["verdict"] = "inconclusive"
-            row["incomplete"] = ", ".join(f"{x}: {have[x]} of {want[x]} runs" for x in have)
-        elif v == "inconclusive" and c.measure == AUC and abs(gap) < stats.MIN_GAP:
-            row["note"] = f"no gap (under {stats.MIN_GAP}): the same speed within this budget"
-        elif v == "inconclusive" and abs(gap) < stats.MIN_GAP and _ran_full(c, curves, full_steps):
-            row["note"] = (  # asking for the budget the runs already had would say nothing
-                f"no gap (under {stats.MIN_GAP}) at the full budget: more seeds cannot "
-                "separate them, and the issue's budget is spent"
-            )
-        elif v == "inconclusive":
-            seeds = min(len(curves[(c.env, c.better)]), len(curves[(c.env, c.worse)]))
-            steps = int(min(x.env_steps[-1] for x in curves[(c.env, c.better)]))
-            need = stats.needed_budget(a["iqm"], b["iqm"], seeds, steps, full_steps[c.env])
-            row["needed"] = asdict(need)
+        row: dict[str, object] = {**asdict(c), "verdict": stats.verdict(a["iqm"], b["iqm"])}
+        row["scores"] = _claim_scores(c, curves)
+        row["gap"] = gap = round(a["iqm"].point - b["iqm"].point, 4)
+        need = _explain(row, c, gap, a["iqm"], b["iqm"], curves, full_steps, planned or {})
+        if need is not None:
             needs.append(need)
         judged.append(row)
     out: dict[str, object] = {"name": finding.name, "paper": finding.paper}
@@ -295,6 +279,44 @@ def judge(
     out["claims"] = judged
     out["not_run"] = missing
     return out
+
+
+def _explain(
+    row: dict[str, object],
+    c: Claim,
+    gap: float,
+    better: stats.Estimate,
+    worse: stats.Estimate,
+    curves: dict[tuple[str, str], list[Curve]],
+    full_steps: dict[str, int],
+    planned: dict[tuple[str, str], int],
+) -> stats.Needed | None:
+    """Say in `row` why a claim is not settled, and return the budget that would settle it
+    when more seeds or steps could. A claim missing some of its planned runs is inconclusive
+    whatever its CIs. A gap under MIN_GAP needs nothing more once it is the same speed, or
+    once every run had the full budget: asking for the budget they already had says nothing."""
+    have = {x: len(curves[(c.env, x)]) for x in (c.better, c.worse)}
+    want = {x: planned.get((c.env, x), 0) for x in (c.better, c.worse)}
+    if any(have[x] < want[x] for x in have):
+        row["verdict"] = "inconclusive"
+        row["incomplete"] = ", ".join(f"{x}: {have[x]} of {want[x]} runs" for x in have)
+        return None
+    if row["verdict"] != "inconclusive":
+        return None
+    small = abs(gap) < stats.MIN_GAP
+    if small and c.measure == AUC:
+        row["note"] = f"no gap (under {stats.MIN_GAP}): the same speed within this budget"
+        return None
+    if small and _ran_full(c, curves, full_steps):
+        row["note"] = (
+            f"no gap (under {stats.MIN_GAP}) at the full budget: more seeds cannot "
+            "separate them, and the issue's budget is spent"
+        )
+        return None
+    steps = int(min(x.env_steps[-1] for x in curves[(c.env, c.better)]))
+    need = stats.needed_budget(better, worse, min(have.values()), steps, full_steps[c.env])
+    row["needed"] = asdict(need)
+    return need
 
 
 def _planned(claim: dict[str, Any], planned: dict[tuple[str, str], int]) -> bool:
