@@ -168,12 +168,6 @@ class Deadline:
             known = {**{k: Speed(rate, 0.0, 0) for k in kinds}, **known}
         return cls(at, {k: known[k] for k in kinds if k in known})
 
-    def speed(self, run: Run) -> Speed | None:
-        return planned_speed(run, self.speeds)
-
-    def need(self, run: Run, steps_left: int) -> float | None:
-        return needed_seconds(run, steps_left, self.speeds)
-
     def decide(
         self, run: Run, steps_left: int, opened: float, span: bool, now: float | None = None
     ) -> tuple[Literal["start", "span", "later"], str]:
@@ -184,7 +178,7 @@ class Deadline:
         fits, why = self.fits(run, steps_left, now)
         if fits:
             return "start", why
-        need = self.need(run, steps_left)
+        need = needed_seconds(run, steps_left, self.speeds)
         long = need is not None and need > self.at - opened
         if span and long and self.at - now >= SPAN_MIN_SECONDS:
             return "span", f"{why}; longer than the sitting: stopped at --until, resumed next"
@@ -194,7 +188,8 @@ class Deadline:
         """Whether `run` with `steps_left` env steps to go would finish in time, and a line
         saying how long it needs and how long is left."""
         now = time.time() if now is None else now
-        speed, need = self.speed(run), self.need(run, steps_left)
+        speed = planned_speed(run, self.speeds)
+        need = needed_seconds(run, steps_left, self.speeds)
         if speed is None or need is None:
             return False, (
                 f"no finished run of {describe(kind(run.args))} to plan with; "
