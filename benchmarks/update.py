@@ -156,7 +156,7 @@ def main() -> None:
         return
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    ours, bare = build_learner(TrainConfig(), INFO), BareDDPG()
+    ours, bare = build_learner(TrainConfig(algo="ddpg"), INFO), BareDDPG()
     ours.encoder.merge(
         ours.encoder.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
     )
