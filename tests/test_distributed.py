@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import csv
+import dataclasses
 import json
 import subprocess
 import sys
@@ -55,10 +57,15 @@ def _two_rank_training(out: Path, *, reducer: Reducer) -> None:
     batch = parts.sampler.sample(parts.storage, 32, np.random.default_rng(7))
     alone = build_learner(config, parts.env_info)  # no gradient sync
     alone.load_state_dict(parts.learner.state_dict())
+    before = copy.deepcopy(parts.learner.state_dict())
     alone.update(batch)
     parts.learner.update(batch)
     critic_grads = [p.grad for p in parts.learner.critic.parameters()]  # type: ignore[attr-defined]
     local_grads = [p.grad for p in alone.critic.parameters()]  # type: ignore[attr-defined]
+    synced = {
+        net: [p.grad.numpy().copy() for p in getattr(parts.learner, net).parameters()]
+        for net in ("critic", "actor")
+    }
 
     trainer.collect()
     for _ in range(3):
@@ -72,6 +79,10 @@ def _two_rank_training(out: Path, *, reducer: Reducer) -> None:
         "observations": parts.storage.observation[: parts.storage.size].copy(),
         "normalizer_count": parts.learner.normalizer.obs.count,  # type: ignore[attr-defined]
         "local_samples": 2 * config.num_envs * parts.env_info.horizon,
+        "env_info": parts.env_info,
+        "batch": batch,
+        "before_update": before,
+        "synced_grads": synced,
     }
     torch.save(result, out / f"rank{reducer.rank}.pt")
 
@@ -112,6 +123,25 @@ def test_after_updates_ranks_hold_bit_identical_networks_and_normaliser(ranks):
         assert np.array_equal(final0[key], final1[key]), key
     moved = [k for k in final0 if k.startswith("actor.") and "optim" not in k]
     assert any(not np.array_equal(final0[k], ranks[0]["initial"][k]) for k in moved)
+
+
+@pytest.mark.slow
+def test_one_process_on_both_ranks_batches_takes_the_ranks_synced_update(ranks):
+    """What lets the seed report run 8 workers in one process (her_paper.seed_report): an
+    update on the rows of every rank's batch at once computes the gradients that the ranks'
+    all-reduce gives each of them, for the critic and then for the actor."""
+    config = replace(TrainConfig(), TINY)
+    one = build_learner(config, ranks[0]["env_info"])
+    one.load_state_dict(ranks[0]["before_update"])
+    rows = [dataclasses.asdict(r["batch"]) for r in ranks]
+    both = {
+        k: None if v is None else np.concatenate([b[k] for b in rows]) for k, v in rows[0].items()
+    }
+    one.update(type(ranks[0]["batch"])(**both))
+    for net in ("critic", "actor"):
+        mine = [p.grad.numpy() for p in getattr(one, net).parameters()]
+        for g, synced in zip(mine, ranks[0]["synced_grads"][net], strict=True):
+            np.testing.assert_allclose(g, synced, rtol=1e-4, atol=1e-6 * np.abs(synced).max())
 
 
 @pytest.mark.slow

@@ -20,6 +20,7 @@ from benchmarks.her_paper import (
     runner,
     schedule,
     seed_report,
+    seed_report_forms,
     single_goal,
     stats,
 )
@@ -346,3 +347,18 @@ def test_until_without_a_known_speed_asks_for_rate(tmp_path: Path) -> None:
     args.until = None
     with pytest.raises(SystemExit, match="give --until too"):
         experiment.deadline(args, runs)
+
+
+def test_seed_report_forms_project_a_seed_from_cycles_and_evaluations(tmp_path: Path) -> None:
+    """Three evaluations, 5 cycles apart: 40 s between the first and the last, 8 s of it
+    evaluating, so a cycle takes 3.2 s and an evaluation 4 s; a seed is 50 epochs of 50
+    cycles and one evaluation: 50 * (160 + 4) s."""
+    rows = [(4000, 10.0, 2.0), (8000, 30.0, 4.0), (12000, 50.0, 4.0)]
+    with open(tmp_path / "progress.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["env_steps", "wall_seconds", "time_eval"])
+        writer.writerows(rows)
+    got = seed_report_forms.timing(tmp_path, cycles=5)
+    assert got["env_steps_per_s"] == 200.0 and got["s_per_cycle"] == pytest.approx(3.2)
+    assert got["s_per_eval"] == 4.0
+    assert got["projected_h_per_seed"] == pytest.approx(50 * 164 / 3600, abs=0.01)

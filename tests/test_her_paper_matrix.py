@@ -1,5 +1,5 @@
 """Issue 24's matrix as one queue (`benchmarks.her_paper.matrix`): the order rows fill in, each
-set of run arguments once, ranked runs alone, and speeds only where a kind has finished."""
+set of run arguments once, runs on every core alone, and speeds only where a kind has finished."""
 
 from __future__ import annotations
 
@@ -59,20 +59,29 @@ class Launched(Exception):
 
 
 def small_runs(tmp_path: Path) -> tuple[runner.Run, runner.Run, runner.Run]:
-    """Fig 4's ddpg at 800 steps, the seed report's 8-rank run at its 2M, Fig 4's HER at 800."""
+    """Fig 4's ddpg at 800 steps, the seed report's two-thread run at its 2M, Fig 4's HER at
+    800."""
     argv = ["--seeds", "1", "--out", str(tmp_path / "o"), "--runs", str(tmp_path / "r")]
     fig4 = experiment.parser(single_goal.FIGURE).parse_args([*argv, "--budget", "800"])
     one, two = experiment.plan(single_goal.FIGURE, fig4)
     report_args = experiment.parser(seed_report.FIGURE).parse_args(argv)
-    (ranked,) = experiment.plan(seed_report.FIGURE, report_args)
-    return one, ranked, two
+    (whole,) = experiment.plan(seed_report.FIGURE, report_args)
+    return one, whole, two
 
 
-def test_a_ranked_run_waits_for_every_slot_and_holds_them(
+def test_a_run_keeps_busy_its_ranks_times_their_torch_threads() -> None:
+    fixed = ["--set", "torch_threads=1"]  # what runner.run_args gives every run
+    assert runner.cores(fixed) == 1
+    assert runner.cores([*fixed, "--workers", "8"]) == 8
+    assert runner.cores([*fixed, "--set", "torch_threads=2"]) == 2  # the last --set wins
+    assert runner.cores(["--workers", "4", *fixed, "--set", "torch_threads=2"]) == 8
+
+
+def test_a_run_on_every_core_waits_for_every_slot_and_holds_them(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    one, ranked, two = small_runs(tmp_path)
-    assert (ranked.processes, runner.slots(ranked, 2), runner.slots(ranked, 16)) == (8, 2, 8)
+    one, whole, two = small_runs(tmp_path)
+    assert (whole.cores, runner.slots(whole, 2), runner.slots(whole, 16)) == (2, 2, 2)
     log: list[str] = []
 
     class Child:  # exits (with a failure, so no marker is written) when first polled
@@ -89,21 +98,21 @@ def test_a_ranked_run_waits_for_every_slot_and_holds_them(
     monkeypatch.setattr(runner, "launch", Child)
     monkeypatch.setattr(runner.time, "sleep", lambda s: None)
     with pytest.raises(SystemExit, match="3 run\\(s\\) failed"):
-        runner.execute([one, ranked, two], jobs=2)
+        runner.execute([one, whole, two], jobs=2)
     assert log == [
         "start FetchPush-v4",
         "end FetchPush-v4",
-        "start FetchSlide-v4",  # the ranked run, alone
+        "start FetchSlide-v4",  # the two-thread run, alone
         "end FetchSlide-v4",
         "start FetchPush-v4",
         "end FetchPush-v4",
     ]
 
 
-def test_a_ranked_run_that_will_not_fit_leaves_its_slots_to_the_runs_behind_it(
+def test_a_run_on_every_core_that_will_not_fit_leaves_its_slots_to_the_runs_behind_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    one, ranked, two = small_runs(tmp_path)
+    one, whole, two = small_runs(tmp_path)
     started: list[runner.Run] = []
 
     def launch(run: runner.Run) -> None:
@@ -112,9 +121,9 @@ def test_a_ranked_run_that_will_not_fit_leaves_its_slots_to_the_runs_behind_it(
             raise Launched()  # both one-process runs are running at once
 
     monkeypatch.setattr(runner, "launch", launch)
-    known = {schedule.kind(r.args): schedule.Speed(10.0, 0.0, 1) for r in (one, ranked)}
-    with pytest.raises(Launched):  # 800 steps at 10/s: 80 s, in time; the ranked 2M: not
-        runner.execute([one, ranked, two], 2, schedule.Deadline(time.time() + 600, known))
+    known = {schedule.kind(r.args): schedule.Speed(10.0, 0.0, 1) for r in (one, whole)}
+    with pytest.raises(Launched):  # 800 steps at 10/s: 80 s, in time; the whole-machine 2M: not
+        runner.execute([one, whole, two], 2, schedule.Deadline(time.time() + 600, known))
     assert started == [one, two]
     assert "later" in capsys.readouterr().out
 
@@ -169,26 +178,26 @@ def test_rate_without_until_is_refused(tmp_path: Path) -> None:
 def test_with_span_a_run_longer_than_the_sitting_starts_and_one_that_would_fit_another_waits(
     tmp_path: Path,
 ) -> None:
-    _, ranked, _ = small_runs(tmp_path)  # 2M env steps
-    speed = {schedule.kind(ranked.args): schedule.Speed(200.0, 60.0, 1)}  # ~2.8 h
+    _, whole, _ = small_runs(tmp_path)  # 2M env steps
+    speed = {schedule.kind(whole.args): schedule.Speed(200.0, 60.0, 1)}  # ~2.8 h
     now = time.time()
     three_hours = schedule.Deadline(now + 3 * 3600, speed)
-    assert three_hours.decide(ranked, ranked.total_steps, now, span=True)[0] == "start"
+    assert three_hours.decide(whole, whole.total_steps, now, span=True)[0] == "start"
     two_hours = schedule.Deadline(now + 2 * 3600, speed)
-    assert two_hours.decide(ranked, ranked.total_steps, now, span=False)[0] == "later"
-    verdict, why = two_hours.decide(ranked, ranked.total_steps, now, span=True)
+    assert two_hours.decide(whole, whole.total_steps, now, span=False)[0] == "later"
+    verdict, why = two_hours.decide(whole, whole.total_steps, now, span=True)
     assert verdict == "span" and "longer than the sitting" in why
     # Opened 2 h ago with 1 h left: the run fits a fresh sitting of 3 h, so it waits for one.
-    assert two_hours.decide(ranked, ranked.total_steps, now - 3600, span=True)[0] == "later"
+    assert two_hours.decide(whole, whole.total_steps, now - 3600, span=True)[0] == "later"
     # With under SPAN_MIN_SECONDS left a part would be mostly start-up and saving: none starts.
     nearly_over = schedule.Deadline(now + schedule.SPAN_MIN_SECONDS - 1, speed)
-    assert nearly_over.decide(ranked, ranked.total_steps, now, span=True)[0] == "later"
+    assert nearly_over.decide(whole, whole.total_steps, now, span=True)[0] == "later"
 
 
 def test_a_spanning_run_is_stopped_at_until_and_left_to_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    _, ranked, _ = small_runs(tmp_path)
+    _, whole, _ = small_runs(tmp_path)
     signals: list[int] = []
 
     class Child:  # trains until signalled, then saves and exits 143 as `hindsight train` does
@@ -201,22 +210,22 @@ def test_a_spanning_run_is_stopped_at_until_and_left_to_resume(
 
         def send_signal(self, signum: int) -> None:
             signals.append(signum)
-            (ranked.run_dir / "checkpoint.pt").write_bytes(b"")
+            (whole.run_dir / "checkpoint.pt").write_bytes(b"")
             self.returncode = 143
 
         def poll(self) -> int | None:
             return self.returncode
 
     monkeypatch.setattr(runner, "launch", Child)
-    speed = {schedule.kind(ranked.args): schedule.Speed(200.0, 60.0, 1)}
+    speed = {schedule.kind(whole.args): schedule.Speed(200.0, 60.0, 1)}
     monkeypatch.setattr(schedule, "SPAN_MIN_SECONDS", 0.5)
-    runner.execute([ranked], 2, schedule.Deadline(time.time() + 1.0, speed), span=True)
+    runner.execute([whole], 2, schedule.Deadline(time.time() + 1.0, speed), span=True)
     out = capsys.readouterr().out
-    assert signals == [signal.SIGTERM] and runner.state(ranked) == "partial"
+    assert signals == [signal.SIGTERM] and runner.state(whole) == "partial"
     assert "span " in out and "stop " in out and "paused " in out and "FAILED" not in out
-    assert "40,000 of 2,000,000 env steps" in out and not ranked.marker.exists()
+    assert "40,000 of 2,000,000 env steps" in out and not whole.marker.exists()
     # The next sitting plans the rest at the run's own speed so far: 200 env steps/s.
-    own = schedule.own_speed(ranked.run_dir)
+    own = schedule.own_speed(whole.run_dir)
     assert own is not None and own.env_steps_per_s == 200.0
-    later = schedule.Deadline.filling(time.time() + 60, tmp_path / "o", None, [ranked])
-    assert "its own so far" in later.fits(ranked, ranked.total_steps - 40_000)[1]
+    later = schedule.Deadline.filling(time.time() + 60, tmp_path / "o", None, [whole])
+    assert "its own so far" in later.fits(whole, whole.total_steps - 40_000)[1]

@@ -77,9 +77,9 @@ class Curve:
 
     @property
     def cores(self) -> int:
-        """Cores the run kept busy: one per process, at most the CPUs of the machine it ran on
-        (the marker's `cpus`; 8 ranks on 2 cores use 2)."""
-        n = runner.processes(self.marker.get("args") or [])
+        """Cores the run kept busy (`runner.cores`: processes x torch threads), at most the CPUs
+        of the machine it ran on (the marker's `cpus`; 8 ranks on 2 cores use 2)."""
+        n = runner.cores(self.marker.get("args") or [])
         return min(n, int(self.marker["cpus"])) if self.marker.get("cpus") else n
 
 
@@ -126,7 +126,7 @@ def median_steps(steps: Sequence[int | None]) -> float | None:
 
 
 def core_hours(curves: Sequence[Curve]) -> float:
-    """Training wall seconds x cores used / 3600 (one process with torch_threads=1 per run)."""
+    """Training wall seconds x cores used / 3600 (`Curve.cores`)."""
     return sum(float(c.wall_seconds[-1]) * c.cores for c in curves) / 3600
 
 
@@ -180,8 +180,8 @@ def summary(
         "core_hours": round(core_hours(everything), 2),
         "core_hours_shared": round(core_hours(shared), 2),
         "core_hours_note": "training wall seconds x cores used / 3600 of the finished runs (one "
-        "process per run with torch_threads=1; a run of N workers counts N, at most the "
-        "machine's CPUs); "
+        "process with torch_threads=1 per run counts 1; a run of N workers with T threads "
+        "each counts N x T, at most the machine's CPUs); "
         "core_hours_shared is the part trained by another figure (shared_from)",
         "methods": methods,
         "findings": judged,

@@ -81,13 +81,17 @@ class Run:
         return int(self.args[self.args.index("--total-steps") + 1])
 
     @property
-    def processes(self) -> int:
-        return processes(self.args)
+    def cores(self) -> int:
+        return cores(self.args)
 
 
-def processes(args: Sequence[str]) -> int:
-    """Processes of a run from its arguments: 1, or the ranks of a distributed run (--workers)."""
-    return int(args[list(args).index("--workers") + 1]) if "--workers" in args else 1
+def cores(args: Sequence[str]) -> int:
+    """Cores a run keeps busy, from its arguments: its processes (1, or the ranks of
+    --workers) times each one's torch threads (the last `--set torch_threads=N`; 1 without)."""
+    args = list(args)
+    ranks = int(args[args.index("--workers") + 1]) if "--workers" in args else 1
+    threads = [int(a.partition("=")[2]) for a in args if a.startswith("torch_threads=")]
+    return ranks * (threads[-1] if threads else 1)
 
 
 SYNC = ("--set", "collect_mode=sync")
@@ -207,8 +211,8 @@ def finish(run: Run) -> dict[str, object]:
 
 
 def slots(run: Run, jobs: int) -> int:
-    """The job slots a run takes: one per process, at most all of them."""
-    return min(run.processes, jobs)
+    """The job slots a run takes: one per core it keeps busy, at most all of them."""
+    return min(run.cores, jobs)
 
 
 def execute(
@@ -223,8 +227,9 @@ def execute(
     With a `deadline`, a run starts only if it is expected to finish before it; with `span`
     too, a run longer than the whole sitting (from now to the deadline) starts anyway and is
     stopped at the deadline (SIGTERM: every rank saves between two cycles) for the next
-    sitting to resume. A run of N ranks takes min(N, jobs) of the slots, and waits, with the
-    runs queued behind it, until they are free: runs start in the order given."""
+    sitting to resume. A run that keeps N cores busy (ranks x threads, `cores`) takes min(N,
+    jobs) of the slots, and waits, with the runs queued behind it, until they are free: runs
+    start in the order given."""
     opened = time.time()
     shared = len(markers.share_finished(runs))
     states = {run: state(run) for run in runs}

@@ -5,9 +5,21 @@ per epoch), 50 epochs; the report's highest success after 50 epochs is 0.712.
     python -m benchmarks.her_paper.seed_report               # 3 seeds x 2M env steps
     python -m benchmarks.her_paper.seed_report --seeds 1 --budget 1600 --cycles 1 --tag _tiny
 
-8 ranks on 2 cores are slow: compare in env steps (epochs), not wall time. Verdict: confirmed
-when the 95% CI of our best success up to epoch 50 lies at or above 0.712 - TOLERANCE,
-refuted when it lies wholly below, inconclusive otherwise (`stats.reference_verdict`).
+The 8 workers run as their arithmetic in one process (`EIGHT_WORKERS`), not as 8 ranks: 16
+envs, so a cycle collects the 16 episodes of 8 workers x 2 envs; one batch of 8 x 256, whose
+mean-loss gradient is the mean of 8 workers' gradients over 256 each, which is what their
+all-reduce applies on every rank (tests/test_distributed.py checks that both give the same
+networks); 80 evaluation episodes, the 8 workers' 10 each; and a replay that keeps all 2M
+transitions, as 8 workers' buffers of 1M each do. What stays different: the one replay draws
+its 2,048 samples from all episodes, where each worker draws 256 from its own eighth. On the
+2 cores of this project's machines, 8 ranks run 4 to a core and meet 40 times a cycle; how
+the forms compare there is `python -m benchmarks.her_paper.seed_report_forms`. On 8 or more
+cores the ranks are the natural form:
+`hindsight train --preset baselines --env FetchSlide-v4 --workers 8 --total-steps 2000000`.
+
+Compare in env steps (epochs), not wall time. Verdict: confirmed when the 95% CI of our best
+success up to epoch 50 lies at or above 0.712 - TOLERANCE, refuted when it lies wholly below,
+inconclusive otherwise (`stats.reference_verdict`).
 """
 
 from __future__ import annotations
@@ -21,16 +33,27 @@ from benchmarks.her_paper import experiment, report, runner, stats
 
 REPORTED = 0.712
 """The report's highest success rate within 50 epochs of FetchSlide (one run, 8 MPI workers)."""
-EPOCHS = 50
 TOLERANCE = 0.1
 """How far below 0.712 still counts as reproduced: one eval step of a 10-episode evaluation."""
+EPOCHS, CYCLES, HORIZON = 50, 50, 50
+WORKERS, ENVS, BATCH, EVAL_EPISODES = 8, 2, 256, 10
+"""The report's workers, and what each had: envs, batch per update, eval episodes per epoch."""
+STEPS_PER_EPOCH = CYCLES * WORKERS * ENVS * HORIZON  # 40,000
+EIGHT_WORKERS = (
+    *("--num-envs", str(WORKERS * ENVS), "--batch-size", str(WORKERS * BATCH)),
+    *("--eval-episodes", str(WORKERS * EVAL_EPISODES)),
+    *("--buffer-size", str(EPOCHS * STEPS_PER_EPOCH)),
+    *("--set", "torch_threads=2"),
+)
+"""8 workers' arithmetic in one process (module docstring), on two torch threads: the run
+has the machine to itself (runner.slots), and one thread would leave a core idle."""
 FIGURE = experiment.Figure(
     name="seed_report",
     title="FetchSlide, DDPG+HER future, 8 workers (seed report)",
-    budgets={"FetchSlide-v4": EPOCHS * 40_000},
+    budgets={"FetchSlide-v4": EPOCHS * STEPS_PER_EPOCH},
     variants=(runner.Variant("her-future-k4", ("--strategy", "future", "--replay-k", "4")),),
     findings=(),
-    extra=("--workers", "8"),
+    extra=EIGHT_WORKERS,
     preset="baselines",
 )
 
@@ -40,7 +63,7 @@ def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
     curves = [report.read_curve(r.csv) for r in runs if r.marker.exists()]
     if not curves:
         return {"reported": REPORTED, "verdict": "not run"}
-    per_epoch = 40_000
+    per_epoch = STEPS_PER_EPOCH
     best, last = [], []
     for c in curves:
         upto = c.env_steps <= EPOCHS * per_epoch

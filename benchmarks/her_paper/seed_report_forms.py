@@ -1,0 +1,100 @@
+"""Wall time of the seed report's forms, in one run on this machine: 8 ranks of 2 envs with
+batch 256 each (`--workers 8`, one torch thread a rank), against their arithmetic in one
+process on two threads (`seed_report.EIGHT_WORKERS`), its 16 envs stepped in this process
+(sync) or in 16 subprocesses (async). All train the same short budget of the report's
+FetchSlide recipe and spend the same update GFLOP per env step.
+
+    python -m benchmarks.her_paper.seed_report_forms            # 3 epochs of 5 cycles each
+    python -m benchmarks.her_paper.seed_report_forms --epochs 2 --cycles 1   # smoke
+
+A form is timed from its first to its last epoch's evaluation, so start-up (8 interpreters
+importing torch, on 2 cores) is left out. Its seconds per cycle (training, evaluation left
+out) and per evaluation (80 episodes in every form) give the projected hours of one seed: 50
+epochs of 50 cycles and one evaluation each. This is a wall-time benchmark: nothing else may
+run beside it. Writes benchmarks/results/seed_report_forms.json; the last printed line is its
+JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import tempfile
+from pathlib import Path
+
+from benchmarks.common import machine, run_train, write_result
+from benchmarks.flops import run_cost
+from benchmarks.her_paper import seed_report
+
+STEPS_PER_CYCLE = seed_report.STEPS_PER_EPOCH // seed_report.CYCLES
+"""16 episodes of FetchSlide's 50 steps: one cycle of the 8 workers, in every form."""
+FORMS = {
+    "8 ranks": ("--workers", str(seed_report.WORKERS), "--set", "torch_threads=1"),
+    "one process, sync envs": (*seed_report.EIGHT_WORKERS, "--vector-mode", "sync"),
+    "one process, async envs": (*seed_report.EIGHT_WORKERS, "--vector-mode", "async"),
+}
+
+
+def timing(run: Path, cycles: int) -> dict[str, float]:
+    """Env steps per second between the first and the last evaluation of a finished run, and
+    what they project for one seed of the report (50 epochs of 50 cycles, one eval each)."""
+    with open(run / "progress.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    if len(rows) < 2:
+        raise SystemExit(f"{run}/progress.csv has {len(rows)} evaluation(s); give --epochs 2+")
+    steps = float(rows[-1]["env_steps"]) - float(rows[0]["env_steps"])
+    wall = float(rows[-1]["wall_seconds"]) - float(rows[0]["wall_seconds"])
+    evals = sum(float(r["time_eval"]) for r in rows[1:])
+    per_cycle = (wall - evals) / (cycles * (len(rows) - 1))
+    per_eval = evals / (len(rows) - 1)
+    epoch = seed_report.CYCLES * per_cycle + per_eval
+    return {
+        "env_steps_timed": steps,
+        "wall_s_timed": round(wall, 2),
+        "env_steps_per_s": round(steps / wall, 1),
+        "s_per_cycle": round(per_cycle, 3),
+        "s_per_eval": round(per_eval, 2),
+        "projected_h_per_seed": round(seed_report.EPOCHS * epoch / 3600, 2),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--epochs", type=int, default=3)
+    parser.add_argument("--cycles", type=int, default=5, help="cycles per epoch")
+    args = parser.parse_args()
+    steps = args.epochs * args.cycles * STEPS_PER_CYCLE
+    common = [
+        *("--preset", "baselines", "--env", "FetchSlide-v4", "--seed", "1"),
+        *("--strategy", "future", "--replay-k", "4", "--total-steps", str(steps)),
+        *("--set", f"cycles_per_epoch={args.cycles}", "--set", "collect_mode=sync"),
+        *("--progress", "none"),
+    ]
+    figures: dict[str, object] = {"env_steps": steps, "machine": machine(2)}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, extra in FORMS.items():
+            out = Path(tmp) / name.replace(" ", "_")
+            run_train(out, [*common, *extra])
+            cost = run_cost(
+                json.loads((out / "config.json").read_text()),
+                json.loads((out / "env.json").read_text()),
+            )
+            figures[name] = {
+                **timing(out, args.cycles),
+                "gflop_per_env_step": None if cost is None else round(cost.gflop_per_env_step, 4),
+                "args": [*common, *extra],
+            }
+            print(name, figures[name], flush=True)
+    base = figures["8 ranks"]
+    assert isinstance(base, dict)
+    figures["speed_over_8_ranks"] = {
+        name: round(form["env_steps_per_s"] / base["env_steps_per_s"], 3)
+        for name in FORMS
+        if isinstance(form := figures[name], dict)
+    }
+    write_result("seed_report_forms", figures)
+
+
+if __name__ == "__main__":
+    main()
