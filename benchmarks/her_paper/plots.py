@@ -66,6 +66,8 @@ def curves(
         ax.set_xlabel(
             "env steps" if x == "env_steps" else "wall seconds (contended 2-core machine)"
         )
+        if x == "env_steps":  # 100k, not 100000: six-digit ticks run into each other
+            ax.xaxis.set_major_formatter(lambda v, _: f"{v / 1000:.0f}k")
         ax.set_ylabel("eval success rate (mean, 95% CI)")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
