@@ -7,8 +7,8 @@ throughputs (env steps per second per run).
 A run whose complete arguments an earlier figure in the table already plans is shared, not
 trained again (`markers.share_finished`): it is counted under "shared" and not in the env steps
 or core-hours. One run uses one core (torch_threads=1, one process), except the seed report's
-8 ranks, whose total env steps are counted the same way (8 ranks of 2 envs do the steps of
-one 16-env run).
+one process on 2 threads, doing 8 workers' arithmetic; its env steps are counted the same way
+(it steps the 16 envs of 8 workers of 2).
 """
 
 from __future__ import annotations

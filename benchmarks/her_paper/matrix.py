@@ -10,10 +10,11 @@ The order: Fig 3 on FetchPush, Fig 4, Fig 5, Fig 6, the extensions, Fig 3 on
 FetchPickAndPlace, the seed report; within a figure seed 1 of every variant before seed 2, so a
 sitting cut short leaves every row with a seed rather than some rows with three. A run whose
 arguments an earlier run of the queue has (Fig 5's `her-sparse` is Fig 3's `her-future-k4`) is
-not queued again: the report copies it (`markers.share_finished`). The seed report's 8 ranks
-take every job slot, so it runs alone. Speeds come from the finished runs of each kind, as for
-one figure's `--until` (schedule.py); `--rate` is used only for the kinds none of whose runs
-has finished, and without it those runs wait for a sitting that has one.
+not queued again: the report copies it (`markers.share_finished`). The seed report's one
+process on 2 threads takes every job slot (runner.cores), so it runs alone. Speeds come from
+the finished runs of each kind, as for one figure's `--until` (schedule.py); `--rate` is used
+only for the kinds none of whose runs has finished, and without it those runs wait for a
+sitting that has one.
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ def listing(todo: Sequence[tuple[experiment.Figure, runner.Run]], out: Path) -> 
     more = ", plus the ? rows (no speed measured for some of their runs yet)" if unknown else ""
     rows.append(
         f"\n{total:.1f} run-hours left{more}; one-process runs side by side share them out "
-        "(--jobs), the seed report's ranked runs take every slot."
+        "(--jobs), the seed report's runs take every slot (both cores)."
     )
     return rows
 

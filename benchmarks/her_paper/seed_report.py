@@ -12,9 +12,11 @@ all-reduce applies on every rank (tests/test_distributed.py checks that both giv
 networks); 80 evaluation episodes, the 8 workers' 10 each; and a replay that keeps all 2M
 transitions, as 8 workers' buffers of 1M each do. What stays different: the one replay draws
 its 2,048 samples from all episodes, where each worker draws 256 from its own eighth. On the
-2 cores of this project's machines, 8 ranks run 4 to a core and meet 40 times a cycle; how
-the forms compare there is `python -m benchmarks.her_paper.seed_report_forms`. On 8 or more
-cores the ranks are the natural form:
+2 cores of this project's machines, 8 ranks run 4 to a core and meet 40 times a cycle: on the
+2-core AMD EPYC of 2026-12-17, quiet, the one process made 147 env steps/s (async envs; 138
+with sync envs) against 89 for 8 ranks, 1.65x, so a seed takes 2.8 h of the whole machine
+against 5.5 h (`python -m benchmarks.her_paper.seed_report_forms`,
+benchmarks/results/seed_report_forms.json). On 8 or more cores the ranks are the natural form:
 `hindsight train --preset baselines --env FetchSlide-v4 --workers 8 --total-steps 2000000`.
 
 Compare in env steps (epochs), not wall time. Verdict: confirmed when the 95% CI of our best
@@ -43,10 +45,11 @@ EIGHT_WORKERS = (
     *("--num-envs", str(WORKERS * ENVS), "--batch-size", str(WORKERS * BATCH)),
     *("--eval-episodes", str(WORKERS * EVAL_EPISODES)),
     *("--buffer-size", str(EPOCHS * STEPS_PER_EPOCH)),
-    *("--set", "torch_threads=2"),
+    *("--set", "torch_threads=2", "--vector-mode", "async"),
 )
-"""8 workers' arithmetic in one process (module docstring), on two torch threads: the run
-has the machine to itself (runner.slots), and one thread would leave a core idle."""
+"""8 workers' arithmetic in one process (module docstring), on two torch threads (the run has
+the machine to itself, runner.slots) with its 16 envs stepped in subprocesses: the fastest of
+the forms measured (seed_report_forms)."""
 FIGURE = experiment.Figure(
     name="seed_report",
     title="FetchSlide, DDPG+HER future, 8 workers (seed report)",

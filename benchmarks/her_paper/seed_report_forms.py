@@ -32,7 +32,7 @@ STEPS_PER_CYCLE = seed_report.STEPS_PER_EPOCH // seed_report.CYCLES
 FORMS = {
     "8 ranks": ("--workers", str(seed_report.WORKERS), "--set", "torch_threads=1"),
     "one process, sync envs": (*seed_report.EIGHT_WORKERS, "--vector-mode", "sync"),
-    "one process, async envs": (*seed_report.EIGHT_WORKERS, "--vector-mode", "async"),
+    "one process, async envs": seed_report.EIGHT_WORKERS,
 }
 
 
