@@ -41,12 +41,14 @@ EPOCHS, CYCLES, HORIZON = 50, 50, 50
 WORKERS, ENVS, BATCH, EVAL_EPISODES = 8, 2, 256, 10
 """The report's workers, and what each had: envs, batch per update, eval episodes per epoch."""
 STEPS_PER_EPOCH = CYCLES * WORKERS * ENVS * HORIZON  # 40,000
-EIGHT_WORKERS = (
+ONE_PROCESS = (
     *("--num-envs", str(WORKERS * ENVS), "--batch-size", str(WORKERS * BATCH)),
     *("--eval-episodes", str(WORKERS * EVAL_EPISODES)),
     *("--buffer-size", str(EPOCHS * STEPS_PER_EPOCH)),
-    *("--set", "torch_threads=2", "--vector-mode", "async"),
+    *("--set", "torch_threads=2"),
 )
+"""8 workers' arithmetic in one process (module docstring); how it steps its envs is left out."""
+EIGHT_WORKERS = (*ONE_PROCESS, "--vector-mode", "async")
 """8 workers' arithmetic in one process (module docstring), on two torch threads (the run has
 the machine to itself, runner.slots) with its 16 envs stepped in subprocesses: the fastest of
 the forms measured (seed_report_forms)."""

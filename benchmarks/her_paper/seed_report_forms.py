@@ -18,7 +18,6 @@ JSON.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import tempfile
 from pathlib import Path
@@ -26,12 +25,13 @@ from pathlib import Path
 from benchmarks.common import machine, run_train, write_result
 from benchmarks.flops import run_cost
 from benchmarks.her_paper import seed_report
+from hindsight.runio.plots import read_progress
 
 STEPS_PER_CYCLE = seed_report.STEPS_PER_EPOCH // seed_report.CYCLES
 """16 episodes of FetchSlide's 50 steps: one cycle of the 8 workers, in every form."""
 FORMS = {
     "8 ranks": ("--workers", str(seed_report.WORKERS), "--set", "torch_threads=1"),
-    "one process, sync envs": (*seed_report.EIGHT_WORKERS, "--vector-mode", "sync"),
+    "one process, sync envs": (*seed_report.ONE_PROCESS, "--vector-mode", "sync"),
     "one process, async envs": seed_report.EIGHT_WORKERS,
 }
 
@@ -39,15 +39,15 @@ FORMS = {
 def timing(run: Path, cycles: int) -> dict[str, float]:
     """Env steps per second between the first and the last evaluation of a finished run, and
     what they project for one seed of the report (50 epochs of 50 cycles, one eval each)."""
-    with open(run / "progress.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    if len(rows) < 2:
-        raise SystemExit(f"{run}/progress.csv has {len(rows)} evaluation(s); give --epochs 2+")
-    steps = float(rows[-1]["env_steps"]) - float(rows[0]["env_steps"])
-    wall = float(rows[-1]["wall_seconds"]) - float(rows[0]["wall_seconds"])
-    evals = sum(float(r["time_eval"]) for r in rows[1:])
-    per_cycle = (wall - evals) / (cycles * (len(rows) - 1))
-    per_eval = evals / (len(rows) - 1)
+    cols = read_progress(run / "progress.csv")
+    evals_done = len(cols.get("env_steps", []))
+    if evals_done < 2:
+        raise SystemExit(f"{run}/progress.csv has {evals_done} evaluation(s); give --epochs 2+")
+    steps = cols["env_steps"][-1] - cols["env_steps"][0]
+    wall = cols["wall_seconds"][-1] - cols["wall_seconds"][0]
+    evals = sum(cols["time_eval"][1:])
+    per_cycle = (wall - evals) / (cycles * (evals_done - 1))
+    per_eval = evals / (evals_done - 1)
     epoch = seed_report.CYCLES * per_cycle + per_eval
     return {
         "env_steps_timed": steps,
