@@ -225,14 +225,17 @@ def test_an_inconclusive_finding_names_the_budget(tmp_path: Path) -> None:
     assert finding["needed"] == {"env_steps": multi_goal.PUSH_STEPS, "seeds": 3}
 
 
-def test_the_seed_report_is_judged_only_after_50_epochs(tmp_path: Path) -> None:
+def test_the_seed_report_is_refuted_only_after_50_epochs(tmp_path: Path) -> None:
     argv = ["--seeds", "2", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
     runs = experiment.plan(
         seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
     )
     for run in runs:
-        fake_finished(run, [0.1, 0.5])  # 2 of the 50 epochs
+        fake_finished(run, [0.1, 0.5])  # 2 of the 50 epochs, both bests below 0.612
     assert seed_report.compare(runs, 200)["verdict"] == "inconclusive"
+    for run in runs:  # 2 epochs again, both bests already at 0.7: epoch 50 can only add
+        fake_finished(run, [0.1, 0.7])
+    assert seed_report.compare(runs, 200)["verdict"] == "confirmed"
     for run in runs:  # 50 epochs of 40,000 env steps, the best at 0.75 and 0.8
         rows = [
             (40_000 * e, e, 60.0 * e, 0.75 + 0.05 * (run.seed - 1) if e == 40 else 0.5, 0.0)

@@ -21,7 +21,8 @@ benchmarks/results/seed_report_forms.json). On 8 or more cores the ranks are the
 
 Compare in env steps (epochs), not wall time. Verdict: confirmed when the 95% CI of our best
 success up to epoch 50 lies at or above 0.712 - TOLERANCE, refuted when it lies wholly below,
-inconclusive otherwise (`stats.reference_verdict`).
+inconclusive otherwise (`stats.reference_verdict`). Runs cut before epoch 50 (`--budget`) can
+confirm but not refute: a best so far is a lower bound on the best up to epoch 50.
 """
 
 from __future__ import annotations
@@ -78,15 +79,16 @@ def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
         {"best": np.array(best)[:, None], "last": np.array(last)[:, None]}, reps
     )
     reached = [float(c.env_steps[-1]) / per_epoch for c in curves]
-    if min(reached) < EPOCHS:  # the report's number is at epoch 50: no verdict before it
-        verdict: stats.Verdict = "inconclusive"
-    else:
-        verdict = stats.reference_verdict(est["best"]["mean"], REPORTED, TOLERANCE)
+    verdict = stats.reference_verdict(est["best"]["mean"], REPORTED, TOLERANCE)
+    if min(reached) < EPOCHS and verdict != "confirmed":
+        # A best so far can only rise by epoch 50, and so can its CI: a run cut short may
+        # confirm the report's number, never refute it.
+        verdict = "inconclusive"
     return {
         "reported": REPORTED,
         "tolerance": TOLERANCE,
         "epochs_reached": [round(r, 2) for r in reached],
-        "needed_env_steps": EPOCHS * per_epoch if min(reached) < EPOCHS else None,
+        "needed_env_steps": EPOCHS * per_epoch if verdict == "inconclusive" else None,
         "best_up_to_epoch_50": {"runs": best, **est["best"]["mean"].as_dict()},
         "at_epoch_50": {"runs": last, **est["last"]["mean"].as_dict()},
         "verdict": verdict,
