@@ -50,6 +50,13 @@ from hindsight.training.defaults import resolve_defaults, schedule_line
 from hindsight.types import Exploration, GoalEnvInfo, LocalReducer, Reducer
 
 
+def eval_env_count(num_envs: int, episodes: int) -> int:
+    """Eval envs for `episodes` in as few rounds as `num_envs` allow, with as few envs as those
+    rounds need: 10 episodes on 8 envs run as 2 rounds of 5, not 2 of 8 with 6 thrown away."""
+    rounds = -(-max(episodes, 1) // max(num_envs, 1))
+    return -(-max(episodes, 1) // rounds)
+
+
 @dataclass
 class Parts:
     """Everything a run trains with; the trainer only schedules calls between them."""
@@ -118,7 +125,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     return Parts(
         env_info=env_info,
         envs=vector(config.num_envs, config.grasp_start),  # evaluation starts unaided
-        eval_envs=vector(min(config.num_envs, config.eval_episodes)),
+        eval_envs=vector(eval_env_count(config.num_envs, config.eval_episodes)),
         storage=EpisodeStorage(
             max(config.buffer_size // T, config.num_envs),
             T,

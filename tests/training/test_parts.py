@@ -1,4 +1,5 @@
-"""`parts.build_sampler`: a run's sampler is assembled from its config, one part per option."""
+"""`parts`: a run's sampler is assembled from its config, one part per option; its eval envs
+run the eval episodes without waste."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from hindsight.replay.relabel import UniformDraw
 from hindsight.replay.stack import ObservationStack
 from hindsight.replay.target import GoalReward, OneStepTarget, TerminationRule
 from hindsight.replay.window import LambdaTarget, NStepTarget
-from hindsight.training.parts import build_sampler
+from hindsight.training.parts import build_sampler, eval_env_count
 from tests.helpers import exact_match_reward
 
 REWARD = GoalReward(exact_match_reward)
@@ -45,3 +46,16 @@ def test_encoder_options_change_what_is_drawn():
     assert stacked.stack == ObservationStack(3) and isinstance(stacked.draw, UniformDraw)
     gru = sampler_of(**{"encoder.kind": "gru", "encoder.sequence_length": 4, "encoder.burn_in": 2})
     assert gru.draw == SequenceDraw(4, 2)
+
+
+def test_evaluation_runs_its_episodes_in_the_fewest_rounds_with_no_episode_thrown_away():
+    assert eval_env_count(8, 10) == 5  # 2 rounds of 5, where 8 envs would step 16 episodes
+    assert eval_env_count(16, 80) == 16  # the seed report's 8 workers: 5 rounds of 16
+    assert eval_env_count(8, 3) == 3
+    for num_envs in range(1, 20):
+        for episodes in range(1, 120):
+            envs = eval_env_count(num_envs, episodes)
+            rounds = -(-episodes // envs)
+            assert envs <= num_envs
+            assert rounds == -(-episodes // num_envs)  # no more rounds than num_envs need
+            assert envs * rounds - episodes < rounds  # under one episode wasted per round
