@@ -7,8 +7,10 @@ Every step, a gymnasium-robotics robot env builds its observation with
 than everything but the physics itself, and the model never changes after the env is built.
 `cache_joint_reads` gives the env a `_utils` whose `robot_get_obs` reads the same entries
 through index arrays found once, so it returns the same values, dtype and shape
-(tests/test_robot_obs.py steps the stock and the cached env side by side and compares
-every observation for exact equality). Every other helper is the library's own.
+(tests/envs/test_robot_obs.py steps the stock and the cached env side by side and compares
+every observation for exact equality). Every other helper is the library's own. A copy or
+pickle of a Fetch env is rebuilt from its constructor's arguments (gymnasium's EzPickle), so
+it comes back with the library's own reads; `make_env` is what adds the cache.
 """
 
 from __future__ import annotations
@@ -46,7 +48,10 @@ class CachedJointReads:
         return np.squeeze(data.qpos[self._qpos]), np.squeeze(data.qvel[self._qvel])
 
     def __getattr__(self, name: str) -> Any:
-        return getattr(self._utils, name)
+        utils = self.__dict__.get("_utils")  # absent while a copy or unpickle builds self
+        if utils is None:
+            raise AttributeError(name)
+        return getattr(utils, name)
 
 
 def cache_joint_reads(env: Any) -> bool:

@@ -60,3 +60,20 @@ def test_envs_outside_gymnasium_robotics_are_left_alone():
     env = make_env("BitFlipping-v0")
     assert not cache_joint_reads(env.unwrapped)
     assert not hasattr(env.unwrapped, "_utils")
+
+
+def test_the_cached_reads_copy_without_endless_lookups():
+    import copy
+
+    env = make_env("FetchPush-v4")
+    env.reset(seed=5)
+    raw = env.unwrapped
+    twin = copy.copy(raw._utils)  # copy asks the bare new object for __setstate__ first
+    names = raw._model_names.joint_names
+    assert twin._model is raw.model and twin._qpos is not None  # still the fast path
+    for a, b in zip(
+        twin.robot_get_obs(raw.model, raw.data, names),
+        raw._utils._utils.robot_get_obs(raw.model, raw.data, names),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(a, b)
