@@ -256,7 +256,10 @@ def test_a_finished_process_gets_its_csv_then_its_marker(
     monkeypatch.setattr(markers, "evaluate", lambda run_dir, episodes, seed: {"success_rate": 0.4})
     run = tiny_plan(tmp_path, "--seeds", "1", "--variants", "ddpg")[0]
     run.run_dir.mkdir(parents=True)
-    (run.run_dir / "train.log").write_text("python -m hindsight train --resume x\n")
+    (run.run_dir / "train.log").write_text(  # one resume; hindsight's hint is not another
+        "hindsight: interrupted (SIGTERM) at step 400; checkpoint saved; resume with: "
+        "hindsight train --resume x\npython -m hindsight train --resume x\n"
+    )
     with open(run.run_dir / "progress.csv", "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow([*runner.CSV_COLUMNS, "critic_loss"])

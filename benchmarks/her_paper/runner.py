@@ -201,13 +201,22 @@ def finish(run: Run) -> dict[str, object]:
         "wall_seconds": round(wall, 1),
         "env_steps_per_s": round(steps / wall, 1) if wall > 0 else None,
         "final_success": float(last["eval_success_rate"]),
-        "resumes": log.count("--resume"),
+        "resumes": resumes(log),
         "cpus": os.cpu_count(),
         "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **markers.score_or_none(run.run_dir),
     }
     markers.write(run.marker, marker)
     return marker
+
+
+def resumes(log: str) -> int:
+    """How often `launch` resumed the run: its command lines in train.log, not the lines where
+    hindsight, stopped, suggests `hindsight train --resume ...` itself."""
+    return sum(line.split()[1:5] == RESUME_WORDS for line in log.splitlines())
+
+
+RESUME_WORDS = ["-m", "hindsight", "train", "--resume"]
 
 
 def slots(run: Run, jobs: int) -> int:
