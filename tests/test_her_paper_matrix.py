@@ -43,6 +43,17 @@ def test_the_queue_fills_every_row_with_a_seed_before_any_row_gets_a_second(
     ]
 
 
+def test_a_partial_run_is_queued_before_every_new_one(tmp_path: Path) -> None:
+    todo = matrix.queue(tmp_path / "out", tmp_path / "runs")
+    slide = next(r for f, r in todo if f is seed_report.FIGURE)  # last in the order
+    slide.run_dir.mkdir(parents=True)
+    (slide.run_dir / "checkpoint.pt").write_bytes(b"")
+    (slide.run_dir / runner.PLANNED).write_text(json.dumps(list(slide.args)))
+    again = matrix.queue(tmp_path / "out", tmp_path / "runs")
+    assert again[0][1] == slide
+    assert [r for _, r in again[1:]] == [r for _, r in todo if r != slide]  # the rest in order
+
+
 def test_the_queue_holds_every_planned_run_once_by_its_arguments(tmp_path: Path) -> None:
     todo = matrix.queue(tmp_path / "out", tmp_path / "runs")
     queued = [r.args for _, r in todo]

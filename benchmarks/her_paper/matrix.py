@@ -8,7 +8,8 @@ expected to finish before `--until`; then every figure's summary and PNGs.
 
 The order: Fig 3 on FetchPush, Fig 4, Fig 5, Fig 6, the extensions, Fig 3 on
 FetchPickAndPlace, the seed report; within a figure seed 1 of every variant before seed 2, so a
-sitting cut short leaves every row with a seed rather than some rows with three. A run whose
+sitting cut short leaves every row with a seed rather than some rows with three. Partial runs
+(a checkpoint left by `--span` or a stop) go before all of them, in that order. A run whose
 arguments an earlier run of the queue has (Fig 5's `her-sparse` is Fig 3's `her-future-k4`) is
 not queued again: the report copies it (`markers.share_finished`). The seed report's one
 process on 2 threads takes every job slot (runner.cores), so it runs alone. Speeds come from
@@ -65,7 +66,9 @@ def queue(out: Path, runs: Path) -> list[tuple[experiment.Figure, runner.Run]]:
             if run.args not in seen:
                 seen.add(run.args)
                 order.append((figure, run))
-    return order
+    # A partial run (one that spanned sittings, or was stopped) goes first: its checkpoint
+    # lives only on this machine, and finishing it frees the slots it would hold later.
+    return sorted(order, key=lambda item: runner.state(item[1]) != "partial")
 
 
 def listing(todo: Sequence[tuple[experiment.Figure, runner.Run]], out: Path) -> list[str]:
