@@ -164,10 +164,14 @@ def _same_args(run: Run, saved: list[str] | None, where: Path) -> None:
         )
 
 
+RESUME_WORDS = ["-m", "hindsight", "train", "--resume"]
+"""The words after the interpreter in `launch`'s resume command (counted by `resumes`)."""
+
+
 def launch(run: Run) -> subprocess.Popen[bytes]:
     """Start (or, with a checkpoint, resume) one run; output appends to RUN_DIR/train.log."""
     if state(run) == "partial":
-        cmd = [sys.executable, "-m", "hindsight", "train", "--resume", str(run.run_dir)]
+        cmd = [sys.executable, *RESUME_WORDS, str(run.run_dir)]
         cmd += ["--total-steps", str(run.total_steps)]
     else:
         shutil.rmtree(run.run_dir, ignore_errors=True)
@@ -214,9 +218,6 @@ def resumes(log: str) -> int:
     """How often `launch` resumed the run: its command lines in train.log, not the lines where
     hindsight, stopped, suggests `hindsight train --resume ...` itself."""
     return sum(line.split()[1:5] == RESUME_WORDS for line in log.splitlines())
-
-
-RESUME_WORDS = ["-m", "hindsight", "train", "--resume"]
 
 
 def slots(run: Run, jobs: int) -> int:
