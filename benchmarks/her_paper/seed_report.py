@@ -65,7 +65,8 @@ FIGURE = experiment.Figure(
 
 
 def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
-    """Best success up to epoch 50 and success at epoch 50, per run and with CIs."""
+    """Best success up to epoch 50 and the last eval up to epoch 50 (epoch 50 itself unless the
+    run was cut: `epochs_reached` says how far each got), per run and with CIs."""
     curves = [report.read_curve(r.csv) for r in runs if r.marker.exists()]
     if not curves:
         return {"reported": REPORTED, "verdict": "not run"}
@@ -90,7 +91,7 @@ def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
         "epochs_reached": [round(r, 2) for r in reached],
         "needed_env_steps": EPOCHS * per_epoch if verdict == "inconclusive" else None,
         "best_up_to_epoch_50": {"runs": best, **est["best"]["mean"].as_dict()},
-        "at_epoch_50": {"runs": last, **est["last"]["mean"].as_dict()},
+        "last_up_to_epoch_50": {"runs": last, **est["last"]["mean"].as_dict()},
         "verdict": verdict,
     }
 
