@@ -4,7 +4,7 @@ machines (or on one loaded machine) compare.
     python -m benchmarks.flops --preset fetch-push [--set batch_size=512 ...]
 
 counts the matrix-multiply FLOPs of one learner update from the net shapes and batch size,
-pass by pass as `hindsight/algos/{ddpg,td3,sac,dqn}.py` run it (docs/PERFORMANCE.md, "Update
+pass by pass as `hindsight/algos/{ddpg,td3,sac,dqn,gcsl}.py` run it (docs/PERFORMANCE.md, "Update
 FLOPs"), and multiplies by the updates the trainer makes per env step. Only matmuls count, as
 in `torch.utils.flop_counter.FlopCounterMode`: bias adds, ReLU, tanh, LayerNorm, losses and
 Adam are a few FLOPs per activation or weight against 2 per weight per row for a matmul.
@@ -22,8 +22,8 @@ from typing import Any
 from hindsight.config import TrainConfig
 from hindsight.config.build import flatten
 
-ALGOS = ("ddpg", "td3", "sac", "dqn")
-"""Learners whose update is counted; the rest (ppo, gcsl, coop) have other schedules."""
+ALGOS = ("ddpg", "td3", "sac", "dqn", "gcsl")
+"""Learners whose update is counted; the rest (ppo, coop) have other schedules."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +108,8 @@ def update_macs(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> floa
     if config.algo == "ddpg" and config.exploration.kind == "noisy":
         raise ValueError("FLOPs of a noisy actor's update are not counted (exploration.kind)")
     d, k, a = input_dim(config, env), bootstrap_points(config), env.action_dim
+    if config.algo == "gcsl":
+        return gcsl_macs(config, env, d)
     if config.algo == "dqn":
         q = Net.mlp(d, config.dqn.hidden_sizes, (env.discrete_actions or 1) * reward_dim)
         targets = q.forward() * (2 if config.dqn.double else 1)
@@ -133,6 +135,15 @@ def update_macs(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> floa
         + actor_step
         + (2 * through_critic)
     )
+
+
+def gcsl_macs(config: TrainConfig, env: EnvSizes, in_dim: int) -> float:
+    """GCSL fits its one net to the relabeled rows only (`gcsl.relabeled_targets`): a forward
+    and a weight backward on the expected share of them, the sampler's relabel probability
+    (HER's k / (k + 1), capped at replay.her_max_ratio). No target, no input gradient."""
+    share = min(config.her.relabel_prob, config.replay.her_max_ratio)
+    net = Net.mlp(in_dim, config.gcsl.hidden_sizes, env.discrete_actions or env.action_dim)
+    return share * (net.forward() + net.backward())
 
 
 def updates_per_env_step(config: TrainConfig, horizon: int) -> float:

@@ -1,5 +1,5 @@
 """The update-FLOP formula (benchmarks.flops) counts what torch's FLOP counter sees in one real
-learner update, for DDPG, TD3, SAC and DQN, and the trainer's updates per env step."""
+learner update, for DDPG, TD3, SAC, DQN and GCSL, and the trainer's updates per env step."""
 
 from __future__ import annotations
 
@@ -23,8 +23,11 @@ def env_info(env: EnvSizes) -> GoalEnvInfo:
     )
 
 
-def random_batch(n: int, env: EnvSizes, k: int = 1, reward_dim: int = 1) -> TransitionBatch:
-    """`k` > 1: lambda-return windows (next_observation [B, K, obs], discount [B, K])."""
+def random_batch(
+    n: int, env: EnvSizes, k: int = 1, reward_dim: int = 1, relabeled: float = 0.0
+) -> TransitionBatch:
+    """`k` > 1: lambda-return windows (next_observation [B, K, obs], discount [B, K]);
+    `relabeled`: the share of rows flagged as relabeled (the first ones)."""
     rng = np.random.default_rng(0)
     next_shape = (n, env.obs_dim) if k == 1 else (n, k, env.obs_dim)
     action = (
@@ -40,17 +43,22 @@ def random_batch(n: int, env: EnvSizes, k: int = 1, reward_dim: int = 1) -> Tran
         next_observation=rng.normal(size=next_shape).astype(np.float32),
         discount=np.full((n, k) if k > 1 else n, 0.98, np.float32),
         terminated=np.zeros(n, bool),
-        relabeled=np.zeros(n, bool),
+        relabeled=np.arange(n) < round(relabeled * n),
     )
 
 
 def measured_gflop(
-    config: TrainConfig, env: EnvSizes, updates: int = 1, k: int = 1, reward_dim: int = 1
+    config: TrainConfig,
+    env: EnvSizes,
+    updates: int = 1,
+    k: int = 1,
+    reward_dim: int = 1,
+    relabeled: float = 0.0,
 ) -> float:
     """Mean GFLOP per update that FlopCounterMode counts over `updates` real updates."""
     torch.manual_seed(0)
     learner = build_learner(config, env_info(env), reward_dim=reward_dim)
-    batch = random_batch(config.batch_size, env, k, reward_dim)
+    batch = random_batch(config.batch_size, env, k, reward_dim, relabeled)
     with FlopCounterMode(display=False) as counter:
         for _ in range(updates):
             learner.update(batch)
@@ -153,6 +161,24 @@ def test_gflop_per_env_step_is_the_product():
     assert cost.gflop_per_env_step == pytest.approx(cost.gflop_per_update * 0.1)
 
 
+@pytest.mark.parametrize(("k", "cap"), [(4, 1.0), (4, 0.5), (1, 1.0)])
+def test_gcsl_formula_counts_only_the_relabeled_rows(k, cap):
+    """The sampler relabels k / (k + 1) of a batch (at most her_max_ratio), and GCSL fits only
+    those rows: the formula's expected share, against a batch holding exactly that share."""
+    config = recipe(
+        "gcsl", (128, 128, 128), 1000, **{"her.replay_k": k, "replay.her_max_ratio": cap}
+    )
+    share = min(k / (k + 1), cap)
+    counted = update_cost(config, FETCH).gflop_per_update
+    assert counted == pytest.approx(measured_gflop(config, FETCH, relabeled=share), rel=0.02)
+
+
+def test_gcsl_fits_nothing_without_relabels():
+    config = recipe("gcsl", (64, 64), 128, **{"her.strategy": "none"})
+    assert update_cost(config, FETCH).gflop_per_update == 0.0
+    assert measured_gflop(config, FETCH) == 0.0
+
+
 def test_unsupported_learners_are_refused():
     with pytest.raises(ValueError, match="counted"):
-        update_cost(replace(TrainConfig(), {"algo": "gcsl"}), FETCH)
+        update_cost(replace(TrainConfig(), {"algo": "ppo"}), FETCH)
