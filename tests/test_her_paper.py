@@ -84,6 +84,51 @@ def test_bootstrap_stratifies_by_task(backend: str) -> None:
     assert cis[0, 1] < points[1] < cis[1, 1]
 
 
+def two_level(scores: dict[str, list[float]], episodes: int) -> dict[str, dict[str, Estimate]]:
+    matrices = {k: np.array(v)[:, None] for k, v in scores.items()}
+    trials = {k: np.full_like(m, episodes, dtype=np.int64) for k, m in matrices.items()}
+    return stats.final_estimates(matrices, reps=2000, trials=trials)
+
+
+def test_two_runs_that_score_alike_still_carry_their_eval_noise() -> None:
+    """Two runs at 0.92 on 100 episodes each: the run bootstrap alone gives the point
+    [0.92, 0.92]; the two-level one a CI about as wide as 200 episodes' binomial (+-0.04)."""
+    alone = stats.final_estimates({"m": np.array([[0.92], [0.92]])}, reps=500)["m"]["mean"]
+    assert (alone.lo, alone.hi) == (0.92, 0.92)
+    est = two_level({"m": [0.92, 0.92]}, 100)["m"]["mean"]
+    assert est.lo == pytest.approx(0.92 - 1.96 * np.sqrt(0.92 * 0.08 / 200), abs=0.015)
+    assert est.hi == pytest.approx(0.92 + 1.96 * np.sqrt(0.92 * 0.08 / 200), abs=0.015)
+
+
+def test_a_gap_of_a_few_eval_episodes_between_two_seeds_each_is_no_confirmation() -> None:
+    """0.96 and 0.97 against 0.92 twice (Fig 6's future-k4 > future-k1 on 100 episodes): the
+    run bootstrap confirms it, the two-level bootstrap cannot tell them apart; the same gap
+    on 10,000 episodes a run is confirmed again."""
+    scores = {"a": [0.96, 0.97], "b": [0.92, 0.92]}
+    alone = stats.final_estimates({k: np.array(v)[:, None] for k, v in scores.items()}, 500)
+    assert stats.verdict(alone["a"]["iqm"], alone["b"]["iqm"]) == "confirmed"
+    est = two_level(scores, 100)
+    assert stats.verdict(est["a"]["iqm"], est["b"]["iqm"]) == "inconclusive"
+    est = two_level(scores, 10_000)
+    assert stats.verdict(est["a"]["iqm"], est["b"]["iqm"]) == "confirmed"
+
+
+def test_a_score_with_no_episodes_is_taken_as_exact(monkeypatch: pytest.MonkeyPatch) -> None:
+    """trials 0: only the runs are resampled, the numpy run bootstrap's CI exactly."""
+    monkeypatch.setattr(stats, "_rly", None)
+    scores = {"m": np.array([[0.2], [0.5], [0.9]])}
+    plain = stats.interval_estimates(scores, stats.aggregates, 300, seed=3)
+    exact = stats.interval_estimates(
+        scores, stats.aggregates, 300, seed=3, trials={"m": np.zeros((3, 1), np.int64)}
+    )
+    assert exact["m"][1] == pytest.approx(plain["m"][1])
+
+
+def test_a_two_level_bootstrap_refuses_scores_that_are_not_rates() -> None:
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        stats.final_estimates({"m": np.array([[1.5], [0.5]])}, 100, trials={"m": np.ones((2, 1))})
+
+
 def test_a_gap_asks_for_more_seeds_and_no_gap_for_more_steps() -> None:
     more_seeds = stats.needed_budget(
         Estimate(0.6, 0.4, 0.8), Estimate(0.4, 0.2, 0.6), 3, 1000, 800_000

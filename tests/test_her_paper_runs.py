@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import re
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -307,18 +308,22 @@ def test_the_tables_fill_the_rows_that_ran_and_say_not_run_yet_for_the_others(
         tmp_path, extensions_push.FIGURE, "--budget", "800", "--variants", "her-future-k4", "fresh"
     )
     for run in runs:
-        finished(run, [0.5, 0.9 if run.variant == "fresh" else 0.6], final_success_100=0.8)
+        # 40 evals of 10 episodes: 20 at 0.5, then 20 at 0.9 (fresh) or 0.6 (the recipe)
+        late = 0.9 if run.variant == "fresh" else 0.6
+        finished(run, [0.5] * 20 + [late] * 20, final_success_100=0.8)
     fig = extensions_push.FIGURE
     data = report.summary(fig.name, fig.title, runs, fig.findings, fig.budgets, reps=200)
     text = tables.section(fig, json.loads(json.dumps(data)), "")
     fresh, speed = [line for line in text.splitlines() if "fresh > her-future-k4" in line]
-    assert "0.80 [0.80, 0.80]" in fresh and "final_success_100" in fresh
-    assert "800 (3/3) / not reached (0/3)" in fresh  # steps to 0.9: fresh / baseline
+    # 3 runs at 0.8 on 100 episodes each: the CI is the binomial noise of 300 episodes
+    assert re.search(r"0\.80 \[0\.7\d, 0\.8\d\] / 0\.80", fresh)
+    assert "final_success_100" in fresh
+    assert "8,400 (3/3) / not reached (0/3)" in fresh  # steps to 0.9: fresh / baseline
     assert "| inconclusive |" in fresh  # both end at 0.8 over 100 episodes
-    # learning speed: the mean eval over the run, 0.70 against 0.55
+    # learning speed: the mean eval over the run, 0.70 against 0.55, on 400 episodes a run
     assert "(learning speed)" in speed and "| auc |" in speed and "| confirmed |" in speed
-    assert "0.70 [0.70, 0.70] / 0.70 [0.70, 0.70] (n = 3)" in speed
-    assert "0.55 [0.55, 0.55]" in speed
+    assert re.search(r"0\.70 \[0\.6\d, 0\.7\d\] / 0\.70 \[0\.6\d, 0\.7\d\] \(n = 3\)", speed)
+    assert re.search(r"0\.55 \[0\.5\d, 0\.5\d\]", speed)
     gcsl = [line for line in text.splitlines() if "gcsl > her-future-k4" in line]
     assert "not run yet" in gcsl[0] and "3 seeds x 384k" in gcsl[0]
     assert "Recipe fetch-push" in text
@@ -395,3 +400,23 @@ def test_a_finding_with_planned_claims_not_run_is_not_confirmed() -> None:
     reduced = report.judge(finding, est, curves, {"E": 4, "F": 4}, on_e)
     assert reduced["verdict"] == "confirmed"
     assert reduced["partial"] == "on the 1 planned of 2 claims (1 outside the planned matrix)"
+
+
+def test_each_score_brings_the_eval_episodes_behind_it() -> None:
+    """The two-level bootstrap's trials: 100 for final_success_100, one periodic eval's
+    episodes (as the run's arguments resolve them) for last_eval, all of them for auc."""
+    args = ["--preset", "fetch-push", "--env", "FetchPush-v4", "--eval-episodes", "80"]
+    steps, wall = np.array([4.0, 8.0]), np.array([1.0, 2.0])
+    scored = report.Curve(
+        steps,
+        wall,
+        np.array([0.5, 1.0]),
+        {"args": args, markers.SCORE: 0.9, "final_eval_episodes": 100},
+    )
+    assert report.trials([scored]) == [100]
+    unscored = dataclasses.replace(scored, marker={"args": args})
+    assert report.trials([unscored]) == [80]
+    assert report.trials([unscored], report.AUC) == [160]
+    from_preset = dataclasses.replace(scored, marker={"args": args[:4]})
+    assert report.trials([from_preset]) == [10]  # the fetch-push preset's eval_episodes
+    assert report.trials([dataclasses.replace(scored, marker={})]) == [0]  # no arguments

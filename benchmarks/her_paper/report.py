@@ -14,6 +14,7 @@ score cannot tell them apart but the curve can.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 from collections.abc import Sequence
@@ -30,7 +31,7 @@ THRESHOLD = 0.9
 """Steps to THRESHOLD: the env steps of a run's first periodic eval at or above it."""
 LAST_EVAL = "last_eval"
 """The score of a method some of whose runs lack final_success_100: each run's last eval."""
-AUC = "auc"
+AUC: Literal["auc"] = "auc"
 """The score of a learning-speed claim: each run's mean periodic eval success over the run."""
 Measure = Literal["final", "auc"]
 
@@ -118,6 +119,35 @@ def scores(curves: Sequence[Curve]) -> list[float]:
     return [float(c.success[-1]) for c in curves]
 
 
+@functools.cache
+def _eval_episodes(args: tuple[str, ...]) -> int:
+    from hindsight.cli import build_parser, config_from_args
+
+    try:
+        return int(config_from_args(build_parser().parse_args(["train", *args])).eval_episodes)
+    except (SystemExit, ValueError):  # arguments this version no longer reads
+        return 0
+
+
+def eval_episodes(curve: Curve) -> int:
+    """Episodes of one of the run's periodic evals, as its marker's arguments resolve them
+    (preset, flags, --set); 0 when unknown (no marker, or arguments this version refuses)."""
+    args = curve.marker.get("args")
+    return _eval_episodes(tuple(args)) if args else 0
+
+
+def trials(curves: Sequence[Curve], measure: Measure = "final") -> list[int]:
+    """The eval episodes behind each run's score (`stats.interval_estimates`' two-level
+    bootstrap): final_success_100's own episodes, one periodic eval's for last_eval, and all of
+    the run's periodic evals for auc (the mean of unequal success rates varies less than one
+    binomial of the same mean: the CI errs wide)."""
+    if measure == AUC:
+        return [eval_episodes(c) * c.success.size for c in curves]
+    if score_name(curves) == markers.SCORE:
+        return [int(c.marker.get("final_eval_episodes", markers.EPISODES)) for c in curves]
+    return [eval_episodes(c) for c in curves]
+
+
 def median_steps(steps: Sequence[int | None]) -> float | None:
     """Median steps to THRESHOLD, a run that never got there counted as infinitely slow;
     None when the median is such a run."""
@@ -142,10 +172,13 @@ def summary(
     steps to 0.9 and core-hours; per finding its claims' verdicts and, if inconclusive, the
     budget needed; the figure's recipe and core-hours."""
     curves = load(runs)
-    by_method = {f"{e}|{v}": np.array(scores(cs))[:, None] for (e, v), cs in curves.items()}
-    est = stats.final_estimates(by_method, reps) if by_method else {}
-    aucs = {f"{e}|{v}": np.array([c.auc for c in cs])[:, None] for (e, v), cs in curves.items()}
-    est_auc = stats.final_estimates(aucs, reps) if aucs else {}
+    keys = {f"{e}|{v}": cs for (e, v), cs in curves.items()}
+    by_method = {k: np.array(scores(cs))[:, None] for k, cs in keys.items()}
+    n_final = {k: np.array(trials(cs))[:, None] for k, cs in keys.items()}
+    est = stats.final_estimates(by_method, reps, trials=n_final) if by_method else {}
+    aucs = {k: np.array([c.auc for c in cs])[:, None] for k, cs in keys.items()}
+    n_auc = {k: np.array(trials(cs, AUC))[:, None] for k, cs in keys.items()}
+    est_auc = stats.final_estimates(aucs, reps, trials=n_auc) if aucs else {}
     methods = [
         method(env, variant, cs, est[key], est_auc[key])
         for (env, variant), cs in curves.items()
@@ -166,8 +199,11 @@ def summary(
         f"{markers.EPISODES} fresh episodes (hindsight eval, seed {markers.EVAL_SEED}) when every "
         f"run of the method has it, else {LAST_EVAL} = the last periodic eval (deterministic "
         "policy, success at the last step, eval_episodes episodes); IQM and mean over runs; "
-        f"stratified bootstrap 95% percentile CIs, {reps} resamples",
-        "backend": stats.BACKEND,
+        f"two-level stratified bootstrap 95% percentile CIs, {reps} resamples: runs with "
+        "replacement, then each drawn run's score as Binomial(its eval episodes, score) / "
+        "episodes, so a CI holds each run's eval noise as well as the spread of the runs",
+        "backend": "numpy",
+        "curves_backend": stats.BACKEND,
         "rule": "claim A > B, once every planned run of A and B has finished: confirmed if IQM "
         "CI of A lies above B's, refuted if below, inconclusive if they overlap (before that: "
         "inconclusive, with the runs still missing); a finding: refuted if any claim is, "

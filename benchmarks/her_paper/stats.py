@@ -7,6 +7,14 @@ statistical precipice", NeurIPS 2021): runs are resampled with replacement withi
 They come from `rliable` (the benchmark-only extra `[bench]`); where it is not installed (CI
 installs `[dev]` only) the same bootstrap runs in numpy, and `BACKEND` says which one ran.
 
+A run's score is itself a success rate over a few eval episodes (100 for final_success_100,
+10 for one periodic eval), so with 2 or 3 runs the run bootstrap alone gives CIs no wider than
+the runs' spread, which can be a point when two runs score alike. Given `trials`, the episodes
+behind each score, the bootstrap is two-level (numpy; rliable has no such option): it draws
+runs as above, then each drawn run's score as Binomial(trials, score) / trials, so the CI holds
+the eval noise of each run as well. With many runs this counts that noise twice (the runs'
+spread already holds it): the CIs err wide, never narrow.
+
 The verdict rule (docs/REPRODUCTION.md): a claim "A beats B" is
 - **confirmed** when A's CI lies wholly above B's (A.lo > B.hi),
 - **refuted** when it lies wholly below (A.hi < B.lo),
@@ -68,10 +76,22 @@ def aggregates(scores: np.ndarray) -> np.ndarray:
 
 
 def interval_estimates(
-    scores: dict[str, np.ndarray], statistic: Statistic, reps: int = 2000, seed: int = 0
+    scores: dict[str, np.ndarray],
+    statistic: Statistic,
+    reps: int = 2000,
+    seed: int = 0,
+    trials: dict[str, np.ndarray] | None = None,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per method: (point estimates [S], CIs [2, S]) of `statistic` on its [runs, tasks]
-    matrix, by stratified bootstrap with `reps` resamples."""
+    matrix, by stratified bootstrap with `reps` resamples; with `trials` (the eval episodes
+    behind each score, same shapes; 0 for a score taken as exact), two-level (module
+    docstring)."""
+    if trials is not None:
+        rng = np.random.default_rng(seed)
+        return {
+            k: _numpy_bootstrap(np.asarray(v, float), statistic, reps, rng, trials[k])
+            for k, v in scores.items()
+        }
     if _rly is not None:
         np.random.seed(seed)  # rliable's bootstrap draws from numpy's global generator
         points, cis = _rly.get_interval_estimates(
@@ -85,12 +105,23 @@ def interval_estimates(
 
 
 def _numpy_bootstrap(
-    scores: np.ndarray, statistic: Statistic, reps: int, rng: np.random.Generator
+    scores: np.ndarray,
+    statistic: Statistic,
+    reps: int,
+    rng: np.random.Generator,
+    trials: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     runs, tasks = scores.shape
     # Stratified: each task's runs are resampled on their own, then the statistic is taken.
     rows = rng.integers(0, runs, size=(reps, runs, tasks))
     resampled = np.take_along_axis(scores[None], rows, axis=1)
+    if trials is not None:
+        n = np.take_along_axis(np.broadcast_to(trials, scores.shape)[None], rows, axis=1)
+        n = n.astype(np.int64)
+        if ((scores < 0) | (scores > 1)).any():
+            raise ValueError("a two-level bootstrap needs success rates in [0, 1] as scores")
+        drawn = rng.binomial(np.maximum(n, 1), resampled) / np.maximum(n, 1)
+        resampled = np.where(n > 0, drawn, resampled)
     stats = np.stack([np.atleast_1d(statistic(r)) for r in resampled])
     tail = 100 * (1 - CONFIDENCE) / 2
     cis = np.percentile(stats, [tail, 100 - tail], axis=0)
@@ -98,11 +129,16 @@ def _numpy_bootstrap(
 
 
 def final_estimates(
-    scores: dict[str, np.ndarray], reps: int = 2000, seed: int = 0
+    scores: dict[str, np.ndarray],
+    reps: int = 2000,
+    seed: int = 0,
+    trials: dict[str, np.ndarray] | None = None,
 ) -> dict[str, dict[str, Estimate]]:
-    """Per method: {"iqm": Estimate, "mean": Estimate} of its final success."""
+    """Per method: {"iqm": Estimate, "mean": Estimate} of its final success (two-level with
+    `trials`, `interval_estimates`)."""
     out = {}
-    for name, (points, cis) in interval_estimates(scores, aggregates, reps, seed).items():
+    estimates = interval_estimates(scores, aggregates, reps, seed, trials)
+    for name, (points, cis) in estimates.items():
         out[name] = {
             stat: Estimate(float(points[i]), float(cis[0, i]), float(cis[1, i]))
             for i, stat in enumerate(("iqm", "mean"))
