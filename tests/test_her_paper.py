@@ -23,6 +23,7 @@ from benchmarks.her_paper import (
     seed_report_forms,
     single_goal,
     stats,
+    tables,
 )
 from benchmarks.her_paper.stats import Estimate
 
@@ -295,6 +296,21 @@ def test_the_seed_report_is_refuted_only_after_50_epochs(tmp_path: Path) -> None
     assert result["best_up_to_epoch_50"]["runs"] == [0.75, 0.8]  # type: ignore[index]
 
 
+def test_the_seed_report_waits_for_every_planned_seed(tmp_path: Path) -> None:
+    """One finished seed of three, far above 0.612: its one-run CI is a point, no verdict."""
+    argv = ["--seeds", "3", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+    runs = experiment.plan(
+        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
+    )
+    fake_finished(runs[0], [0.1, 0.9])
+    result = seed_report.compare(runs, 200)
+    assert (result["finished_seeds"], result["planned_seeds"]) == (1, 3)
+    assert result["verdict"] == "inconclusive" and result["needed_seeds"] == 3
+    for run in runs[1:]:
+        fake_finished(run, [0.1, 0.9])
+    assert seed_report.compare(runs, 200)["verdict"] == "confirmed"
+
+
 def test_a_finished_process_gets_its_csv_then_its_marker(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -413,3 +429,17 @@ def test_seed_report_forms_project_a_seed_from_cycles_and_evaluations(tmp_path: 
     assert got["env_steps_per_s"] == 200.0 and got["s_per_cycle"] == pytest.approx(3.2)
     assert got["s_per_eval"] == 4.0
     assert got["projected_h_per_seed"] == pytest.approx(50 * 164 / 3600, abs=0.01)
+
+
+def test_the_seed_report_row_says_what_is_still_missing(tmp_path: Path) -> None:
+    argv = ["--seeds", "3", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
+    runs = experiment.plan(
+        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
+    )
+    assert "not run yet" in tables.seed_report_rows(seed_report.FIGURE, None)[-1]
+    fake_finished(runs[0], [0.1, 0.7])
+    row = tables.seed_report_rows(
+        seed_report.FIGURE, {"seed_report": seed_report.compare(runs, 200)}
+    )[-1]
+    assert "0.70 [0.70, 0.70] (1 runs)" in row and "| inconclusive |" in row
+    assert "3 seeds x 2,000k env steps (1 of 3 finished)" in row

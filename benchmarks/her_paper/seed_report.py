@@ -21,8 +21,9 @@ benchmarks/results/seed_report_forms.json). On 8 or more cores the ranks are the
 
 Compare in env steps (epochs), not wall time. Verdict: confirmed when the 95% CI of our best
 success up to epoch 50 lies at or above 0.712 - TOLERANCE, refuted when it lies wholly below,
-inconclusive otherwise (`stats.reference_verdict`). Runs cut before epoch 50 (`--budget`) can
-confirm but not refute: a best so far is a lower bound on the best up to epoch 50.
+inconclusive otherwise (`stats.reference_verdict`), once every planned seed has finished
+(before that: inconclusive). Runs cut before epoch 50 (`--budget`) can confirm but not
+refute: a best so far is a lower bound on the best up to epoch 50.
 """
 
 from __future__ import annotations
@@ -85,11 +86,18 @@ def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
         # A best so far can only rise by epoch 50, and so can its CI: a run cut short may
         # confirm the report's number, never refute it.
         verdict = "inconclusive"
+    if len(curves) < len(runs):
+        # As every figure's claims: no verdict on some of the planned seeds (one seed's CI
+        # is a point).
+        verdict = "inconclusive"
     return {
         "reported": REPORTED,
         "tolerance": TOLERANCE,
+        "planned_seeds": len(runs),
+        "finished_seeds": len(curves),
         "epochs_reached": [round(r, 2) for r in reached],
         "needed_env_steps": EPOCHS * per_epoch if verdict == "inconclusive" else None,
+        "needed_seeds": len(runs) if verdict == "inconclusive" else None,
         "best_up_to_epoch_50": {"runs": best, **est["best"]["mean"].as_dict()},
         "last_up_to_epoch_50": {"runs": last, **est["last"]["mean"].as_dict()},
         "verdict": verdict,

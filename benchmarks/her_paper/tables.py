@@ -117,8 +117,12 @@ def seed_report_rows(fig: experiment.Figure, data: dict[str, Any] | None) -> lis
         return [*head, f"| {SEED_CLAIM} | | not run yet | {budget} |"]
     best = found["best_up_to_epoch_50"]
     ours = f"{estimate(best)} ({len(best['runs'])} runs)"
-    need = found.get("needed_env_steps")
-    return [*head, f"| {SEED_CLAIM} | {ours} | {found['verdict']} | {need or ''} |"]
+    steps, seeds = found.get("needed_env_steps"), found.get("needed_seeds")
+    need = "" if steps is None else f"{steps / 1000:,.0f}k env steps a seed"
+    if steps is not None and seeds is not None:
+        done = f"{found['finished_seeds']} of {found['planned_seeds']} finished"
+        need = f"{seeds} seeds x {steps / 1000:,.0f}k env steps ({done})"
+    return [*head, f"| {SEED_CLAIM} | {ours} | {found['verdict']} | {need} |"]
 
 
 def section(fig: experiment.Figure, data: dict[str, Any] | None, tag: str) -> str:
