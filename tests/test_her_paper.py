@@ -114,6 +114,14 @@ def test_a_gap_of_a_few_eval_episodes_between_two_seeds_each_is_no_confirmation(
     assert stats.verdict(est["a"]["iqm"], est["b"]["iqm"]) == "confirmed"
 
 
+def test_a_methods_two_level_ci_depends_on_its_own_runs_only() -> None:
+    """Adding a method, or a run to another method, leaves a method's CI as it was."""
+    alone = two_level({"m": [0.07]}, 100)["m"]["iqm"]
+    beside = two_level({"a": [0.77], "m": [0.07]}, 100)["m"]["iqm"]
+    more = two_level({"a": [0.77, 0.93], "m": [0.07]}, 100)["m"]["iqm"]
+    assert alone == beside == more
+
+
 def test_a_score_with_no_episodes_is_taken_as_exact(monkeypatch: pytest.MonkeyPatch) -> None:
     """trials 0: only the runs are resampled, the numpy run bootstrap's CI exactly."""
     monkeypatch.setattr(stats, "_rly", None)

@@ -87,9 +87,16 @@ def interval_estimates(
     behind each score, same shapes; 0 for a score taken as exact), two-level (module
     docstring)."""
     if trials is not None:
-        rng = np.random.default_rng(seed)
+        # A generator per method, seeded by its name: its CI depends on its own runs only, not
+        # on which other methods (or how many of their runs) share the summary.
         return {
-            k: _numpy_bootstrap(np.asarray(v, float), statistic, reps, rng, trials[k])
+            k: _numpy_bootstrap(
+                np.asarray(v, float),
+                statistic,
+                reps,
+                np.random.default_rng([seed, *k.encode()]),
+                trials[k],
+            )
             for k, v in scores.items()
         }
     if _rly is not None:
