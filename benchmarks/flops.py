@@ -139,9 +139,11 @@ def update_macs(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> floa
 
 def gcsl_macs(config: TrainConfig, env: EnvSizes, in_dim: int) -> float:
     """GCSL fits its one net to the relabeled rows only (`gcsl.relabeled_targets`): a forward
-    and a weight backward on the expected share of them, the sampler's relabel probability
-    (HER's k / (k + 1), capped at replay.her_max_ratio). No target, no input gradient."""
-    share = min(config.her.relabel_prob, config.replay.her_max_ratio)
+    and a weight backward on the expected share of them, the relabel probability the sampler
+    itself uses (`HindsightGoals.from_config`). No target, no input gradient."""
+    from hindsight.replay.relabel import HindsightGoals
+
+    share = HindsightGoals.from_config(config.her, config.replay).relabel_prob
     net = Net.mlp(in_dim, config.gcsl.hidden_sizes, env.discrete_actions or env.action_dim)
     return share * (net.forward() + net.backward())
 
