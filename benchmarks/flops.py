@@ -1,7 +1,7 @@
 """Update FLOPs per env step: a cost that needs no stopwatch, so recipes measured on different
 machines (or on one loaded machine) compare.
 
-    python -m benchmarks.flops --preset fetch-push [--set batch_size=512 ...]
+    python -m benchmarks.flops --preset fetch-push [--algo gcsl] [--set batch_size=512 ...]
 
 counts the matrix-multiply FLOPs of one learner update from the net shapes and batch size,
 pass by pass as `hindsight/algos/{ddpg,td3,sac,dqn,gcsl}.py` run it (docs/PERFORMANCE.md, "Update
@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from hindsight.config import TrainConfig
-from hindsight.config.build import flatten
 
 ALGOS = ("ddpg", "td3", "sac", "dqn", "gcsl")
 """Learners whose update is counted; the rest (ppo, coop) have other schedules."""
@@ -182,25 +181,28 @@ def run_cost(config: dict[str, Any], env_report: dict[str, Any]) -> UpdateCost |
         return None
 
 
-def main() -> None:
-    from hindsight.config import presets, with_overrides
+def config_of(train_args: Sequence[str]) -> TrainConfig:
+    """The config `hindsight train` would run with these arguments: preset, flags and --set
+    by the CLI's own rules, so a DDPG-tuned preset serves `--algo gcsl` here as it does there."""
+    from hindsight.cli import build_parser, config_from_args
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", default="fetch-push")
-    parser.add_argument("--set", action="append", default=[], help="KEY=VALUE (JSON value)")
+    return config_from_args(build_parser().parse_args(["train", *train_args]))
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        epilog="Every other argument is read as `hindsight train` reads it (--preset, --algo, "
+        "--set KEY=VALUE, ...).",
+    )
     parser.add_argument("--obs-dim", type=int, default=25, help="FetchPush: 25")
     parser.add_argument("--goal-dim", type=int, default=3)
     parser.add_argument("--action-dim", type=int, default=4)
     parser.add_argument("--horizon", type=int, default=50)
-    args = parser.parse_args()
-    overrides = flatten(presets.load(args.preset))
-    for item in args.set:
-        key, _, raw = item.partition("=")
-        try:
-            overrides[key] = json.loads(raw)
-        except json.JSONDecodeError:
-            overrides[key] = raw
-    config = with_overrides(TrainConfig().to_dict(), overrides)
+    args, train_args = parser.parse_known_args(argv)
+    if "--preset" not in train_args:
+        train_args = ["--preset", "fetch-push", *train_args]
+    config = config_of(train_args)
     env = EnvSizes(args.obs_dim, args.goal_dim, args.action_dim, config.horizon or args.horizon)
     print(json.dumps(update_cost(config, env).figures()))
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from benchmarks import fetch
-from benchmarks.flops import flatten
 from hindsight.config import TrainConfig, presets, with_overrides
+from hindsight.config.build import flatten
 
 PRESET = "fetch-push-3x256"
 """The previous fetch-push recipe: 3x256 nets, the FLOP figures below."""

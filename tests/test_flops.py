@@ -3,12 +3,14 @@ learner update, for DDPG, TD3, SAC, DQN and GCSL, and the trainer's updates per 
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from benchmarks.flops import EnvSizes, update_cost, updates_per_env_step
+from benchmarks.flops import EnvSizes, config_of, main, update_cost, updates_per_env_step
 from hindsight.algos.factory import build_learner
 from hindsight.config import TrainConfig, replace
 from hindsight.types import GoalEnvInfo, TransitionBatch
@@ -182,3 +184,16 @@ def test_gcsl_fits_nothing_without_relabels():
 def test_unsupported_learners_are_refused():
     with pytest.raises(ValueError, match="counted"):
         update_cost(replace(TrainConfig(), {"algo": "ppo"}), FETCH)
+
+
+def test_the_command_reads_its_arguments_as_train_does(capsys):
+    """`--algo gcsl` on the DDPG-tuned fetch-push preset: train leaves the preset's ddpg.* out,
+    and so does the command, which counts the config train would run."""
+    main(["--algo", "gcsl", "--set", "gcsl.hidden_sizes=[128,128,128]"])
+    printed = json.loads(capsys.readouterr().out)
+    config = config_of(["--preset", "fetch-push", "--algo", "gcsl"])
+    config = replace(config, {"gcsl.hidden_sizes": [128, 128, 128]})
+    assert config.batch_size == 1024  # the preset applied
+    assert printed["gflop_per_env_step"] == pytest.approx(
+        update_cost(config, FETCH).gflop_per_env_step, abs=1e-6
+    )
