@@ -14,12 +14,15 @@ Acting and evaluation forwards are not update FLOPs and are left out.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
+import io
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
-from hindsight.config import TrainConfig
+from hindsight.config import TrainConfig, replace
 
 ALGOS = ("ddpg", "td3", "sac", "dqn", "gcsl")
 """Learners whose update is counted; the rest (ppo, coop) have other schedules."""
@@ -187,6 +190,34 @@ def config_of(train_args: Sequence[str]) -> TrainConfig:
     from hindsight.cli import build_parser, config_from_args
 
     return config_from_args(build_parser().parse_args(["train", *train_args]))
+
+
+@functools.cache
+def _env_sizes(env_id: str, kwargs: str, horizon: int | None) -> tuple[EnvSizes, int]:
+    """(the env's sizes as start-up finds them, its goal dim), for one env and horizon."""
+    from hindsight.envs.setup import open_goal_env
+
+    config = replace(TrainConfig(), {"env_id": env_id, "env_kwargs": json.loads(kwargs)})
+    info, env = open_goal_env(replace(config, {"horizon": horizon}))
+    env.close()
+    return EnvSizes.from_report(asdict(info)), info.goal_dim
+
+
+@functools.cache
+def args_cost(train_args: tuple[str, ...]) -> UpdateCost | None:
+    """The update cost of the run `hindsight train` makes with these arguments (a finished
+    run's marker keeps them), its env opened to read its sizes; None when the arguments, the
+    env or the learner is beyond this version."""
+    from hindsight.replay.vector_reward import build_vector_reward
+
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):  # argparse's refusal: None says it
+            config = config_of(train_args)
+        kwargs = json.dumps(config.env_kwargs, sort_keys=True)
+        env, goal_dim = _env_sizes(config.env_id, kwargs, config.horizon)
+        return update_cost(config, env, build_vector_reward(config.replay, goal_dim)[1])
+    except (SystemExit, Exception):  # refused arguments, an env that will not open, no formula
+        return None
 
 
 def main(argv: Sequence[str] | None = None) -> None:

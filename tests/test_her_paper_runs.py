@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from benchmarks.flops import args_cost
 from benchmarks.her_paper import (
     experiment,
     extensions_push,
@@ -299,6 +300,26 @@ def test_core_hours_are_the_runs_wall_seconds_times_the_cores_its_processes_used
     assert report.core_hours([eight]) == pytest.approx(8 * 300 / 3600)
     on_two = dataclasses.replace(eight, marker={**eight.marker, "cpus": 2})
     assert report.core_hours([on_two]) == pytest.approx(2 * 300 / 3600)  # 8 ranks on 2 cores
+
+
+def test_update_tflop_is_each_runs_gflop_per_env_step_times_its_env_steps(
+    tmp_path: Path,
+) -> None:
+    """Machine-free cost beside the core-hours: fetch-push's 0.0741 GFLOP per env step (the
+    formula of benchmarks.flops on the run's own arguments) over each run's 1,200 steps."""
+    runs = planned(
+        tmp_path, single_goal.FIGURE, "--budget", "1200", "--variants", "ddpg", "her-future-k4"
+    )
+    for run in runs:
+        finished(run, [0.0, 0.1, 0.2])
+    gflop = args_cost(tuple(runs[0].args))
+    assert gflop is not None and gflop.gflop_per_env_step == pytest.approx(0.0741, abs=1e-4)
+    data = summary_of(runs)
+    assert data["update_tflop"] == pytest.approx(6 * 1200 * 0.0741 / 1000, abs=0.06)
+    assert data["update_tflop_shared"] == 0.0
+    assert {m["update_tflop"] for m in data["methods"]} == {round(3 * 1200 * 0.0741e-3, 1)}
+    unknown = dataclasses.replace(report.read_curve(runs[0].csv), marker={"args": ["--nope"]})
+    assert report.update_tflop([unknown]) is None  # arguments this version refuses
 
 
 def test_the_tables_fill_the_rows_that_ran_and_say_not_run_yet_for_the_others(

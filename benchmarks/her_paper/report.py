@@ -160,6 +160,22 @@ def core_hours(curves: Sequence[Curve]) -> float:
     return sum(float(c.wall_seconds[-1]) * c.cores for c in curves) / 3600
 
 
+def update_tflop(curves: Sequence[Curve]) -> float | None:
+    """Update TFLOP the runs spent: each run's GFLOP per env step (`benchmarks.flops`, from its
+    marker's arguments) times its env steps; None when a run's cost cannot be counted."""
+    from benchmarks.flops import args_cost
+
+    costs = [args_cost(tuple(c.marker.get("args") or ())) for c in curves]
+    if any(cost is None for cost in costs):
+        return None
+    spent = sum(
+        cost.gflop_per_env_step * float(c.env_steps[-1])
+        for cost, c in zip(costs, curves, strict=True)
+        if cost is not None
+    )
+    return round(spent / 1000, 1)
+
+
 def summary(
     figure: str,
     title: str,
@@ -219,6 +235,11 @@ def summary(
         "process with torch_threads=1 per run counts 1; a run of N workers with T threads "
         "each counts N x T, at most the machine's CPUs); "
         "core_hours_shared is the part trained by another figure (shared_from)",
+        "update_tflop": update_tflop(everything),
+        "update_tflop_shared": update_tflop(shared),
+        "update_tflop_note": "learner-update TFLOP of the finished runs, machine-free: each "
+        "run's update GFLOP per env step (benchmarks.flops, from its marker's arguments) times "
+        "its env steps; null when a run's cost cannot be counted",
         "methods": methods,
         "findings": judged,
     }
@@ -254,6 +275,7 @@ def method(
         f"steps_to_{THRESHOLD}_median": median_steps(steps),
         "shared_from": [c.marker.get("shared_from") for c in cs],
         "core_hours": round(core_hours(cs), 2),
+        "update_tflop": update_tflop(cs),
         "wall_seconds_mean": round(float(np.mean(walls)), 1),
         "env_steps_per_s": round(
             float(np.mean([c.env_steps[-1] / max(c.wall_seconds[-1], 1e-9) for c in cs])), 1

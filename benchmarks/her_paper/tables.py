@@ -2,8 +2,8 @@
 summary JSONs: per claim of each finding the IQM and mean with 95% bootstrap CIs of both
 methods, the score they are of (`auc`, the mean eval over the run, for a learning-speed
 claim), median steps to 0.9, the verdict and what an inconclusive claim needs; per finding
-the core-hours of its runs; a claim whose methods have no finished runs says "not run yet"
-and the runs planned for it.
+the core-hours and update TFLOP of its runs; a claim whose methods have no finished runs says
+"not run yet" and the runs planned for it.
 
     python -m benchmarks.her_paper.multi_goal --report-only   # each figure: its summary
     python -m benchmarks.her_paper.tables [--out DIR] [--tag _tiny] [--figures NAME ...]
@@ -22,7 +22,7 @@ from benchmarks.her_paper import cost, experiment, report, runner
 
 HEAD = (
     "| claim (A > B) | A: IQM [95% CI] / mean [95% CI] | B: IQM [95% CI] / mean [95% CI] "
-    "| score | steps to 0.9, A / B (median) | verdict | needs | core-h |\n"
+    "| score | steps to 0.9, A / B (median) | verdict | needs | core-h (update TFLOP) |\n"
     "|---|---|---|---|---|---|---|---|"
 )
 
@@ -53,8 +53,11 @@ def claim_rows(fig: experiment.Figure, data: dict[str, Any] | None) -> list[str]
     for finding in fig.findings:
         mine = judged.get(finding.name, {})
         used = {(c.env, x) for c in finding.claims for x in (c.better, c.worse)}
-        hours = [methods[k].get("core_hours", 0.0) for k in used if k in methods]
-        spent = f"{sum(hours):.1f}" if hours else ""
+        ran = [methods[k] for k in used if k in methods]
+        spent = f"{sum(m.get('core_hours', 0.0) for m in ran):.1f}" if ran else ""
+        tflop = [m.get("update_tflop") for m in ran]
+        if ran and None not in tflop:
+            spent += f" ({sum(tflop):,.0f})"
         verdict = mine.get("verdict", "not run").replace("not run", "not run yet")
         part = mine.get("partial", "")
         rows.append(
@@ -134,11 +137,16 @@ def section(fig: experiment.Figure, data: dict[str, Any] | None, tag: str) -> st
     else:
         recipe = ", ".join(data.get("recipe") or ["not recorded"])
         hours, shared = data.get("core_hours", 0.0), data.get("core_hours_shared", 0.0)
+        tflop, tflop_shared = data.get("update_tflop"), data.get("update_tflop_shared")
+        spent, other = f"{hours:.1f} core-hours", f"{shared:.1f} core-hours"
+        if tflop is not None and tflop_shared is not None:
+            spent += f" and {tflop:,.0f} update TFLOP"
+            other += f" and {tflop_shared:,.0f} TFLOP"
         lines.append(
             f"Recipe {recipe}; budget {budgets}; {data['finished_runs']} of "
             f"{data['planned_runs']} planned runs finished, {data.get('shared_runs', 0)} of "
-            f"them shared from other figures; {hours:.1f} core-hours, {shared:.1f} of them "
-            "trained for another figure."
+            f"them shared from other figures; {spent}, of which {other} were trained for "
+            "another figure."
         )
     rows = (
         seed_report_rows(fig, data) if fig.name == "seed_report" else [HEAD, *claim_rows(fig, data)]
