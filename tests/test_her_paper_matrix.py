@@ -86,6 +86,10 @@ def test_a_run_keeps_busy_its_ranks_times_their_torch_threads() -> None:
     assert runner.cores([*fixed, "--workers", "8"]) == 8
     assert runner.cores([*fixed, "--set", "torch_threads=2"]) == 2  # the last --set wins
     assert runner.cores(["--workers", "4", *fixed, "--set", "torch_threads=2"]) == 8
+    # read as train reads them: the preset's own threads (fetch-pickandplace: 2), then flags
+    assert runner.cores(["--preset", "fetch-pickandplace"]) == 2
+    assert runner.cores(["--preset", "fetch-pickandplace", *fixed]) == 1
+    assert runner.cores(["--preset", "fetch-pickandplace", "--workers", "3"]) == 6
 
 
 def test_a_run_on_every_core_waits_for_every_slot_and_holds_them(

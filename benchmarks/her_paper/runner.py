@@ -23,7 +23,9 @@ Every marker gets the final policy's success on 100 fresh episodes (`markers.sco
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import os
 import shutil
@@ -86,12 +88,20 @@ class Run:
 
 
 def cores(args: Sequence[str]) -> int:
-    """Cores a run keeps busy, from its arguments: its processes (1, or the ranks of
-    --workers) times each one's torch threads (the last `--set torch_threads=N`; 1 without)."""
-    args = list(args)
-    ranks = int(args[args.index("--workers") + 1]) if "--workers" in args else 1
-    threads = [int(a.partition("=")[2]) for a in args if a.startswith("torch_threads=")]
-    return ranks * (threads[-1] if threads else 1)
+    """Cores a run keeps busy: its ranks (`workers`) times each one's torch threads, as
+    `hindsight train` resolves the arguments (preset, flags, --set); without a config this
+    version can read, the flags alone (--workers, the last `--set torch_threads=N`)."""
+    from benchmarks.flops import config_of
+
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            config = config_of(args)
+        return config.workers * config.torch_threads
+    except (SystemExit, ValueError):
+        args = list(args)
+        ranks = int(args[args.index("--workers") + 1]) if "--workers" in args else 1
+        threads = [int(a.partition("=")[2]) for a in args if a.startswith("torch_threads=")]
+        return ranks * (threads[-1] if threads else 1)
 
 
 SYNC = ("--set", "collect_mode=sync")
