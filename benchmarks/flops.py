@@ -208,15 +208,20 @@ def args_cost(train_args: tuple[str, ...]) -> UpdateCost | None:
     """The update cost of the run `hindsight train` makes with these arguments (a finished
     run's marker keeps them), its env opened to read its sizes; None when the arguments, the
     env or the learner is beyond this version."""
+    import gymnasium
+
     from hindsight.replay.vector_reward import build_vector_reward
 
+    if not train_args:  # a marker without arguments: its run is unknown, not the default's
+        return None
     try:
         with contextlib.redirect_stderr(io.StringIO()):  # argparse's refusal: None says it
             config = config_of(train_args)
         kwargs = json.dumps(config.env_kwargs, sort_keys=True)
         env, goal_dim = _env_sizes(config.env_id, kwargs, config.horizon)
         return update_cost(config, env, build_vector_reward(config.replay, goal_dim)[1])
-    except (SystemExit, Exception):  # refused arguments, an env that will not open, no formula
+    # refused arguments or config, an env that is not registered or will not open, no formula
+    except (SystemExit, ValueError, ImportError, gymnasium.error.Error):
         return None
 
 

@@ -320,6 +320,9 @@ def test_update_tflop_is_each_runs_gflop_per_env_step_times_its_env_steps(
     assert {m["update_tflop"] for m in data["methods"]} == {round(3 * 1200 * 0.0741e-3, 1)}
     unknown = dataclasses.replace(report.read_curve(runs[0].csv), marker={"args": ["--nope"]})
     assert report.update_tflop([unknown]) is None  # arguments this version refuses
+    bare = dataclasses.replace(unknown, marker={})
+    assert report.update_tflop([bare]) is None  # no arguments: not the default config's cost
+    assert args_cost(("--env", "NoSuchEnv-v0")) is None
 
 
 def test_the_tables_fill_the_rows_that_ran_and_say_not_run_yet_for_the_others(
