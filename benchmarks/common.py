@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import platform
@@ -12,7 +14,10 @@ import time
 from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hindsight.config import TrainConfig
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -40,6 +45,24 @@ def train_command(out: Path, args: Sequence[str]) -> list[str]:
     """`python -m hindsight train --out OUT ARGS...` with this interpreter, so a benchmark
     trains with the same install it runs from."""
     return [sys.executable, "-m", "hindsight", "train", "--out", str(out), *args]
+
+
+def train_config(args: Sequence[str]) -> TrainConfig:
+    """The config `hindsight train` runs with these arguments: preset, flags and --set by the
+    CLI's own rules (a preset's section the algo does not read is left out, as there)."""
+    from hindsight.cli import build_parser, config_from_args
+
+    return config_from_args(build_parser().parse_args(["train", *args]))
+
+
+def known_train_config(args: Sequence[str]) -> TrainConfig | None:
+    """`train_config`, or None (argparse's message silenced) for arguments this version
+    refuses, such as a finished run's marker written by an older one."""
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            return train_config(args)
+    except (SystemExit, ValueError):
+        return None
 
 
 def start_train(out: Path, args: Sequence[str], log: Path | None = None) -> subprocess.Popen[bytes]:

@@ -14,14 +14,13 @@ Acting and evaluation forwards are not update FLOPs and are left out.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import functools
-import io
 import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from benchmarks.common import known_train_config, train_config
 from hindsight.config import TrainConfig, replace
 
 ALGOS = ("ddpg", "td3", "sac", "dqn", "gcsl")
@@ -184,21 +183,13 @@ def run_cost(config: dict[str, Any], env_report: dict[str, Any]) -> UpdateCost |
         return None
 
 
-def config_of(train_args: Sequence[str]) -> TrainConfig:
-    """The config `hindsight train` would run with these arguments: preset, flags and --set
-    by the CLI's own rules, so a DDPG-tuned preset serves `--algo gcsl` here as it does there."""
-    from hindsight.cli import build_parser, config_from_args
-
-    return config_from_args(build_parser().parse_args(["train", *train_args]))
-
-
 @functools.cache
 def _env_sizes(env_id: str, kwargs: str, horizon: int | None) -> tuple[EnvSizes, int]:
     """(the env's sizes as start-up finds them, its goal dim), for one env and horizon."""
     from hindsight.envs.setup import open_goal_env
 
-    config = replace(TrainConfig(), {"env_id": env_id, "env_kwargs": json.loads(kwargs)})
-    info, env = open_goal_env(replace(config, {"horizon": horizon}))
+    fields = {"env_id": env_id, "env_kwargs": json.loads(kwargs), "horizon": horizon}
+    info, env = open_goal_env(replace(TrainConfig(), fields))
     env.close()
     return EnvSizes.from_report(asdict(info)), info.goal_dim
 
@@ -212,16 +203,16 @@ def args_cost(train_args: tuple[str, ...]) -> UpdateCost | None:
 
     from hindsight.replay.vector_reward import build_vector_reward
 
-    if not train_args:  # a marker without arguments: its run is unknown, not the default's
+    # a marker without arguments: its run is unknown, not the default config's
+    config = known_train_config(train_args) if train_args else None
+    if config is None:
         return None
     try:
-        with contextlib.redirect_stderr(io.StringIO()):  # argparse's refusal: None says it
-            config = config_of(train_args)
         kwargs = json.dumps(config.env_kwargs, sort_keys=True)
         env, goal_dim = _env_sizes(config.env_id, kwargs, config.horizon)
         return update_cost(config, env, build_vector_reward(config.replay, goal_dim)[1])
-    # refused arguments or config, an env that is not registered or will not open, no formula
-    except (SystemExit, ValueError, ImportError, gymnasium.error.Error):
+    # an env that is not registered or will not open, a learner with no formula
+    except (ValueError, ImportError, gymnasium.error.Error):
         return None
 
 
@@ -238,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     args, train_args = parser.parse_known_args(argv)
     if "--preset" not in train_args:
         train_args = ["--preset", "fetch-push", *train_args]
-    config = config_of(train_args)
+    config = train_config(train_args)
     env = EnvSizes(args.obs_dim, args.goal_dim, args.action_dim, config.horizon or args.horizon)
     print(json.dumps(update_cost(config, env).figures()))
 

@@ -10,7 +10,8 @@ import pytest
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from benchmarks.flops import EnvSizes, config_of, main, update_cost, updates_per_env_step
+from benchmarks.common import train_config
+from benchmarks.flops import EnvSizes, main, update_cost, updates_per_env_step
 from hindsight.algos.factory import build_learner
 from hindsight.config import TrainConfig, replace
 from hindsight.types import GoalEnvInfo, TransitionBatch
@@ -191,7 +192,7 @@ def test_the_command_reads_its_arguments_as_train_does(capsys):
     and so does the command, which counts the config train would run."""
     main(["--algo", "gcsl", "--set", "gcsl.hidden_sizes=[128,128,128]"])
     printed = json.loads(capsys.readouterr().out)
-    config = config_of(["--preset", "fetch-push", "--algo", "gcsl"])
+    config = train_config(["--preset", "fetch-push", "--algo", "gcsl"])
     config = replace(config, {"gcsl.hidden_sizes": [128, 128, 128]})
     assert config.batch_size == 1024  # the preset applied
     assert printed["gflop_per_env_step"] == pytest.approx(

@@ -24,6 +24,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from benchmarks.common import known_train_config
 from benchmarks.her_paper import markers, runner, stats
 from benchmarks.her_paper.runner import Run
 
@@ -121,12 +122,8 @@ def scores(curves: Sequence[Curve]) -> list[float]:
 
 @functools.cache
 def _eval_episodes(args: tuple[str, ...]) -> int:
-    from hindsight.cli import build_parser, config_from_args
-
-    try:
-        return int(config_from_args(build_parser().parse_args(["train", *args])).eval_episodes)
-    except (SystemExit, ValueError):  # arguments this version no longer reads
-        return 0
+    config = known_train_config(args)  # None: arguments this version no longer reads
+    return 0 if config is None else int(config.eval_episodes)
 
 
 def eval_episodes(curve: Curve) -> int:
@@ -166,14 +163,12 @@ def update_tflop(curves: Sequence[Curve]) -> float | None:
     from benchmarks.flops import args_cost
 
     costs = [args_cost(tuple(c.marker.get("args") or ())) for c in curves]
-    if any(cost is None for cost in costs):
+    known = [cost.gflop_per_env_step for cost in costs if cost is not None]
+    if len(known) < len(curves):
         return None
-    spent = sum(
-        cost.gflop_per_env_step * float(c.env_steps[-1])
-        for cost, c in zip(costs, curves, strict=True)
-        if cost is not None
+    return round(
+        sum(g * float(c.env_steps[-1]) for g, c in zip(known, curves, strict=True)) / 1000, 1
     )
-    return round(spent / 1000, 1)
 
 
 def summary(

@@ -23,9 +23,7 @@ Every marker gets the final policy's success on 100 fresh episodes (`markers.sco
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import io
 import json
 import os
 import shutil
@@ -38,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from benchmarks.common import train_command
+from benchmarks.common import known_train_config, train_command
 from benchmarks.her_paper import markers, schedule
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -91,17 +89,13 @@ def cores(args: Sequence[str]) -> int:
     """Cores a run keeps busy: its ranks (`workers`) times each one's torch threads, as
     `hindsight train` resolves the arguments (preset, flags, --set); without a config this
     version can read, the flags alone (--workers, the last `--set torch_threads=N`)."""
-    from benchmarks.flops import config_of
-
-    try:
-        with contextlib.redirect_stderr(io.StringIO()):
-            config = config_of(args)
+    config = known_train_config(args)
+    if config is not None:
         return config.workers * config.torch_threads
-    except (SystemExit, ValueError):
-        args = list(args)
-        ranks = int(args[args.index("--workers") + 1]) if "--workers" in args else 1
-        threads = [int(a.partition("=")[2]) for a in args if a.startswith("torch_threads=")]
-        return ranks * (threads[-1] if threads else 1)
+    args = list(args)
+    ranks = int(args[args.index("--workers") + 1]) if "--workers" in args else 1
+    threads = [int(a.partition("=")[2]) for a in args if a.startswith("torch_threads=")]
+    return ranks * (threads[-1] if threads else 1)
 
 
 SYNC = ("--set", "collect_mode=sync")
