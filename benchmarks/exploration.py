@@ -21,7 +21,7 @@ import csv
 import json
 import statistics
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from benchmarks.common import evaluate, run_train, write_result
 
@@ -160,11 +160,13 @@ def noise_probe(episodes: int = 40, seed: int = 0) -> None:
     from hindsight.envs import inspect_goal_env, make_env
     from hindsight.training.exploration import GaussianExploration, OrnsteinUhlenbeck
     from hindsight.training.rollout import collect_episodes
+    from hindsight.types import Actor
 
     class Zero:
         def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
             return np.zeros((observation.shape[0], 1))
 
+    zero = cast(Actor, Zero())  # collect_episodes only calls act; nothing is saved or copied
     env_id = "MountainCarContinuousGoal-v0"
     info = inspect_goal_env(make_env(env_id), None)
     noises: dict[str, Any] = {
@@ -179,7 +181,7 @@ def noise_probe(episodes: int = 40, seed: int = 0) -> None:
         envs = gym.vector.SyncVectorEnv([lambda: make_env(env_id)] * 8)
         rng = np.random.default_rng(seed)
         reached = [
-            collect_episodes(envs, Zero(), info, noise, rng, seed=seed + i)[1].success
+            collect_episodes(envs, zero, info, noise, rng, seed=seed + i)[1].success
             for i in range(episodes // 8)
         ]
         figures[label] = float(np.mean(np.concatenate(reached)))

@@ -14,6 +14,7 @@ import argparse
 import numpy as np
 import torch
 
+from hindsight.algos.ddpg import DDPG
 from hindsight.algos.factory import build_learner
 from hindsight.config import with_overrides
 from hindsight.replay.vector_reward import build_vector_reward
@@ -30,6 +31,8 @@ def main() -> None:
     info = env_info_from_dict(data["env_info"])
     _, reward_dim = build_vector_reward(config.replay, info.goal_dim)
     learner = build_learner(config, info, reward_dim=reward_dim)
+    if not isinstance(learner, DDPG):
+        raise SystemExit(f"{opts.run} is a {config.algo} run; this probe reads a DDPG critic")
     learner.load_state_dict(data["learner"])
     pos, vel = np.meshgrid(np.linspace(-1.1, 0.4, 7), np.linspace(-0.05, 0.05, 5), indexing="ij")
     obs = np.stack([pos.ravel(), vel.ravel()], -1).astype(np.float32)
@@ -41,7 +44,7 @@ def main() -> None:
     with torch.no_grad():
         for a in (-1.0, 0.0, 1.0):
             action = torch.full((len(obs), 1), a)
-            q = learner.critic(torch.cat([inputs, action], -1))  # type: ignore[attr-defined]
+            q = learner.critic(torch.cat([inputs, action], -1))
             print(f"Q(s, a={a:+.0f}, g={opts.goal}):\n", q.numpy().reshape(pos.shape))
 
 

@@ -66,6 +66,11 @@ def sb3_recipe(config: TrainConfig, horizon: int) -> tuple[dict[str, Any], dict[
         raise SystemExit(f"SB3's peers are ddpg, td3 and sac; the recipe's algo is {algo}")
     if config.her.strategy not in SB3_STRATEGIES:
         raise SystemExit(f"SB3's HerReplayBuffer has no strategy {config.her.strategy!r}")
+    if config.updates_per_cycle is None:
+        raise SystemExit(
+            "SB3's gradient_steps mirrors a fixed number of updates per cycle; this recipe sets "
+            "updates_per_step instead: pass --set updates_per_cycle=N"
+        )
     gamma, hidden = resolve_gamma(config, horizon), list(section.hidden_sizes)
     matched: dict[str, Any] = {
         "algo": algo,
@@ -158,6 +163,7 @@ def deterministic_kwargs(
         )
         return kwargs
     every = config.target_update_interval or config.updates_per_cycle
+    assert every is not None  # sb3_recipe refused the recipes without updates_per_cycle
     tau = per_update_tau(config.ddpg.tau, every)
     approximated["tau"] = (
         f"hindsight moves targets by {config.ddpg.tau} once every {every} updates; SB3 by "

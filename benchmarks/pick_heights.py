@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -39,13 +40,15 @@ def score(run_dir: Path, episodes: int) -> dict[str, object]:
     gym.register_envs(gymnasium_robotics)
     policy = hindsight.load(run_dir)
     env = gym.make("FetchPickAndPlace-v4")
+    assert env.spec is not None and env.spec.max_episode_steps is not None
+    horizon = env.spec.max_episode_steps
     rows = []
     for i in range(episodes):
         obs, _ = env.reset(seed=SEED0 + i)
         rest = obs["achieved_goal"][2]
         height = obs["desired_goal"][2] - rest
-        top, info = rest, {}
-        for _ in range(env.spec.max_episode_steps):
+        top, info = rest, dict[str, Any]()
+        for _ in range(horizon):
             obs, _, _, _, info = env.step(policy.act(obs))
             top = max(top, obs["achieved_goal"][2])
         rows.append((height, float(info["is_success"]), top - rest))

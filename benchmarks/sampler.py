@@ -17,6 +17,7 @@ follows every learner step). Writes results/sampler_options.json.
 from __future__ import annotations
 
 import argparse
+from functools import partial
 
 import numpy as np
 import torch
@@ -34,6 +35,13 @@ from hindsight.replay.window import target_for
 from hindsight.types import EpisodeBatch, TransitionBatch
 
 ENV_ID = "FetchPush-v4"
+
+
+def push_env() -> tuple[int, EnvReward]:
+    """FetchPush's horizon (its registered time limit) and its own `compute_reward`."""
+    env = make_env(ENV_ID)
+    assert env.spec is not None and env.spec.max_episode_steps is not None
+    return env.spec.max_episode_steps, env.unwrapped.compute_reward  # type: ignore[attr-defined]
 
 
 def fill_ours(achieved: np.ndarray, desired: np.ndarray, obs: np.ndarray, actions: np.ndarray):
@@ -134,9 +142,7 @@ def option_costs(storage: EpisodeStorage, compute_reward, calls: int) -> None:
         best = dict.fromkeys(samplers, float("inf"))
         for _ in range(5):
             for name, sampler in samplers.items():
-                best[name] = min(
-                    best[name], time_per_call(lambda s=sampler, b=size: step(s, b), n, 1)
-                )
+                best[name] = min(best[name], time_per_call(partial(step, sampler, size), n, 1))
         for name, seconds in best.items():
             figures[f"{name}_us_{size}"] = round(seconds * 1e6, 1)
             figures[f"{name}_ratio_{size}"] = round(seconds / best["plain"], 2)
@@ -154,19 +160,25 @@ def as_tensors(batch: TransitionBatch) -> list[torch.Tensor]:
     return [torch.as_tensor(v) for v in vars(batch).values() if isinstance(v, np.ndarray)]
 
 
+def sampled_tensors(
+    sampler: HerSampler, storage: EpisodeStorage, size: int, rng: np.random.Generator
+) -> list[torch.Tensor]:
+    """One minibatch, sampled and made tensors: what our side of the SB3 comparison times."""
+    return as_tensors(sampler.sample(storage, size, rng))
+
+
 def compare_with_sb3(transitions: int, calls: int) -> dict[str, float | int | str]:
     """Microseconds per minibatch of 256 and 2048, ours (numpy, and with tensors) and SB3's
     HerReplayBuffer.sample, on the same FetchPush-shaped random episodes."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    env = make_env(ENV_ID)
-    horizon = env.spec.max_episode_steps
+    horizon, compute_reward = push_env()
     episodes = max(transitions // horizon, 1)
     rng = np.random.default_rng(0)
     achieved, desired, obs, actions = synthetic(episodes, horizon)
 
     ours = fill_ours(achieved, desired, obs, actions)
-    sampler = her_sampler(env.unwrapped.compute_reward)
+    sampler = her_sampler(compute_reward)
     sb3 = fill_sb3(achieved, desired, obs, actions, DummyVecEnv([lambda: make_env(ENV_ID)]))
 
     figures: dict[str, float | int | str] = {"env": ENV_ID, "transitions": episodes * horizon}
@@ -175,11 +187,11 @@ def compare_with_sb3(transitions: int, calls: int) -> dict[str, float | int | st
         # Interleaved rounds, best of each: both sides see the same background load.
         numpy_s = ours_s = sb3_s = float("inf")
         for _ in range(5):
-            numpy_s = min(numpy_s, time_per_call(lambda s=size: sampler.sample(ours, s, rng), n, 1))
+            numpy_s = min(numpy_s, time_per_call(partial(sampler.sample, ours, size, rng), n, 1))
             ours_s = min(
-                ours_s, time_per_call(lambda s=size: as_tensors(sampler.sample(ours, s, rng)), n, 1)
+                ours_s, time_per_call(partial(sampled_tensors, sampler, ours, size, rng), n, 1)
             )
-            sb3_s = min(sb3_s, time_per_call(lambda s=size: sb3.sample(s), max(n // 4, 10), 1))
+            sb3_s = min(sb3_s, time_per_call(partial(sb3.sample, size), max(n // 4, 10), 1))
         figures[f"ours_numpy_us_{size}"] = round(numpy_s * 1e6, 1)
         figures[f"ours_us_{size}"] = round(ours_s * 1e6, 1)
         figures[f"sb3_us_{size}"] = round(sb3_s * 1e6, 1)
@@ -200,10 +212,9 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.options:
-        env = make_env(ENV_ID)
-        horizon = env.spec.max_episode_steps
+        horizon, compute_reward = push_env()
         data = synthetic(args.transitions // horizon, horizon)
-        option_costs(fill_ours(*data), env.unwrapped.compute_reward, args.calls)
+        option_costs(fill_ours(*data), compute_reward, args.calls)
         return
     write_result("sampler", compare_with_sb3(args.transitions, args.calls))
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+from functools import partial
 
 import numpy as np
 import torch
@@ -98,9 +99,13 @@ def learner(width: int, precision: str = "fp32", adam: str = "for-loop") -> DDPG
     encoder = InputEncoder(OBS, GOAL)
     ddpg = DDPG(config, LearnerSetup(INFO, encoder, (-50.0, 0.0), precision=precision))
     if adam != "for-loop":  # rebuild the optimisers with foreach=True or fused=True
-        kw = {adam: True}
-        ddpg.actor_optim = torch.optim.Adam(ddpg.actor.parameters(), lr=1e-3, **kw)
-        ddpg.critic_optim = torch.optim.Adam(ddpg.critic.parameters(), lr=1e-3, **kw)
+        foreach, fused = (True, None) if adam == "foreach" else (None, True)
+        ddpg.actor_optim = torch.optim.Adam(
+            ddpg.actor.parameters(), lr=1e-3, foreach=foreach, fused=fused
+        )
+        ddpg.critic_optim = torch.optim.Adam(
+            ddpg.critic.parameters(), lr=1e-3, foreach=foreach, fused=fused
+        )
     return ddpg
 
 
@@ -114,7 +119,7 @@ def sweep(calls: int, threads: int) -> None:
             ms = {}
             for precision in ("fp32", "bf16"):
                 ddpg = learner(width, precision)
-                ms[precision] = time_per_call(lambda d=ddpg, b=batch: d.update(b), calls, 2) * 1e3
+                ms[precision] = time_per_call(partial(ddpg.update, batch), calls, 2) * 1e3
             rows.append(
                 {
                     "hidden": f"3x{width}",
@@ -129,7 +134,7 @@ def sweep(calls: int, threads: int) -> None:
     adam = {}
     for kind in ("for-loop", "foreach", "fused"):
         ddpg = learner(256, adam=kind)
-        adam[kind] = round(time_per_call(lambda d=ddpg, b=batch: d.update(b), calls, 2) * 1e3, 2)
+        adam[kind] = round(time_per_call(partial(ddpg.update, batch), calls, 2) * 1e3, 2)
     print("adam 3x256 batch 1024 ms/update:", adam, flush=True)
     write_result(
         "update_precision",
@@ -157,6 +162,7 @@ def main() -> None:
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     ours, bare = build_learner(TrainConfig(algo="ddpg"), INFO), BareDDPG()
+    assert isinstance(ours, DDPG)
     ours.encoder.merge(
         ours.encoder.local_stats(rng.normal(size=(100, OBS)), rng.normal(size=(100, GOAL)))
     )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -86,3 +88,10 @@ def test_random_eps_replaces_actions_by_uniform_ones(random_eps, same):
     second, _ = model._sample_action(0, None, 1)
     assert np.array_equal(first, second) == same
     assert np.all(np.abs(first) <= 1.0)
+
+
+def test_a_recipe_without_a_fixed_update_count_is_refused_with_the_fix():
+    """SB3's gradient_steps is a count per cycle; updates_per_step has no such count."""
+    config = replace(resolve("fetch-push", []), updates_per_cycle=None)
+    with pytest.raises(SystemExit, match="--set updates_per_cycle=N"):
+        sb3_recipe(config, 50)
