@@ -4,11 +4,12 @@ DDPG + count-based exploration and DDPG+HER future (k=4) on FetchPush, 3 seeds e
     python -m benchmarks.her_paper.single_goal               # ddpg, her-future-k4 (issue 24)
     python -m benchmarks.her_paper.single_goal --variants ddpg+count
     python -m benchmarks.her_paper.single_goal --budget 4000 --cycles 2 --tag _tiny
-    python -m benchmarks.her_paper.single_goal --variants ddpg-n1 ddpg-nomove --seeds 1
+    python -m benchmarks.her_paper.single_goal --variants ddpg-n1 ddpg-nomove ddpg-paper --seeds 1
 
 The paper's DDPG fails push with one goal; the recipe's learns it. `ddpg-n1` (1-step returns)
 and `ddpg-nomove` (no movement draws) each take one of the recipe's two departures from the
-paper's DDPG away, to see which one lets it learn; they are diagnostics outside the matrix.
+paper's DDPG away, to see which one lets it learn, and `ddpg-paper` takes both; they are
+diagnostics outside the matrix.
 
 The single goal is the one the task draws on reset(seed=0) (`hindsight.envs.single_goal`);
 the object still starts at random.
@@ -23,8 +24,13 @@ from benchmarks.her_paper.runner import Variant
 DIAGNOSTICS = (
     Variant("ddpg-n1", ("--strategy", "none", "--set", "replay.n_step=1")),
     Variant("ddpg-nomove", ("--strategy", "none", "--set", "replay.movement_share=0")),
+    Variant(
+        "ddpg-paper",
+        ("--strategy", "none", "--set", "replay.n_step=1", "--set", "replay.movement_share=0"),
+    ),
 )
-"""DDPG without one of the recipe's departures from the paper's DDPG (Fig 4's open question)."""
+"""DDPG without one or both of the recipe's departures from the paper's DDPG (Fig 4's open
+question)."""
 
 FIGURE = experiment.Figure(
     name="single_goal",
