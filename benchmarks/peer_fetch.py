@@ -27,7 +27,7 @@ from benchmarks.peer_sb3 import FINAL_SEED, run_sb3
 from hindsight.algos.factory import resolve_gamma
 from hindsight.config import TrainConfig, presets, with_overrides
 from hindsight.config.build import flatten
-from hindsight.envs import make_env
+from hindsight.envs import make_env, time_limit
 from hindsight.runio.plots import read_progress
 
 SB3_STRATEGIES = ("future", "final", "episode")
@@ -216,12 +216,12 @@ def run_hindsight(args: argparse.Namespace, cycles: int, steps: int, out: Path) 
     }
 
 
-def time_limit(config: TrainConfig) -> int:
+def episode_length(config: TrainConfig) -> int:
     """The env's own episode length, which SB3 runs (it has no horizon of its own)."""
-    spec = make_env(config.env_id, config.env_kwargs).spec
-    if spec is None or spec.max_episode_steps is None:
+    limit = time_limit(make_env(config.env_id, config.env_kwargs))
+    if limit is None:
         raise SystemExit(f"{config.env_id} has no time limit: SB3's HER needs episodes that end")
-    return int(spec.max_episode_steps)
+    return limit
 
 
 def parse_args() -> argparse.Namespace:
@@ -241,7 +241,7 @@ def parse_args() -> argparse.Namespace:
 def main() -> None:
     args = parse_args()
     config = resolve(args.preset, [*args.set, f"seed={args.seed}"])
-    env_horizon = time_limit(config)
+    env_horizon = episode_length(config)
     horizon = config.horizon or env_horizon
     if horizon != env_horizon:
         raise SystemExit(f"SB3 runs the env's own time limit {env_horizon}; drop horizon={horizon}")

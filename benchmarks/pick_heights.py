@@ -36,12 +36,12 @@ def score(run_dir: Path, episodes: int) -> dict[str, object]:
     import gymnasium_robotics
 
     import hindsight
+    from hindsight.envs import horizon_of
 
     gym.register_envs(gymnasium_robotics)
     policy = hindsight.load(run_dir)
     env = gym.make("FetchPickAndPlace-v4")
-    assert env.spec is not None and env.spec.max_episode_steps is not None
-    horizon = env.spec.max_episode_steps
+    horizon = horizon_of(env)
     rows = []
     for i in range(episodes):
         obs, _ = env.reset(seed=SEED0 + i)

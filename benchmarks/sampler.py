@@ -24,7 +24,7 @@ import torch
 
 from benchmarks.common import time_per_call, write_result
 from hindsight.config import HerConfig, ReplayConfig
-from hindsight.envs import make_env
+from hindsight.envs import horizon_of, make_env
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.relabel import HindsightGoals
@@ -40,8 +40,7 @@ ENV_ID = "FetchPush-v4"
 def push_env() -> tuple[int, EnvReward]:
     """FetchPush's horizon (its registered time limit) and its own `compute_reward`."""
     env = make_env(ENV_ID)
-    assert env.spec is not None and env.spec.max_episode_steps is not None
-    return env.spec.max_episode_steps, env.unwrapped.compute_reward  # type: ignore[attr-defined]
+    return horizon_of(env), env.unwrapped.compute_reward  # type: ignore[attr-defined]
 
 
 def fill_ours(achieved: np.ndarray, desired: np.ndarray, obs: np.ndarray, actions: np.ndarray):

@@ -238,19 +238,31 @@ def _action_fields(env: gym.Env) -> dict[str, Any]:
     raise EnvSpecError(f"unsupported action space {space}; use Box or Discrete")
 
 
-def _horizon(env: gym.Env, horizon: int | None) -> tuple[int | None, int]:
-    """(the env's own time limit or None, the horizon T). Above the time limit, episodes end
-    at the limit (truncated) and are stored with their real length."""
+def time_limit(env: gym.Env) -> int | None:
+    """The env's own episode length: its registered `max_episode_steps`, else an attribute of
+    that name on the unwrapped env (bit flipping), else None (the env never truncates)."""
     spec_steps = env.spec.max_episode_steps if env.spec is not None else None
     limit = spec_steps or getattr(env.unwrapped, "max_episode_steps", None)
-    if horizon is not None:
-        return (int(limit) if limit else None), int(horizon)
-    if not limit:
+    return int(limit) if limit else None
+
+
+def horizon_of(env: gym.Env) -> int:
+    """The episode horizon T an env sets by itself: its time limit, or a clear error."""
+    limit = time_limit(env)
+    if limit is None:
         raise EnvSpecError(
             f"{_name(env)} has no time limit, so the episode horizon T is unknown; register it "
             "with max_episode_steps or pass --horizon T (config field horizon)"
         )
-    return int(limit), int(limit)
+    return limit
+
+
+def _horizon(env: gym.Env, horizon: int | None) -> tuple[int | None, int]:
+    """(the env's own time limit or None, the horizon T). Above the time limit, episodes end
+    at the limit (truncated) and are stored with their real length."""
+    if horizon is not None:
+        return time_limit(env), int(horizon)
+    return time_limit(env), horizon_of(env)
 
 
 def _name(env: gym.Env) -> str:
