@@ -160,6 +160,21 @@ def test_a_kind_with_no_finished_run_waits_unless_rate_gives_its_speed(tmp_path:
     assert rated.fits(pnp, pnp.total_steps)[0]  # 848k at 1000/s: 14 min
 
 
+def test_a_run_finished_during_the_sitting_replaces_rate_for_the_rest_of_its_kind(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "out"
+    todo = matrix.queue(out, tmp_path / "runs")
+    first, second = [r for _, r in todo if r.env == "FetchPickAndPlace-v4"][:2]
+    sitting = schedule.Deadline.filling(time.time() + 3600, out, 100.0, [first, second])
+    fits, why = sitting.fits(second, second.total_steps)
+    assert not fits and "--rate" in why  # 848k at 100/s: 141 min, in a sitting of 60
+    first.marker.parent.mkdir(parents=True)
+    first.marker.write_text(json.dumps({"args": list(first.args), "env_steps_per_s": 400.0}))
+    fits, why = sitting.fits(second, second.total_steps)
+    assert fits and "400/s, median of 1 finished runs" in why  # 35 min
+
+
 def test_the_list_counts_done_runs_and_hours_left_at_the_measured_speed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -139,6 +139,13 @@ class Deadline:
     at: float
     """Unix time by which every started run should be finished."""
     speeds: dict[Kind, Speed]
+    results: Path | None = None
+    """Set by `filling`: the results folder, read again at each decision, so a run finished
+    during the sitting plans the rest of its kind at its measured speed instead of `--rate`."""
+
+    def known(self) -> dict[Kind, Speed]:
+        """The speeds to plan with now: the sitting's first, updated by runs finished since."""
+        return self.speeds if self.results is None else {**self.speeds, **speeds(self.results)}
 
     @classmethod
     def of(cls, at: float, results: Path, rate: float | None, runs: Sequence[Run]) -> Deadline:
@@ -166,7 +173,7 @@ class Deadline:
         kinds = {kind(r.args) for r in runs}
         if rate is not None:
             known = {**{k: Speed(rate, 0.0, 0) for k in kinds}, **known}
-        return cls(at, {k: known[k] for k in kinds if k in known})
+        return cls(at, {k: known[k] for k in kinds if k in known}, results)
 
     def decide(
         self, run: Run, steps_left: int, opened: float, span: bool, now: float | None = None
@@ -178,7 +185,7 @@ class Deadline:
         fits, why = self.fits(run, steps_left, now)
         if fits:
             return "start", why
-        need = needed_seconds(run, steps_left, self.speeds)
+        need = needed_seconds(run, steps_left, self.known())
         long = need is not None and need > self.at - opened
         if span and long and self.at - now >= SPAN_MIN_SECONDS:
             return "span", f"{why}; longer than the sitting: stopped at --until, resumed next"
@@ -188,8 +195,9 @@ class Deadline:
         """Whether `run` with `steps_left` env steps to go would finish in time, and a line
         saying how long it needs and how long is left."""
         now = time.time() if now is None else now
-        speed = planned_speed(run, self.speeds)
-        need = needed_seconds(run, steps_left, self.speeds)
+        known = self.known()
+        speed = planned_speed(run, known)
+        need = needed_seconds(run, steps_left, known)
         if speed is None or need is None:
             return False, (
                 f"no finished run of {describe(kind(run.args))} to plan with; "
