@@ -171,7 +171,7 @@ def test_a_run_finished_during_the_sitting_replaces_rate_for_the_rest_of_its_kin
     assert not fits and "--rate" in why  # 848k at 100/s: 141 min, in a sitting of 60
     first.marker.parent.mkdir(parents=True)
     first.marker.write_text(json.dumps({"args": list(first.args), "env_steps_per_s": 400.0}))
-    fits, why = sitting.fits(second, second.total_steps)
+    fits, why = sitting.refreshed().fits(second, second.total_steps)  # as the sitting does
     assert fits and "400/s, median of 1 finished runs" in why  # 35 min
 
 

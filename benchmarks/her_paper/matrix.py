@@ -15,8 +15,8 @@ not queued again: the report copies it (`markers.share_finished`). The seed repo
 process on 2 threads takes every job slot (runner.cores), so it runs alone. Speeds come from
 the finished runs of each kind, as for one figure's `--until` (schedule.py); `--rate` is used
 only for the kinds none of whose runs has finished, and without it those runs wait for a
-sitting that has one. They are read again at each decision, so a kind's first run to finish
-in a sitting replaces `--rate` for the rest of it.
+sitting that has one. They are read again whenever a run finishes, so a kind's first run to
+finish in a sitting replaces `--rate` for the rest of it.
 """
 
 from __future__ import annotations

@@ -345,6 +345,8 @@ class _Sitting:
             del self.running[run]
             if not _ended(run, proc.returncode, run in self.pausing):
                 self.failed.append(run)
+            elif self.deadline is not None and run.marker.exists():
+                self.deadline = self.deadline.refreshed()  # plan the rest at its speed
 
     def stop_all(self) -> int:
         """Terminate the children and wait for each to save; returns how many there were."""

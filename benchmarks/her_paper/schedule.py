@@ -17,7 +17,7 @@ import re
 import statistics
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -140,12 +140,14 @@ class Deadline:
     """Unix time by which every started run should be finished."""
     speeds: dict[Kind, Speed]
     results: Path | None = None
-    """Set by `filling`: the results folder, read again at each decision, so a run finished
-    during the sitting plans the rest of its kind at its measured speed instead of `--rate`."""
+    """Set by `filling`: the results folder that `refreshed` reads again."""
 
-    def known(self) -> dict[Kind, Speed]:
-        """The speeds to plan with now: the sitting's first, updated by runs finished since."""
-        return self.speeds if self.results is None else {**self.speeds, **speeds(self.results)}
+    def refreshed(self) -> Deadline:
+        """This deadline with the speeds of the runs finished since (`filling` only), so a
+        kind's first run to finish in a sitting plans the rest of it instead of `--rate`."""
+        if self.results is None:
+            return self
+        return replace(self, speeds={**self.speeds, **speeds(self.results)})
 
     @classmethod
     def of(cls, at: float, results: Path, rate: float | None, runs: Sequence[Run]) -> Deadline:
@@ -185,7 +187,7 @@ class Deadline:
         fits, why = self.fits(run, steps_left, now)
         if fits:
             return "start", why
-        need = needed_seconds(run, steps_left, self.known())
+        need = needed_seconds(run, steps_left, self.speeds)
         long = need is not None and need > self.at - opened
         if span and long and self.at - now >= SPAN_MIN_SECONDS:
             return "span", f"{why}; longer than the sitting: stopped at --until, resumed next"
@@ -195,9 +197,8 @@ class Deadline:
         """Whether `run` with `steps_left` env steps to go would finish in time, and a line
         saying how long it needs and how long is left."""
         now = time.time() if now is None else now
-        known = self.known()
-        speed = planned_speed(run, known)
-        need = needed_seconds(run, steps_left, known)
+        speed = planned_speed(run, self.speeds)
+        need = needed_seconds(run, steps_left, self.speeds)
         if speed is None or need is None:
             return False, (
                 f"no finished run of {describe(kind(run.args))} to plan with; "

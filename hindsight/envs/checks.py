@@ -260,9 +260,7 @@ def horizon_of(env: gym.Env) -> int:
 def _horizon(env: gym.Env, horizon: int | None) -> tuple[int | None, int]:
     """(the env's own time limit or None, the horizon T). Above the time limit, episodes end
     at the limit (truncated) and are stored with their real length."""
-    if horizon is not None:
-        return time_limit(env), int(horizon)
-    return time_limit(env), horizon_of(env)
+    return time_limit(env), (int(horizon) if horizon is not None else horizon_of(env))
 
 
 def _name(env: gym.Env) -> str:
