@@ -175,6 +175,41 @@ def test_a_run_finished_during_the_sitting_replaces_rate_for_the_rest_of_its_kin
     assert fits and "400/s, median of 1 finished runs" in why  # 35 min
 
 
+def test_a_run_put_off_starts_in_the_same_sitting_when_a_finished_run_shows_it_fits(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    one, _, two = small_runs(tmp_path)  # Fig 4's two runs: 800 steps each, of one kind
+    one.run_dir.mkdir(parents=True)  # one is partial, 700 of its 800 steps done
+    (one.run_dir / "checkpoint.pt").write_bytes(b"")
+    (one.run_dir / runner.PLANNED).write_text(json.dumps(list(one.args)))
+    (one.run_dir / "progress.csv").write_text("env_steps,wall_seconds\n700,7000\n")
+    started: list[runner.Run] = []
+
+    class Child:  # finishes when first polled, at 100 env steps/s
+        def __init__(self, run: runner.Run) -> None:
+            started.append(run)
+            self.returncode: int | None = None
+
+        def poll(self) -> int:
+            self.returncode = 0
+            return 0
+
+    def ended(run: runner.Run, returncode: int | None, stopped: bool) -> bool:
+        run.marker.parent.mkdir(parents=True, exist_ok=True)
+        run.marker.write_text(json.dumps({"args": list(run.args), "env_steps_per_s": 100.0}))
+        return True
+
+    monkeypatch.setattr(runner, "launch", Child)
+    monkeypatch.setattr(runner, "_ended", ended)
+    monkeypatch.setattr(runner.time, "sleep", lambda s: None)
+    # at --rate 0.5: one's last 100 steps take 200 s of the 600 left, two's 800 take 1,600
+    deadline = schedule.Deadline.filling(time.time() + 600, tmp_path / "o", 0.5, [one, two])
+    runner.execute([one, two], 1, deadline)
+    out = capsys.readouterr().out
+    assert started == [one, two]  # two, put off at 0.5/s, fits at one's 100/s: 8 s
+    assert out.count("later   ") == 1 and "not started" not in out
+
+
 def test_the_list_counts_done_runs_and_hours_left_at_the_measured_speed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -243,7 +243,8 @@ def execute(
     stopped at the deadline (SIGTERM: every rank saves between two cycles) for the next
     sitting to resume. A run that keeps N cores busy (ranks x threads, `cores`) takes min(N,
     jobs) of the slots, and waits, with the runs queued behind it, until they are free: runs
-    start in the order given."""
+    start in the order given. A run put off for want of time is looked at again whenever
+    a run finishes, since that run's speed may be faster than the one it was planned at."""
     opened = time.time()
     shared = len(markers.share_finished(runs))
     states = {run: state(run) for run in runs}
@@ -294,7 +295,8 @@ class _Sitting:
         self.todo = [r for r in states if states[r] != "done"]
         self.running: dict[Run, subprocess.Popen[bytes]] = {}
         self.failed: list[Run] = []
-        self.later: list[Run] = []
+        self.later: list[Run] = []  # put off: looked at again when a run finishes
+        self.told: set[Run] = set()  # put off and said so (once per sitting)
         self.looked: set[Run] = set()  # heads already looked for elsewhere (not again)
         self.pause_at: dict[Run, float] = {}  # spanning runs: when to stop them
         self.pausing: set[Run] = set()
@@ -322,9 +324,11 @@ class _Sitting:
             return True
         done = schedule.steps_done(run.run_dir) if self.states[run] == "partial" else 0
         verdict, why = self.deadline.decide(run, run.total_steps - done, self.opened, self.span)
-        if verdict == "later":  # that will not fit later in this sitting either
+        if verdict == "later":
             self.later.append(run)
-            print(f"later   {run.run_dir}: {why}", flush=True)
+            if run not in self.told:
+                print(f"later   {run.run_dir}: {why}", flush=True)
+                self.told.add(run)
             return False
         if verdict == "span" and run not in self.pause_at:
             print(f"span    {run.run_dir}: {why}", flush=True)
@@ -346,7 +350,9 @@ class _Sitting:
             if not _ended(run, proc.returncode, run in self.pausing):
                 self.failed.append(run)
             elif self.deadline is not None and run.marker.exists():
-                self.deadline = self.deadline.refreshed()  # plan the rest at its speed
+                self.deadline = self.deadline.refreshed()  # plan the rest at its speed,
+                self.todo[:0] = self.later  # which may fit what was put off, in its order
+                self.later = []
 
     def stop_all(self) -> int:
         """Terminate the children and wait for each to save; returns how many there were."""
