@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import signal
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
@@ -90,6 +91,23 @@ def test_a_run_keeps_busy_its_ranks_times_their_torch_threads() -> None:
     assert runner.cores(["--preset", "fetch-pickandplace"]) == 2
     assert runner.cores(["--preset", "fetch-pickandplace", *fixed]) == 1
     assert runner.cores(["--preset", "fetch-pickandplace", "--workers", "3"]) == 6
+
+
+def test_a_run_resolves_its_cores_once_though_the_runner_asks_at_every_poll(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    one, whole, _ = small_runs(tmp_path)
+    resolved: list[tuple[str, ...]] = []
+    real = runner.known_train_config
+
+    def counted(args: Sequence[str]) -> object:
+        resolved.append(tuple(args))
+        return real(args)
+
+    monkeypatch.setattr(runner, "known_train_config", counted)
+    assert [runner.slots(whole, 2) for _ in range(5)] == [2] * 5
+    assert [one.cores for _ in range(5)] == [1] * 5
+    assert resolved == [whole.args, one.args]
 
 
 def test_a_run_on_every_core_waits_for_every_slot_and_holds_them(

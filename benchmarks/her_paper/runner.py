@@ -33,6 +33,7 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
@@ -80,8 +81,10 @@ class Run:
     def total_steps(self) -> int:
         return int(self.args[self.args.index("--total-steps") + 1])
 
-    @property
+    @cached_property
     def cores(self) -> int:
+        """Resolved once: the runner asks at every poll, and resolving the arguments the way
+        `hindsight train` does costs about 0.14 s of CPU, taken from the runs it trains."""
         return cores(self.args)
 
 
