@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import torch
 
@@ -81,6 +83,9 @@ BOX_INFO = GoalEnvInfo(
 )
 """A small continuous-action goal env's dimensions, for learner unit tests."""
 
+NO_ACTION_BOUNDS = cast(np.ndarray, None)
+"""None for a GoalEnvInfo's action_low and action_high, in tests that never read them."""
+
 
 def random_batch(rng: np.random.Generator, n: int = 32, gamma: float = 0.9) -> TransitionBatch:
     """Random rows for BOX_INFO, half of them rewarded -1, none terminal."""
@@ -105,6 +110,7 @@ def flat(module: torch.nn.Module) -> torch.Tensor:
 
 def constant(module: torch.nn.Sequential, value: float) -> None:
     """Make an MLP output `value` everywhere (last layer zero weights, bias value)."""
+    last = cast(torch.nn.Linear, module[-1])
     with torch.no_grad():
-        module[-1].weight.zero_()
-        module[-1].bias.fill_(value)
+        last.weight.zero_()
+        last.bias.fill_(value)

@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 import torch
@@ -175,7 +176,9 @@ OTHER_CASES = [
 def runs(tmp_path_factory) -> dict[str, Path]:
     """One tiny DQN run on bit flipping and one tiny DDPG run on a toy point env."""
     root = tmp_path_factory.mktemp("trained")
-    tiny = dict(num_envs=2, cycles_per_epoch=2, updates_per_cycle=2, eval_episodes=2)
+    tiny: dict[str, Any] = dict(
+        num_envs=2, cycles_per_epoch=2, updates_per_cycle=2, eval_episodes=2
+    )
     tiny.update(progress="none", save_storage=True)
     train(
         TrainConfig(
@@ -184,10 +187,10 @@ def runs(tmp_path_factory) -> dict[str, Path]:
             algo="dqn",
             total_steps=32,
             out=str(root / "dqn"),
-            **tiny,  # type: ignore[arg-type]
+            **tiny,
         )
     )
-    point = TrainConfig(env_id="tests.toy_envs:PointGoalEnv", algo="ddpg", total_steps=80, **tiny)  # type: ignore[arg-type]
+    point = TrainConfig(env_id="tests.toy_envs:PointGoalEnv", algo="ddpg", total_steps=80, **tiny)
     train(replace_out(point, root / "ddpg"))
     return {"dqn": root / "dqn", "ddpg": root / "ddpg"}
 

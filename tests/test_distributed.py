@@ -9,13 +9,14 @@ import json
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pytest
 import torch
 from torch.distributed.elastic.utils.distributed import get_free_port
 
+from hindsight.algos.ddpg import DDPG
 from hindsight.algos.factory import build_learner
 from hindsight.config import TrainConfig, replace
 from hindsight.distributed import launch, spawn, step_accounting
@@ -50,34 +51,35 @@ def _two_rank_training(out: Path, *, reducer: Reducer) -> None:
     config = replace(TrainConfig(), {**TINY, "out": str(out / "run")})
     trainer = Trainer(config, build_parts(config, reducer))
     parts = trainer.parts
-    initial = _flat(parts.learner.state_dict())
+    learner = cast(DDPG, parts.learner)  # TINY's algo
+    initial = _flat(learner.state_dict())
     trainer.collect()
 
     # Fixed batch of this rank's own data; the same weights on both ranks (broadcast).
     batch = parts.sampler.sample(parts.storage, 32, np.random.default_rng(7))
-    alone = build_learner(config, parts.env_info)  # no gradient sync
-    alone.load_state_dict(parts.learner.state_dict())
-    before = copy.deepcopy(parts.learner.state_dict())
+    alone = cast(DDPG, build_learner(config, parts.env_info))  # no gradient sync
+    alone.load_state_dict(learner.state_dict())
+    before = copy.deepcopy(learner.state_dict())
     alone.update(batch)
-    parts.learner.update(batch)
-    critic_grads = [p.grad for p in parts.learner.critic.parameters()]  # type: ignore[attr-defined]
-    local_grads = [p.grad for p in alone.critic.parameters()]  # type: ignore[attr-defined]
+    learner.update(batch)
+    critic_grads = [p.grad for p in learner.critic.parameters()]
+    local_grads = [p.grad for p in alone.critic.parameters()]
     synced = {
-        net: [p.grad.numpy().copy() for p in getattr(parts.learner, net).parameters()]
+        net: [p.grad.numpy().copy() for p in getattr(learner, net).parameters()]
         for net in ("critic", "actor")
     }
 
     trainer.collect()
     for _ in range(3):
         trainer.train_step()
-    parts.learner.targets.update()
+    learner.targets.update()
     result = {
         "initial": initial,
-        "final": _flat(parts.learner.state_dict()),
+        "final": _flat(learner.state_dict()),
         "local_grads": [g.numpy().copy() for g in local_grads if g is not None],
         "averaged_grads": [g.numpy().copy() for g in critic_grads if g is not None],
         "observations": parts.storage.observation[: parts.storage.size].copy(),
-        "normalizer_count": parts.learner.normalizer.obs.count,  # type: ignore[attr-defined]
+        "normalizer_count": learner.normalizer.obs.count,
         "local_samples": 2 * config.num_envs * parts.env_info.horizon,
         "env_info": parts.env_info,
         "batch": batch,
@@ -131,7 +133,7 @@ def test_one_process_on_both_ranks_batches_takes_the_ranks_synced_update(ranks):
     update on the rows of every rank's batch at once computes the gradients that the ranks'
     all-reduce gives each of them, for the critic and then for the actor."""
     config = replace(TrainConfig(), TINY)
-    one = build_learner(config, ranks[0]["env_info"])
+    one = cast(DDPG, build_learner(config, ranks[0]["env_info"]))
     one.load_state_dict(ranks[0]["before_update"])
     rows = [dataclasses.asdict(r["batch"]) for r in ranks]
     both = {
@@ -191,7 +193,11 @@ def test_a_failing_rank_stops_the_others_and_names_itself():
 
 
 def _world_of(config: TrainConfig, *, reducer: Reducer) -> Run:
-    seen = {"workers": config.workers, "rank": reducer.rank, "world_size": reducer.world_size}
+    seen: dict[str, float] = {
+        "workers": config.workers,
+        "rank": reducer.rank,
+        "world_size": reducer.world_size,
+    }
     return Run(Path(config.out), 0, 0.0, 0.0, [seen])
 
 

@@ -51,7 +51,7 @@ def test_unknown_env_ids_and_entry_points_say_what_to_give():
 
 def test_unknown_strategy_lists_the_choices():
     with pytest.raises(ConfigError, match="future, final, episode, random, none"):
-        TrainConfig(her=HerConfig(strategy="futur"))
+        TrainConfig(her=HerConfig(strategy=typing.cast(typing.Any, "futur")))
 
 
 def test_negative_replay_k_is_rejected():
@@ -61,7 +61,7 @@ def test_negative_replay_k_is_rejected():
 
 def test_unknown_algo_is_rejected():
     with pytest.raises(ConfigError, match="unknown algo 'a2c'"):
-        TrainConfig(algo="a2c")
+        TrainConfig(algo=typing.cast(typing.Any, "a2c"))
 
 
 def test_overrides_reject_unknown_keys_and_wrong_types():
@@ -109,7 +109,7 @@ def test_enum_fields_name_their_choices_however_the_config_is_made():
     with pytest.raises(
         ConfigError, match="unknown vector_mode 'threads': choose one of sync, async"
     ):
-        TrainConfig(vector_mode="threads")
+        TrainConfig(vector_mode=typing.cast(typing.Any, "threads"))
     with pytest.raises(ConfigError, match="unknown progress 'fancy'"):
         replace(TrainConfig(), {"progress": "fancy"})
 

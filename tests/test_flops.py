@@ -4,6 +4,7 @@ learner update, for DDPG, TD3, SAC, DQN and GCSL, and the trainer's updates per 
 from __future__ import annotations
 
 import json
+from typing import cast
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from benchmarks.common import train_config
 from benchmarks.flops import EnvSizes, main, update_cost, updates_per_env_step
 from hindsight.algos.factory import build_learner
+from hindsight.algos.kinds import OffPolicyLearner
 from hindsight.config import TrainConfig, replace
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
@@ -60,7 +62,7 @@ def measured_gflop(
 ) -> float:
     """Mean GFLOP per update that FlopCounterMode counts over `updates` real updates."""
     torch.manual_seed(0)
-    learner = build_learner(config, env_info(env), reward_dim=reward_dim)
+    learner = cast(OffPolicyLearner, build_learner(config, env_info(env), reward_dim=reward_dim))
     batch = random_batch(config.batch_size, env, k, reward_dim, relabeled)
     with FlopCounterMode(display=False) as counter:
         for _ in range(updates):

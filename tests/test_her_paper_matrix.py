@@ -119,7 +119,8 @@ def test_a_run_on_every_core_waits_for_every_slot_and_holds_them(
 
     class Child:  # exits (with a failure, so no marker is written) when first polled
         def __init__(self, run: runner.Run) -> None:
-            self.name, self.returncode = run.env, None
+            self.name = run.env
+            self.returncode: int | None = None
             log.append(f"start {self.name}")
 
         def poll(self) -> int | None:

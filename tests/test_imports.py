@@ -74,7 +74,8 @@ def internal_edges(name: str, top_level_only: bool) -> set[str]:
 
 
 def closure(name: str) -> set[str]:
-    seen, todo = set(), [name]
+    seen: set[str] = set()
+    todo = [name]
     while todo:
         for nxt in internal_edges(todo.pop(), top_level_only=False) - seen:
             seen.add(nxt)

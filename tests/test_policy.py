@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ one-hot; MultiDiscrete one-hot per component, MultiBinary (2, 3) flattened."""
 
 
 def trained(tmp_path, obs: str, goal: str):
-    kwargs = {"obs": obs, "goal": goal}
+    kwargs: dict[str, Any] = {"obs": obs, "goal": goal}
     config = replace(
         TrainConfig(),
         {"env_id": ENTRY, "env_kwargs": kwargs, "algo": "dqn", "total_steps": 48,

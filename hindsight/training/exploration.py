@@ -154,7 +154,8 @@ class OrnsteinUhlenbeck:
 class HeadActor(Actor, Protocol):
     """An actor with stored noise samples, one per env (`NoisyTanhActor`)."""
 
-    num_layers: int
+    @property
+    def num_layers(self) -> int: ...
 
     def act_noisy(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
 

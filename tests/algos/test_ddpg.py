@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import pickle
+from typing import cast
 
 import numpy as np
 import pytest
@@ -44,7 +45,7 @@ def test_critic_regresses_on_r_plus_discount_times_the_target_q(rng):
 def test_actor_loss_is_minus_q_plus_the_action_penalty(rng):
     learner = zero_lr(make_learner(DDPG, DDPGConfig(hidden_sizes=(8,), action_l2=2.0), INFO))
     constant(learner.critic, -3.0)
-    constant(learner.actor, 0.5)  # tanh(0.5) in every action dimension
+    constant(cast(torch.nn.Sequential, learner.actor), 0.5)  # tanh(0.5) in every action dimension
     metrics = learner.update(random_batch(rng))
     assert metrics["actor_loss"] == pytest.approx(3.0 + 2.0 * np.tanh(0.5) ** 2, rel=1e-5)
 

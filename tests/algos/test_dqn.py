@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import cast
 
 import numpy as np
 import pytest
@@ -34,9 +35,10 @@ def discrete_info(n: int = 3, dim: int = 2) -> GoalEnvInfo:
 
 def set_constant(net: nn.Sequential, values: list[float]) -> None:
     """Make a one-layer Q network ignore its input and return `values` for every row."""
+    last = cast(nn.Linear, net[-1])
     with torch.no_grad():
-        net[-1].weight.zero_()
-        net[-1].bias.copy_(torch.tensor(values))
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor(values))
 
 
 def learner_with(online: list[float], target: list[float], **cfg) -> DQN:

@@ -9,6 +9,7 @@ import copy
 import dataclasses
 import inspect
 import textwrap
+from typing import cast
 
 import numpy as np
 import pytest
@@ -16,7 +17,14 @@ import pytest
 from hindsight.algos.factory import build_learner, replay_learner, rollout_learner
 from hindsight.algos.kinds import CAPABILITIES, Capability, OffPolicyLearner, OnPolicyLearner
 from hindsight.cli import main
-from hindsight.config import EncoderConfig, ExplorationConfig, ReplayConfig, TrainConfig, replace
+from hindsight.config import (
+    Algo,
+    EncoderConfig,
+    ExplorationConfig,
+    ReplayConfig,
+    TrainConfig,
+    replace,
+)
 from hindsight.config.checks import ConfigError, check_capabilities
 from hindsight.training import parts
 from hindsight.training.parts import build_parts
@@ -31,7 +39,9 @@ OFF_POLICY = ("ddpg", "td3", "sac", "dqn", "gcsl")
 def built(algo: str):
     """The learner `algo` builds, small (coop: DDPG and PPO of one shape)."""
     sections = ("ddpg", "ppo") if algo == "coop" else (algo,)
-    config = replace(TrainConfig(algo=algo), {f"{s}.hidden_sizes": [8] for s in sections})
+    config = replace(
+        TrainConfig(algo=cast(Algo, algo)), {f"{s}.hidden_sizes": [8] for s in sections}
+    )
     return build_learner(config, DISCRETE_INFO if algo == "dqn" else BOX_INFO)
 
 

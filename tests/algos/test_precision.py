@@ -4,6 +4,7 @@ bf16 only where the hardware has it."""
 from __future__ import annotations
 
 import copy
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -99,4 +100,4 @@ def test_bf16_only_where_the_hardware_has_it(monkeypatch, capsys):
 
 def test_an_unknown_precision_is_refused():
     with pytest.raises(ConfigError, match="precision"):
-        TrainConfig(precision="fp16")
+        TrainConfig(precision=cast(Any, "fp16"))

@@ -5,12 +5,14 @@ the GRU through their critics and save it with the run."""
 from __future__ import annotations
 
 import dataclasses
+from typing import cast
 
 import numpy as np
 import pytest
 import torch
 
 from hindsight.algos.ddpg import DDPG
+from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.factory import build_encoder, build_learner
 from hindsight.algos.recurrent import GRUEncoder
 from hindsight.algos.td3 import TD3
@@ -59,6 +61,7 @@ def test_the_goal_never_enters_the_hidden_state(rng):
 def test_begin_episodes_zeroes_only_the_rows_that_start_over(rng):
     encoder = gru()
     encoder.encode(rng.normal(size=(3, 3)), np.zeros((3, 2)))
+    assert encoder.hidden is not None
     before = encoder.hidden.clone()
     encoder.begin_episodes(np.array([False, True, False]))
     assert torch.equal(encoder.hidden[1], torch.zeros(4))
@@ -144,7 +147,8 @@ def test_the_critic_trains_the_gru_and_the_target_gru_follows_by_tau(cls, sectio
 def test_the_learner_state_carries_the_gru_so_a_loaded_policy_acts_the_same(rng):
     config = replace(TrainConfig(algo="ddpg"), {"encoder.kind": "gru"})
     info = TAGGED_INFO
-    trained, fresh = build_learner(config, info), build_learner(config, info)
+    trained = cast(DDPG, build_learner(config, info))
+    fresh = cast(DDPG, build_learner(config, info))
     trained.update(sequence_batch(0.5))
     fresh.load_state_dict(trained.state_dict())
     obs, goal = rng.normal(size=(4, 3, 2)), rng.normal(size=(4, 3, 3))
@@ -165,12 +169,13 @@ def test_the_rollout_restarts_the_hidden_state_at_every_episode():
     info = inspect_goal_env(make_env(ENV), horizon=6)
     envs = make_vector_env(ENV, 2, info=info)
     config = replace(TrainConfig(algo="ddpg"), {"encoder.kind": "gru", "horizon": 6})
-    actor = build_learner(config, info).policy()
+    actor = cast(DDPG, build_learner(config, info)).policy()
+    encoder = cast(GRUEncoder, actor.encoder)  # encoder.kind=gru
     first, _ = collect_episodes(envs, actor, info, None, np.random.default_rng(0), seed=3)
-    hidden = actor.encoder.hidden.clone()
+    assert encoder.hidden is not None
+    hidden = encoder.hidden.clone()
     second, _ = collect_episodes(envs, actor, info, None, np.random.default_rng(0), seed=3)
     np.testing.assert_array_equal(first.action, second.action)
-    encoder = actor.encoder
     window = window_of(first.observation[:, :6], first_step=0, burn_in=0)
     torch.testing.assert_close(encoder.unroll(encoder.gru, window)[:, -1], hidden)
 
@@ -196,7 +201,7 @@ def test_the_factory_builds_the_gru_for_kind_gru_and_leaves_mlp_alone():
     config = TrainConfig(algo="ddpg", encoder=EncoderConfig(kind="gru", gru_hidden=5))
     assert build_encoder(config, BOX_INFO).out_dim == 5 + BOX_INFO.goal_dim
     plain = build_learner(TrainConfig(algo="ddpg"), BOX_INFO)
-    assert plain.encoder.parameters() == [] and isinstance(plain, DDPG)
+    assert cast(InputEncoder, plain.encoder).parameters() == [] and isinstance(plain, DDPG)
 
 
 def tiny_run(out, steps: int) -> TrainConfig:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from typing import cast
 
 import numpy as np
 import pytest
@@ -85,9 +86,10 @@ def test_dqn_with_d_outputs_ranks_actions_by_their_mean(rng):
         DQNConfig(hidden_sizes=(16,)), LearnerSetup(DISCRETE, InputEncoder(2, 2), reward_dim=2)
     )
     assert wide.q[-1].out_features == 3 * 2 and learner.q[-1].out_features == 3
+    head = cast(nn.Linear, wide.q[-1])
     with torch.no_grad():  # action 0: (1, -3), action 1: (0, 0), action 2: (2, -1)
-        wide.q[-1].weight.zero_()
-        wide.q[-1].bias.copy_(torch.tensor([1.0, -3.0, 0.0, 0.0, 2.0, -1.0]))
+        head.weight.zero_()
+        head.bias.copy_(torch.tensor([1.0, -3.0, 0.0, 0.0, 2.0, -1.0]))
     obs = rng.normal(size=(4, 2)).astype(np.float32)
     assert (wide.policy().act(obs, obs) == 2).all()  # means -1, 0, 0.5
     metrics = wide.update(dqn_batch(rng, reward_dim=2))
@@ -104,9 +106,10 @@ def test_box_critics_with_d_outputs_learn_from_vector_rewards(cls, config, rng):
 
 
 def constant_critic(net: nn.Sequential, value: float) -> None:
+    last = cast(nn.Linear, net[-1])
     with torch.no_grad():
-        net[-1].weight.zero_()
-        net[-1].bias.fill_(value)
+        last.weight.zero_()
+        last.bias.fill_(value)
 
 
 def test_k_bootstrap_points_give_the_weighted_sum_target(rng):

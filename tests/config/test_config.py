@@ -29,7 +29,9 @@ from hindsight.config.checks import ConfigError, field_specs
 from hindsight.config.fields import Discount, Range, resolve_discount
 
 HINTS = typing.get_type_hints(TrainConfig)
-SECTIONS = {name: hint for name, hint in HINTS.items() if dataclasses.is_dataclass(hint)}
+SECTIONS: dict[str, type] = {
+    name: typing.cast(type, hint) for name, hint in HINTS.items() if dataclasses.is_dataclass(hint)
+}
 """Every section of a TrainConfig, by its key prefix (ddpg, replay, ...)."""
 ALL = [("", TrainConfig), *SECTIONS.items()]
 NUMERIC_RULES = (Range, Discount, config_fields.Widths, config_fields.Pair)

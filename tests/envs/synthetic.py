@@ -9,6 +9,7 @@ raise on anything else, so a test fails if the tool hands them its flat float ve
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -45,6 +46,7 @@ class Encoding:
         """The position of values in this format; AssertionError for any other format."""
         x = np.asarray(x)
         shape = self.space.shape
+        assert shape is not None
         assert x.dtype == self.space.dtype, f"{self.kind} goal with dtype {x.dtype}"
         assert x.shape[x.ndim - len(shape) :] == shape, f"{self.kind} goal of shape {x.shape}"
         k = self.kind
@@ -60,7 +62,7 @@ class Encoding:
         return np.argmax(flat, -1)
 
 
-SPACES = {
+SPACES: dict[str, Callable[[], gym.spaces.Space[Any]]] = {
     "box32": lambda: gym.spaces.Box(0.0, CELLS - 1.0, (1,), np.float32),
     "box64": lambda: gym.spaces.Box(0.0, CELLS - 1.0, (1,), np.float64),
     "int": lambda: gym.spaces.Box(0, CELLS - 1, (1,), np.int64),
@@ -118,7 +120,9 @@ class LineGoalEnv(gym.Env):
         )
         self.action_space = gym.spaces.Discrete(3)
         if terminated_fn == "vector":
-            self.compute_terminated = self._terminated_vector
+            self.compute_terminated: Callable[[Any, Any, Any], np.ndarray | bool] = (
+                self._terminated_vector
+            )
         elif terminated_fn == "scalar":
             self.compute_terminated = self._terminated_scalar
         self.pos, self.goal, self.steps = 0, 0, 0

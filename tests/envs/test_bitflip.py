@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -15,8 +17,9 @@ def test_registered_with_n_bit_spaces_n_actions_and_horizon_n():
     info = inspect_goal_env(env)
     assert (info.obs_dim, info.goal_dim, info.horizon, info.discrete_actions) == (7, 7, 7, 7)
     assert isinstance(env.action_space, gym.spaces.Discrete) and env.action_space.n == 7
+    spaces = cast(gym.spaces.Dict, env.observation_space)
     for key in ("observation", "achieved_goal", "desired_goal"):
-        space = env.observation_space[key]
+        space = cast(gym.spaces.Box, spaces[key])
         assert space.shape == (7,) and space.low.min() == 0.0 and space.high.max() == 1.0
 
 

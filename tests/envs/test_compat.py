@@ -54,7 +54,7 @@ ENDS = {"terminate_on_success": True}
 SHORT = {"steps": 900}
 """Episodes that end on success are short: fewer env steps make as many updates."""
 
-LEARNS = {
+LEARNS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     # reward conventions (0/1 starts pessimistic, Q = 0, so it explores longer)
     "reward -1/0": ({}, {}),
     "reward 0/1": ({"reward": "binary"}, {"steps": 6000}),
@@ -86,7 +86,7 @@ LEARNS = {
     },
 }
 
-DECIDED = {
+DECIDED: dict[str, dict[str, Any]] = {
     "reward -1/0": {"reward_range": (-1.0, 0.0), "success_reward": 0.0},
     "reward 0/1": {"reward_range": (0.0, 1.0), "success_reward": 1.0},
     "reward shaped": {"reward_range": None, "success_reward": None},
@@ -168,7 +168,8 @@ def test_a_crash_ends_the_transition_for_every_goal_and_success_only_its_own(rul
     env_kwargs, mode = rule
     env_kwargs = {"crash_cell": 0, "terminate_on_success": True, **env_kwargs}
     # Goals from anywhere in the episode: future goals of a crash step are its own cell.
-    t = trainer(env_kwargs, str(tmp_path), **{"her.strategy": "episode"})
+    episode_goals: dict[str, Any] = {"her.strategy": "episode"}
+    t = trainer(env_kwargs, str(tmp_path), **episode_goals)
     for _ in range(6):
         t.collect()
     assert t.parts.termination.active == mode
@@ -194,7 +195,7 @@ def test_bit_flipping_with_a_horizon_above_its_limit_stores_no_auto_reset_step(t
         assert (s.desired_goal[row, :n] == s.desired_goal[row, 0]).all()
 
 
-REFUSED = {
+REFUSED: dict[str, tuple[dict[str, Any], dict[str, Any], str]] = {
     "shaped reward, no success key": (
         {"reward": "shaped", "success_key": None},
         {},

@@ -5,17 +5,23 @@ from __future__ import annotations
 import shutil
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import pytest
 
 from hindsight.envs import make_env
+
+if TYPE_CHECKING:
+    from tests.envs.synthetic import LineGoalEnv
 
 LINE = "tests.envs.synthetic:LineGoalEnv"
 
 
 def test_module_colon_id_imports_the_module_then_makes_the_registered_id():
     env = make_env("tests.envs.registering:LineGoalRegistered-v0", {"reward": "binary"})
-    assert env.spec.id == "LineGoalRegistered-v0" and env.unwrapped.reward_kind == "binary"
+    assert env.spec is not None
+    line = cast("LineGoalEnv", env.unwrapped)
+    assert env.spec.id == "LineGoalRegistered-v0" and line.reward_kind == "binary"
 
 
 def test_an_entry_point_naming_a_module_says_to_name_a_class():
@@ -39,7 +45,8 @@ def test_gymnasium_robotics_keywords_are_followed_through_base_classes():
     message = str(err.value)
     assert "does not take env_kwargs 'reward'" in message and "reward_type" in message
     assert "\n" not in message
-    assert make_env("FetchReach-v4", {"reward_type": "dense"}).unwrapped.reward_type == "dense"
+    fetch: Any = make_env("FetchReach-v4", {"reward_type": "dense"}).unwrapped  # untyped
+    assert fetch.reward_type == "dense"
 
 
 def test_a_wrong_typed_keyword_is_one_line_too():

@@ -13,6 +13,7 @@ def test_a_constant_scalar_answer_is_a_continuing_task_not_a_broken_function():
     goals = (g, g + 1.0, g + 100.0)  # (goals, other goals, far goals)
     assert probe_terminated(lambda a, d, i: False, goals) == ("env", None)
     mode, warning = probe_terminated(lambda a, d, i: bool(np.linalg.norm(a - d) == 0), goals)
+    assert warning is not None
     assert mode == "env_rowwise" and "not vectorised" in warning
 
 

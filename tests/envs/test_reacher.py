@@ -3,17 +3,22 @@ success within 0.02 and the sparse -1/0 reward of compute_reward."""
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pytest
+from gymnasium.envs.mujoco.reacher_v5 import ReacherEnv
 
 from hindsight.envs import inspect_goal_env, make_env
-from hindsight.envs.reacher import reacher_goal
+from hindsight.envs.goal_adapter import GoalAdapter
+from hindsight.envs.reacher import GoalFreeObservation, reacher_goal
 
 
 def test_achieved_goal_is_the_fingertip_and_desired_goal_the_target():
     env = make_env("ReacherGoal-v0")
     obs, _ = env.reset(seed=3)
-    reacher = env.unwrapped.env.unwrapped  # the raw Reacher-v5 inside the adapter
+    adapter = cast(GoalAdapter, env.unwrapped)
+    reacher = cast(ReacherEnv, adapter.env.unwrapped)  # the raw Reacher-v5 inside the adapter
     for _ in range(5):
         obs, *_ = env.step(env.action_space.sample())
         tip = reacher.get_body_com("fingertip")[:2]
@@ -28,11 +33,11 @@ def test_the_observation_does_not_give_the_target_away():
     """Two resets with the same arm start but different targets: same observation."""
     env = reacher_goal()
     obs_a, _ = env.reset(seed=0)
-    reacher = env.env.unwrapped
+    reacher = cast(ReacherEnv, env.env.unwrapped)
     qpos, qvel = reacher.data.qpos.copy(), reacher.data.qvel.copy()
     qpos[2:] = [-0.1, 0.15]  # move only the target
     reacher.set_state(qpos, qvel)
-    moved = env.env.observation(reacher._get_obs())
+    moved = cast(GoalFreeObservation, env.env).observation(reacher._get_obs())
     np.testing.assert_allclose(moved, obs_a["observation"], atol=1e-6)
     assert obs_a["observation"].shape == (8,)
 
@@ -52,7 +57,9 @@ def test_step_reward_and_success_agree_with_compute_reward():
     obs, _ = env.reset(seed=1)
     for _ in range(50):
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-        expected = env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)
+        expected = cast(GoalAdapter, env.unwrapped).compute_reward(
+            obs["achieved_goal"], obs["desired_goal"], info
+        )
         assert reward == expected
         assert info["is_success"] == float(reward == 0.0)
         assert not terminated  # only the time limit ends an episode

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -14,9 +16,10 @@ pytest.importorskip("gymnasium_robotics")
 def _stock(env_id: str):
     """The env as gymnasium-robotics builds it, with the library's own joint reads back."""
     env = make_env(env_id)
-    utils = env.unwrapped._utils
+    raw: Any = env.unwrapped  # a gymnasium-robotics MujocoRobotEnv, untyped
+    utils = raw._utils
     assert isinstance(utils, CachedJointReads)
-    env.unwrapped._utils = utils._utils
+    raw._utils = utils._utils
     return env
 
 
@@ -25,6 +28,7 @@ def _stock(env_id: str):
 )
 def test_every_observation_equals_the_stock_envs_exactly(env_id):
     cached, stock = make_env(env_id), _stock(env_id)
+    assert cached.action_space.shape is not None
     actions = np.random.default_rng(0).uniform(-1, 1, (120, *cached.action_space.shape))
     for t, action in enumerate(actions):
         if t % 40 == 0:  # three episodes, each from its own reset
@@ -42,7 +46,7 @@ def test_robot_get_obs_matches_the_library_with_the_same_shapes():
     env = make_env("FetchPush-v4")
     env.reset(seed=3)
     env.step(env.action_space.sample())
-    raw = env.unwrapped
+    raw: Any = env.unwrapped  # a gymnasium-robotics MujocoRobotEnv, untyped
     fast = raw._utils.robot_get_obs(raw.model, raw.data, raw._model_names.joint_names)
     slow = raw._utils._utils.robot_get_obs(raw.model, raw.data, raw._model_names.joint_names)
     for a, b in zip(fast, slow, strict=True):
@@ -67,7 +71,7 @@ def test_the_cached_reads_copy_without_endless_lookups():
 
     env = make_env("FetchPush-v4")
     env.reset(seed=5)
-    raw = env.unwrapped
+    raw: Any = env.unwrapped  # a gymnasium-robotics MujocoRobotEnv, untyped
     twin = copy.copy(raw._utils)  # copy asks the bare new object for __setstate__ first
     names = raw._model_names.joint_names
     assert twin._model is raw.model and twin._qpos is not None  # still the fast path

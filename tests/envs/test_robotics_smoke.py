@@ -95,7 +95,9 @@ def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path
     # One cycle (collect, updates, target update) and an evaluation, without the epoch's
     # checkpoint and plot: those are the same code for every env and cost most of the time.
     train_success = trainer.collect().success_rate
+    assert config.updates_per_cycle is not None
     metrics = [trainer.train_step() for _ in range(config.updates_per_cycle)][-1]
+    assert trainer.learner is not None and trainer.learner.targets is not None
     trainer.learner.targets.update()
     stats = trainer.evaluate(1)
     assert trainer.counters.env_steps == 10 and np.isfinite(list(metrics.values())).all()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 
 from hindsight.envs.spaces import SpaceError, codec_for, space_from_spec, space_spec
 
-SPACES = {
+SPACES: dict[str, tuple[gym.spaces.Space[Any], int]] = {
     "Box float64 (2, 3)": (gym.spaces.Box(-2.0, 2.0, (2, 3), np.float64), 6),
     "Box int64 (4,)": (gym.spaces.Box(-5, 5, (4,), np.int64), 4),
     "Box float32 (3,)": (gym.spaces.Box(-1.0, 1.0, (3,), np.float32), 3),
@@ -19,7 +20,8 @@ SPACES = {
     "Discrete 7 from 3": (gym.spaces.Discrete(7, start=3), 7),
     "MultiDiscrete [2, 4, 3]": (gym.spaces.MultiDiscrete([2, 4, 3]), 9),
     "MultiDiscrete (2, 2) from 1": (
-        gym.spaces.MultiDiscrete([[2, 3], [4, 2]], start=[[1] * 2] * 2),
+        # gymnasium types nvec and start as list[int], yet takes nested lists for a 2-D space
+        gym.spaces.MultiDiscrete([[2, 3], [4, 2]], start=[[1] * 2] * 2),  # type: ignore[list-item]
         11,
     ),
 }

@@ -58,7 +58,9 @@ def test_the_movement_share_of_a_batch_comes_from_episodes_that_moved(rng):
 def test_rewritten_rows_get_their_new_movement(rng):
     storage = tagged_storage([4, 4], horizon=4)
     draw, _, movement = draw_for(ReplayConfig(movement_share=1.0, movement_clip=10.0))
+    assert movement is not None
     movement.added(storage, np.arange(2))
+    assert movement.movement is not None
     np.testing.assert_allclose(movement.movement, [4.0, 4.0])  # step t moves by 1 in t
     storage.achieved_goal[1] = 0.0
     movement.added(storage, np.array([1]))

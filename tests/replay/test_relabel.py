@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -127,7 +129,7 @@ def test_sampling_has_no_side_effects_on_storage():
 def test_rewards_equal_fetch_compute_reward_on_the_chosen_goals():
     from hindsight.envs import make_env
 
-    env = make_env("FetchReach-v4").unwrapped
+    env: Any = make_env("FetchReach-v4").unwrapped  # gymnasium-robotics' untyped FetchReachEnv
     rng = np.random.default_rng(0)
     storage = tagged_storage([HORIZON] * 4, HORIZON)
     # Achieved goals close enough that some relabeled goals fall within Fetch's 5 cm threshold.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 import pytest
 
@@ -25,7 +27,7 @@ from hindsight.replay.rewards import (
 from hindsight.replay.target import GoalReward, OneStepTarget
 from hindsight.replay.vector_reward import per_dimension_reward
 from hindsight.types import EpisodeBatch, GoalEnvInfo
-from tests.helpers import exact_match_reward, tagged_storage
+from tests.helpers import NO_ACTION_BOUNDS, exact_match_reward, tagged_storage
 from tests.toy_envs import PointGoalEnv
 
 
@@ -39,7 +41,7 @@ def test_shaped_reward_is_the_papers_formula():
 
 def test_sampler_gives_relabeled_transitions_the_shaped_reward_of_their_new_goal(rng):
     storage = tagged_storage([6, 4, 6], horizon=6)
-    seen = {}
+    seen: dict[str, np.ndarray] = {}
 
     def spy(achieved, next_achieved, goal):
         seen.update(achieved=achieved.copy(), next_achieved=next_achieved.copy())
@@ -99,7 +101,7 @@ def test_sample_reward_adds_the_bonus_to_the_env_reward_and_default_is_untouched
     got = reward(np.zeros((2, 3)), np.array([[0.5, 0.5, 0.5], [5.0, 5.0, 5.0]]), goal)
     np.testing.assert_allclose(got, [-1.0 + 0.5, -1.0 + 1.0])
     with pytest.raises(ConfigError, match="unknown reward.kind 'dense': choose one of env, shaped"):
-        TrainConfig(reward=RewardConfig(kind="dense"))
+        TrainConfig(reward=RewardConfig(kind=cast(Any, "dense")))
 
 
 def test_the_sample_s_reward_is_the_vector_then_the_replacement_then_the_env_s():
@@ -119,7 +121,8 @@ def test_the_sample_s_reward_is_the_vector_then_the_replacement_then_the_env_s()
 
 
 def test_the_trained_reward_range_is_the_env_s_unless_replay_replaces_the_reward():
-    info = GoalEnvInfo(1, 3, 1, 10, None, None, None, (-1.0, 0.0), "probed", goal_diameter=2.0)
+    bounds = NO_ACTION_BOUNDS  # action_low and action_high, never read here
+    info = GoalEnvInfo(1, 3, 1, 10, bounds, bounds, None, (-1.0, 0.0), "probed", goal_diameter=2.0)
     assert trained_reward_range(RewardConfig(), info) is info
     shaped = trained_reward_range(RewardConfig(kind="shaped", shaped_lambda=1.0), info)
     assert shaped.reward_range == (-4.0, 4.0) and "shaped reward" in shaped.reward_note
@@ -133,7 +136,7 @@ def test_single_goal_fixes_the_goal_the_env_rewards_and_reports():
     for seed in range(4):
         obs, _ = env.reset(seed=seed)
         goals.append(obs["desired_goal"])
-        np.testing.assert_array_equal(env.unwrapped.goal, obs["desired_goal"])
+        np.testing.assert_array_equal(cast(PointGoalEnv, env.unwrapped).goal, obs["desired_goal"])
     assert all(np.array_equal(goals[0], g) for g in goals)
     plain = PointGoalEnv()
     plain.reset(seed=0)

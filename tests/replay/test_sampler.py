@@ -88,6 +88,7 @@ def test_stacks_follow_the_target_s_bootstrap_state():
     # The frame before the bootstrap state s_t+k is s_t+k-1 of the same episode.
     before = batch.next_observation.copy()
     before[:, 1] -= 1
+    assert batch.next_history is not None and batch.history is not None
     np.testing.assert_array_equal(batch.next_history[:, 0], before)
     np.testing.assert_array_equal(batch.history[:, 0, 0], batch.observation[:, 0])
 

@@ -31,12 +31,14 @@ def test_detection_switches_to_success_and_keeps_it_through_crashes_until_succes
     terminated = np.array([[0, 1, 0, 0], [0, 0, 0, 0]], bool)
     success = np.array([[0, 1, 1, 1], [0, 0, 0, 0]], np.float32)
     message = rule.observe(terminated, success, np.array([2, 4]))
+    assert message is not None
     assert rule.active == "success" and "episodes end whenever they succeed" in message
     # An episode that ends without success (a crash) keeps its own flag: the rule stays.
     assert rule.observe(np.array([[1, 0, 0, 0]], bool), np.zeros((1, 4)), np.array([1])) is None
     assert rule.active == "success"
     # An episode that goes on after success: success does not end episodes.
     message = rule.observe(np.zeros((1, 4), bool), np.array([[1, 1, 0, 0]]), np.array([4]))
+    assert message is not None
     assert rule.active == "stored" and "went on after success" in message
 
 
@@ -72,6 +74,7 @@ def test_a_hand_built_sampler_calls_a_batch_reducing_compute_terminated_row_by_r
     achieved = np.array([[0.0], [1.0], [2.0], [3.0]])
     desired = np.array([[0.0], [5.0], [2.0], [5.0]])
     np.testing.assert_array_equal(done(achieved, desired, {}), [True, False, True, False])
+    assert done.warning is not None
     assert done.rowwise and "not vectorised" in done.warning
     constant = BatchTerminated(lambda a, d, info: False)  # Fetch: a continuing task
     np.testing.assert_array_equal(constant(achieved, desired, {}), [False] * 4)
@@ -97,6 +100,7 @@ def test_one_check_decides_whether_compute_terminated_is_vectorised():
     )
     assert answer_mode(lambda a, d, i: False, False, achieved, desired, {}) == ("env", None)
     mode, warning = answer_mode(batch_norm, False, achieved, desired, {})
+    assert warning is not None
     assert mode == "env_rowwise" and "2 rows disagree" in warning
     with pytest.raises(TerminatedShapeError, match=r"shape \(4, 1\)"):
         answer_mode(vector, np.zeros((4, 1), bool), achieved, desired, {})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import pytest
 import torch
@@ -11,7 +12,7 @@ from hindsight.config import ReplayConfig, TrainConfig
 from hindsight.runio.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hindsight.training.runs import resume, train
 
-TINY = dict(
+TINY: dict[str, Any] = dict(
     env_id="FetchReach-v4",
     algo="ddpg",
     seed=5,

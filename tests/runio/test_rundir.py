@@ -3,6 +3,9 @@ copies written before the latest checkpoint, curves with one point still visible
 
 from __future__ import annotations
 
+from collections.abc import Sized
+from typing import Any, cast
+
 import matplotlib.axes
 import pytest
 
@@ -13,7 +16,7 @@ from hindsight.runio.plots import plot_runs
 from hindsight.runio.rundir import check_out_dir, remove_orphans
 from hindsight.training.runs import resume, train
 
-TINY = dict(
+TINY: dict[str, Any] = dict(
     env_id="BitFlipping-v0",
     env_kwargs={"n_bits": 4},
     algo="dqn",
@@ -61,7 +64,7 @@ def test_a_numbered_copy_survives_a_kill_before_the_latest_is_replaced(tmp_path,
 @pytest.mark.slow
 def test_temp_files_a_killed_writer_left_are_removed_when_a_run_starts(tmp_path):
     out = tmp_path / "run"
-    train(TrainConfig(**TINY, total_steps=16, out=str(out)))  # type: ignore[arg-type]
+    train(TrainConfig(**TINY, total_steps=16, out=str(out)))
     orphans = [out / "checkpoint.pt.abc123.tmp", out / "checkpoints" / "epoch_0001.pt.x.tmp"]
     for orphan in orphans:
         orphan.parent.mkdir(exist_ok=True)
@@ -79,7 +82,7 @@ def test_checking_out_creates_nothing(tmp_path):
 @pytest.mark.slow
 def test_a_curve_of_one_epoch_is_drawn_with_markers(tmp_path, monkeypatch):
     out = tmp_path / "run"
-    train(TrainConfig(**TINY, total_steps=8, out=str(out)))  # type: ignore[arg-type]
+    train(TrainConfig(**TINY, total_steps=8, out=str(out)))
     lines = []
     plot = matplotlib.axes.Axes.plot
 
@@ -90,5 +93,5 @@ def test_a_curve_of_one_epoch_is_drawn_with_markers(tmp_path, monkeypatch):
 
     monkeypatch.setattr(matplotlib.axes.Axes, "plot", recording_plot)
     plot_runs([out], tmp_path / "curves.png")
-    assert len(lines) == 1 and len(lines[0].get_xdata()) == 1
+    assert len(lines) == 1 and len(cast(Sized, lines[0].get_xdata())) == 1
     assert lines[0].get_marker() not in (None, "None", "", " ")

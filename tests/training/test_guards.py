@@ -71,7 +71,9 @@ def test_a_nan_from_compute_reward_stops_the_run(capsys, tmp_path):
     assert "compute_reward" in err  # named either way: as the source, or in the fix
     # Calls 21+ are NaN; how many of the first 20 the start-up probes use decides the epoch,
     # so check the relation instead: the checkpoint is of the last epoch before the NaN.
-    nan_step = int(re.search(r"at env step (\d+)", err).group(1))
+    step = re.search(r"at env step (\d+)", err)
+    assert step is not None, err
+    nan_step = int(step.group(1))
     saved = load_checkpoint(out)["counters"]
     assert saved["epoch"] >= 1 and saved["env_steps"] < nan_step
     assert_last_good_checkpoint(out, epoch=saved["epoch"])

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import pytest
 import torch
 
+from hindsight.algos.ppo import PPO
 from hindsight.config import TrainConfig, replace
 from hindsight.config.checks import ConfigError
 from hindsight.runio.checkpoint import load_checkpoint
@@ -46,7 +49,7 @@ def test_a_ppo_round_learns_from_its_own_episodes_and_a_coop_round_also_fills_th
     success, metrics = ppo.cycle()
     assert len(success) == 1 and metrics["ppo_rollout_steps"] == 2 * 10
     assert ppo.counters.env_steps == 20 and ppo.parts.storage.size == 0  # no replay for PPO
-    assert ppo.parts.learner.encoder.normalizer.obs.count == 20  # the real steps' inputs
+    assert cast(PPO, ppo.parts.learner).encoder.normalizer.obs.count == 20  # the real steps' inputs
     assert ppo.counters.updates == 2 * 2  # epochs x ceil(20 / 16) minibatches
 
     cfg = config(tmp_path / "coop", "coop", 60, **{"coop.ddpg_act_every": 2})

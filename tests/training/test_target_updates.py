@@ -37,10 +37,12 @@ def test_targets_move_once_per_cycle_or_every_interval_updates(tmp_path, algo, i
         },
     )
     trainer = make_trainer(config, build_parts(config))
+    assert trainer.learner is not None
     targets = trainer.learner.targets  # coop: its DDPG's
-    moves = []
+    assert targets is not None
+    moves: list[int] = []
     inner = targets.update
-    targets.update = lambda: (moves.append(trainer.counters.updates), inner())[1]  # type: ignore[method-assign]
+    targets.update = lambda: (moves.append(trainer.counters.updates), inner())[1]  # type: ignore[method-assign, func-returns-value]
     trainer.cycle()
     trainer.cycle()
     assert len(moves) == expected

@@ -12,11 +12,12 @@ import re
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, cast
 
 import pytest
 
 import hindsight
+from hindsight.algos.kinds import OffPolicyLearner
 from hindsight.config import TrainConfig, replace
 from hindsight.training.parts import build_parts
 from hindsight.training.rollout import collect_episodes
@@ -73,13 +74,14 @@ def test_the_readme_walk_is_the_path_a_fetch_transition_takes(tmp_path):
             collect_episodes(parts.envs, policy, parts.env_info, parts.exploration, parts.rng)[0]
         )
     episodes, _ = collect_episodes(parts.envs, policy, parts.env_info, parts.exploration, parts.rng)
+    learner = cast(OffPolicyLearner, parts.learner)  # ddpg
     trace = Trace()
     sys.setprofile(trace)
     try:  # what Trainer.store and Trainer.train_step call, in their order
         rows = parts.storage.add(episodes)
         parts.sampler.added(parts.storage, rows)
         batch = parts.sampler.sample(parts.storage, 64, parts.rng)
-        parts.learner.update(batch)
+        learner.update(batch)
     finally:
         sys.setprofile(None)
     assert trace.done, "the trace reached the critic loss"
