@@ -200,12 +200,17 @@ class Run:
     """Why this call trained nothing (budget or time limit already spent); else empty."""
 
 
-class Actor(Protocol):
-    """A policy that acts: deterministic outputs for a batch of (observation, goal) rows, in
-    [-1, 1] units for Box actions (`GoalEnvInfo.action_to_env` scales them) or as action
-    indices [B, 1] for discrete ones. `state_dict` holds its weights and normaliser."""
+class Acting(Protocol):
+    """Anything that picks actions for a batch of (observation, goal) rows: all that a rollout,
+    an evaluation or an exploration asks of a policy, so a scripted policy can be one."""
 
     def act(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
+
+
+class Actor(Acting, Protocol):
+    """A learned policy that acts: deterministic outputs for a batch of (observation, goal)
+    rows, in [-1, 1] units for Box actions (`GoalEnvInfo.action_to_env` scales them) or as
+    action indices [B, 1] for discrete ones. `state_dict` holds its weights and normaliser."""
 
     def state_dict(self) -> dict[str, Any]: ...
 

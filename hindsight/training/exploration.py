@@ -12,7 +12,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from hindsight.types import Actor, StochasticActor
+from hindsight.types import Acting, Actor, StochasticActor
 
 
 class Stateless:
@@ -40,7 +40,7 @@ class GaussianExploration(Stateless):
         self.random_eps = random_eps
 
     def select(
-        self, actor: Actor, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+        self, actor: Acting, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
         u = actor.act(observation, goal)
         u = np.clip(u + self.noise_eps * rng.standard_normal(u.shape), -1.0, 1.0)
@@ -79,7 +79,7 @@ class EpsilonGreedy:
         return self.start + (self.steps / self.decay_steps) * (self.end - self.start)
 
     def select(
-        self, actor: Actor, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+        self, actor: Acting, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
         action = actor.act(observation, goal).reshape(-1)
         n = action.shape[0]
@@ -132,7 +132,7 @@ class OrnsteinUhlenbeck:
         return self.state
 
     def select(
-        self, actor: Actor, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+        self, actor: Acting, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
         u = actor.act(observation, goal)
         return np.clip(u + self.step(u.shape, rng), -1.0, 1.0)

@@ -1,12 +1,12 @@
 """Collect whole episodes from a gymnasium vector env with an actor, and evaluate one.
 
-The rollout never updates networks: it asks an `Actor` (through an `Exploration` when
-exploring) for actions and returns an `EpisodeBatch`. All envs are reset together and stepped
-for T steps; an env whose episode ends early is masked out for the rest of the batch, so
-gymnasium's autoreset output after it is never stored. An episode ends early when it
-terminates (e.g. on success) or when the env's own time limit truncates it (a horizon above
-that limit): a truncated episode is stored with its real length and terminated False. An
-episode still going at T is cut there, also as truncation.
+The rollout never updates networks: it asks an `Acting` policy (a learner's `Actor`, or a
+scripted one), through an `Exploration` when exploring, for actions and returns an
+`EpisodeBatch`. All envs are reset together and stepped for T steps; an env whose episode ends
+early is masked out for the rest of the batch, so gymnasium's autoreset output after it is
+never stored. An episode ends early when it terminates (e.g. on success) or when the env's own
+time limit truncates it (a horizon above that limit): a truncated episode is stored with its
+real length and terminated False. An episode still going at T is cut there, also as truncation.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from hindsight.types import (
-    Actor,
+    Acting,
     EpisodeBatch,
     EpisodicActor,
     Exploration,
@@ -26,7 +26,7 @@ from hindsight.types import (
 
 def collect_episodes(
     envs: gym.vector.VectorEnv,
-    actor: Actor,
+    actor: Acting,
     env_info: GoalEnvInfo,
     exploration: Exploration | None,
     rng: np.random.Generator,
@@ -82,7 +82,7 @@ def collect_episodes(
 
 def evaluate(
     envs: gym.vector.VectorEnv,
-    actor: Actor,
+    actor: Acting,
     env_info: GoalEnvInfo,
     episodes: int,
     rng: np.random.Generator,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, cast
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -18,7 +18,6 @@ from hindsight.replay.target import GoalReward, OneStepTarget, TerminationRule
 from hindsight.replay.termination import BatchTerminated, terminated_by
 from hindsight.training.exploration import GaussianExploration
 from hindsight.training.rollout import collect_episodes
-from hindsight.types import Actor
 from tests.helpers import plain_her
 
 HORIZON = 8
@@ -107,9 +106,7 @@ def collect_variable_length(seed: int = 0) -> tuple[EpisodeStorage, np.ndarray]:
     """Episodes that go right from 0 and stop at goals 2, 3 or 5: lengths 2, 3 or 5 of T=8."""
     envs = gym.vector.SyncVectorEnv([lambda: line_goal_env(goals=(2.0, 3.0, 5.0))] * 12)
     info = inspect_goal_env(line_goal_env(), horizon=HORIZON)
-    batch, _ = collect_episodes(
-        envs, cast(Actor, GoRight()), info, None, np.random.default_rng(seed), seed
-    )
+    batch, _ = collect_episodes(envs, GoRight(), info, None, np.random.default_rng(seed), seed)
     storage = EpisodeStorage(12, HORIZON, 1, 1, 1)
     rows = storage.add(batch)
     return storage, rows

@@ -3,8 +3,6 @@ it when episodes start; evaluation never touches it."""
 
 from __future__ import annotations
 
-from typing import cast
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -14,7 +12,6 @@ from hindsight.config import ConfigError, TrainConfig, replace
 from hindsight.envs import inspect_goal_env
 from hindsight.training.exploration import GaussianExploration, OrnsteinUhlenbeck
 from hindsight.training.rollout import collect_episodes, evaluate
-from hindsight.types import Actor
 from tests.envs.test_goal_adapter import HORIZON, GoRight, line_goal_env
 from tests.helpers import BOX_INFO
 from tests.toy_envs import PointGoalEnv
@@ -52,16 +49,14 @@ def envs_and_info(n: int = 3):
 def test_the_rollout_resets_exploration_for_every_env_then_asks_once_per_step():
     envs, info = envs_and_info()
     spy = Spy()
-    batch, _ = collect_episodes(
-        envs, cast(Actor, GoRight()), info, spy, np.random.default_rng(0), seed=0
-    )
+    batch, _ = collect_episodes(envs, GoRight(), info, spy, np.random.default_rng(0), seed=0)
     assert len(spy.resets) == 1 and spy.resets[0].tolist() == [True] * 3
     assert spy.selects == int(batch.length.max())
 
 
 def test_evaluation_acts_deterministically_without_exploration():
     envs, info = envs_and_info()
-    stats = evaluate(envs, cast(Actor, GoRight()), info, 5, np.random.default_rng(0), seed=0)
+    stats = evaluate(envs, GoRight(), info, 5, np.random.default_rng(0), seed=0)
     assert stats.success_rate == 1.0 and np.all(stats.lengths == 5)
 
 
@@ -71,13 +66,9 @@ def test_gaussian_noise_stays_in_the_unit_box_and_random_eps_one_is_uniform(rng)
             return np.zeros((observation.shape[0], 2))
 
     obs = np.zeros((4000, 1))
-    noisy = GaussianExploration(noise_eps=5.0, random_eps=0.0).select(
-        cast(Actor, Zero()), obs, obs, rng
-    )
+    noisy = GaussianExploration(noise_eps=5.0, random_eps=0.0).select(Zero(), obs, obs, rng)
     assert np.all(np.abs(noisy) <= 1.0) and np.mean(np.abs(noisy) == 1.0) > 0.5
-    uniform = GaussianExploration(noise_eps=0.0, random_eps=1.0).select(
-        cast(Actor, Zero()), obs, obs, rng
-    )
+    uniform = GaussianExploration(noise_eps=0.0, random_eps=1.0).select(Zero(), obs, obs, rng)
     assert abs(uniform.mean()) < 0.05 and abs(np.var(uniform) - 1 / 3) < 0.02
 
 
@@ -119,7 +110,7 @@ def test_the_rollout_restarts_ou_at_every_episode(rng):
     envs = gym.vector.SyncVectorEnv([PointGoalEnv] * 3)
     info = inspect_goal_env(PointGoalEnv(), horizon=10)
     ou = OrnsteinUhlenbeck(0.15, 0.3)
-    collect_episodes(envs, cast(Actor, Still()), info, ou, rng, seed=0)
+    collect_episodes(envs, Still(), info, ou, rng, seed=0)
     assert np.all(ou.state != 0.0)
     first_noise = []
     step = ou.step
@@ -130,7 +121,7 @@ def test_the_rollout_restarts_ou_at_every_episode(rng):
         return step(shape, rng)
 
     ou.step = spy  # type: ignore[method-assign]
-    collect_episodes(envs, cast(Actor, Still()), info, ou, rng, seed=1)
+    collect_episodes(envs, Still(), info, ou, rng, seed=1)
     assert np.all(first_noise[0] == 0.0)  # the next episodes start from zero noise
 
 
