@@ -83,8 +83,8 @@ BOX_INFO = GoalEnvInfo(
 )
 """A small continuous-action goal env's dimensions, for learner unit tests."""
 
-NO_ACTION_BOUNDS = cast(np.ndarray, None)
-"""None for a GoalEnvInfo's action_low and action_high, in tests that never read them."""
+ANY_ACTION_BOUND = np.zeros(1, np.float32)
+"""A GoalEnvInfo's action_low or action_high in tests that never read them."""
 
 
 def random_batch(rng: np.random.Generator, n: int = 32, gamma: float = 0.9) -> TransitionBatch:

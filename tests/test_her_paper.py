@@ -301,7 +301,7 @@ def test_the_seed_report_is_refuted_only_after_50_epochs(tmp_path: Path) -> None
             writer.writerows(rows)
     result = seed_report.compare(runs, 200)
     assert result["verdict"] == "confirmed"
-    assert result["best_up_to_epoch_50"]["runs"] == [0.75, 0.8]  # type: ignore[index]
+    assert result["best_up_to_epoch_50"]["runs"] == [0.75, 0.8]
 
 
 def test_the_seed_report_waits_for_every_planned_seed(tmp_path: Path) -> None:

@@ -9,7 +9,7 @@ import json
 import re
 import subprocess
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import pytest
@@ -355,11 +355,6 @@ def test_the_tables_fill_the_rows_that_ran_and_say_not_run_yet_for_the_others(
     assert empty.count("not run yet") == 2 * len(fig.findings)
 
 
-def claims(judged: dict[str, object]) -> list[dict[str, Any]]:
-    """The claims of a `report.judge` answer (whose values it types as object)."""
-    return cast(list[dict[str, Any]], judged["claims"])
-
-
 def test_a_speed_claim_without_a_gap_says_so_instead_of_asking_for_steps() -> None:
     """Two methods with the same curve: more env steps would not make one learn faster."""
     finding = report.Finding("f", "paper", (report.Claim("E", "a", "b", measure="auc"),))
@@ -368,7 +363,7 @@ def test_a_speed_claim_without_a_gap_says_so_instead_of_asking_for_steps() -> No
     aucs = {k: np.array([[c.auc] for c in curves[("E", k)]]) for k in ("a", "b")}
     est = stats.final_estimates({f"E|{k}": v for k, v in aucs.items()}, 200)
     out = report.judge(finding, {}, curves, {"E": 8}, {("E", "a"): 3, ("E", "b"): 3}, est)
-    (claim,) = claims(out)
+    (claim,) = out["claims"]
     assert claim["verdict"] == "inconclusive" and claim["scores"] == ["auc", "auc"]
     assert "needed" not in claim and claim["note"].startswith("no gap")
     assert curve.auc == 0.75
@@ -387,10 +382,10 @@ def test_a_score_claim_without_a_gap_at_the_full_budget_asks_for_nothing_more() 
     scores = {f"E|{k}": np.array(report.scores(curves[("E", k)]))[:, None] for k in "ab"}
     est = stats.final_estimates(scores, 200)
     planned = {("E", "a"): 3, ("E", "b"): 3}
-    (spent,) = claims(report.judge(finding, est, curves, {"E": 8}, planned))
+    (spent,) = report.judge(finding, est, curves, {"E": 8}, planned)["claims"]
     assert spent["verdict"] == "inconclusive" and "needed" not in spent
     assert "at the full budget" in spent["note"] and "budget is spent" in spent["note"]
-    (short,) = claims(report.judge(finding, est, curves, {"E": 16}, planned))
+    (short,) = report.judge(finding, est, curves, {"E": 16}, planned)["claims"]
     assert short["needed"]["env_steps"] == 16 and "note" not in short
 
 
@@ -403,7 +398,7 @@ def test_a_claim_waits_for_every_planned_run_before_a_verdict() -> None:
     est = stats.final_estimates({"E|a": np.array([[1.0]]), "E|b": np.array([[0.0]])}, 200)
     partial = report.judge(finding, est, curves, {"E": 4}, {("E", "a"): 3, ("E", "b"): 3})
     assert partial["verdict"] == "inconclusive"
-    assert claims(partial)[0]["incomplete"] == "a: 1 of 3 runs, b: 1 of 3 runs"
+    assert partial["claims"][0]["incomplete"] == "a: 1 of 3 runs, b: 1 of 3 runs"
     whole = report.judge(finding, est, curves, {"E": 4}, {("E", "a"): 1, ("E", "b"): 1})
     assert whole["verdict"] == "confirmed"
 
@@ -423,7 +418,7 @@ def test_a_finding_with_planned_claims_not_run_is_not_confirmed() -> None:
     waiting = report.judge(
         finding, est, curves, {"E": 4, "F": 4}, {**on_e, ("F", "a"): 1, ("F", "b"): 1}
     )
-    assert claims(waiting)[0]["verdict"] == "confirmed"
+    assert waiting["claims"][0]["verdict"] == "confirmed"
     assert waiting["verdict"] == "inconclusive"
     assert waiting["partial"] == "1 of 2 claims confirmed, 1 not run yet"
     reduced = report.judge(finding, est, curves, {"E": 4, "F": 4}, on_e)

@@ -178,7 +178,7 @@ def summary(
     findings: Sequence[Finding],
     full_steps: dict[str, int],
     reps: int = 2000,
-) -> dict[str, object]:
+) -> dict[str, Any]:
     """The summary JSON: per (env, variant) each run's score with IQM and mean and their CIs,
     steps to 0.9 and core-hours; per finding its claims' verdicts and, if inconclusive, the
     budget needed; the figure's recipe and core-hours."""
@@ -246,7 +246,7 @@ def method(
     cs: Sequence[Curve],
     est: dict[str, stats.Estimate],
     est_auc: dict[str, stats.Estimate],
-) -> dict[str, object]:
+) -> dict[str, Any]:
     """One method's entry of the summary."""
     steps = [c.steps_to_threshold for c in cs]
     walls = [float(c.wall_seconds[-1]) for c in cs]
@@ -289,7 +289,7 @@ def judge(
     full_steps: dict[str, int],
     planned: dict[tuple[str, str], int] | None = None,
     est_auc: dict[str, dict[str, stats.Estimate]] | None = None,
-) -> dict[str, object]:
+) -> dict[str, Any]:
     """One finding's claims, judged on the IQM (of the score, or for a learning-speed claim of
     the mean eval over the run); claims whose methods did not run are listed. A claim is
     judged only once both sides have all their `planned` runs: with fewer, CIs over one or two
@@ -301,15 +301,15 @@ def judge(
         if a is None or b is None:
             missing.append(asdict(c))
             continue
-        row: dict[str, object] = {**asdict(c), "verdict": stats.verdict(a["iqm"], b["iqm"])}
+        row: dict[str, Any] = {**asdict(c), "verdict": stats.verdict(a["iqm"], b["iqm"])}
         row["scores"] = _claim_scores(c, curves)
         row["gap"] = gap = round(a["iqm"].point - b["iqm"].point, 4)
         need = _explain(row, c, gap, a["iqm"], b["iqm"], curves, full_steps, planned or {})
         if need is not None:
             needs.append(need)
         judged.append(row)
-    out: dict[str, object] = {"name": finding.name, "paper": finding.paper}
-    out["verdict"] = stats.combine([r["verdict"] for r in judged]) if judged else "not run"  # type: ignore[misc]
+    out: dict[str, Any] = {"name": finding.name, "paper": finding.paper}
+    out["verdict"] = stats.combine([r["verdict"] for r in judged]) if judged else "not run"
     confirmed = sum(r["verdict"] == "confirmed" for r in judged)
     waiting = [m for m in missing if planned is None or _planned(m, planned)]
     outside = len(missing) - len(waiting)
@@ -335,7 +335,7 @@ def judge(
 
 
 def _explain(
-    row: dict[str, object],
+    row: dict[str, Any],
     c: Claim,
     gap: float,
     better: stats.Estimate,
@@ -390,7 +390,7 @@ def _claim_scores(c: Claim, curves: dict[tuple[str, str], list[Curve]]) -> list[
 
 
 def write(
-    figure: str, data: dict[str, object], runs: Sequence[Run], out: Path, reps: int
+    figure: str, data: dict[str, Any], runs: Sequence[Run], out: Path, reps: int
 ) -> list[Path]:
     """<figure>_summary.json and the PNGs; returns their paths."""
     from benchmarks.her_paper import plots
@@ -409,8 +409,8 @@ def write(
     return [path, *pngs, plots.profile(figure, str(data["title"]), by_method, out, reps)]
 
 
-def print_summary(data: dict[str, object]) -> None:
-    for m in data["methods"]:  # type: ignore[attr-defined]
+def print_summary(data: dict[str, Any]) -> None:
+    for m in data["methods"]:
         iqm, mean = m["iqm"], m["mean"]
         med = m.get(f"steps_to_{THRESHOLD}_median")
         reached = sum(x is not None for x in m.get(f"steps_to_{THRESHOLD}", []))
@@ -421,7 +421,7 @@ def print_summary(data: dict[str, object]) -> None:
             f" ({m.get('score', LAST_EVAL)})  to {THRESHOLD}: {to} ({reached}/{m['runs']} runs)"
             f"  {m['runs']} runs, {m['env_steps']} steps, {m['env_steps_per_s']} steps/s"
         )
-    for f in data["findings"]:  # type: ignore[attr-defined]
+    for f in data["findings"]:
         need = f.get("needed")
         tail = f" (needs ~{need['env_steps']} steps x {need['seeds']} seeds)" if need else ""
         print(f"{f['name']}: {f['verdict']}{tail}")

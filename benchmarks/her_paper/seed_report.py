@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,7 @@ FIGURE = experiment.Figure(
 )
 
 
-def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, object]:
+def compare(runs: Sequence[runner.Run], reps: int) -> dict[str, Any]:
     """Best success up to epoch 50 and the last eval up to epoch 50 (epoch 50 itself unless the
     run was cut: `epochs_reached` says how far each got), per run and with CIs."""
     curves = [report.read_curve(r.csv) for r in runs if r.marker.exists()]

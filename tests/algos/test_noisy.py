@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
@@ -16,11 +15,6 @@ from hindsight.algos.noisy import NoisyLinear, NoisyMLP, scaled
 from hindsight.config import TrainConfig, replace
 from hindsight.training.exploration import NoisyHeads
 from tests.helpers import BOX_INFO, random_batch
-
-
-def noisy_layers(net: NoisyMLP) -> Sequence[NoisyLinear]:
-    """`net.layers`, the ModuleList that registers them, typed as the NoisyLinear it holds."""
-    return cast(Sequence[NoisyLinear], net.layers)
 
 
 def test_head_noise_has_one_factorised_row_per_head():
@@ -48,7 +42,7 @@ def test_noise_off_is_deterministic_and_equals_the_mean_weights():
     a, b = net(x), net(x)
     torch.testing.assert_close(a, b)
     torch.testing.assert_close(a, net.noise_free(x))
-    first, last = noisy_layers(net)[0], noisy_layers(net)[1]
+    first, last = net.noisy[0], net.noisy[1]
     expected = F.linear(F.relu(F.linear(x, first.weight_mu, first.bias_mu)), last.weight_mu)
     torch.testing.assert_close(a, expected + last.bias_mu)
     net.train()
@@ -62,9 +56,9 @@ def test_heads_differ_and_partial_renoise_touches_one_layer_of_the_masked_heads(
     x = torch.randn(1, 4).repeat(3, 1)
     out = net.forward_heads(x, torch.arange(3))
     assert not torch.allclose(out[0], out[1])
-    before = [(m.eps_in.clone(), m.eps_out.clone()) for m in noisy_layers(net)]
+    before = [(m.eps_in.clone(), m.eps_out.clone()) for m in net.noisy]
     net.renoise(np.array([False, True, False]), rng, layer=1)
-    for i, (m, (eps_in, eps_out)) in enumerate(zip(noisy_layers(net), before, strict=True)):
+    for i, (m, (eps_in, eps_out)) in enumerate(zip(net.noisy, before, strict=True)):
         changed = (m.eps_in != eps_in).any(-1) | (m.eps_out != eps_out).any(-1)
         assert changed.tolist() == ([False, True, False] if i == 1 else [False] * 3)
 
@@ -79,15 +73,14 @@ def test_noisy_heads_draw_everything_first_then_one_layer_per_episode_start():
     obs, goal = np.zeros((2, BOX_INFO.obs_dim)), np.zeros((2, BOX_INFO.goal_dim))
     explore.reset(np.ones(2, np.bool_))
     noisy = explore.select(actor, obs, goal, rng)
-    assert all((m.eps_in != 0).all() for m in noisy_layers(actor.net))
+    assert all((m.eps_in != 0).all() for m in actor.net.noisy)
     assert not np.allclose(noisy[0], noisy[1])  # same input, different heads
     np.testing.assert_array_equal(actor.act(obs, goal)[0], actor.act(obs, goal)[1])
-    layers = [m.eps_in.clone() for m in noisy_layers(actor.net)]
+    layers = [m.eps_in.clone() for m in actor.net.noisy]
     explore.reset(np.array([True, False]))
     explore.select(actor, obs, goal, rng)
     changed = [
-        bool((m.eps_in != old).any())
-        for m, old in zip(noisy_layers(actor.net), layers, strict=True)
+        bool((m.eps_in != old).any()) for m, old in zip(actor.net.noisy, layers, strict=True)
     ]
     assert changed == [True, False, False]
 
@@ -102,6 +95,6 @@ def test_ddpg_with_a_noisy_actor_trains_sigma_and_keeps_its_target_noise_free():
     assert not learner.actor_target.training
     x = torch.randn(5, learner.encoder.out_dim)
     torch.testing.assert_close(learner.actor_target(x), learner.actor_target(x))
-    sigma = noisy_layers(actor_net)[0].weight_sigma.detach().clone()
+    sigma = actor_net.noisy[0].weight_sigma.detach().clone()
     learner.update(random_batch(np.random.default_rng(0), 32))
-    assert not torch.equal(sigma, noisy_layers(actor_net)[0].weight_sigma)
+    assert not torch.equal(sigma, actor_net.noisy[0].weight_sigma)

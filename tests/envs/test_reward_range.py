@@ -10,12 +10,12 @@ from hindsight.algos.factory import target_bounds as config_bounds
 from hindsight.config import RewardConfig, TrainConfig, replace
 from hindsight.replay.rewards import sample_reward_range
 from hindsight.types import GoalEnvInfo
-from tests.helpers import NO_ACTION_BOUNDS
+from tests.helpers import ANY_ACTION_BOUND
 
 
 def target_bounds(reward_range, gamma, config=None):
     info = GoalEnvInfo(
-        1, 1, 1, 10, NO_ACTION_BOUNDS, NO_ACTION_BOUNDS, None, reward_range=reward_range
+        1, 1, 1, 10, ANY_ACTION_BOUND, ANY_ACTION_BOUND, None, reward_range=reward_range
     )
     return config_bounds(config or TrainConfig(algo="ddpg"), info, gamma)
 

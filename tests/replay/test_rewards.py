@@ -27,7 +27,7 @@ from hindsight.replay.rewards import (
 from hindsight.replay.target import GoalReward, OneStepTarget
 from hindsight.replay.vector_reward import per_dimension_reward
 from hindsight.types import EpisodeBatch, GoalEnvInfo
-from tests.helpers import NO_ACTION_BOUNDS, exact_match_reward, tagged_storage
+from tests.helpers import ANY_ACTION_BOUND, exact_match_reward, tagged_storage
 from tests.toy_envs import PointGoalEnv
 
 
@@ -121,7 +121,7 @@ def test_the_sample_s_reward_is_the_vector_then_the_replacement_then_the_env_s()
 
 
 def test_the_trained_reward_range_is_the_env_s_unless_replay_replaces_the_reward():
-    bounds = NO_ACTION_BOUNDS  # action_low and action_high, never read here
+    bounds = ANY_ACTION_BOUND  # action_low and action_high, never read here
     info = GoalEnvInfo(1, 3, 1, 10, bounds, bounds, None, (-1.0, 0.0), "probed", goal_diameter=2.0)
     assert trained_reward_range(RewardConfig(), info) is info
     shaped = trained_reward_range(RewardConfig(kind="shaped", shaped_lambda=1.0), info)
