@@ -1,15 +1,25 @@
 """Train a Fetch preset over several seeds, evaluate each final policy on 100 episodes, and
-record steps and wall seconds to a success threshold.
+record steps and wall seconds to a success threshold, by one protocol:
 
-    python -m benchmarks.fetch --preset fetch-push --seeds 0,1,2
+    python -m benchmarks.fetch --preset fetch-push
+
+- **Report seeds** are 100-104 (`REPORT_SEEDS`, the default), seeds no screen or tuning run
+  ever used; `TUNED_ON` lists the seeds each preset's recipe was screened on, and a report on
+  one of those is refused. The summary JSON names both.
+- **Every 10k env steps, 50 deterministic evaluation episodes** (`--eval-every`,
+  `--eval-episodes`; the epoch is set to a whole number of cycles of that length); at the end,
+  100 episodes of the final policy.
+- The summary gives, per eval step, the mean over the seeds and its 95% bootstrap CI;
+  **steps to the threshold = the first eval step where the mean over the seeds reaches it**;
+  each seed's own first eval at or above it; the final 100-episode mean with its CI; update
+  GFLOP per env step and TFLOP to the threshold; wall seconds and the machine.
+
     python -m benchmarks.fetch --preset fetch-reach --seeds 0 --threshold 0.95 --minutes 5
 
-Writes benchmarks/results/fetch_<task>.json (one entry per seed under `seeds`, and medians),
-fetch_<task>_s<seed>.csv per seed (env steps, wall seconds, periodic eval success) and
-fetch_<task>.png (mean +- std over seeds against env steps and against wall seconds). The
-headline is `final_success_100`: 100 deterministic episodes of the final policy. The periodic
-eval (`eval_episodes`, 10 on the Fetch presets) only times the first crossing of the threshold;
-steps to threshold do not depend on machine load, wall seconds do.
+Writes benchmarks/results/fetch_<task>.json (one entry per seed under `seeds`, the protocol's
+figures under `over_seeds`), fetch_<task>_s<seed>.csv per seed (env steps, wall seconds,
+periodic eval success) and fetch_<task>.png (mean and its CI over seeds against env steps and
+against wall seconds). Steps to a threshold do not depend on machine load, wall seconds do.
 
 Each seed's entry also carries its update cost in machine-free units (benchmarks.flops):
 `gflop_per_update`, `updates_per_env_step`, `gflop_per_env_step` and `update_tflop_to_threshold`
@@ -39,7 +49,15 @@ import subprocess
 import time
 from pathlib import Path
 
-from benchmarks.common import RESULTS, cpu_model, evaluate, machine, resume_train, start_train
+from benchmarks.common import (
+    RESULTS,
+    cpu_model,
+    evaluate,
+    machine,
+    resume_train,
+    start_train,
+    train_config,
+)
 from benchmarks.fetch_summary import (
     EPS,
     finished_seeds,
@@ -50,6 +68,18 @@ from benchmarks.fetch_summary import (
 )
 from hindsight.config import presets
 from hindsight.runio.plots import read_progress
+
+REPORT_SEEDS = (100, 101, 102, 103, 104)
+"""The seeds results are reported on: no screen or tuning run of any preset used them."""
+TUNED_ON: dict[str, tuple[int, ...]] = {
+    "fetch-reach": (0, 1, 2),
+    "fetch-push": (0, 1, 2),
+    "fetch-push-3x256": (0, 1, 2),
+    "fetch-push-fa": (0, 1, 2),
+    "fetch-pickandplace": (0, 1, 2),
+    "fetch-slide": (0, 1, 2),
+}
+"""The seeds each preset's recipe was screened or tuned on (every screen so far ran on 0-2)."""
 
 
 def parse_stop_rule(text: str) -> tuple[int, float] | None:
@@ -83,6 +113,54 @@ def hopeless(progress: Path, rule: tuple[int, float] | None) -> bool:
     return max(late) <= rule[1] + EPS
 
 
+def parse_seeds(text: str) -> list[int]:
+    """`100,101` -> [100, 101], or a one-line error naming the flag."""
+    try:
+        seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise SystemExit(
+            f"--seeds takes comma-separated integers, e.g. 100,101; got {text!r}"
+        ) from None
+    if not seeds or min(seeds) < 0:
+        raise SystemExit(f"--seeds takes non-negative integers, e.g. 100,101; got {text!r}")
+    return seeds
+
+
+def cycle_steps(preset: str, sets: list[str]) -> int:
+    """Env steps of one full-length collection cycle of the preset with `sets` applied:
+    num_envs x episodes_per_cycle x the horizon (the config's, else the env's time limit)."""
+    import gymnasium as gym
+
+    from hindsight.envs.make import _register_builtin
+
+    _register_builtin()
+    args = ["--preset", preset]
+    for item in sets:
+        args += ["--set", item]
+    config = train_config(args)
+    horizon = config.horizon
+    if horizon is None:
+        horizon = gym.spec(config.env_id).max_episode_steps
+    if not horizon:
+        raise SystemExit(f"{config.env_id} has no time limit: give --eval-every 0")
+    return config.num_envs * config.episodes_per_cycle * int(horizon)
+
+
+def protocol_sets(args: argparse.Namespace) -> list[str]:
+    """The `--set` items that make every epoch `--eval-every` env steps long and evaluate
+    `--eval-episodes` episodes at its end; none with --eval-every 0 (the preset's epochs)."""
+    if not args.eval_every:
+        return []
+    per_cycle = cycle_steps(args.preset, args.set)
+    cycles, rest = divmod(args.eval_every, per_cycle)
+    if rest or not cycles:
+        raise SystemExit(
+            f"--eval-every {args.eval_every} is not a whole number of collection cycles of "
+            f"{per_cycle} env steps; give a multiple of {per_cycle}"
+        )
+    return [f"cycles_per_epoch={cycles}", f"eval_episodes={args.eval_episodes}"]
+
+
 ARGS_FILE = "benchmark_args.json"
 """What a seed was started with (preset, seed, --set items, stop rule); a continuation must
 match it."""
@@ -91,7 +169,8 @@ match it."""
 def launch(run: Path, seed: int, args: argparse.Namespace) -> subprocess.Popen[bytes]:
     """Start seed `seed` into a fresh `run`, or continue it from its checkpoint when `run`
     holds a stopped seed of the same arguments."""
-    recorded = {"preset": args.preset, "seed": seed, "set": args.set, "stop_below": args.stop_below}
+    sets = [*protocol_sets(args), *args.set]
+    recorded = {"preset": args.preset, "seed": seed, "set": sets, "stop_below": args.stop_below}
     limit = ["--set", f"time_limit_s={args.minutes * 60}"]
     if (run / "checkpoint.pt").exists():
         saved = run / ARGS_FILE
@@ -112,7 +191,7 @@ def launch(run: Path, seed: int, args: argparse.Namespace) -> subprocess.Popen[b
         return resume_train(run, ["--progress", "lines", *limit])
     train = ["--preset", args.preset, "--seed", str(seed), "--progress", "lines", *limit]
     train.append("--save-storage")  # a stopped seed continues bit for bit
-    for item in args.set:
+    for item in sets:
         train += ["--set", item]
     proc = start_train(run, train)
     (run / ARGS_FILE).write_text(json.dumps(recorded, indent=2) + "\n")
@@ -155,7 +234,22 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument(
         "--seeds",
         default=None,
-        help="comma-separated seeds (default 0,1,2; with --summarize-only every finished seed)",
+        help="comma-separated seeds (default the report seeds 100-104; with --summarize-only "
+        "every finished seed)",
+    )
+    parser.add_argument(
+        "--eval-every",
+        type=int,
+        default=10_000,
+        help="env steps between periodic evaluations (0: the preset's epochs)",
+    )
+    parser.add_argument(
+        "--eval-episodes", type=int, default=50, help="episodes of each periodic evaluation"
+    )
+    parser.add_argument(
+        "--tuned-on",
+        default=None,
+        help="comma-separated seeds the recipe was screened or tuned on (default: TUNED_ON)",
     )
     parser.add_argument("--minutes", type=float, default=60.0, help="wall budget per seed")
     parser.add_argument("--threshold", type=float, default=0.9)
@@ -201,14 +295,23 @@ def train_and_evaluate(run: Path, seed: int, args: argparse.Namespace) -> None:
 def main() -> None:
     args = parse_args()
     parse_stop_rule(args.stop_below)  # a bad rule fails before any training
-    env_id = str(presets.load(args.preset).get("env_id", "FetchReach-v4"))
+    try:
+        env_id = str(presets.load(args.preset).get("env_id", "FetchReach-v4"))
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
     task = env_id.split("-")[0].lower() + (f"-{args.tag}" if args.tag else "")
     name = args.preset + (f"-{args.tag}" if args.tag else "")
     root, results = Path(args.runs), Path(args.results)
     if args.seeds is not None:
-        seeds = [int(s) for s in args.seeds.split(",")]
+        seeds = parse_seeds(args.seeds)
     else:
-        seeds = finished_seeds(root, name) if args.summarize_only else [0, 1, 2]
+        seeds = finished_seeds(root, name) if args.summarize_only else list(REPORT_SEEDS)
+    tuned = parse_seeds(args.tuned_on) if args.tuned_on else list(TUNED_ON.get(args.preset, ()))
+    if set(seeds) & set(tuned) and not args.summarize_only:
+        raise SystemExit(
+            f"seeds {sorted(set(seeds) & set(tuned))} tuned the {args.preset} recipe, so they "
+            f"cannot report it; use the report seeds {','.join(map(str, REPORT_SEEDS))}"
+        )
     runs = [root / f"{name}_s{seed}" for seed in seeds]
     if args.summarize_only:
         missing = [r.name for r in runs if not (r / "final_eval_100.json").exists()]
@@ -224,6 +327,11 @@ def main() -> None:
         entries.append(seed_entry(run, seed, args.preset, args.threshold))
         write_seed_csv(run, results / f"fetch_{task}_s{seed}.csv")
     figures = summarize(env_id, args.preset, args.tag, args.threshold, entries, runs)
+    figures = {
+        **figures,
+        "tuning_seeds": tuned,
+        "seeds_untuned": not set(seeds) & set(tuned),
+    }
     (results / f"fetch_{task}.json").write_text(json.dumps(figures, indent=2) + "\n")
     plot_seeds(runs, results / f"fetch_{task}.png", f"{env_id} preset {args.preset}")
     print(json.dumps(figures))

@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 
 from benchmarks.common import machine  # noqa: E402
 from benchmarks.flops import run_cost  # noqa: E402
+from benchmarks.her_paper import stats  # noqa: E402
 from hindsight.config import TrainConfig, presets, with_overrides  # noqa: E402
 from hindsight.config.build import flatten  # noqa: E402
 from hindsight.runio.plots import read_progress  # noqa: E402
@@ -94,9 +95,12 @@ def finished_seeds(root: Path, name: str) -> list[int]:
 
 
 def seed_entry(run: Path, seed: int, preset: str, threshold: float) -> dict[str, Any]:
-    """One seed's summary from the files in its run directory alone."""
+    """One seed's summary from the files in its run directory alone. Its
+    `steps_to_threshold` is its own first periodic eval at or above the threshold, an eval of
+    `eval_episodes` episodes."""
     final_eval = json.loads((run / "final_eval_100.json").read_text())
     entry = {"seed": seed, **seed_figures(run, threshold, final_eval["success_rate"])}
+    entry["eval_episodes"] = json.loads((run / "config.json").read_text())["eval_episodes"]
     entry["final_eval_episodes"] = final_eval.get("episodes")
     entry["stopped_by_rule"] = bool(final_eval.get("stopped_by_rule", False))
     entry["stop_rule"] = final_eval.get("stop_rule")
@@ -171,6 +175,66 @@ def summarize(
         "median_seconds_to_threshold": med("seconds_to_threshold"),
         "median_update_tflop_to_threshold": med("update_tflop_to_threshold"),
         "median_final_success_100": statistics.median(e["final_success_100"] for e in entries),
+        "over_seeds": over_seeds(runs, entries, threshold),
+    }
+
+
+def mean_and_ci(scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of a [seeds, points] matrix: the mean over seeds and its 95% bootstrap CI
+    [2, points] (seeds resampled with replacement; rliable where installed)."""
+    estimates = stats.interval_estimates({"s": scores}, lambda m: m.mean(axis=0), reps=2000)
+    points, cis = estimates["s"]
+    return points, cis
+
+
+def eval_matrix(runs: list[Path]) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """(the eval steps every seed reached, their success [seeds, steps], the wall seconds at
+    them [seeds, steps])."""
+    curves = [read_progress(r / "progress.csv") for r in runs]
+    common = sorted(set.intersection(*({int(x) for x in c["env_steps"]} for c in curves)))
+    success, wall = [], []
+    for c in curves:
+        at = {int(x): i for i, x in enumerate(c["env_steps"])}
+        success.append([c["eval_success_rate"][at[x]] for x in common])
+        wall.append([c["wall_seconds"][at[x]] for x in common])
+    return common, np.array(success, float), np.array(wall, float)
+
+
+def over_seeds(runs: list[Path], entries: list[dict[str, Any]], threshold: float) -> dict[str, Any]:
+    """The protocol's figures over the seeds: per eval step the mean success and its 95%
+    bootstrap CI; the first step where that mean reaches `threshold`, with its update TFLOP and
+    the seeds' mean wall seconds there; the final 100-episode mean and its CI."""
+    steps, success, wall = eval_matrix(runs)
+    mean, ci = mean_and_ci(success)
+    hit = next((i for i, m in enumerate(mean) if m >= threshold - EPS), None)
+    final = np.array([[e["final_success_100"]] for e in entries], float)
+    final_mean, final_ci = mean_and_ci(final)
+    gflop = median([e["gflop_per_env_step"] for e in entries])
+    to_hit = steps[hit] if hit is not None else None
+    return {
+        "seeds": [e["seed"] for e in entries],
+        "eval_episodes": shared(entries, "eval_episodes"),
+        "bootstrap": f"95% percentile CI of the mean over seeds, 2000 resamples ({stats.BACKEND})",
+        "steps_to_threshold": to_hit,
+        "seconds_to_threshold": round(float(wall[:, hit].mean()), 1) if hit is not None else None,
+        "update_tflop_to_threshold": (
+            round(gflop * to_hit / 1000, 3) if gflop is not None and to_hit else None
+        ),
+        "seeds_steps_to_threshold": [e["steps_to_threshold"] for e in entries],
+        "final_success_100": {
+            "mean": round(float(final_mean[0]), 4),
+            "ci": [round(float(final_ci[0, 0]), 4), round(float(final_ci[1, 0]), 4)],
+            "seeds": [e["final_success_100"] for e in entries],
+        },
+        "wall_seconds": [e["wall_seconds"] for e in entries],
+        "curve": [
+            {
+                "env_steps": x,
+                "mean": round(float(m), 4),
+                "ci": [round(float(lo), 4), round(float(hi), 4)],
+            }
+            for x, m, lo, hi in zip(steps, mean, ci[0], ci[1], strict=True)
+        ],
     }
 
 
@@ -181,9 +245,9 @@ def plot_seeds(runs: list[Path], out: Path, title: str) -> None:
         grid = np.unique(np.concatenate([c[x] for c in curves]))
         # A seed that ended early is held at its last value, so the band stays defined.
         ys = np.stack([np.interp(grid, c[x], c["eval_success_rate"]) for c in curves])
-        mean, std = ys.mean(0), ys.std(0)
+        mean, ci = mean_and_ci(ys)
         ax.plot(grid, mean, label=f"mean of {len(curves)} seed(s)")
-        ax.fill_between(grid, mean - std, mean + std, alpha=0.25, label="+- std")
+        ax.fill_between(grid, ci[0], ci[1], alpha=0.25, label="95% bootstrap CI")
         ax.set_xlabel(x.replace("_", " "))
         ax.set_ylabel("periodic eval success")
         ax.set_ylim(-0.02, 1.02)

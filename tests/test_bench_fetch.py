@@ -121,7 +121,10 @@ def test_a_fresh_seed_keeps_its_storage_and_records_its_arguments(monkeypatch, t
     assert kind == "start" and "--save-storage" in train
     assert train[train.index("--seed") + 1] == "3" and "batch_size=512" in train
     recorded = json.loads((run / fetch.ARGS_FILE).read_text())
-    assert recorded == {"preset": PRESET, "seed": 3, "set": ["batch_size=512"], "stop_below": ""}
+    protocol = ["cycles_per_epoch=25", "eval_episodes=50"]  # 10k steps of 8 envs x 50 steps
+    assert [x for x in train if x in protocol] == protocol
+    sets = [*protocol, "batch_size=512"]
+    assert recorded == {"preset": PRESET, "seed": 3, "set": sets, "stop_below": ""}
     assert json.loads((run / "sittings.jsonl").read_text())["from_step"] == 0
 
 
@@ -165,3 +168,67 @@ def test_a_finished_seed_is_never_trained_again(monkeypatch, tmp_path):
     before = (run / "progress.csv").read_text()
     fetch.train_and_evaluate(run, 0, bench_args(monkeypatch, tmp_path))
     assert launches.calls == [] and (run / "progress.csv").read_text() == before
+
+
+def protocol_run(root: Path, seed: int, success: list[float], final: float) -> Path:
+    """A finished run of the report protocol: an eval of 50 episodes every 10k steps."""
+    run = finished_run(root, RUN, seed, {"cycles_per_epoch": 25, "eval_episodes": 50}, success)
+    rows = ["env_steps,wall_seconds,eval_success_rate,updates,time_update"]
+    for i, rate in enumerate(success, 1):
+        rows.append(f"{10_000 * i},{20.0 * i + seed - 100},{rate},{1000 * i},{4.0}")
+    (run / "progress.csv").write_text("\n".join(rows) + "\n")
+    (run / "final_eval_100.json").write_text(json.dumps({"episodes": 100, "success_rate": final}))
+    return run
+
+
+@pytest.mark.slow
+def test_steps_to_threshold_is_the_first_step_where_the_mean_over_seeds_reaches_it(
+    monkeypatch, tmp_path
+):
+    # seed 100 alone reaches 0.9 at 20k; the mean of both (0.5, 0.7, 0.9) first at 30k.
+    protocol_run(tmp_path / "runs", 100, [0.4, 0.9, 0.9], 0.96)
+    protocol_run(tmp_path / "runs", 101, [0.6, 0.5, 0.9], 0.90)
+    figures = summarize(monkeypatch, tmp_path)
+    over = figures["over_seeds"]
+    assert over["seeds"] == [100, 101] and over["eval_episodes"] == 50
+    assert [p["mean"] for p in over["curve"]] == pytest.approx([0.5, 0.7, 0.9])
+    assert over["steps_to_threshold"] == 30_000
+    assert over["seeds_steps_to_threshold"] == [20_000, 30_000]
+    assert over["seconds_to_threshold"] == pytest.approx(60.5)  # 60 s and 61 s
+    assert over["update_tflop_to_threshold"] == pytest.approx(0.2824 * 30, abs=1e-3)
+    assert over["final_success_100"]["mean"] == pytest.approx(0.93)
+    assert figures["seeds_untuned"] and figures["tuning_seeds"] == [0, 1, 2]
+
+
+@pytest.mark.slow
+def test_the_ci_over_seeds_holds_the_mean_and_widens_with_their_spread(monkeypatch, tmp_path):
+    protocol_run(tmp_path / "runs", 100, [0.2, 1.0], 1.0)
+    protocol_run(tmp_path / "runs", 101, [0.2, 0.6], 0.5)
+    over = summarize(monkeypatch, tmp_path)["over_seeds"]
+    (lo0, hi0), (lo1, hi1) = (p["ci"] for p in over["curve"])
+    assert lo0 == hi0 == pytest.approx(0.2)  # the seeds agree: a point
+    assert lo1 < 0.8 < hi1 and hi1 - lo1 >= 0.3
+    assert over["steps_to_threshold"] is None  # the mean never reaches 0.9
+    final = over["final_success_100"]
+    assert final["ci"][0] < final["mean"] < final["ci"][1]
+
+
+def test_a_report_on_a_seed_that_tuned_the_recipe_is_refused(monkeypatch, tmp_path):
+    Launches(monkeypatch)
+    argv = ["fetch", "--preset", PRESET, "--seeds", "2,100", "--runs", str(tmp_path)]
+    monkeypatch.setattr(sys, "argv", argv)
+    with pytest.raises(SystemExit, match=r"seeds \[2\] tuned the fetch-push-3x256 recipe"):
+        fetch.main()
+
+
+def test_report_seeds_are_the_default_and_a_bad_seed_list_is_one_line(monkeypatch, tmp_path):
+    assert bench_args(monkeypatch, tmp_path).seeds is None
+    assert fetch.REPORT_SEEDS == (100, 101, 102, 103, 104)
+    with pytest.raises(SystemExit, match="--seeds takes comma-separated integers"):
+        fetch.parse_seeds("x")
+
+
+def test_an_eval_interval_that_is_not_whole_cycles_is_refused(monkeypatch, tmp_path):
+    args = bench_args(monkeypatch, tmp_path, "--eval-every", "1000")
+    with pytest.raises(SystemExit, match="multiple of 400"):
+        fetch.protocol_sets(args)
