@@ -178,6 +178,8 @@ def _signals_forwarded(pids: Sequence[int], forwarded: list[int]) -> Iterator[No
     appended to `forwarded`)."""
 
     def forward(signum: int, frame: object) -> None:
+        if not forwarded:
+            stopping.acknowledge(signum)
         forwarded.append(signum)
         for pid in pids:
             with suppress(ProcessLookupError):
@@ -213,6 +215,7 @@ def _spawned_rank(
     os.environ["LOCAL_RANK"] = str(rank)
     _own_group_and_parent_watch()
     stopping.install()
+    stopping.quiet()  # the parent acknowledges the signals it forwards
     init = (folder / "rendezvous").resolve().as_uri()
     with process_group(device, init, rank, world_size) as reducer:
         try:
@@ -284,6 +287,8 @@ def launch(fn: Callable[..., Run], config: TrainConfig) -> Run | None:
     (None on the other torchrun ranks, which leave reporting to rank 0)."""
     if launched_by_torchrun():
         world = int(os.environ["WORLD_SIZE"])
+        if os.environ["RANK"] != "0":
+            stopping.quiet()  # rank 0 speaks for the run
         if config.workers not in (1, world) and os.environ["RANK"] == "0":
             # A note, not an error: a resumed run brings the workers of its saved config.
             print(

@@ -15,6 +15,7 @@ from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.envs.spaces import codec_for, space_from_spec
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.runio.checkpoint import CheckpointError, env_info_from_dict, load_checkpoint
+from hindsight.runio.rundir import crash_point
 from hindsight.training.rollout import evaluate
 from hindsight.types import Actor, EpisodicActor, GoalEnvInfo, RolloutStats
 
@@ -116,4 +117,5 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
         info=policy.env_info,
     )
     rng = np.random.default_rng(seed)
+    crash_point("eval")  # start-up done: the episodes begin
     return evaluate(envs, policy.actor, policy.env_info, episodes, rng, seed=seed)

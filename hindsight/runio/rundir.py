@@ -3,7 +3,8 @@ files replaced atomically, and a checkpoint resumed only into the run it came fr
 
 `crash_point` is a test hook: with HINDSIGHT_CRASH_POINT=NAME[:N] in the environment, the N-th
 time (default 1) a writer reaches the point NAME it creates the file named by
-HINDSIGHT_CRASH_MARKER and sleeps, so a kill harness can land a kill exactly there.
+HINDSIGHT_CRASH_MARKER and sleeps (HINDSIGHT_CRASH_SLEEP seconds, default 60, or until the
+marker is removed), so a kill harness can land a kill or a signal exactly there.
 """
 
 from __future__ import annotations
@@ -173,9 +174,13 @@ def crash_point(name: str) -> None:
     if _crash_hits[name] != int(wanted.partition(":")[2] or 1):
         return
     marker = os.environ.get("HINDSIGHT_CRASH_MARKER")
-    if marker:
-        Path(marker).write_text(name)
-    time.sleep(float(os.environ.get("HINDSIGHT_CRASH_SLEEP", "60")))
+    until = time.monotonic() + float(os.environ.get("HINDSIGHT_CRASH_SLEEP", "60"))
+    if not marker:
+        time.sleep(max(0.0, until - time.monotonic()))
+        return
+    Path(marker).write_text(name)
+    while Path(marker).exists() and time.monotonic() < until:  # removing it lets the run go on
+        time.sleep(0.01)
 
 
 def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str, Any]) -> None:

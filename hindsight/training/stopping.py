@@ -1,10 +1,11 @@
 """Clean stops on SIGINT, SIGTERM and SIGHUP.
 
 Before training starts (and in `eval`, `plot`, `video`) a signal raises `Interrupted` at
-once. While a run trains, the first signal only asks it to stop: the trainer finishes its
-cycle, writes the checkpoint and raises `Interrupted` with the env step it stopped at. A
-second SIGINT (or SIGTERM, SIGHUP) while it does so exits at once, without a traceback; the
-previous checkpoint stands, as after a kill.
+once. While a run trains, the first signal only asks it to stop, and one line says so at
+once: the trainer finishes its cycle, writes the checkpoint and raises `Interrupted` with the
+env step it stopped at. A second SIGINT (or SIGTERM, SIGHUP) while it does so exits at once,
+without a traceback; the previous checkpoint stands, as after a kill. Ranks and the actor
+process are `quiet`: their parent speaks for the run.
 
 The exit status is 128 + the signal number, as shells report: 130, 143, 129.
 """
@@ -21,6 +22,7 @@ from typing import Any
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _state: dict[str, int | None] = {"requested": None}
 _hint = [""]
+_quiet = threading.Event()
 _deferred = threading.Event()
 _started = threading.Event()
 
@@ -44,6 +46,15 @@ def install() -> dict[int, Any]:
     if threading.current_thread() is not threading.main_thread():
         return {}
     return {signum: signal.signal(signum, _handle) for signum in SIGNALS}
+
+
+def quiet(on: bool = True) -> None:
+    """While on, a signal prints nothing here: a rank or an actor process, whose parent
+    speaks for the run."""
+    if on:
+        _quiet.set()
+    else:
+        _quiet.clear()
 
 
 def restore(previous: dict[int, Any]) -> None:
@@ -86,13 +97,26 @@ def reset() -> None:
 def _handle(signum: int, frame: FrameType | None) -> None:
     if not _deferred.is_set():
         raise Interrupted(signum)
+    name = signal.Signals(signum).name
     if _state["requested"] is None:
         _state["requested"] = signum
+        acknowledge(signum)
         return
-    name = signal.Signals(signum).name
     hint = f"; {_hint[0]}" if _hint[0] else ""
-    sys.stderr.write(
-        f"hindsight: {name} again: stopped at once; the last checkpoint stands{hint}\n"
-    )
-    sys.stderr.flush()
+    _say(f"hindsight: {name} again: stopped at once; the last checkpoint stands{hint}")
     os._exit(128 + signum)
+
+
+def acknowledge(signum: int) -> None:
+    """The line a first signal prints at once: the stop is under way."""
+    name = signal.Signals(signum).name
+    _say(
+        f"hindsight: {name} received: stopping at the next safe point; send it again to stop "
+        "at once"
+    )
+
+
+def _say(line: str) -> None:
+    if not _quiet.is_set():
+        sys.stderr.write(line + "\n")
+        sys.stderr.flush()

@@ -183,7 +183,7 @@ def holder(copy):
         f"fd = os.open({str(copy)!r}, os.O_RDONLY)\n"
         "fcntl.flock(fd, fcntl.LOCK_EX)\n"
         "print('locked', flush=True)\n"
-        "time.sleep(60)\n"
+        "time.sleep(3600)\n"  # killed when the test ends
     )
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stdout.readline().strip() == "locked"
@@ -222,11 +222,12 @@ def test_the_lock_is_released_when_the_writer_ends(copy):
 def test_two_train_processes_on_one_out_one_is_refused(tmp_path):
     out = tmp_path / "shared"
     argv = [sys.executable, "-m", "hindsight", "train", *BIT, *TINY]
-    argv += ["--total-steps", "100000", "--out", str(out)]  # the first runs long enough
+    argv += ["--total-steps", "100000000", "--out", str(out)]  # the first runs until killed
     first = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.time() + 90
-        while not (out / "progress.csv").exists() and time.time() < deadline:
+        deadline = time.monotonic() + 600
+        while not (out / "progress.csv").exists():  # the first holds the lock
+            assert first.poll() is None and time.monotonic() < deadline, first.communicate()
             time.sleep(0.1)
         second = subprocess.run(argv, capture_output=True, text=True, timeout=120)
         assert second.returncode == 2, second.stderr

@@ -4,12 +4,15 @@ resume, and exit status 130, 143 or 129. Resumed, the run ends exactly like one 
 interrupted. A second SIGINT exits at once, still without a traceback; so does Ctrl-C in eval.
 
 The signals land at exact moments through the HINDSIGHT_CRASH_POINT hook
-(hindsight/runio/rundir.py): the writer pauses there, the test sends the signal, the writer goes on.
+(hindsight/runio/rundir.py): the writer pauses there, the test sends the signal, waits for the
+line that acknowledges it and removes the marker, and the writer goes on. No test waits a fixed
+time: each waits for a file or a line, so a busy machine only makes it slower.
 """
 
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -42,20 +45,36 @@ def whole(tmp_path_factory) -> Path:
     return out
 
 
-def start_paused(out: Path, point: str, sleep: float) -> tuple[subprocess.Popen[str], Path]:
+def start_paused(
+    out: Path, point: str, *args: str, command: str = "train"
+) -> tuple[subprocess.Popen[str], Path]:
+    """Start the command with FLAGS and wait until it pauses at `point` (the marker file
+    exists); it goes on when the test removes the marker."""
     marker = out.parent / "marker"
     env = dict(os.environ, HINDSIGHT_CRASH_POINT=point, HINDSIGHT_CRASH_MARKER=str(marker))
-    env["HINDSIGHT_CRASH_SLEEP"] = str(sleep)
-    cmd = hindsight("train", *FLAGS, "--out", str(out))
-    proc = subprocess.Popen(
-        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-    )
-    deadline = time.time() + 120
+    env["HINDSIGHT_CRASH_SLEEP"] = "600"
+    cmd = hindsight(command, *args) if args else hindsight(command, *FLAGS, "--out", str(out))
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 600
     while not marker.exists():
         assert proc.poll() is None, proc.communicate()[1]
-        assert time.time() < deadline, "the run never reached the crash point"
+        assert time.monotonic() < deadline, "the command never reached the crash point"
         time.sleep(0.02)
     return proc, marker
+
+
+def next_line(proc: subprocess.Popen[str]) -> str:
+    """The next line the command writes to stderr (waits up to 5 minutes for it)."""
+    assert proc.stderr is not None
+    ready, _, _ = select.select([proc.stderr], [], [], 300)
+    assert ready, "no line on stderr"
+    return proc.stderr.readline()
+
+
+def acknowledged(signum: int) -> str:
+    name = signal.Signals(signum).name
+    stop = "stopping at the next safe point; send it again to stop at once"
+    return f"hindsight: {name} received: {stop}\n"
 
 
 CASES = [
@@ -76,9 +95,11 @@ def test_a_signal_stops_cleanly_and_the_resumed_run_ends_like_an_uninterrupted_o
     tmp_path, whole, signum, point, status
 ):
     out = tmp_path / "run"
-    proc, _ = start_paused(out, point, sleep=0.5)
+    proc, marker = start_paused(out, point)
     proc.send_signal(signum)
-    _, err = proc.communicate(timeout=120)
+    assert next_line(proc) == acknowledged(signum)  # at once, while the writer is paused
+    marker.unlink()
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == status, err
     lines = err.splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err
@@ -104,26 +125,23 @@ def test_a_signal_stops_cleanly_and_the_resumed_run_ends_like_an_uninterrupted_o
 
 def test_a_second_sigint_exits_at_once_without_a_traceback(tmp_path):
     out = tmp_path / "run"
-    proc, _ = start_paused(out, "checkpoint:2", sleep=60)  # stuck in a long write
+    proc, _ = start_paused(out, "checkpoint:2")  # stuck in a 600 s write
     proc.send_signal(signal.SIGINT)
-    time.sleep(0.3)
-    began = time.time()
+    assert next_line(proc) == acknowledged(signal.SIGINT)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert time.time() - began < 10  # not after the 60 s write
+    _, err = proc.communicate(timeout=300)  # not after the write
     assert proc.returncode == 130, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert "SIGINT again: stopped at once" in err and f"--resume {out}" in err
     assert load_checkpoint(out)["counters"]["epoch"] == 1  # the last checkpoint stands
 
 
-def test_ctrl_c_during_eval_is_one_line_and_exit_130(whole):
-    cmd = hindsight("eval", str(whole), "--episodes", "100000000")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(8)  # past start-up, into the episodes
-    assert proc.poll() is None
+def test_ctrl_c_during_eval_is_one_line_and_exit_130(tmp_path, whole):
+    # The marker appears when start-up is over and the episodes begin.
+    proc, _ = start_paused(tmp_path / "eval", "eval", str(whole), "--episodes", "100000000",
+                           command="eval")  # fmt: skip
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert "interrupted (SIGINT)" in err and out == ""
