@@ -1,17 +1,43 @@
-"""hindsight: goal-conditioned RL with Hindsight Experience Replay."""
+"""hindsight: goal-conditioned RL with Hindsight Experience Replay.
 
-from hindsight.config import (
-    DDPGConfig,
-    DQNConfig,
-    HerConfig,
-    NormalizerConfig,
-    SACConfig,
-    TD3Config,
-    TrainConfig,
-)
-from hindsight.policy import Policy, load
-from hindsight.training.runs import resume, train
-from hindsight.types import Run
+The names below load on first use, so that `hindsight --help` and `hindsight presets` start
+without torch: `hindsight.train` imports the trainer, `hindsight.load` the policy.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hindsight.config import (
+        DDPGConfig,
+        DQNConfig,
+        HerConfig,
+        NormalizerConfig,
+        SACConfig,
+        TD3Config,
+        TrainConfig,
+    )
+    from hindsight.policy import Policy, load
+    from hindsight.training.runs import resume, train
+    from hindsight.types import Run
+
+_HOMES = {
+    "DDPGConfig": "hindsight.config",
+    "DQNConfig": "hindsight.config",
+    "HerConfig": "hindsight.config",
+    "NormalizerConfig": "hindsight.config",
+    "SACConfig": "hindsight.config",
+    "TD3Config": "hindsight.config",
+    "TrainConfig": "hindsight.config",
+    "Policy": "hindsight.policy",
+    "load": "hindsight.policy",
+    "resume": "hindsight.training.runs",
+    "train": "hindsight.training.runs",
+    "Run": "hindsight.types",
+}
+"""Each public name and the module it lives in."""
 
 __all__ = [
     "DDPGConfig",
@@ -28,3 +54,17 @@ __all__ = [
     "train",
 ]
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, or a subpackage (`hindsight.config`), imported on first use."""
+    if name not in _HOMES:
+        try:
+            return importlib.import_module(f"hindsight.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"hindsight.{name}":
+                raise
+            raise AttributeError(f"module 'hindsight' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(_HOMES[name]), name)
+    globals()[name] = value
+    return value
