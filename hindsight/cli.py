@@ -285,7 +285,7 @@ def _is_section(name: str) -> bool:
 
 def _add_config_flags(parser: argparse.ArgumentParser) -> None:
     """One flag per top-level config field, typed from its annotation, helped by its docstring
-    (config.py is the single source of both)."""
+    (the config's dataclasses are the single source of both)."""
     hints = typing.get_type_hints(TrainConfig)
     docs = {**field_docs(TrainConfig), **{f"her.{k}": v for k, v in field_docs(HerConfig).items()}}
     for dest, key in _flag_keys().items():

@@ -1,4 +1,4 @@
-"""The only place that knows about multiple processes (SPEC section 6).
+"""The only place that knows about multiple processes.
 
 The trainer talks to a `Reducer` (`hindsight.types`): gradients are averaged through the
 learner's gradient hook, normaliser sums and evaluation figures through `sum_stats` / `mean`,
@@ -256,7 +256,7 @@ def _first_failure(
 def step_accounting(
     world_size: int, num_envs: int, episodes_per_cycle: int, horizon: int, batch_size: int | None
 ) -> str:
-    """One line that says what a cycle costs per rank and in total (issue 6), and the replay
+    """One line that says what a cycle costs per rank and in total, and the replay
     minibatch per rank and summed over ranks; `batch_size` None: no replay (on-policy PPO)."""
     per_rank = num_envs * episodes_per_cycle * horizon
     line = (

@@ -127,7 +127,7 @@ class TransitionBatch:
     arrives as data (gamma^n for a pair n steps apart, 0 where the goal's episode ended), so
     no learner needs to know how far apart the pair is or why it stopped.
 
-    Replay options (issue 13) widen three fields, still without telling the learner why:
+    Replay options widen three fields, still without telling the learner why:
     `reward` [B, D] gives one reward per critic output; `next_observation` [B, K, obs_dim]
     with `discount` [B, K] asks for the target `reward + sum_k discount_k V(next_k, goal)`
     (lambda-returns bootstrap at every k of the window); `weight` scales each sample's loss.

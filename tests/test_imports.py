@@ -1,4 +1,4 @@
-"""The package's import contract: which parts may know about which (STYLE.md, "the shape").
+"""The package's import contract: which parts may know about which.
 
 Imports are read from the source with `ast`, so the test sees what each module asks for, not
 what happens to be loaded. The whole tree is read: an import inside a function counts, since it

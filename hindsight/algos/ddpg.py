@@ -1,4 +1,4 @@
-"""DDPG as the HER paper and openai-baselines run it (SPEC section 2).
+"""DDPG as the HER paper and openai-baselines run it.
 
 Actor  pi(o || g) = tanh(net(o || g)) in [-1, 1] units;  critic Q(o || g, a_scaled), with
 actions seen by the critic rescaled to [-1, 1]. Targets come from soft-updated copies that

@@ -1,4 +1,4 @@
-"""Double DQN over UVFA inputs, Q(o || g, .), for discrete actions (SPEC section 2).
+"""Double DQN over UVFA inputs, Q(o || g, .), for discrete actions.
 
 The paper's bit-flipping learner (section 3.1, appendix A): one Q network and a target copy
 that the trainer moves once per cycle (`targets`). Exploration (epsilon-greedy with its

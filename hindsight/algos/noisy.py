@@ -1,4 +1,4 @@
-"""Noisy networks for exploration (Fortunato et al. 2018), with the seed's noisy heads.
+"""Noisy networks for exploration (Fortunato et al. 2018), with one noise head per env.
 
 `NoisyLinear` is y = (mu_w + sigma_w * eps_w) x + mu_b + sigma_b * eps_b with factorised noise
 eps_w = f(eps_out) f(eps_in)^T, eps_b = f(eps_out), f(x) = sign(x) sqrt(|x|). Factorised noise

@@ -38,8 +38,8 @@ from hindsight.config.fields import (
 )
 
 ConfigError = checks.ConfigError
-"""Raised for a bad setting; it lives in config_checks and stays importable from here, where
-user code that catches it has always found it."""
+"""Raised for a bad setting; it lives in `hindsight.config.checks` and stays importable from
+here, where user code that catches it has always found it."""
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
 Algo = Literal["auto", "ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop"]
@@ -257,7 +257,7 @@ class PPOConfig:
 
 @dataclass(frozen=True)
 class CoopConfig:
-    """PPO+DDPG cooperation (seed 004's "cross algo cooperation"; `--algo coop`). PPO's
+    """PPO+DDPG cooperation (`--algo coop`). PPO's
     sampled episodes feed its own on-policy update and DDPG+HER's replay; DDPG, the learner
     that is evaluated and checkpointed as the run's policy, learns only from them (unless
     ddpg_act_every). A round is one cycle: sync, collect, DDPG updates, PPO update, sync.
@@ -270,17 +270,16 @@ class CoopConfig:
     target actor take PPO's mean, PPO's mean takes DDPG's online actor; Adam moments move
     with the weights)."""
     ppo_from_ddpg_every: Annotated[int, Range(ge=0, unit="rounds", note="0: never")] = 1
-    """v1: before every N-th round PPO's policy mean becomes a copy of DDPG's actor (the
-    seed's every episode: a round is each env's episode). 0: never."""
+    """v1: before every N-th round PPO's policy mean becomes a copy of DDPG's actor (1: every
+    round, a round being each env's episode). 0: never."""
     ddpg_from_ppo_every: Annotated[int, Range(ge=0, unit="rounds", note="0: never")] = 2
-    """v1: after every N-th round DDPG's online actor becomes a copy of PPO's mean (the
-    seed's every second PPO round). 0: never."""
+    """v1: after every N-th round DDPG's online actor becomes a copy of PPO's mean. 0: never."""
     swap_every: Annotated[int, Range(ge=1, unit="rounds")] = 2
-    """v2: after every N-th round the actors swap (the seed's every second PPO round)."""
+    """v2: after every N-th round the actors swap."""
     ddpg_act_every: Annotated[int, Range(ge=0, unit="rounds", note="0: DDPG never acts")] = 0
     """Every N-th round DDPG also collects one batch of episodes with its own exploration
     (ddpg.noise_eps, ddpg.random_eps) into the replay only (PPO never sees them); 0: DDPG
-    never acts (the seed acted 1 round in 10 in v1 and more in v2)."""
+    never acts."""
 
     def __post_init__(self) -> None:
         checks.check_fields(self, "coop")
@@ -316,7 +315,7 @@ class RewardConfig:
 
 @dataclass(frozen=True)
 class ReplayConfig:
-    """Replay options beyond plain HER (issue 13; see docs/EXTENSIONS.md). All off by
+    """Replay options beyond plain HER (see docs/EXTENSIONS.md). All off by
     default: the sampler then takes its one-step path unchanged."""
 
     n_step: Annotated[int, AT_LEAST_ONE] = 1
@@ -383,7 +382,7 @@ class ReplayConfig:
 
 @dataclass(frozen=True)
 class ExplorationConfig:
-    """How DDPG and TD3 explore (issue 14); DQN keeps epsilon-greedy and SAC its own samples."""
+    """How DDPG and TD3 explore; DQN keeps epsilon-greedy and SAC its own samples."""
 
     kind: Literal["gaussian", "ou", "noisy"] = "gaussian"
     """gaussian: N(0, noise_eps) plus random_eps uniform actions (the paper); ou: one
@@ -401,7 +400,7 @@ class ExplorationConfig:
     """NoisyLinear init: sigma = noisy_sigma0 / sqrt(fan_in) (Fortunato et al.'s 0.5)."""
     noisy_renoise: Literal["all", "one_layer"] = "one_layer"
     """At each episode start re-draw the env's head noise in every layer (all) or in one layer
-    only, cycling through the layers (one_layer: the seed's partial re-noise)."""
+    only, cycling through the layers (one_layer: a partial re-noise)."""
 
     def __post_init__(self) -> None:
         checks.check_fields(self, "exploration")
@@ -410,7 +409,7 @@ class ExplorationConfig:
 
 @dataclass(frozen=True)
 class EncoderConfig:
-    """How observations reach the networks (issue 14)."""
+    """How observations reach the networks."""
 
     stack: Annotated[int, Range(ge=1, note="1 turns it off")] = 1
     """Feed the last N observations (then the goal) to every network; stacks are rebuilt from

@@ -11,8 +11,8 @@ imports no torch), once when the config is built and again when the run is built
 is decided then). A refusal is a ConfigError that names the key, the value, what is allowed
 and the fix.
 
-Imports go one way: `hindsight.config` imports this module and `config_fields`; this module
-imports only `config_fields` and the learners' declarations.
+Imports go one way: `hindsight.config` imports this module and `hindsight.config.fields`;
+this module imports only `hindsight.config.fields` and the learners' declarations.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Turn any gymnasium env with a flat Box observation into a goal env (SPEC section 3).
+"""Turn any gymnasium env with a flat Box observation into a goal env.
 
 The user supplies the paper's map m: S -> G (`achieved_goal`), a goal sampler and a success
 predicate f_g(s) with a tolerance; the adapter adds the `observation` / `achieved_goal` /

@@ -1,4 +1,4 @@
-"""Reacher as a goal env (issue 14's PPO+DDPG measurement), built with `GoalAdapter`.
+"""Reacher as a goal env, built with `GoalAdapter`.
 
 `ReacherGoal-v0`: gymnasium's `Reacher-v5` (a two-link arm in the plane, 2-D torque action,
 T = 50) with the fingertip's (x, y) as the achieved goal and the target's (x, y) as the

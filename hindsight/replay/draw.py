@@ -1,4 +1,4 @@
-"""What a minibatch draws when a replay option changes it (issue 13).
+"""What a minibatch draws when a replay option changes it.
 
 The paper's draw is uniform over all stored transitions (`relabel.UniformDraw`). The options
 change only this part: prioritised replay draws by TD error (`PrioritisedDraw`), a fresh

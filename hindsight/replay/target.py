@@ -5,7 +5,7 @@ the three for the goal each sample carries. The reward is recomputed for that go
 env's own, `GoalReward`; rewards that replace or add to it are in `replay.rewards`), and the
 discount is gamma^k for a bootstrap k steps ahead, or 0 where the goal's episode ended
 (`TerminationRule`), so the learner never needs to know why. `OneStepTarget` is plain HER;
-issue 13's windows (`replay.window`) sum k rewards first or average the k-step targets.
+The n-step windows (`replay.window`) sum k rewards first or average the k-step targets.
 """
 
 from __future__ import annotations

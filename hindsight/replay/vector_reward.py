@@ -1,4 +1,4 @@
-"""Multi-reward critics (MROCS, issue 13): a vector of D sparse rewards per transition.
+"""Multi-reward critics (MROCS): a vector of D sparse rewards per transition.
 
 The default rule gives one reward per goal dimension, 0 where |achieved_d - goal_d| is within
 the tolerance and -1 elsewhere; a user function (`module:function`) can return any D columns,

@@ -1,4 +1,4 @@
-"""n-step and lambda targets over return windows (issue 13), and the choice of the run's target.
+"""n-step and lambda targets over return windows, and the choice of the run's target.
 
 A sample (episode e, step t) of an episode with `length` real steps has the window steps
 t, t+1, ..., t+n-1. Step j of the window earns reward r_j = reward(ag_{t+j+1}, goal) for the

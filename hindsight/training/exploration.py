@@ -110,7 +110,7 @@ class OrnsteinUhlenbeck:
     With a = 1 - theta dt the stationary variance is sigma^2 dt / (1 - a^2), which tends to the
     continuous process's sigma^2 / (2 theta) as dt -> 0. The drift lasts about 1 / (theta dt)
     steps: long pushes in one direction, which random per-step noise almost never produces
-    (the seed's MountainCar argument).
+    (what MountainCar needs to climb the hill).
     """
 
     def __init__(self, theta: float, sigma: float, dt: float = 1.0) -> None:
@@ -165,7 +165,7 @@ class HeadActor(Actor, Protocol):
 class NoisyHeads:
     """Explore with the actor's own parameter noise: env i acts with noise head i, which is
     re-drawn when its episode starts, in every layer (`all`) or in one layer at a time, the
-    layer cycling from one reset to the next (`one_layer`, the seed's partial re-noise). The
+    layer cycling from one reset to the next (`one_layer`, a partial re-noise). The
     first episode draws every layer. `reset` only records the mask (it has no rng or actor);
     the next `select` applies it."""
 
