@@ -1,10 +1,7 @@
 """A run directory's safety rules: writable before any env is built, no orphaned temp files,
 files replaced atomically, and a checkpoint resumed only into the run it came from.
 
-`crash_point` is a test hook: with HINDSIGHT_CRASH_POINT=NAME[:N] in the environment, the N-th
-time (default 1) a writer reaches the point NAME it creates the file named by
-HINDSIGHT_CRASH_MARKER and sleeps (HINDSIGHT_CRASH_SLEEP seconds, default 60, or until the
-marker is removed), so a kill harness can land a kill or a signal exactly there.
+`crash_point` (runio.crashpoint) is the test hook at which a kill harness lands its kills.
 """
 
 from __future__ import annotations
@@ -16,14 +13,13 @@ import json
 import os
 import shutil
 import tempfile
-import time
-from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from hindsight.config.build import flatten
 from hindsight.config.checks import ConfigError
+from hindsight.runio.crashpoint import crash_point
 
 TEMP_SUFFIX = ".tmp"
 IDENTITY_KEYS = ("algo", "env_id", "horizon")
@@ -41,7 +37,6 @@ RESUME_MAY_CHANGE = (
 )
 """The only fields a resume may change: the budget and where output goes. Anything else
 (a seed, a batch size) would leave config.json describing a run that never happened."""
-_crash_hits: Counter[str] = Counter()
 _umask = os.umask(0o022)
 os.umask(_umask)
 _FILE_MODE = 0o666 & ~_umask
@@ -163,24 +158,6 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-
-
-def crash_point(name: str) -> None:
-    """Pause here for a kill when HINDSIGHT_CRASH_POINT names this point (tests only)."""
-    wanted = os.environ.get("HINDSIGHT_CRASH_POINT")
-    if not wanted or wanted.partition(":")[0] != name:
-        return
-    _crash_hits[name] += 1
-    if _crash_hits[name] != int(wanted.partition(":")[2] or 1):
-        return
-    marker = os.environ.get("HINDSIGHT_CRASH_MARKER")
-    until = time.monotonic() + float(os.environ.get("HINDSIGHT_CRASH_SLEEP", "60"))
-    if not marker:
-        time.sleep(max(0.0, until - time.monotonic()))
-        return
-    Path(marker).write_text(name)
-    while Path(marker).exists() and time.monotonic() < until:  # removing it lets the run go on
-        time.sleep(0.01)
 
 
 def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str, Any]) -> None:

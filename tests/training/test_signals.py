@@ -145,3 +145,22 @@ def test_ctrl_c_during_eval_is_one_line_and_exit_130(tmp_path, whole):
     assert proc.returncode == 130, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert "interrupted (SIGINT)" in err and out == ""
+
+
+def test_the_command_handles_signals_before_importing_torch_numpy_or_gymnasium():
+    code = "import sys, hindsight.__main__; print([m for m in HEAVY if m in sys.modules])"
+    heavy = "HEAVY = ('torch', 'numpy', 'gymnasium', 'matplotlib'); "
+    proc = subprocess.run([sys.executable, "-c", heavy + code], capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_at_the_first_moment_of_start_up_is_one_line(tmp_path, signum):
+    # The marker appears once the handler is in place, before any heavy import.
+    proc, _ = start_paused(tmp_path / "run", "startup")
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 128 + signum, err
+    name = signal.Signals(signum).name
+    assert err == f"hindsight: interrupted ({name}); nothing was left half-written\n"
+    assert out == "" and not (tmp_path / "run").exists()
