@@ -80,3 +80,72 @@ def test_the_other_algos_section_is_set_by_the_user_on_top_of_the_preset():
         "--preset", "fetch-push", "--algo", "gcsl", "--set", "gcsl.hidden_sizes=[128,128,128]"
     )
     assert config.gcsl.hidden_sizes == (128, 128, 128)
+
+
+PUSH = {
+    "env_id": "FetchPush-v4",
+    "algo": "ddpg",
+    "num_envs": 8,
+    "batch_size": 1024,
+    "updates_per_cycle": 40,
+    "cycles_per_epoch": 10,
+}
+"""The fetch-push recipe's core, which the variants below repeated when each was whole."""
+WHOLE = {
+    "fetch-pickandplace": {
+        **PUSH,
+        "env_id": "FetchPickAndPlace-v4",
+        "torch_threads": 2,
+        "grasp_start": 0.5,
+        "total_steps": 600000,
+        "ddpg.hidden_sizes": [128, 128, 128],
+        "replay.n_step": 3,
+        "replay.movement_share": 0.5,
+    },
+    "fetch-slide": {
+        **PUSH,
+        "env_id": "FetchSlide-v4",
+        "torch_threads": 2,
+        "total_steps": 2000000,
+        "ddpg.hidden_sizes": [128, 128, 128],
+        "replay.n_step": 3,
+        "replay.movement_share": 0.5,
+    },
+    "fetch-push-3x256": {**PUSH, "torch_threads": 2, "total_steps": 800000},
+    "fetch-push-fa": {
+        **PUSH,
+        "batch_size": 512,
+        "updates_per_cycle": 80,
+        "torch_threads": 2,
+        "total_steps": 250000,
+        "her.actual_share": 0.5,
+        "ddpg.layer_norm": True,
+        "ddpg.tau": 0.2,
+    },
+}
+"""The variants' fields as they were written out in full, before they extended fetch-push."""
+
+
+@pytest.mark.parametrize("name", sorted(WHOLE))
+def test_a_preset_that_extends_another_is_the_config_it_was_when_written_out(name):
+    assert replace(TrainConfig(), flatten(presets.load(name))) == replace(
+        TrainConfig(), WHOLE[name]
+    )
+
+
+@pytest.mark.parametrize("name", sorted(WHOLE))
+def test_a_variant_file_holds_only_what_differs_from_the_preset_it_extends(name):
+    own = flatten(presets.written(name))
+    base = flatten(presets.load(own.pop("extends")))
+    own.pop("description")
+    assert own and all(base.get(key) != value for key, value in own.items())
+
+
+def test_own_fields_replace_the_extended_ones_and_tables_merge_field_by_field():
+    base = {"total_steps": 1, "ddpg": {"tau": 0.1, "hidden_sizes": [8]}, "env_kwargs": {"a": 1}}
+    own = {"total_steps": 2, "ddpg": {"tau": 0.2}, "env_kwargs": {"b": 2}}
+    assert presets.merged(base, own) == {
+        "total_steps": 2,
+        "ddpg": {"tau": 0.2, "hidden_sizes": [8]},
+        "env_kwargs": {"b": 2},  # the env's own arguments: replaced whole
+    }
