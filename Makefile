@@ -2,14 +2,18 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# The exact versions installed here; pyproject.toml holds the ranges users install within.
+CONSTRAINTS := constraints.txt
 
 .PHONY: run test test-fast lint typecheck pytest bench clean
 
-$(STAMP): pyproject.toml
+# torch first and alone, so its pinned build (CPU where a local wheel is offered) is settled
+# before anything that depends on it is resolved.
+$(STAMP): pyproject.toml $(CONSTRAINTS)
 	python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet -c $(CONSTRAINTS) torch
+	$(PY) -m pip install --quiet -c $(CONSTRAINTS) -e '.[dev,docs]'
 	touch $(STAMP)
 
 # --overwrite: each `make run` trains afresh, replacing the previous runs/fetch-reach (train
