@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from hindsight import tune
 from hindsight.config import HerConfig, TrainConfig, presets, replace
 from hindsight.config.build import field_docs, flatten
 from hindsight.config.checks import ConfigError, unread_keys
@@ -88,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--episodes", type=int, default=3)
     video.add_argument("--seed", type=int, default=0)
     video.add_argument("--fps", type=int, default=25)
+    tune.add_parser(sub)
     return parser
 
 
@@ -173,6 +175,8 @@ def _command(args: argparse.Namespace, context: dict[str, Path]) -> int:
         return _train(args, context)
     if args.command == "eval":
         return _eval(args)
+    if args.command == "tune":
+        return tune.run(args)
     if args.command == "plot":
         from hindsight.runio.plots import plot_runs
 
