@@ -24,8 +24,8 @@ run: $(STAMP)
 	$(VENV)/bin/hindsight eval runs/fetch-reach --episodes 100
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check hindsight tests benchmarks
-	$(VENV)/bin/ruff format --check hindsight tests benchmarks
+	$(VENV)/bin/ruff check hindsight tests benchmarks examples
+	$(VENV)/bin/ruff format --check hindsight tests benchmarks examples
 
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy

@@ -10,6 +10,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from hindsight.buffer import HerReplay, TensorBatch, her_replay
     from hindsight.config import (
         DDPGConfig,
         DQNConfig,
@@ -31,6 +32,9 @@ _HOMES = {
     "SACConfig": "hindsight.config",
     "TD3Config": "hindsight.config",
     "TrainConfig": "hindsight.config",
+    "HerReplay": "hindsight.buffer",
+    "TensorBatch": "hindsight.buffer",
+    "her_replay": "hindsight.buffer",
     "Policy": "hindsight.policy",
     "load": "hindsight.policy",
     "resume": "hindsight.training.runs",
@@ -43,12 +47,15 @@ __all__ = [
     "DDPGConfig",
     "DQNConfig",
     "HerConfig",
+    "HerReplay",
     "NormalizerConfig",
     "Policy",
     "Run",
     "SACConfig",
     "TD3Config",
+    "TensorBatch",
     "TrainConfig",
+    "her_replay",
     "load",
     "resume",
     "train",
