@@ -155,6 +155,7 @@ def checkpoint_state(path: Path) -> dict[str, Any]:
     data["counters"].pop("wall_seconds", None)
     data.pop("config", None)  # holds `out`, which differs by design
     data.pop("progress", None)  # the row's timings differ; rows are compared on their own
+    data.pop("digest", None)  # covers the config and timings popped here
     return data
 
 

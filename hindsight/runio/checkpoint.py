@@ -1,11 +1,13 @@
-"""Checkpoints: atomic files that load with `weights_only=True` and fail with a clear reason,
-and the state of a run that goes into them (`run_payload`) and comes back (`restore_run`)."""
+"""Checkpoints: atomic files that carry a digest of their contents, load with
+`weights_only=True` and fail with a clear reason, and the state of a run that goes into them
+(`run_payload`) and comes back (`restore_run`)."""
 
 from __future__ import annotations
 
 import json
 import os
 import tempfile
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,7 +17,7 @@ import torch
 
 from hindsight.config import TrainConfig, with_overrides
 from hindsight.envs.state import generator_states, restore_generator_states
-from hindsight.runio import rundir
+from hindsight.runio import integrity, rundir
 from hindsight.runio.rundir import TEMP_SUFFIX, crash_point
 from hindsight.seeding import derive_seed
 from hindsight.training.guards import check_finite_state
@@ -139,6 +141,7 @@ def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None)
     logged = _logged_env_steps(data)
     if logged is not None:
         rundir.check_progress(run_dir, int(counters["epoch"]), logged)
+    integrity.check_no_later_work(run_dir, int(counters["epoch"]))
     return with_overrides(data["config"], {**(overrides or {}), "out": str(run_dir)})
 
 
@@ -182,6 +185,7 @@ def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> Path:
     check_finite_state({k: v for k, v in payload.items() if k != "storage"}, f"saving {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"format": FORMAT, "version": VERSION, **_to_tensors(payload)}
+    data[integrity.DIGEST_KEY] = integrity.digest(data)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=TEMP_SUFFIX, dir=path.parent)
     try:
         try:
@@ -225,7 +229,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     if not path.exists():
         raise CheckpointError(_missing(path))
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        data = _read(path)
     except Exception as exc:
         # torch's message advises weights_only=False, which would run any code in the file.
         raise CheckpointError(
@@ -242,7 +246,33 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             f"{path} has checkpoint version {data.get('version')}; this hindsight reads "
             f"version {VERSION}"
         )
+    if not integrity.intact(data):
+        raise CheckpointError(
+            f"{path} is damaged (its contents do not match the digest saved with them) and is "
+            f"not loaded; {_instead(path)}"
+        )
     return data
+
+
+def _read(path: Path) -> Any:
+    with warnings.catch_warnings():  # torch's advice to load unsafely is not taken here
+        warnings.simplefilter("ignore")
+        return torch.load(path, map_location="cpu", weights_only=True)
+
+
+def newest_good_copy(run_dir: Path, but: Path | None = None) -> Path | None:
+    """The newest numbered copy in RUN/checkpoints that loads and matches its digest
+    (other than `but`), or None."""
+    for copy in reversed(integrity.numbered_copies(run_dir).values()):
+        if but is not None and copy.resolve() == but.resolve():
+            continue
+        try:
+            data = _read(copy)
+        except Exception:
+            continue
+        if isinstance(data, dict) and data.get("format") == FORMAT and integrity.intact(data):
+            return copy
+    return None
 
 
 def newest_copy(run_dir: Path) -> Path | None:
@@ -266,10 +296,10 @@ def _missing(path: Path) -> str:
 
 def _instead(path: Path) -> str:
     run_dir = path.parent.parent if path.parent.name == "checkpoints" else path.parent
-    copy = newest_copy(run_dir)
-    if copy is None or copy.resolve() == path.resolve():
+    copy = newest_good_copy(run_dir, but=path)
+    if copy is None:
         return "retrain, or restore it from a copy you trust"
-    return f"its newest numbered copy is {copy} (`cp {copy} {path}` to use it), or retrain"
+    return f"its newest good numbered copy is {copy} (`cp {copy} {path}` to use it), or retrain"
 
 
 def _nbytes(value: Any) -> int:

@@ -5,11 +5,13 @@ from __future__ import annotations
 import os
 from typing import Any
 
+import numpy as np
 import pytest
 import torch
 
 from hindsight.config import ReplayConfig, TrainConfig
 from hindsight.runio.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from hindsight.runio.integrity import digest
 from hindsight.training.runs import resume, train
 
 TINY: dict[str, Any] = dict(
@@ -96,6 +98,7 @@ def test_an_incompatible_checkpoint_says_why(tmp_path):
     train(TrainConfig(**TINY, total_steps=200, out=str(out)))
     data = torch.load(out / "checkpoint.pt", weights_only=True)
     data["learner"]["actor"]["0.weight"] = torch.zeros(3, 3)
+    data["digest"] = digest(data)  # an edit, not damage
     torch.save(data, out / "checkpoint.pt")
     with pytest.raises(CheckpointError, match="does not match"):
         hindsight.load(out)
@@ -128,3 +131,33 @@ def test_resuming_a_finished_or_timed_out_run_reports_its_logged_success_and_why
     printed = capsys.readouterr().out
     assert "of time_limit_s 0.01 (it counts across resumes)" in printed
     assert "--time-limit-s" in printed
+
+
+def test_a_checkpoint_carries_a_digest_that_every_kind_of_value_keeps(tmp_path):
+    payload = {
+        "counters": {"epoch": 2, "wall_seconds": 1.5, "seeded": True, "timings": {}},
+        "learner": {"w": torch.randn(4, 3), "b": torch.zeros(0), "step": torch.tensor(3)},
+        "flags": torch.tensor([True, False]),
+        "rng": {"numpy": np.random.default_rng(1).bit_generator.state, "keys": np.arange(5)},
+        "rows": [1, (2.5, "x"), None, float("nan")],
+    }
+    path = save_checkpoint(tmp_path / "checkpoint.pt", payload)
+    data = load_checkpoint(path)
+    assert data["digest"] == digest(data)
+
+
+def test_a_checkpoint_saved_without_a_digest_still_loads(tmp_path):
+    path = save_checkpoint(tmp_path / "checkpoint.pt", {"counters": {"epoch": 1}})
+    data = torch.load(path, weights_only=True)
+    del data["digest"]  # as hindsight wrote checkpoints before digests
+    torch.save(data, path)
+    assert load_checkpoint(path)["counters"] == {"epoch": 1}
+
+
+def test_a_changed_value_no_longer_matches_the_digest(tmp_path):
+    path = save_checkpoint(tmp_path / "checkpoint.pt", {"counters": {"epoch": 1}})
+    data = torch.load(path, weights_only=True)
+    data["counters"]["epoch"] = 7
+    torch.save(data, path)
+    with pytest.raises(CheckpointError, match="is damaged"):
+        load_checkpoint(path)

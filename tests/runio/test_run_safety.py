@@ -23,6 +23,7 @@ import pytest
 import torch
 
 from hindsight.config import TrainConfig, replace
+from hindsight.config.checks import ConfigError
 from hindsight.runio import runlock
 from hindsight.runio.checkpoint import load_checkpoint
 from hindsight.runio.logger import ProgressLogger
@@ -409,6 +410,69 @@ def test_without_checkpoint_pt_the_newest_numbered_copy_is_offered(capsys, copy,
 def test_a_numbered_copy_can_be_evaluated_directly(capsys, copy):
     newest = sorted((copy / "checkpoints").iterdir())[-1]
     assert run_cli(["eval", str(newest), "--episodes", "2"]) == 0
+
+
+def flip_bytes(path: Path, count: int = 100) -> None:
+    """Flip `count` bytes inside the largest tensor of the checkpoint at `path` (the file is
+    replaced, not written through: it may be a hard link to a numbered copy)."""
+    data = torch.load(path, weights_only=True)
+    tensors = [t for part in ("learner", "storage") for t in leaves(data.get(part, {}))]
+    raw = max(tensors, key=lambda t: t.numel()).numpy().tobytes()
+    content = bytearray(path.read_bytes())
+    start = content.find(raw[:256])
+    assert start >= 0 and len(raw) > 2 * count
+    for i in range(start + 8, start + 8 + count):
+        content[i] ^= 0xFF
+    path.unlink()
+    path.write_bytes(bytes(content))
+
+
+def leaves(value: object) -> list[torch.Tensor]:
+    if torch.is_tensor(value):
+        return [value]
+    if isinstance(value, dict):
+        return [t for v in value.values() for t in leaves(v)]
+    return []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["eval", "resume"])
+def test_a_damaged_checkpoint_is_refused_naming_the_newest_good_copy(
+    capsys, copy, tmp_path, command
+):
+    copies = sorted((copy / "checkpoints").iterdir())
+    flip_bytes(copy / "checkpoint.pt")
+    flip_bytes(copies[-1])  # the newest copy is damaged too: the one before is offered
+    argv = ["eval", str(copy)] if command == "eval" else ["train", "--resume", str(copy)]
+    line = refused(capsys, argv, tmp_path, f"{copy / 'checkpoint.pt'} is damaged", "not loaded")
+    assert f"newest good numbered copy is {copies[-2]}" in line, line
+    assert f"cp {copies[-2]} {copy / 'checkpoint.pt'}" in line
+
+
+@pytest.mark.slow
+def test_resuming_a_checkpoint_older_than_the_run_is_refused_and_rewrites_nothing(
+    capsys, copy, tmp_path
+):
+    # checkpoint.pt put back from a backup: the run has two later epochs.
+    copies = sorted((copy / "checkpoints").iterdir())
+    shutil.copy(copies[0], copy / "checkpoint.pt")
+    line = refused(capsys, ["train", "--resume", str(copy)], tmp_path, "is at epoch 1 but")
+    assert f"progress.csv logs epoch {len(copies)}" in line
+    assert f"continue from the latest: cp {copies[-1]} {copy / 'checkpoint.pt'}" in line
+    assert "move aside the progress.csv rows and numbered copies after it" in line
+    with pytest.raises(ConfigError, match="is at epoch 1 but"):
+        resume(copy)  # the library refuses it too
+
+
+@pytest.mark.slow
+def test_a_malicious_pickle_is_refused_in_one_line_without_torch_warnings(copy):
+    import pickle
+
+    (copy / "checkpoint.pt").write_bytes(pickle.dumps({"os": os.getcwd}))
+    cmd = [sys.executable, "-m", "hindsight", "eval", str(copy)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "not loaded, for safety" in proc.stderr, proc.stderr
 
 
 # --- memory and disk ---------------------------------------------------------------------

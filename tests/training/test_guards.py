@@ -12,6 +12,7 @@ import torch
 import hindsight
 from hindsight.cli import STOPPED, main
 from hindsight.runio.checkpoint import load_checkpoint, save_checkpoint
+from hindsight.runio.integrity import digest
 from hindsight.training.guards import NonFiniteError
 
 TINY = [
@@ -102,6 +103,7 @@ def test_a_learner_that_diverges_later_keeps_the_last_good_checkpoint(capsys, tm
     for optim in ("actor_optim", "critic_optim"):
         for group in data["learner"][optim]["param_groups"]:
             group["lr"] = 1e6
+    data["digest"] = digest(data)  # an edit, not damage
     torch.save(data, out / "checkpoint.pt")
     status, err = train_cli(capsys, "--resume", str(out), "--total-steps", "400")
     assert status == STOPPED
