@@ -16,9 +16,13 @@ are not in checkpoints, and a resumed run reseeds them from the epoch.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import multiprocessing as mp
+import os
 import queue
+import signal
+import sys
 import time
 from typing import Any
 
@@ -41,8 +45,24 @@ Result = tuple[list[tuple[EpisodeBatch, RolloutStats]], int, float]
 JOIN_TIMEOUT_S = 30.0
 
 
-def _actor_main(config_json: str, rank: int, env_stream: str, requests: Any, results: Any) -> None:
+def _end_with_parent(parent: int) -> None:
+    """The actor ends when the learner does, whatever ends it (a kill -9 included), and
+    leaves stop signals to the learner, which closes it: a Ctrl-C in the terminal reaches
+    both, and only the learner speaks. Its end also lets multiprocessing's resource tracker,
+    which both hold open, exit."""
+    for signum in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the learner died before prctl
+        os._exit(1)
+
+
+def _actor_main(
+    config_json: str, rank: int, env_stream: str, requests: Any, results: Any, parent: int
+) -> None:
     """The actor process: build envs and exploration once, then serve collect requests."""
+    _end_with_parent(parent)
     config = TrainConfig.from_dict(json.loads(config_json))
     torch.set_num_threads(1)
     env_info, _ = open_goal_env(config)  # the same start-up as the learner's (parts.py)
@@ -81,7 +101,7 @@ class ActorProcess:
         stream = "envs" if epoch == 0 else f"resume{epoch}"
         self._process = ctx.Process(
             target=_actor_main,
-            args=(config.to_json(), rank, stream, self._requests, self._results),
+            args=(config.to_json(), rank, stream, self._requests, self._results, os.getpid()),
             daemon=True,
         )
         self._process.start()
@@ -122,7 +142,7 @@ class ActorProcess:
             self._requests.put(None)
             self._process.join(JOIN_TIMEOUT_S)
         if self._process.is_alive():
-            self._process.terminate()
+            self._process.kill()
             self._process.join(JOIN_TIMEOUT_S)
 
     def metrics(self) -> dict[str, float]:
