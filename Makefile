@@ -5,7 +5,7 @@ STAMP := $(VENV)/.installed
 # The exact versions installed here; pyproject.toml holds the ranges users install within.
 CONSTRAINTS := constraints.txt
 
-.PHONY: run test test-fast lint typecheck pytest bench clean
+.PHONY: run test test-fast lint typecheck pytest docs docs-serve bench clean
 
 # torch first and alone, so its pinned build (CPU where a local wheel is offered) is settled
 # before anything that depends on it is resolved.
@@ -39,5 +39,12 @@ test: lint typecheck pytest
 test-fast: $(STAMP)
 	$(VENV)/bin/pytest -q -m "not slow and not learning"
 
+# The documentation site, into site/ (--strict: a broken link or reference fails the build).
+docs: $(STAMP)
+	$(VENV)/bin/mkdocs build --strict
+
+docs-serve: $(STAMP)
+	$(VENV)/bin/mkdocs serve
+
 clean:
-	rm -rf $(VENV) runs
+	rm -rf $(VENV) runs site

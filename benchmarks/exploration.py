@@ -42,7 +42,7 @@ MOUNTAINCAR = [
 ]
 """The first recipe: one epoch = 2 cycles of 4 episodes (<= 8k env steps), 200 updates per
 cycle, the targets moved once per cycle (16 target updates in 64k steps: too few, see
-docs/EXTENSIONS.md). Kept as `mountaincar_per_cycle` for that table."""
+docs/extensions.md). Kept as `mountaincar_per_cycle` for that table."""
 
 MOUNTAINCAR_FAST = [
     *("--env", "MountainCarContinuousGoal-v0", "--algo", "ddpg", "--num-envs", "1"),

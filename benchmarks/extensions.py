@@ -7,10 +7,10 @@ option, sharing one plain-HER baseline per seed). For each seed the baseline and
 setting run one after the other, so slow phases of a shared machine hit all of them alike.
 Each run is a `hindsight train` process from the env's preset; its final policy is judged on
 100 fresh episodes with `hindsight eval`. Writes benchmarks/results/extensions/ENV_NAME.csv
-(one row per run) and ENV_NAME.md (the median table of docs/EXTENSIONS.md); run directories
+(one row per run) and ENV_NAME.md (the median table of docs/extensions.md); run directories
 go to runs/extensions/.
 
-The FetchPush rows are `python -m benchmarks.her_paper.extensions_push` (docs/EXTENSIONS.md).
+The FetchPush rows are `python -m benchmarks.her_paper.extensions_push` (docs/extensions.md).
 """
 
 from __future__ import annotations

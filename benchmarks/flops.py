@@ -4,7 +4,7 @@ machines (or on one loaded machine) compare.
     python -m benchmarks.flops --preset fetch-push [--algo gcsl] [--set batch_size=512 ...]
 
 counts the matrix-multiply FLOPs of one learner update from the net shapes and batch size,
-pass by pass as `hindsight/algos/{ddpg,td3,sac,dqn,gcsl}.py` run it (docs/PERFORMANCE.md, "Update
+pass by pass as `hindsight/algos/{ddpg,td3,sac,dqn,gcsl}.py` run it (docs/lab-notes.md, "Update
 FLOPs"), and multiplies by the updates the trainer makes per env step. Only matmuls count, as
 in `torch.utils.flop_counter.FlopCounterMode`: bias adds, ReLU, tanh, LayerNorm, losses and
 Adam are a few FLOPs per activation or weight against 2 per weight per row for a matmul.

@@ -2,7 +2,7 @@
 
     python -m benchmarks.mountaincar_q RUN_DIR [--goal 0.45]
 
-How the once-per-cycle target update was diagnosed (docs/EXTENSIONS.md, OU section): a critic
+How the once-per-cycle target update was diagnosed (docs/extensions.md, OU section): a critic
 whose targets moved too rarely has Q(s, a, g) near -N everywhere, N the effective number of
 target updates, instead of the -60 to -100 of a swing-up that takes that many steps.
 """

@@ -26,7 +26,7 @@ learns faster (each run's mean periodic eval over the 384k steps, the area under
 curve). The recipe ends near 1.0 at this budget, so the first can at best be inconclusive for
 an option that only speeds learning up; the second is where such an option shows.
 
-docs/EXTENSIONS.md holds the table (`python -m benchmarks.her_paper.tables`).
+docs/extensions.md holds the table (`python -m benchmarks.her_paper.tables`).
 """
 
 from __future__ import annotations

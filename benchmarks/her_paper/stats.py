@@ -15,7 +15,7 @@ runs as above, then each drawn run's score as Binomial(trials, score) / trials, 
 the eval noise of each run as well. With many runs this counts that noise twice (the runs'
 spread already holds it): the CIs err wide, never narrow.
 
-The verdict rule (docs/REPRODUCTION.md): a claim "A beats B" is
+The verdict rule (docs/reproduction.md): a claim "A beats B" is
 - **confirmed** when A's CI lies wholly above B's (A.lo > B.hi),
 - **refuted** when it lies wholly below (A.hi < B.lo),
 - **inconclusive** when the two CIs overlap.
@@ -204,7 +204,7 @@ class Needed:
 def needed_budget(
     better: Estimate, worse: Estimate, seeds: int, env_steps: int, full_steps: int
 ) -> Needed:
-    """The budget estimate of an inconclusive claim (docs/REPRODUCTION.md):
+    """The budget estimate of an inconclusive claim (docs/reproduction.md):
     - a gap of at least MIN_GAP between the point estimates, either way: CI half-widths
       shrink as 1/sqrt(runs), so the CIs separate (confirming the claim if the gap is in its
       direction, refuting it if not) at the same env steps with about

@@ -1,4 +1,4 @@
-"""The Markdown tables of docs/REPRODUCTION.md and docs/EXTENSIONS.md, made from the figures'
+"""The Markdown tables of docs/reproduction.md and docs/extensions.md, made from the figures'
 summary JSONs: per claim of each finding the IQM and mean with 95% bootstrap CIs of both
 methods, the score they are of (`auc`, the mean eval over the run, for a learning-speed
 claim), median steps to 0.9, the verdict and what an inconclusive claim needs; per finding

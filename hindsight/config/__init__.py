@@ -315,7 +315,7 @@ class RewardConfig:
 
 @dataclass(frozen=True)
 class ReplayConfig:
-    """Replay options beyond plain HER (see docs/EXTENSIONS.md). All off by
+    """Replay options beyond plain HER (see docs/extensions.md). All off by
     default: the sampler then takes its one-step path unchanged."""
 
     n_step: Annotated[int, AT_LEAST_ONE] = 1

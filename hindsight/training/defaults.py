@@ -4,7 +4,7 @@ Three fields may be left to the env: `algo = auto` (the learner), `cycles_per_ep
 (how often to evaluate) and `updates_per_cycle = None` (the schedule is then the replay ratio
 `updates_per_step`). Presets set all three, so the tuned recipes run as they always did; an
 env without a preset gets the choice measured on `benchmarks.goal_envs`, a suite of small
-goal envs from other packages and written by hand (README, "Defaults for your own env").
+goal envs from other packages and written by hand (docs/own-env.md, "Defaults for your own env").
 The resolved config is the run's config: it is saved to config.json, so resume and `eval`
 never decide again.
 """

@@ -762,8 +762,8 @@ def test_a_crash_outside_a_run_writes_its_traceback_to_the_temp_folder(capsys, r
     log.unlink()
 
 
-def test_the_readme_and_reliability_doc_state_the_exit_statuses():
-    for doc in ("README.md", "docs/RELIABILITY.md"):
+def test_the_guides_state_the_exit_statuses():
+    for doc in ("docs/getting-started.md", "docs/reliability.md"):
         text = Path(doc).read_text()
         for status in ("130", "143", "129", "error.log", "--overwrite"):
             assert status in text, (doc, status)

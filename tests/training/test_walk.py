@@ -1,9 +1,9 @@
-"""The README's walk of one transition is the path the calls really take.
+"""The architecture page's walk of one transition is the path the calls really take.
 
 From `EpisodeStorage.add` to the critic loss (`td_loss`), the package files a FetchReach DDPG
-transition enters, in order of first entry, must be rows 3-8 of the README's walk table
-(rows 1 and 2, the schedule and the rollout, are the callers); no file may be entered from
-two callers, and returning to a file already left would list it twice.
+transition enters, in order of first entry, must be rows 3-8 of the walk table in
+docs/architecture.md (rows 1 and 2, the schedule and the rollout, are the callers); no file
+may be entered from two callers, and returning to a file already left would list it twice.
 """
 
 from __future__ import annotations
@@ -23,12 +23,12 @@ from hindsight.training.parts import build_parts
 from hindsight.training.rollout import collect_episodes
 
 ROOT = Path(hindsight.__file__).resolve().parent
-README = ROOT.parent / "README.md"
+WALK = ROOT.parent / "docs" / "architecture.md"
 
 
 def walk_table() -> list[str]:
-    """The files of the README's walk table, in its order."""
-    rows = re.findall(r"^\| (\d+) \| `(hindsight/[\w/]+\.py)` \|", README.read_text(), re.M)
+    """The files of the walk table, in its order."""
+    rows = re.findall(r"^\| (\d+) \| `(hindsight/[\w/]+\.py)` \|", WALK.read_text(), re.M)
     assert [int(n) for n, _ in rows] == list(range(1, len(rows) + 1)), "numbered 1..n"
     return [path for _, path in rows]
 
@@ -62,7 +62,7 @@ class Trace:
 
 
 @pytest.mark.slow
-def test_the_readme_walk_is_the_path_a_fetch_transition_takes(tmp_path):
+def test_the_documented_walk_is_the_path_a_fetch_transition_takes(tmp_path):
     config = replace(
         TrainConfig(env_id="FetchReach-v4", algo="ddpg"),
         {"num_envs": 2, "eval_episodes": 1, "batch_size": 64, "progress": "none"},
@@ -87,4 +87,4 @@ def test_the_readme_walk_is_the_path_a_fetch_transition_takes(tmp_path):
     assert trace.done, "the trace reached the critic loss"
     files = [callee for _, callee in trace.entries]
     assert len(files) == len(set(files)), f"a file entered from two callers: {trace.entries}"
-    assert files == walk_table()[2:], "README rows 3.. are the files entered, in order"
+    assert files == walk_table()[2:], "walk rows 3.. are the files entered, in order"
