@@ -14,6 +14,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from hindsight.training import stopping
 from hindsight.types import (
     Acting,
     EpisodeBatch,
@@ -54,6 +55,7 @@ def collect_episodes(
     returns = np.zeros(E)
     alive = np.ones(E, np.bool_)
     for t in range(T):
+        stopping.exit_if_overdue()  # a stop asked long ago: a thousand envs step slowly
         if exploration is None:
             u = actor.act(obs["observation"], obs["desired_goal"])
         else:

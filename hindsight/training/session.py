@@ -67,6 +67,9 @@ def epochs_logged(trainer: Trainer) -> Iterator[tuple[ProgressLogger, str]]:
     )
     logger.message(cycle_line(cfg, trainer.parts))
     logger.message(startup_line(cfg, trainer.parts))
+    rounded = budget_note(trainer)
+    if rounded:
+        logger.message(rounded)
     if c.epoch or c.cycle:
         logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
     trainer.clock = time.perf_counter() - c.wall_seconds
@@ -87,6 +90,22 @@ def epochs_logged(trainer: Trainer) -> Iterator[tuple[ProgressLogger, str]]:
         if trainer.actor_process is not None:
             trainer.actor_process.close()
             trainer.actor_process = None
+
+
+def budget_note(trainer: Trainer) -> str:
+    """The line that says the run trains whole cycles past total_steps ('' if it ends on
+    it): the budget is checked between cycles, never inside one."""
+    cfg, c, p = trainer.config, trainer.counters, trainer.parts
+    cycle = p.reducer.world_size * cfg.num_envs * cfg.episodes_per_cycle * p.env_info.horizon
+    left = cfg.total_steps - c.env_steps
+    if left <= 0 or left % cycle == 0:
+        return ""
+    trained = c.env_steps + -(-left // cycle) * cycle
+    return (
+        f"note: total_steps {cfg.total_steps} is not a whole number of cycles of {cycle} env "
+        f"steps (a cycle ends early only if its episodes do): the run trains up to {trained}; "
+        "a smaller --num-envs or episodes_per_cycle gives a finer budget"
+    )
 
 
 def nothing_to_train(trainer: Trainer, start: float) -> str:

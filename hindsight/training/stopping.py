@@ -7,6 +7,11 @@ env step it stopped at. A second SIGINT (or SIGTERM, SIGHUP) while it does so ex
 without a traceback; the previous checkpoint stands, as after a kill. Ranks and the actor
 process are `quiet`: their parent speaks for the run.
 
+A stop is honoured within a bounded time: a cycle too long to finish (a thousand envs, say)
+checks `exit_if_overdue` between its env steps, episodes and updates, and once the stop was
+asked `grace_seconds()` ago (30 s; HINDSIGHT_STOP_GRACE_S) it exits there, as a second
+signal would: the cycle's work is dropped and the last checkpoint stands.
+
 The exit status is 128 + the signal number, as shells report: 130, 143, 129.
 """
 
@@ -16,12 +21,14 @@ import os
 import signal
 import sys
 import threading
+import time
 from types import FrameType
 from typing import Any
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _state: dict[str, int | None] = {"requested": None}
 _hint = [""]
+_asked_at = [0.0]
 _quiet = threading.Event()
 _deferred = threading.Event()
 _started = threading.Event()
@@ -100,10 +107,31 @@ def _handle(signum: int, frame: FrameType | None) -> None:
     name = signal.Signals(signum).name
     if _state["requested"] is None:
         _state["requested"] = signum
+        _asked_at[0] = time.monotonic()
         acknowledge(signum)
         return
     hint = f"; {_hint[0]}" if _hint[0] else ""
     _say(f"hindsight: {name} again: stopped at once; the last checkpoint stands{hint}")
+    os._exit(128 + signum)
+
+
+def grace_seconds() -> float:
+    """How long a stop waits for the next safe point before `exit_if_overdue` exits."""
+    return float(os.environ.get("HINDSIGHT_STOP_GRACE_S", "30"))
+
+
+def exit_if_overdue() -> None:
+    """Between two steps of a long cycle: exit at once if a stop was asked over
+    `grace_seconds()` ago (no safe point came since), keeping the last checkpoint."""
+    signum = _state["requested"]
+    if signum is None or time.monotonic() - _asked_at[0] < grace_seconds():
+        return
+    name = signal.Signals(signum).name
+    hint = f"; {_hint[0]}" if _hint[0] else ""
+    _say(
+        f"hindsight: {name}: the cycle under way is too long to finish; stopped at once; the "
+        f"last checkpoint stands{hint}"
+    )
     os._exit(128 + signum)
 
 

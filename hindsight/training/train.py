@@ -73,6 +73,7 @@ class Trainer:
         p, c = self.parts, self.counters
         seed = None if c.seeded else self._seed("envs")
         c.seeded = True
+        rundir.crash_point("collect")
         actor = p.learner.policy()
         episodes, stats = collect_episodes(p.envs, actor, p.env_info, p.exploration, p.rng, seed)
         self.store(episodes)
@@ -94,7 +95,11 @@ class Trainer:
         """Train success rates of this cycle's episodes, collected here (sync) or received from
         the actor process while it starts the next cycle's with a fresh snapshot (process)."""
         if self.actor_process is None:
-            return [self.collect().success_rate for _ in range(self.config.episodes_per_cycle)]
+            success = []
+            for _ in range(self.config.episodes_per_cycle):
+                stopping.exit_if_overdue()
+                success.append(self.collect().success_rate)
+            return success
         received = self.actor_process.exchange(self.parts.learner.policy().snapshot())
         for episodes, stats in received:
             self.store(episodes)
@@ -233,6 +238,7 @@ class Trainer:
         assert self.learner is not None, "PPO alone learns from its rounds, not from replay"
         metrics, every, targets = {}, self.config.target_update_interval, self.learner.targets
         for i in range(1, self.updates_due(steps) + 1):
+            stopping.exit_if_overdue()
             metrics = self.train_step()
             if targets is not None and every and i % every == 0:
                 targets.update()

@@ -164,3 +164,27 @@ def test_a_signal_at_the_first_moment_of_start_up_is_one_line(tmp_path, signum):
     name = signal.Signals(signum).name
     assert err == f"hindsight: interrupted ({name}); nothing was left half-written\n"
     assert out == "" and not (tmp_path / "run").exists()
+
+
+def test_a_stop_in_a_cycle_too_long_to_finish_exits_within_the_grace(tmp_path):
+    # A cycle of a million episode batches: its end would never come.
+    out = tmp_path / "run"
+    flags = [*FLAGS, "--set", "episodes_per_cycle=1000000", "--out", str(out)]
+    marker = tmp_path / "marker"
+    env = dict(os.environ, HINDSIGHT_CRASH_POINT="collect:3", HINDSIGHT_CRASH_MARKER=str(marker))
+    env.update(HINDSIGHT_CRASH_SLEEP="600", HINDSIGHT_STOP_GRACE_S="1")
+    proc = subprocess.Popen(
+        hindsight("train", *flags), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 600
+    while not marker.exists():  # inside the first cycle, signals deferred
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    assert next_line(proc) == acknowledged(signal.SIGTERM)
+    marker.unlink()
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 143, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert "the cycle under way is too long to finish; stopped at once" in err
