@@ -14,9 +14,12 @@ theme:
   palette:
     - scheme: default
       primary: indigo
+extra_css:
+  - stylesheets/extra.css
 markdown_extensions:
   - admonition
   - attr_list
+  - md_in_html
   - tables
   - toc:
       permalink: true

@@ -181,7 +181,8 @@ def her_replay(
     (relabel probability k / (k + 1)); `gamma`: the discount in sampled batches, None for
     1 - 1/T; `capacity`: transitions kept (whole episodes, oldest overwritten first);
     `horizon`: the episode length T for an env without a time limit; `seed`: the sampling
-    generator. Raises `EnvSpecError` with the fix for an env HER cannot train on."""
+    generator. The checks reset and step `env` once; reset it before you collect. Raises
+    `EnvSpecError` with the fix for an env HER cannot train on."""
     info = inspect_goal_env(env, horizon)
     goal_env = FlatGoalEnv(env, info.success_source, info.success_reward, info.goal_layout)
     config = TrainConfig(her=HerConfig(strategy=strategy, replay_k=k))  # type: ignore[arg-type]

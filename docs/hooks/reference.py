@@ -84,9 +84,13 @@ def cli_markdown(parser: argparse.ArgumentParser, level: int = 2) -> str:
             lines += [_cell(text), ""]
         nested = subcommands(sub)
         actions = flags_of(sub)
-        if actions:
+        if actions and any(_default(a) for a in actions):
             lines += ["| argument | default | meaning |", "|---|---|---|"]
             lines += [f"| {_usage(a)} | {_default(a)} | {_cell(a.help or '')} |" for a in actions]
+            lines.append("")
+        elif actions:  # train's flags default to the config's values (config reference)
+            lines += ["| argument | meaning |", "|---|---|"]
+            lines += [f"| {_usage(a)} | {_cell(a.help or '')} |" for a in actions]
             lines.append("")
         if nested:
             lines.append(cli_markdown(sub, level + 1))
@@ -188,22 +192,43 @@ def config_rows(cls: type, prefix: str = "") -> list[tuple[str, str, str, str, s
     return rows
 
 
+def _section_classes(cls: type, prefix: str = "") -> dict[str, type]:
+    """Each section's key and its dataclass, the top level keyed ""."""
+    found = {prefix.rstrip("."): cls}
+    hints = typing.get_type_hints(cls, include_extras=True)
+    for f in dataclasses.fields(cls):
+        for section in _sections(hints[f.name]):
+            found.update(_section_classes(section, prefix + f.name + "."))
+    return found
+
+
+def _summary(cls: type) -> str:
+    """The first paragraph of a dataclass's own docstring (not the generated signature)."""
+    doc = cls.__dict__.get("__doc__") or ""
+    if doc.startswith(cls.__name__ + "("):
+        return ""
+    return " ".join(doc.split("\n\n")[0].split())
+
+
 def config_markdown() -> str:
     from hindsight.config import TrainConfig
 
-    rows = config_rows(TrainConfig)
+    classes = _section_classes(TrainConfig)
     groups: dict[str, list[tuple[str, str, str, str, str]]] = {}
-    for row in rows:
+    for row in config_rows(TrainConfig):
         groups.setdefault(row[0].rpartition(".")[0], []).append(row)
     lines: list[str] = []
     for section, members in groups.items():
-        title = f"Section `{section}`" if section else "Top-level fields"
-        lines += [f"## {title}", "", "| field | type | default | allowed | meaning |"]
-        lines.append("|---|---|---|---|---|")
+        cls = classes.get(section)
+        title = f"`{section}`" if section else "Top-level fields"
+        lines += [f"## {title}", ""]
+        if cls is not None:
+            summary = _summary(cls)
+            lines += [f"Fields of `{cls.__name__}`" + (f": {summary}" if summary else "."), ""]
+        lines += ["| field | type | default | meaning |", "|---|---|---|---|"]
         for key, kind, default, allowed, doc in members:
-            lines.append(
-                f"| `{key}` | {_cell(kind)} | `{_cell(default)}` | {_cell(allowed)} | {_cell(doc)} |"
-            )
+            meaning = _cell(doc) + (f" *Allowed:* {_cell(allowed)}." if allowed else "")
+            lines.append(f"| `{key}` | {_cell(kind)} | `{_cell(default)}` | {meaning} |")
         lines.append("")
     return "\n".join(lines)
 
