@@ -21,6 +21,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 MARK = "<!-- reference: {} -->"
+END = "<!-- end reference -->"
 
 
 # --- command line -------------------------------------------------------------------------
@@ -247,9 +248,15 @@ def generated(kind: str) -> str:
 
 
 def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
+    """The marker, and what stands between it and `<!-- end reference -->` (a note for
+    readers of the source), become the generated reference."""
     for kind in ("cli", "config"):
-        if MARK.format(kind) in markdown:
-            markdown = markdown.replace(MARK.format(kind), generated(kind))
+        start = markdown.find(MARK.format(kind))
+        if start < 0:
+            continue
+        end = markdown.find(END, start)
+        end = start + len(MARK.format(kind)) if end < 0 else end + len(END)
+        markdown = markdown[:start] + generated(kind) + markdown[end:]
     return markdown
 
 
