@@ -45,6 +45,11 @@ class GoalEnvInfo:
     episodes end whenever they succeed, then success). Under every rule a stored end at an
     unsuccessful step (a crash) stays terminal for any goal."""
     termination_note: str = ""
+    reward_check: str = ""
+    """How the env's step rewards compared with compute_reward on random steps at start-up
+    (`replay.residual`)."""
+    step_rewards_differ: bool = False
+    """They differed there: reward.residual detect puts the difference back from the start."""
     time_limit: int | None = None
     """The env's own time limit, if it has one."""
     observation_encoding: str = ""
@@ -78,7 +83,8 @@ class EpisodeBatch:
     desired_goal [E, T, goal_dim], action [E, T, action_dim],
     success [E, T] (info["is_success"] after step t), terminated [E, T],
     length [E]: real steps of each episode (< T when it terminated early; rows past it are
-    padding that sampling never reads).
+    padding that sampling never reads), reward [E, T]: the env's own step reward (None: not
+    recorded; replay then only has the rewards it recomputes).
     """
 
     observation: np.ndarray
@@ -88,6 +94,7 @@ class EpisodeBatch:
     success: np.ndarray
     terminated: np.ndarray
     length: np.ndarray
+    reward: np.ndarray | None = None
 
     @property
     def num_episodes(self) -> int:

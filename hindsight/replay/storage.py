@@ -69,6 +69,10 @@ class EpisodeStorage:
         self.action = self.packed[:, :T, self.columns["action"]]
         self.success = np.zeros((capacity, T), np.float32)
         self.terminated = np.zeros((capacity, T), np.bool_)
+        self.reward = np.full((capacity, T), np.nan, np.float32)
+        """The env's own step reward of each transition; NaN where it was not recorded (a
+        batch without it, a checkpoint from before it was kept). Sampling reads it only when
+        the run keeps what compute_reward leaves out (`replay.residual`)."""
         self.length = np.zeros(capacity, np.int64)
         self.size = 0
         """Episodes currently stored."""
@@ -89,7 +93,8 @@ class EpisodeStorage:
             )
         rows = (self.next_index + np.arange(n)) % self.capacity
         for f in fields(EpisodeBatch):
-            getattr(self, f.name)[rows] = getattr(batch, f.name)
+            value = getattr(batch, f.name)
+            getattr(self, f.name)[rows] = np.nan if value is None else value
         self.next_index = int((self.next_index + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
         self.layout = layout_of(self.length[: self.size])
@@ -108,7 +113,7 @@ class EpisodeStorage:
         if size > self.capacity:
             raise ValueError(f"saved storage holds {size} episodes, capacity is {self.capacity}")
         for f in fields(EpisodeBatch):
-            getattr(self, f.name)[:size] = state[f.name]
+            getattr(self, f.name)[:size] = state.get(f.name, np.nan)  # older files: no reward
         self.size = size
         self.next_index = int(state["next_index"])
         self.layout = layout_of(self.length[:size])

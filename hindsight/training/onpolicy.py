@@ -40,10 +40,12 @@ def concat_episodes(parts: list[EpisodeBatch]) -> EpisodeBatch:
         return parts[0]
     fields = ("observation", "achieved_goal", "desired_goal", "action", "success")
     arrays = {k: np.concatenate([getattr(p, k) for p in parts]) for k in fields}
+    rewards = [p.reward for p in parts if p.reward is not None]
     return EpisodeBatch(
         **arrays,
         terminated=np.concatenate([p.terminated for p in parts]),
         length=np.concatenate([p.length for p in parts]),
+        reward=np.concatenate(rewards) if len(rewards) == len(parts) else None,
     )
 
 

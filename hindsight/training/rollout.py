@@ -41,6 +41,7 @@ def collect_episodes(
         actor.begin_episodes(np.ones(E, np.bool_))
     if exploration is not None:
         exploration.reset(np.ones(E, np.bool_))
+    step_rewards = np.zeros((E, T), np.float32)  # the env's own, for replay's reward check
     batch = EpisodeBatch(
         observation=np.zeros((E, T + 1, env_info.obs_dim), np.float32),
         achieved_goal=np.zeros((E, T + 1, env_info.goal_dim), np.float32),
@@ -49,6 +50,7 @@ def collect_episodes(
         success=np.zeros((E, T), np.float32),
         terminated=np.zeros((E, T), np.bool_),
         length=np.full(E, T, np.int64),
+        reward=step_rewards,
     )
     batch.observation[:, 0] = obs["observation"]
     batch.achieved_goal[:, 0] = obs["achieved_goal"]
@@ -72,6 +74,7 @@ def collect_episodes(
         )
         batch.success[:, t] = np.where(alive, _success(info, E), batch.success[:, t - 1])
         batch.terminated[:, t] = terminated & alive
+        step_rewards[:, t] = np.where(alive, reward, 0.0)
         returns += np.where(alive, reward, 0.0)
         ended = alive & (terminated | truncated)
         batch.length[ended] = t + 1
