@@ -46,6 +46,7 @@ def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     state = resume_state(trainer.out, data, rank, world_size)
     trainer.counters = restore_run(state, trainer.parts, config)
     trainer.start, trainer.saved_row = "resume", data.get("progress")
+    trainer.storage_restored = "storage" in state
     del data, state  # the parts hold their state now: free the loaded files for the run
     return trainer.run()
 

@@ -71,7 +71,7 @@ def epochs_logged(trainer: Trainer) -> Iterator[tuple[ProgressLogger, str]]:
     if rounded:
         logger.message(rounded)
     if c.epoch or c.cycle:
-        logger.message(f"resuming at epoch {c.epoch}, {c.env_steps} env steps")
+        logger.message(resume_line(trainer))
     trainer.clock = time.perf_counter() - c.wall_seconds
     untrained = nothing_to_train(trainer, trainer.clock)
     if untrained:
@@ -105,6 +105,23 @@ def budget_note(trainer: Trainer) -> str:
         f"note: total_steps {cfg.total_steps} is not a whole number of cycles of {cycle} env "
         f"steps (a cycle ends early only if its episodes do): the run trains up to {trained}; "
         "a smaller --num-envs or episodes_per_cycle gives a finer budget"
+    )
+
+
+def resume_line(trainer: Trainer) -> str:
+    """Where a resumed run continues, and whether its replay storage came back with it."""
+    c = trainer.counters
+    line = f"resuming at epoch {c.epoch}, {c.env_steps} env steps"
+    if trainer.storage_restored:
+        return line
+    keep = (
+        "this resume saves it from now on"
+        if trainer.config.save_storage
+        else "resume or train with --save-storage to keep it"
+    )
+    return (
+        f"{line}, with an empty replay storage: the checkpoint does not hold the "
+        f"{c.env_steps:,} env steps collected so far (save_storage was off); {keep}"
     )
 
 

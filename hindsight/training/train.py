@@ -46,6 +46,8 @@ class Trainer:
         """new: OUT must hold no run; overwrite: an old run there is deleted; resume."""
         self.saved_row: dict[str, Any] | None = None
         """The progress row the resumed checkpoint recorded (put back if it was torn)."""
+        self.storage_restored = True
+        """False when a resumed run's checkpoint held no replay storage (save_storage off)."""
         self.clock = 0.0
         self.collected: list[tuple[RolloutStats, int]] = []
         """This cycle's rollout figures, checked for non-finite env rewards after its
