@@ -12,6 +12,7 @@ from hindsight.envs.probes import (
     ProbeError,
     probe_goals,
     probe_reward,
+    probe_step_rewards,
     probe_success_source,
     probe_terminated,
 )
@@ -62,6 +63,7 @@ def inspect_goal_env(
     rewards = _reward_fields(unwrapped, goals, reward_range)
     source = _success_source(env, rewards)
     time_limit, steps = _horizon(env, horizon)
+    reward_check, differ = probe_step_rewards(env, layout)
     return GoalEnvInfo(
         obs_dim=codecs["observation"].dim,
         goal_dim=codecs["achieved_goal"].dim,
@@ -76,6 +78,8 @@ def inspect_goal_env(
         goal_diameter=codecs["achieved_goal"].diameter(),
         entry_spaces={key: space_spec(space[key]) for key in GOAL_KEYS},
         goal_layout=layout,
+        reward_check=reward_check,
+        step_rewards_differ=differ,
     )
 
 
@@ -93,6 +97,7 @@ def describe_env(info: GoalEnvInfo) -> str:
         f" (env time limit {limit}); observation {info.observation_encoding}; "
         f"goal {info.goal_encoding}"
         + (", passed as [B, 1]" if info.goal_layout == "column" else "")
+        + (f"; reward check: {info.reward_check}" if info.reward_check else "")
     )
 
 

@@ -12,9 +12,12 @@ import gymnasium as gym
 import numpy as np
 
 from hindsight.envs.goal_env import Codec, success_source
+from hindsight.replay.residual import DETECT_STEPS, RewardGap
 from hindsight.replay.termination import TerminatedShapeError, answer_mode
 
 PROBE_BATCH = 16
+REWARD_CHECK_STEPS = 100
+"""Random steps on which start-up compares the env's step rewards with compute_reward."""
 SPARSE_VALUES = 2
 """A reward taking exactly this many values on the probe goals is sparse: fail and success."""
 
@@ -70,6 +73,41 @@ def probe_success_source(env: gym.Env) -> str:
     env.action_space.seed(0)
     step_info = env.step(env.action_space.sample())[-1]
     return success_source({**info, **step_info})
+
+
+def probe_step_rewards(
+    env: gym.Env, layout: str, steps: int = REWARD_CHECK_STEPS
+) -> tuple[str, bool]:
+    """(the start-up line's reward check, whether the rewards differ): `steps` random steps
+    from reset(seed=1), their step rewards against compute_reward(achieved goal after the
+    step, desired goal before it), as replay recomputes them. A step that raises ends the
+    probe there (training will meet the error and name it)."""
+    achieved, desired, rewards, ends = [], [], [], []
+    env.action_space.seed(1)
+    try:
+        obs, _ = env.reset(seed=1)
+        for _ in range(steps):
+            goal = np.asarray(obs["desired_goal"])
+            obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+            achieved.append(np.asarray(obs["achieved_goal"]))
+            desired.append(goal)
+            rewards.append(float(reward))
+            ends.append(bool(terminated))
+            if terminated or truncated:
+                obs, _ = env.reset()
+    except Exception:  # the env's own error, met again and reported in training
+        pass
+    gap = RewardGap()
+    if rewards:
+        ag, dg = np.stack(achieved), np.stack(desired)
+        if layout == "column":
+            ag, dg = ag.reshape(-1, 1), dg.reshape(-1, 1)
+        recomputed = np.asarray(env.unwrapped.compute_reward(ag, dg, {}), np.float64)  # type: ignore[attr-defined]
+        gap.add(np.asarray(rewards), recomputed.reshape(-1), np.asarray(ends))
+    note = gap.describe("random steps")
+    if gap.differ:
+        note += " (reward.residual says what replay does with the difference)"
+    return note, gap.differ >= min(DETECT_STEPS, max(gap.steps, 1))
 
 
 def probe_terminated(

@@ -91,6 +91,26 @@ class GoalReward:
         return np.asarray(self.compute_reward(next_achieved_goal, goal, {}), dtype=np.float32)
 
 
+@dataclass(frozen=True)
+class StepRewards:
+    """The stored transitions (episode, step) [N] whose rewards replay computed for a goal."""
+
+    episode: np.ndarray
+    step: np.ndarray
+    next_achieved: np.ndarray
+    """[N, goal_dim] the achieved goal the reward was earned on (s_t+1)."""
+    stored_goal: np.ndarray
+    """[N, goal_dim] the goal the env rewarded the step for."""
+    relabeled: np.ndarray
+
+
+class Residual(Protocol):
+    """Puts back what compute_reward leaves out of the env's step reward (`replay.residual`):
+    rewards [N] replay computed for each sample's goal -> the rewards the learner sees."""
+
+    def apply(self, reward: np.ndarray, storage: EpisodeStorage, at: StepRewards) -> np.ndarray: ...
+
+
 # The termination.
 
 
@@ -277,6 +297,8 @@ class OneStepTarget:
     reward: StepReward
     gamma: float
     termination: Termination = field(default_factory=TerminationRule)
+    residual: Residual | None = None
+    """What compute_reward leaves out of the env's reward, put back (scalar rewards only)."""
 
     def __post_init__(self) -> None:
         check_gamma(self.gamma)
@@ -296,6 +318,10 @@ class OneStepTarget:
         achieved = rows[:, 0, cols["achieved_goal"]]
         next_achieved = rows[:, 1, cols["achieved_goal"]]
         reward = self.reward(achieved, next_achieved, goal).reshape(B, -1)
+        if self.residual is not None:
+            stored_goal = rows[:, 0, cols["desired_goal"]]
+            at = StepRewards(episode, step, next_achieved, stored_goal, relabeled)
+            reward = self.residual.apply(reward.reshape(B), storage, at).reshape(B, 1)
         terminated = terminated_at(
             self.termination, storage, episode, step, next_achieved, goal, relabeled
         )

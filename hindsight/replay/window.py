@@ -22,7 +22,9 @@ from hindsight.config import ReplayConfig
 from hindsight.replay.storage import EpisodeStorage
 from hindsight.replay.target import (
     OneStepTarget,
+    Residual,
     StepReward,
+    StepRewards,
     Target,
     TargetPart,
     Termination,
@@ -102,6 +104,8 @@ class ReturnWindow:
     n: int
     termination: Termination = field(default_factory=TerminationRule)
     real_goals_only: bool = False
+    residual: Residual | None = None
+    """What compute_reward leaves out of the env's reward, put back (scalar rewards only)."""
 
     def __post_init__(self) -> None:
         check_gamma(self.gamma)
@@ -123,11 +127,15 @@ class ReturnWindow:
         goals = np.repeat(goal, n, axis=0)  # [B*n, G], row b*n + j
         before = achieved[:, :-1].reshape(B * n, -1)
         after = achieved[:, 1:].reshape(B * n, -1)
-        reward = self.reward(before, after, goals).reshape(B, n, -1)
+        reward: np.ndarray = self.reward(before, after, goals).reshape(B, n, -1)
         if not self.reward.per_dimension:
             reward = reward[:, :, 0]
         at = np.minimum(states[:, :-1], storage.horizon - 1).reshape(-1)
         episodes, relabeled_n = np.repeat(episode, n), np.repeat(relabeled, n)
+        if self.residual is not None:
+            stored_goals = rows[:, :-1, cols["desired_goal"]].reshape(B * n, -1)
+            steps = StepRewards(episodes, at, after, stored_goals, relabeled_n)
+            reward = self.residual.apply(reward.reshape(-1), storage, steps).reshape(B, n)
         done = terminated_at(self.termination, storage, episodes, at, after, goals, relabeled_n)
         done = done.reshape(B, n)
         valid = valid_steps(step, lengths, done)
@@ -205,14 +213,16 @@ def target_for(
     reward: StepReward,
     gamma: float,
     termination: Termination | None = None,
+    residual: Residual | None = None,
 ) -> TargetPart:
     """The run's target: one-step, or the window of replay.n_step > 1 in its mode.
-    `termination` defaults to the stored flags (`TerminationRule()`)."""
+    `termination` defaults to the stored flags (`TerminationRule()`); `residual` (None: none)
+    puts back what compute_reward leaves out of the env's reward."""
     termination = termination or TerminationRule()
     if not replay.windowed:
-        return OneStepTarget(reward, gamma, termination)
+        return OneStepTarget(reward, gamma, termination, residual)
     real_only = replay.n_step_goals == "real"
-    returns = ReturnWindow(reward, gamma, replay.n_step, termination, real_only)
+    returns = ReturnWindow(reward, gamma, replay.n_step, termination, real_only, residual)
     if replay.n_step_mode == "lambda":
         return LambdaTarget(returns, replay.td_lambda)
     return NStepTarget(returns, floating=replay.n_step_mode == "floating")

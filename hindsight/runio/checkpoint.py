@@ -81,6 +81,7 @@ def run_payload(
     if parts.sample_reward is not None:
         payload["sample_reward"] = parts.sample_reward.state_dict()
     payload["termination"] = parts.termination.state_dict()
+    payload["residual"] = parts.residual.state_dict()
     if config.save_storage:
         payload["storage"] = parts.storage.state_dict()
         payload["sampler"] = parts.sampler.state_dict()
@@ -127,6 +128,7 @@ def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Coun
     if "sample_reward" in data and parts.sample_reward is not None:
         parts.sample_reward.load_state_dict(data["sample_reward"])
     parts.termination.load_state_dict(data.get("termination", {}))
+    parts.residual.load_state_dict(data.get("residual", {}))
     if "storage" in data:
         parts.storage.load_state_dict(data["storage"])
         parts.sampler.load_state_dict(data.get("sampler", {}))

@@ -34,6 +34,7 @@ from hindsight.envs.setup import open_goal_env
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.relabel import HindsightGoals
+from hindsight.replay.residual import StepResidual
 from hindsight.replay.rewards import (
     SampleReward,
     build_sample_reward,
@@ -41,7 +42,7 @@ from hindsight.replay.rewards import (
     trained_reward_range,
 )
 from hindsight.replay.stack import ObservationStack
-from hindsight.replay.target import StepReward, TerminationRule, on_flat_goals
+from hindsight.replay.target import EnvReward, StepReward, TerminationRule, on_flat_goals
 from hindsight.replay.termination import rule_for_env
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.replay.window import target_for
@@ -70,6 +71,9 @@ class Parts:
     """Shaped reward or count bonus used by the sampler; None keeps the env's own reward."""
     termination: TerminationRule
     """How the sampler decides `terminated` for a goal; learns from rollouts in detect mode."""
+    residual: StepResidual
+    """The reward check on collected episodes, and what of the env's step reward that
+    compute_reward leaves out the sampler puts back (`reward.residual`)."""
     goal_env: FlatGoalEnv
     """The run's goal env: its compute_reward on flat goals is what the on-policy learners
     call; replay calls the env's own functions through `replay.target.on_flat_goals`."""
@@ -117,6 +121,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
     T = env_info.horizon
     env_reward = on_flat_goals(goal_env, goal_env.env_reward)  # on replay's goals
     sample_reward = build_sample_reward(config.reward, env_reward)
+    residual = build_residual(config, env_reward, env_info)
     vector_reward, reward_dim = build_vector_reward(config.replay, env_info.goal_dim)
     learner = build_learner(config, env_info, reducer.average_gradients, reward_dim)
     if reducer.world_size > 1:
@@ -140,9 +145,11 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
             resolve_gamma(config, T),
             planned_updates(config, T, reducer.world_size),
             sample_reward,
+            residual,
         ),
         sample_reward=sample_reward,
         termination=termination,
+        residual=residual,
         goal_env=goal_env,
         learner=learner,
         exploration=build_exploration(config, env_info),
@@ -160,11 +167,13 @@ def build_sampler(
     gamma: float,
     updates: int,
     sample_reward: SampleReward | None = None,
+    residual: StepResidual | None = None,
 ) -> HerSampler:
     """The sampler's three parts from the run's config: what to draw, which goal, what the
     target is made of. `updates` is the run's planned length (prioritised beta annealing).
     Storage adds reach the parts that learn from them: the draw's, a termination rule that
-    is still detecting, and the count bonus of `sample_reward`."""
+    is still detecting, the count bonus of `sample_reward` and the reward check of
+    `residual`, which the target also applies unless it is none."""
     fresh_episodes = config.replay.fresh_episodes or config.num_envs * config.episodes_per_cycle
     draw, prioritised, movement = draw_for(
         config.replay, sequence_shape(config), fresh_episodes, updates
@@ -172,16 +181,38 @@ def build_sampler(
     return HerSampler(
         draw=draw,
         goals=HindsightGoals.from_config(config.her, config.replay),
-        target=target_for(config.replay, reward, gamma, termination),
+        target=target_for(config.replay, reward, gamma, termination, applied(residual)),
         stack=ObservationStack.of(config.encoder.stack),
         prioritised=prioritised,
         movement=movement,
         learners=[
             part
-            for part in (termination if termination.mode == "detect" else None, sample_reward)
+            for part in (
+                termination if termination.mode == "detect" else None,
+                sample_reward,
+                residual,
+            )
             if part is not None
         ],
     )
+
+
+def build_residual(config: TrainConfig, env_reward: EnvReward, info: GoalEnvInfo) -> StepResidual:
+    """The run's reward check and `reward.residual`; a residual other than none or detect
+    needs the env's own scalar reward (detect falls back to checking only)."""
+    mode = config.reward.residual
+    own = config.reward.is_env_reward and config.replay.reward_mode == "scalar"
+    if mode in ("real", "all") and not own:
+        raise ConfigError(
+            f"reward.residual {mode} keeps the env's own step reward, which a shaped reward, a "
+            "count bonus or per-dimension rewards replace; use reward.residual none with them"
+        )
+    return StepResidual(mode if own else "none", env_reward, info.step_rewards_differ)
+
+
+def applied(residual: StepResidual | None) -> StepResidual | None:
+    """The residual the target applies: None when it can never change a reward (none)."""
+    return residual if residual is not None and residual.mode != "none" else None
 
 
 def memory_needed(config: TrainConfig, info: GoalEnvInfo) -> tuple[int, int]:
@@ -267,6 +298,8 @@ def env_report(config: TrainConfig, parts: Parts) -> dict[str, Any]:
         **fields,
         "target_bounds": target_bounds(config, info, resolve_gamma(config, info.horizon)),
         "termination_in_force": parts.termination.active,
+        "residual_in_force": parts.residual.active,
+        "reward_check_collected": parts.residual.gap.describe("collected steps"),
     }
 
 

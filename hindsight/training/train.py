@@ -187,6 +187,7 @@ class Trainer:
                 rundir.crash_point("cycle")
                 self.stop_if_asked(logger)
         c.cycle, c.epoch_train_success, c.epoch_timings = 0, [], {}
+        self.notes += [note for note in (p.residual.epoch_note(),) if note]
         for note in self.notes:
             logger.message(note)
         if self.notes and self.is_main:
