@@ -40,7 +40,11 @@ def resolve_defaults(config: TrainConfig, info: GoalEnvInfo) -> tuple[TrainConfi
         per_cycle = config.num_envs * config.episodes_per_cycle * info.horizon
         cycles = max(1, round(EPOCH_STEPS / per_cycle))
         changes["cycles_per_epoch"] = cycles
-        notes.append(f"{cycles} cycles per epoch (about {EPOCH_STEPS:,} env steps)")
+        plural = "cycle" if cycles == 1 else "cycles"
+        notes.append(
+            f"{cycles} {plural} per epoch ({cycles * per_cycle:,} env steps if episodes last the "
+            "horizon; the first epoch's log says how many it took)"
+        )
     try:
         resolved = dataclasses.replace(config, **changes)  # type: ignore[arg-type]
     except ConfigError as exc:

@@ -174,6 +174,7 @@ class Trainer:
         train_success = list(c.epoch_train_success)
         metrics: dict[str, float] = {}
         cycles = cfg.cycles_per_epoch or 1  # decided at start-up when None
+        first_epoch, start_steps = c.epoch == 0 and c.cycle == 0, c.env_steps
         while c.cycle < cycles:
             success, metrics = self.cycle()
             train_success += success
@@ -187,7 +188,8 @@ class Trainer:
                 rundir.crash_point("cycle")
                 self.stop_if_asked(logger)
         c.cycle, c.epoch_train_success, c.epoch_timings = 0, [], {}
-        self.notes += [note for note in (p.residual.epoch_note(),) if note]
+        steps_note = self.epoch_steps_note(c.env_steps - start_steps) if first_epoch else None
+        self.notes += [note for note in (steps_note, p.residual.epoch_note()) if note]
         for note in self.notes:
             logger.message(note)
         if self.notes and self.is_main:
@@ -210,6 +212,19 @@ class Trainer:
             **{f"time_{k}": round(v, 3) for k, v in self.timings.items()},
             **(self.actor_process.metrics() if self.actor_process else {}),
         }
+
+    def epoch_steps_note(self, steps: int) -> str | None:
+        """The first epoch's env steps as measured, when episodes that ended early made
+        them fewer than the start-up line's count of full-length episodes."""
+        cfg, world = self.config, self.parts.reducer.world_size
+        episodes = (cfg.cycles_per_epoch or 1) * cfg.num_envs * cfg.episodes_per_cycle * world
+        full = episodes * self.parts.env_info.horizon
+        if steps >= full:
+            return None
+        return (
+            f"epoch 1 took {steps:,} env steps, not {full:,}: its {episodes:,} episodes ended "
+            f"early (mean length {steps / episodes:.1f} of horizon {self.parts.env_info.horizon})"
+        )
 
     def cycle(self) -> tuple[list[float], dict[str, float]]:
         """Collect, updates, target update -> (train successes, metrics); see `onpolicy`."""

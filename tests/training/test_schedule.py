@@ -58,6 +58,25 @@ def test_auto_epochs_last_about_two_thousand_env_steps_on_any_horizon(tmp_path):
     assert trainer(tmp_path / "c", cycles_per_epoch=7).config.cycles_per_epoch == 7
 
 
+def test_the_epoch_line_counts_its_cycles_in_the_plural_only_above_one(tmp_path):
+    unlimited = {"time_limit": None}
+    one = trainer(tmp_path / "a", horizon=1000, env_kwargs=unlimited)
+    line = startup_line(one.config, one.parts)
+    assert "1 cycle per epoch (2,000 env steps if episodes last the horizon" in line
+    three = trainer(tmp_path / "b", horizon=300, env_kwargs=unlimited)
+    assert "3 cycles per epoch (1,800 env steps" in startup_line(three.config, three.parts)
+
+
+def test_the_first_epoch_states_its_env_steps_as_measured_when_episodes_end_early(tmp_path):
+    t = trainer(tmp_path, horizon=50, env_kwargs={"time_limit": None})  # 20 cycles of 2 x 50
+    assert t.epoch_steps_note(2_000) is None
+    note = t.epoch_steps_note(320)
+    assert note == (
+        "epoch 1 took 320 env steps, not 2,000: its 40 episodes ended early (mean length 8.0 "
+        "of horizon 50)"
+    )
+
+
 def test_options_of_a_learner_auto_did_not_choose_are_refused_with_the_fix(tmp_path):
     with pytest.raises(ConfigError, match=r"ddpg.tau is set but algo is dqn.*give --algo"):
         trainer(tmp_path, **{"ddpg.tau": 0.1})
