@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,19 @@ class Policy:
     def act(self, obs: dict[str, Any]) -> np.ndarray:
         """Actions in the env's format for `obs`: [action_dim] (an int for Discrete actions)
         for one observation, [B, action_dim] ([B] ints) for a batch."""
+        if not isinstance(obs, Mapping):
+            shape = f" of shape {np.shape(obs)}" if hasattr(obs, "shape") else ""
+            raise TypeError(
+                f"policy.act takes the env's observation dict (its 'observation' and "
+                f"'desired_goal' entries), not a {type(obs).__name__}{shape}: pass the "
+                "observation as env.reset() and env.step() return it"
+            )
+        missing = [key for key in ("observation", "desired_goal") if key not in obs]
+        if missing:
+            raise ValueError(
+                f"policy.act's observation has no {' and no '.join(map(repr, missing))} entry "
+                f"(it has {sorted(obs)}): pass the env's own observation dict"
+            )
         flat = self.flatten({key: obs[key] for key in ("observation", "desired_goal")})
         observation, goal = flat["observation"], flat["desired_goal"]
         single = observation.ndim == 1

@@ -32,6 +32,7 @@ TRAIN_CASES = [
     # (id, flags after `train` + BIT, problem, fix)
     ("horizon-0", ["--horizon", "0"], "horizon must be >= 1", "leave it out"),
     ("horizon-negative", ["--horizon", "-3"], "horizon must be >= 1", "leave it out"),
+    ("horizon-1-default-gamma", ["--horizon", "1"], "horizon 1 leaves the default gamma", "gamma"),
     ("horizon-not-int", ["--horizon", "abc"], "invalid int value: 'abc'", "--help"),
     ("torch-threads-0", ["--torch-threads", "0"], "torch_threads must be >= 1", "give a value"),
     ("eval-episodes-0", ["--set", "eval_episodes=0"], "eval_episodes must be >= 1", "give a"),
@@ -147,6 +148,7 @@ RESUME_CASES = [
     ("resume-version", "dqn", "version", [], "checkpoint version 99", "reads version"),
     ("resume-copied-checkpoint", "ddpg", "dqn-checkpoint", [], "copied from another run", "put"),
     ("resume-other-progress", "dqn", "progress", [], "from different runs", "put back"),
+    ("resume-binary-progress", "dqn", "progress-bytes", [], "progress.csv is damaged", "aside"),
     ("resume-garbled-config", "dqn", "garbled-config", [], "not a JSON config", "restore it"),
 ]
 
@@ -308,6 +310,9 @@ def spoil(run: Path, how: str | None, runs: dict[str, Path]) -> None:
         (run / "config.json").write_text("[1, 2]")
     elif how == "no-config":
         (run / "config.json").unlink()
+    elif how == "progress-bytes":
+        with open(run / "progress.csv", "ab") as f:
+            f.write(bytes(range(128, 256)))  # not UTF-8
     elif how == "no-progress":
         (run / "progress.csv").unlink()
     elif how == "progress-columns":

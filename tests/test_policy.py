@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -78,3 +79,11 @@ def test_a_checkpoint_without_recorded_spaces_takes_flat_observations_and_says_s
     assert legacy.act(FlatGoalEnv(env).encode(obs)) == policy.act(obs)
     with pytest.raises(ValueError, match="predates recorded observation spaces"):
         legacy.act(obs)
+
+
+def test_act_on_a_flat_array_or_a_dict_without_the_goal_says_what_it_takes():
+    policy = hindsight.load(Path(__file__).parent / "fixtures" / "saved_runs" / "dqn-bitflip")
+    with pytest.raises(TypeError, match="takes the env's observation dict.*ndarray of shape"):
+        policy.act(np.zeros(policy.env_info.obs_dim))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="no 'desired_goal' entry"):
+        policy.act({"observation": np.zeros(policy.env_info.obs_dim)})

@@ -85,6 +85,11 @@ DISCOUNT_RANGE = Range(gt=0, le=1, none=DISCOUNT_RULE)
 def resolve_discount(gamma: float | None, horizon: int) -> float:
     """A learner's gamma, or when it is None 1 - 1/T for episodes of T steps (openai-baselines
     her's rule; 0.98, the paper's gamma, for the Fetch tasks' T = 50): the one place of it."""
+    if gamma is None and horizon < 2:
+        raise ValueError(
+            f"horizon {horizon} leaves the default gamma, 1 - 1/horizon, at 0: give a horizon "
+            "of at least 2, or the learner's own gamma (e.g. --set dqn.gamma=0.9)"
+        )
     return gamma if gamma is not None else 1.0 - 1.0 / horizon
 
 

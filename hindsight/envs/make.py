@@ -80,8 +80,26 @@ def make_env(env_id: str, env_kwargs: dict[str, Any] | None = None, **make_kwarg
             f"unknown env id {env_id!r}: not registered with gymnasium. Give a registered id "
             "(e.g. FetchReach-v4), 'module:EnvId' or a 'package.module:ClassName' entry point"
         )
+    check_env_object(env_id, env)
     cache_joint_reads(env.unwrapped)  # same observations, 1.3x faster Fetch steps
     return env
+
+
+def check_env_object(env_id: str, env: Any) -> None:
+    """What `env_id` built must be an env with its spaces set, or the user is told which."""
+    missing = [m for m in ("reset", "step") if not callable(getattr(env, m, None))]
+    if missing:
+        raise ValueError(
+            f"env {env_id!r} built a {type(env).__name__}, which is not an env (no "
+            f"{' or '.join(missing)} method): give a gymnasium.Env class or a registered env id"
+        )
+    spaces = [s for s in ("observation_space", "action_space") if not hasattr(env, s)]
+    if spaces:
+        raise ValueError(
+            f"env {env_id!r} ({type(env).__name__}) has no {' and no '.join(spaces)}: set "
+            "them in its __init__ (a Dict observation space with observation, achieved_goal "
+            "and desired_goal, and the action space)"
+        )
 
 
 def _from_entry_point(env_id: str, kwargs: dict[str, Any], make_kwargs: dict[str, Any]) -> gym.Env:
@@ -119,14 +137,31 @@ def import_env_module(module_name: str) -> types.ModuleType:
     a user's myenv.py beside them was not found). It goes last on sys.path, so a local file
     never shadows an installed package."""
     try:
-        return importlib.import_module(module_name)
+        return _import(module_name)
     except ModuleNotFoundError as exc:
         top = module_name.split(".")[0]
         cwd = os.getcwd()
         if exc.name != top or cwd in sys.path or not _in_folder(cwd, top):
             raise
         sys.path.append(cwd)  # kept: the module may import its neighbours later
+        return _import(module_name)
+
+
+def _import(module_name: str) -> types.ModuleType:
+    """importlib's import, with a module that cannot run named as refused input."""
+    try:
         return importlib.import_module(module_name)
+    except SyntaxError as exc:
+        raise ValueError(
+            f"env module {module_name!r} has a syntax error ({exc.msg}, {exc.filename} line "
+            f"{exc.lineno}): fix it and run again"
+        ) from None
+    except SystemExit as exc:
+        raise ValueError(
+            f"importing env module {module_name!r} called sys.exit({exc.code}): a module "
+            "that defines an env must not exit on import (put its script part under "
+            "if __name__ == '__main__':)"
+        ) from None
 
 
 def _in_folder(folder: str, top: str) -> bool:

@@ -12,7 +12,7 @@ from typing import Any
 import torch
 
 from hindsight.config.checks import ConfigError
-from hindsight.runio.rundir import progress_rows
+from hindsight.runio.rundir import progress_rows, read_raw
 
 DIGEST_KEY = "digest"
 """The entry of a checkpoint file that holds the digest of all its other entries."""
@@ -66,6 +66,8 @@ def check_no_later_work(run_dir: str | Path, epoch: int) -> None:
     numbered copy holds later epochs: the resumed run would write over them. One epoch ahead
     is what a kill between the row, the copy and the checkpoint leaves, and is resumed."""
     run_dir = Path(run_dir)
+    if (run_dir / "progress.csv").exists():
+        progress_text(run_dir / "progress.csv")  # damaged: refused before anything is written
     rows = [int(r["epoch"]) for r in progress_rows(run_dir / "progress.csv") if _whole(r)]
     copies = numbered_copies(run_dir)
     later_rows = [e for e in rows if e > epoch + 1]
@@ -88,3 +90,14 @@ def check_no_later_work(run_dir: str | Path, epoch: int) -> None:
 
 def _whole(row: dict[str, str]) -> bool:
     return (row.get("epoch") or "").isdigit()
+
+
+def progress_text(path: Path) -> str:
+    """progress.csv's text, or a one-line refusal naming it if it is not text."""
+    try:
+        return read_raw(path)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path} is damaged: byte {exc.start + 1} is not text, so its rows cannot be "
+            "kept; restore it from a copy you trust, or move it aside to resume without them"
+        ) from None

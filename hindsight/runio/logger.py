@@ -15,7 +15,8 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from hindsight.runio.rundir import atomic_write_text, crash_point, disk_full_error, read_raw
+from hindsight.runio.integrity import progress_text
+from hindsight.runio.rundir import atomic_write_text, crash_point, disk_full_error
 
 
 class ProgressLogger:
@@ -189,7 +190,7 @@ def _read_rows(
     rows of those epochs that were cut short (by epoch)."""
     if not path.exists():
         return [], {}, {}
-    text = read_raw(path)
+    text = progress_text(path)
     notes: dict[int, str] = {}
     reader = csv.DictReader(io.StringIO(text))
     fields = list(reader.fieldnames or [])
