@@ -11,6 +11,7 @@ import csv
 import errno
 import json
 import os
+import resource
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -114,7 +115,10 @@ def disk_full_error(path: Path, needed: int | None, exc: BaseException) -> BaseE
     except OSError:
         free = None
     short = needed is not None and free is not None and free < needed
-    if getattr(exc, "errno", None) != errno.ENOSPC and not short:
+    code = getattr(exc, "errno", None)
+    if code in (errno.EFBIG, errno.EDQUOT) or (code is None and not short and _torn(exc)):
+        return _cannot_write(path, needed, code)
+    if code != errno.ENOSPC and not short:
         return exc
     size = f"about {_size(needed)}" if needed is not None else "more space"
     left = f"{_size(free)} free" if free is not None else "no space"
@@ -122,6 +126,29 @@ def disk_full_error(path: Path, needed: int | None, exc: BaseException) -> BaseE
         errno.ENOSPC,
         f"no space left to write {path}: it needs {size} and the disk has {left}; free "
         "some space (or write elsewhere) and run it again",
+    )
+
+
+def _torn(exc: BaseException) -> bool:
+    """Whether `exc` is torch's writer stopping part-way (it names no errno)."""
+    text = str(exc)
+    return isinstance(exc, RuntimeError) and ("inline_container" in text or "Writer" in text)
+
+
+def _cannot_write(path: Path, needed: int | None, code: int | None) -> DiskFullError:
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    ulimit = "" if limit == resource.RLIM_INFINITY else f" (ulimit -f: {_size(limit)})"
+    why = {
+        errno.EDQUOT: "the disk quota is used up",
+        errno.EFBIG: f"the file would pass a file-size limit{ulimit} or the filesystem's "
+        "largest file (4 GB on FAT32)",
+    }.get(
+        code or 0, f"the write stopped part-way: a file-size limit{ulimit}, a quota or a full disk"
+    )
+    size = f" (about {_size(needed)})" if needed is not None else ""
+    return DiskFullError(
+        code or errno.EIO,
+        f"cannot write {path}{size}: {why}; raise the limit or write elsewhere, and run it again",
     )
 
 

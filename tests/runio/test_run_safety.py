@@ -554,6 +554,37 @@ def test_plot_and_video_on_a_full_disk_leave_no_empty_file(
     assert list(tmp_path.iterdir()) == []  # neither a 0-byte file nor a temp file
 
 
+def test_a_write_torch_stops_part_way_says_cannot_write_not_enforce_fail(tmp_path):
+    from hindsight.runio.rundir import DiskFullError, disk_full_error
+
+    torn = RuntimeError(
+        "[enforce fail at inline_container.cc:783] . PytorchStreamWriter failed writing file "
+        "data/3: file write failed"
+    )
+    error = disk_full_error(tmp_path / "checkpoint.pt", 60_000, torn)
+    assert isinstance(error, DiskFullError) and error.strerror is not None
+    assert error.strerror.startswith(f"cannot write {tmp_path / 'checkpoint.pt'} (about 60.0 KB)")
+    assert "enforce" not in error.strerror and "file-size limit" in error.strerror
+
+
+@pytest.mark.slow
+def test_a_file_size_limit_says_cannot_write_and_names_the_limit(tmp_path):
+    import resource
+
+    def limited() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (30_000, 30_000))
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "hindsight", "train", *BIT, *TINY, "--total-steps", "40",
+           "--out", str(out)]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, preexec_fn=limited)
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.count("\n") == 1, proc.stderr
+    assert f"cannot write {out / 'checkpoint.pt'}" in proc.stderr
+    assert "file-size limit (ulimit -f: 30.0 KB)" in proc.stderr
+    assert (out / "error.log").exists() and not list(out.rglob("*.tmp"))
+
+
 # --- output paths and rendering ----------------------------------------------------------
 
 
