@@ -21,19 +21,26 @@ CONSTRAINTS = ROOT / "constraints.txt"
 pytestmark = pytest.mark.slow
 
 
-def run(argv: list[str | Path], cwd: Path, timeout: float = 600) -> str:
+def completed(argv: list[str | Path], cwd: Path, timeout: float = 600):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "PYTHONPATH": ""}
     done = subprocess.run(
         [str(a) for a in argv], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
     )
     assert done.returncode == 0, f"{argv}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
-    return done.stdout
+    return done
+
+
+def run(argv: list[str | Path], cwd: Path, timeout: float = 600) -> str:
+    return completed(argv, cwd, timeout).stdout
 
 
 @pytest.fixture(scope="module")
 def dist(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("dist")
-    run([sys.executable, "-m", "build", "--outdir", out, ROOT], cwd=out)
+    done = completed([sys.executable, "-m", "build", "--outdir", out, ROOT], cwd=out)
+    # The SPDX license string: setuptools no longer warns of the TOML-table license.
+    lines = (done.stdout + done.stderr).lower().splitlines()
+    assert not [line for line in lines if "license" in line and "deprecat" in line]
     return out
 
 
