@@ -167,40 +167,42 @@ def _sections(hint: Any) -> list[type]:
     return [o for o in options if isinstance(o, type) and dataclasses.is_dataclass(o)]
 
 
-def config_rows(cls: type, prefix: str = "") -> list[tuple[str, str, str, str, str]]:
-    """(key, type, default, allowed values, docstring) of every field of `cls` and of its
-    sections, depth first; a section's fields are keyed `section.field`."""
+Row = tuple[str, str, str, str, str]
+"""(key, type, default, allowed values, docstring) of one config field."""
+
+
+def section_list(cls: type, prefix: str = "") -> list[tuple[str, type]]:
+    """(key prefix, dataclass) of `cls` and of every section below it, depth first; a field
+    that may hold one of several sections (a union) lists each of them under its key."""
+    found = [(prefix, cls)]
+    hints = typing.get_type_hints(cls, include_extras=True)
+    for f in dataclasses.fields(cls):
+        for section in _sections(hints[f.name]):
+            found += section_list(section, prefix + f.name + ".")
+    return found
+
+
+def own_rows(cls: type, prefix: str = "") -> list[Row]:
+    """The rows of the fields of `cls` that are not sections, keyed `prefix + name`."""
     from hindsight.config.build import field_docs
 
     hints = typing.get_type_hints(cls, include_extras=True)
     docs = field_docs(cls)
     instance = cls()
-    rows: list[tuple[str, str, str, str, str]] = []
-    nested: list[tuple[str, type]] = []
+    rows: list[Row] = []
     for f in dataclasses.fields(cls):
-        key = prefix + f.name
-        sections = _sections(hints[f.name])
-        if sections:
-            nested += [(key, s) for s in sections]
+        if _sections(hints[f.name]):
             continue
         base, meta = _strip(hints[f.name])
-        default = getattr(instance, f.name)
-        rows.append(
-            (key, _type_name(base), repr(default), _allowed(base, meta), docs.get(f.name, ""))
-        )
-    for key, section in nested:
-        rows += config_rows(section, key + ".")
+        default = repr(getattr(instance, f.name))
+        doc = docs.get(f.name, "")
+        rows.append((prefix + f.name, _type_name(base), default, _allowed(base, meta), doc))
     return rows
 
 
-def _section_classes(cls: type, prefix: str = "") -> dict[str, type]:
-    """Each section's key and its dataclass, the top level keyed ""."""
-    found = {prefix.rstrip("."): cls}
-    hints = typing.get_type_hints(cls, include_extras=True)
-    for f in dataclasses.fields(cls):
-        for section in _sections(hints[f.name]):
-            found.update(_section_classes(section, prefix + f.name + "."))
-    return found
+def config_rows(cls: type) -> list[Row]:
+    """Every field of `cls` and of its sections (`section.field`), depth first."""
+    return [row for prefix, section in section_list(cls) for row in own_rows(section, prefix)]
 
 
 def _summary(cls: type) -> str:
@@ -212,22 +214,20 @@ def _summary(cls: type) -> str:
 
 
 def config_markdown() -> str:
+    """One section per config dataclass: what it is, then a table of its fields."""
     from hindsight.config import TrainConfig
 
-    classes = _section_classes(TrainConfig)
-    groups: dict[str, list[tuple[str, str, str, str, str]]] = {}
-    for row in config_rows(TrainConfig):
-        groups.setdefault(row[0].rpartition(".")[0], []).append(row)
     lines: list[str] = []
-    for section, members in groups.items():
-        cls = classes.get(section)
-        title = f"`{section}`" if section else "Top-level fields"
+    for prefix, cls in section_list(TrainConfig):
+        rows = own_rows(cls, prefix)
+        if not rows:
+            continue
+        title = f"`{prefix.rstrip('.')}` ({cls.__name__})" if prefix else "Top-level fields"
+        summary = _summary(cls)
         lines += [f"## {title}", ""]
-        if cls is not None:
-            summary = _summary(cls)
-            lines += [f"Fields of `{cls.__name__}`" + (f": {summary}" if summary else "."), ""]
+        lines += [f"Fields of `{cls.__name__}`" + (f": {summary}" if summary else "."), ""]
         lines += ["| field | type | default | meaning |", "|---|---|---|---|"]
-        for key, kind, default, allowed, doc in members:
+        for key, kind, default, allowed, doc in rows:
             meaning = _cell(doc) + (f" *Allowed:* {_cell(allowed)}." if allowed else "")
             lines.append(f"| `{key}` | {_cell(kind)} | `{_cell(default)}` | {meaning} |")
         lines.append("")
