@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes
 import json
+import logging
 import os
 import pickle
 import signal
@@ -150,20 +151,30 @@ def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu"
     together at the next safe point, each with its checkpoint, and `stopping.Interrupted`
     is raised here as in a one-process run. A rank whose parent dies is sent SIGTERM.
 
+    The ranks start with the stop signals blocked (a blocked set survives exec), so a
+    Ctrl-C while they import torch waits until their handlers are in place; a rank prints
+    nothing on a signal (`stopping.quiet`), its parent speaks for the run.
+
     `fn` and `args` must pickle (a module-level function and plain data)."""
+    logging.getLogger("torch.multiprocessing.spawn").setLevel(logging.ERROR)  # "Terminating"
     with tempfile.TemporaryDirectory(prefix="hindsight-rdzv-") as tmp:
         folder = Path(tmp)
         ranks = (world_size, folder, device, fn, args)
-        context = mp.start_processes(_spawned_rank, ranks, world_size, join=False)
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, stopping.SIGNALS)
+        try:
+            context = mp.start_processes(_spawned_rank, ranks, world_size, join=False)
+        except BaseException:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            raise
         forwarded: list[int] = []
         try:
-            with _signals_forwarded([p.pid for p in context.processes], forwarded):
+            with _signals_forwarded([p.pid for p in context.processes], forwarded, held):
                 while not context.join():
                     pass
         except (mp.ProcessRaisedException, mp.ProcessExitedException) as exc:
             if forwarded:  # stopped before training began: nothing was saved
                 raise stopping.Interrupted(forwarded[0]) from None
-            raise RuntimeError(_first_failure(folder, world_size, exc)) from exc
+            raise _first_failure(folder, world_size, exc) from exc
         if (folder / "interrupted.json").exists():
             stop = json.loads((folder / "interrupted.json").read_text())
             raise stopping.Interrupted(stop["signum"], stop["env_steps"])
@@ -173,9 +184,12 @@ def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu"
 
 
 @contextmanager
-def _signals_forwarded(pids: Sequence[int], forwarded: list[int]) -> Iterator[None]:
+def _signals_forwarded(
+    pids: Sequence[int], forwarded: list[int], mask: set[int | signal.Signals]
+) -> Iterator[None]:
     """While the ranks run, each stop signal this process gets is sent on to every rank (and
-    appended to `forwarded`)."""
+    appended to `forwarded`); the signal mask `mask` is restored once the forwarding is in
+    place (a signal held until then is forwarded too)."""
 
     def forward(signum: int, frame: object) -> None:
         if not forwarded:
@@ -186,6 +200,7 @@ def _signals_forwarded(pids: Sequence[int], forwarded: list[int]) -> Iterator[No
                 os.kill(pid, signum)
 
     previous: dict[int, Any] = {s: signal.signal(s, forward) for s in stopping.SIGNALS}
+    signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     try:
         yield
     finally:
@@ -216,6 +231,7 @@ def _spawned_rank(
     _own_group_and_parent_watch()
     stopping.install()
     stopping.quiet()  # the parent acknowledges the signals it forwards
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, stopping.SIGNALS)  # blocked by `spawn`
     init = (folder / "rendezvous").resolve().as_uri()
     with process_group(device, init, rank, world_size) as reducer:
         try:
@@ -231,7 +247,11 @@ def _spawned_rank(
         except BaseException as exc:
             # When one rank fails its peers fail too, in their next collective ("connection
             # closed by peer"); the time stamp lets the parent name the rank that failed first.
-            failure = {"time": time.time(), "error": f"{type(exc).__name__}: {exc}"}
+            failure = {
+                "time": time.time(),
+                "error": f"{type(exc).__name__}: {exc}",
+                "started": stopping.started(),
+            }
             (folder / f"failure{rank}.json").write_text(json.dumps(failure))
             raise
     if rank == 0:
@@ -239,18 +259,30 @@ def _spawned_rank(
             pickle.dump(result, f)
 
 
+class RankFailed(Exception):
+    """A rank failed once training had begun, or was killed: a crash of the run (exit 1,
+    with error.log), not refused input."""
+
+
 def _first_failure(
     folder: Path, world_size: int, exc: mp.ProcessRaisedException | mp.ProcessExitedException
-) -> str:
+) -> Exception:
+    """The failure to report: a rank killed by a signal (its peers then fail in gloo with
+    "connection reset by peer", which would blame them), else the rank that failed first."""
+    signal_name = getattr(exc, "signal_name", None)
+    if signal_name:
+        return RankFailed(f"rank {exc.error_index} of {world_size} was killed by {signal_name}")
     failures = {}
     for rank in range(world_size):
         path = folder / f"failure{rank}.json"
         if path.exists():
             failures[rank] = json.loads(path.read_text())
-    if not failures:  # killed by a signal, or failed before it could write
-        return f"rank {exc.error_index} of {world_size} failed: {exc.msg.strip().splitlines()[-1]}"
+    if not failures:  # failed before it could write
+        last = exc.msg.strip().splitlines()[-1]
+        return RankFailed(f"rank {exc.error_index} of {world_size} failed: {last}")
     rank = min(failures, key=lambda r: failures[r]["time"])
-    return f"rank {rank} of {world_size} failed: {failures[rank]['error']}"
+    line = f"rank {rank} of {world_size} failed: {failures[rank]['error']}"
+    return RankFailed(line) if failures[rank].get("started") else RuntimeError(line)
 
 
 def step_accounting(

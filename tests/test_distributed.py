@@ -6,8 +6,11 @@ import copy
 import csv
 import dataclasses
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any, cast
 
@@ -223,3 +226,52 @@ def test_step_accounting_names_per_rank_total_and_effective_batch():
 def test_local_reducer_changes_nothing():
     stats = np.arange(3.0)
     assert LocalReducer().sum_stats(stats) is stats and LocalReducer().mean(0.25) == 0.25
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_rank_is_named_with_its_signal_exit_1_and_error_log(tmp_path):
+    from hindsight.runio.rundir import progress_rows
+    from tests.training.test_actor_process import children, command
+    from tests.training.test_rank_resume import FLAGS
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "hindsight", "train", *FLAGS, "--workers", "2",
+           "--total-steps", "100000000", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 600
+    while not progress_rows(out / "progress.csv"):  # both ranks train
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.1)
+    ranks = sorted(p for p in children(proc.pid) if "spawn_main" in command(p))
+    assert len(ranks) == 2, ranks
+    os.kill(ranks[1], signal.SIGKILL)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 1, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert "was killed by SIGKILL" in err and "Connection reset" not in err, err
+    assert f"full traceback in {out / 'error.log'}" in err and (out / "error.log").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_while_the_ranks_start_is_one_line_per_stop_and_no_traceback(tmp_path):
+    from tests.training.test_actor_process import children, command
+    from tests.training.test_rank_resume import FLAGS
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "hindsight", "train", *FLAGS, "--workers", "2",
+           "--total-steps", "100000000", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    deadline = time.monotonic() + 600
+    while sum("spawn_main" in command(p) for p in children(proc.pid)) < 2:  # ranks starting
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole foreground group
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    lines = err.splitlines()
+    assert "Traceback" not in err and "[rank" not in err and len(lines) <= 2, err
+    assert lines[-1].startswith("hindsight: interrupted (SIGINT)"), err

@@ -103,6 +103,8 @@ def reset() -> None:
 
 def _handle(signum: int, frame: FrameType | None) -> None:
     if not _deferred.is_set():
+        if _quiet.is_set():  # a rank outside training: its parent reports the stop
+            os._exit(128 + signum)
         raise Interrupted(signum)
     name = signal.Signals(signum).name
     if _state["requested"] is None:
