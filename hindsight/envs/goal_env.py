@@ -63,7 +63,7 @@ class FlatGoalEnv(gym.Wrapper):
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
-        return self.encode(obs), self._with_success(obs, info)
+        return self.encode(obs), self._with_success(obs, info, in_step=False)
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
@@ -109,8 +109,16 @@ class FlatGoalEnv(gym.Wrapper):
         reward = np.asarray(self.compute_reward(achieved_goal, desired_goal, {}), np.float64)
         return reward.reshape(achieved_goal.shape[0]) == self.success_reward
 
-    def _with_success(self, obs: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
+    def _with_success(
+        self, obs: dict[str, Any], info: dict[str, Any], in_step: bool = True
+    ) -> dict[str, Any]:
         source = self.source or success_source(info)
+        if in_step and source != "reward" and source not in info:
+            raise ValueError(
+                f"{type(self.unwrapped).__name__}.step() no longer reports info[{source!r}], "
+                "which start-up found there and reads success from: report it at every step "
+                "(or leave it out at every step: success is then read from compute_reward)"
+            )
         if source == "reward":
             ag = self.codecs["achieved_goal"].encode(obs["achieved_goal"])[None]
             dg = self.codecs["desired_goal"].encode(obs["desired_goal"])[None]

@@ -68,11 +68,12 @@ def probe_reward(
 
 
 def probe_success_source(env: gym.Env) -> str:
-    """Reset and take one random step; the keys the env's info dicts carry decide."""
-    _, info = env.reset(seed=0)
+    """Reset and take one random step; the keys of the step's info decide: success is read
+    from step info alone (a key that only reset reports would read as 0 at every step)."""
+    env.reset(seed=0)
     env.action_space.seed(0)
     step_info = env.step(env.action_space.sample())[-1]
-    return success_source({**info, **step_info})
+    return success_source(step_info)
 
 
 def probe_step_rewards(
