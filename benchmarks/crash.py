@@ -9,7 +9,11 @@ and the latest checkpoint, while progress.csv is rewritten on resume and while a
 appended to it. Signal stops (SIGINT, SIGTERM at a random moment, SIGINT while a checkpoint
 is written) must exit 130 or 143 with a checkpoint; a power cut (kill -9 just after a
 checkpoint, then the last line of progress.csv torn at a random byte, as an unsynced page
-would be) must lose no row. At the end the final checkpoint's weights, optimiser state, normaliser,
+would be) must lose no row. A damaged checkpoint (kill -9 just after it, then 100 bytes of
+its weights flipped) must be refused on resume, naming the newest good numbered copy, from
+which the run goes on after the `cp` the refusal gives. `benchmarks.crash_processes` adds
+kills of the actor process (collect_mode process) and of one rank of two (--workers 2).
+At the end the final checkpoint's weights, optimiser state, normaliser,
 replay storage, counters and generator states must equal the uninterrupted run's, every
 numbered copy must exist and equal its counterpart, progress.csv must hold every epoch
 exactly once with the same figures, and no temp file may be left.
@@ -50,6 +54,7 @@ MODES = (
     "sigterm",
     "sigint-checkpoint",
     "torn-row",
+    "damaged",
 )
 SIGNAL_MODES = {"sigint": signal.SIGINT, "sigterm": signal.SIGTERM}
 TIMING_COLUMNS = ("wall_seconds", "time_collect", "time_sample", "time_update", "time_eval")
@@ -83,7 +88,9 @@ def kill_once(out: Path, total_steps: int, mode: str, rng: random.Random) -> boo
     marker = out.parent / f"{out.name}.marker"
     marker.unlink(missing_ok=True)
     env = dict(os.environ)
-    point = {"sigint-checkpoint": "checkpoint", "torn-row": "saved"}.get(mode, mode)
+    point = {"sigint-checkpoint": "checkpoint", "torn-row": "saved", "damaged": "saved"}.get(
+        mode, mode
+    )
     if mode not in ("random", *SIGNAL_MODES):
         nth = 1 if mode == "progress-rewrite" else rng.randint(1, 3)
         env.update(HINDSIGHT_CRASH_POINT=f"{point}:{nth}", HINDSIGHT_CRASH_MARKER=str(marker))
@@ -120,7 +127,40 @@ def kill_once(out: Path, total_steps: int, mode: str, rng: random.Random) -> boo
         landed = code != 0
     if landed and mode == "torn-row":
         tear_last_row(out / "progress.csv", rng)
+    if landed and mode == "damaged":
+        damage_and_take_the_copy(out, total_steps, rng)
     return landed
+
+
+def damage_and_take_the_copy(out: Path, total_steps: int, rng: random.Random) -> None:
+    """Flip 100 bytes of the checkpoint's weights; the resume must refuse it and name the
+    newest good numbered copy, which is then put in its place as the refusal says."""
+    flip_bytes(out / "checkpoint.pt", rng)
+    proc = subprocess.run(
+        train_cmd(out, total_steps, True), capture_output=True, text=True, timeout=600
+    )
+    said = proc.stderr.strip()
+    if proc.returncode != 2 or "is damaged" not in said or "`cp " not in said:
+        raise RuntimeError(f"damaged: exit {proc.returncode}, not a refusal: {said}")
+    source, target = said.split("`cp ")[1].split("`")[0].split()
+    shutil.copy(source, target)
+
+
+def flip_bytes(path: Path, rng: random.Random, count: int = 100) -> None:
+    """`count` bytes of the largest weight tensor inverted; the file is replaced, not written
+    through (it may be a hard link to a numbered copy)."""
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    weights = [t for t in data["learner"].get("q", data["learner"]).values() if torch.is_tensor(t)]
+    raw = max(weights, key=lambda t: t.numel()).numpy().tobytes()
+    content = bytearray(path.read_bytes())
+    start = content.find(raw[:64])
+    if start < 0 or len(raw) <= count:
+        raise RuntimeError(f"no weight tensor of over {count} bytes found in {path}")
+    offset = start + rng.randrange(len(raw) - count)
+    for i in range(offset, offset + count):
+        content[i] ^= 0xFF
+    path.unlink()
+    path.write_bytes(bytes(content))
 
 
 def tear_last_row(path: Path, rng: random.Random) -> None:
@@ -242,14 +282,38 @@ def _finished(out: Path, total_steps: int) -> bool:
     return bool(rows) and int(rows[-1]["env_steps"]) >= total_steps
 
 
+def count(text: str) -> int:
+    """An argparse type: a whole number >= 0."""
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return int(text)
+
+
 def main() -> None:
+    from benchmarks.crash_processes import run_process_harness
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--kills", type=int, default=20)
+    parser.add_argument("--kills", type=count, default=30, help="stops in all, of every kind")
+    parser.add_argument("--actor-kills", type=count, default=4, help="of them, actor kills")
+    parser.add_argument("--rank-kills", type=count, default=4, help="of them, rank kills")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--total-steps", type=int, default=12000)
+    parser.add_argument("--total-steps", type=count, default=12000)
     parser.add_argument("--workdir", default="runs/crash")
     args = parser.parse_args()
-    result = run_harness(Path(args.workdir), args.kills, args.seed, args.total_steps)
+    mix = args.kills - args.actor_kills - args.rank_kills
+    if mix < 1:
+        parser.error(f"--kills {args.kills} leaves no kill for the main mix: give more")
+    result = run_harness(Path(args.workdir), mix, args.seed, args.total_steps)
+    processes = run_process_harness(
+        Path(args.workdir) / "processes", args.actor_kills, args.rank_kills, args.seed
+    )
+    kinds = (processes["actor"], processes["ranks"])
+    result.update(
+        processes=processes,
+        total_kills=result["kills"] + sum(k["kills"] for k in kinds),
+        total_lost_rows=result["lost_rows"] + sum(k["lost_rows"] for k in kinds),
+        passed=result["passed"] and processes["passed"],
+    )
     write_result("crash", result)
     if not result["passed"]:
         raise SystemExit("kill harness: the killed run differs from the uninterrupted one")

@@ -1,6 +1,7 @@
 """Kills at the worst moments lose nothing: a run killed while writing its checkpoint, while
-rewriting progress.csv and at a random moment, then resumed, ends exactly like a run that was
-never interrupted (the short version of `python -m benchmarks.crash`)."""
+rewriting progress.csv, at a random moment and just after a checkpoint that is then damaged
+(the resume refuses it and names the good copy to take), then resumed, ends exactly like a
+run that was never interrupted (the short version of `python -m benchmarks.crash`)."""
 
 from __future__ import annotations
 
@@ -10,14 +11,15 @@ from benchmarks.crash import run_harness
 
 
 @pytest.mark.slow
-def test_a_run_killed_three_times_ends_bit_for_bit_like_an_uninterrupted_one(tmp_path):
+def test_a_run_killed_four_times_ends_bit_for_bit_like_an_uninterrupted_one(tmp_path):
     result = run_harness(
         tmp_path / "crash",
-        kills=3,
-        total_steps=1200,  # long enough for three kills on a quiet machine
-        modes=("checkpoint", "progress-rewrite", "random"),
+        kills=4,
+        total_steps=1200,  # long enough for four kills on a quiet machine
+        modes=("checkpoint", "progress-rewrite", "damaged", "random"),
     )
-    assert result["kills"] == 3
+    assert result["kills"] == 4
+    assert result["kills_by_mode"]["damaged"] == 1  # refused, then resumed from the copy
     assert result["kills_by_mode"]["progress-rewrite"] == 1  # a kill mid-rewrite, on resume
     assert result["checkpoint_differences"] == []  # weights, optimisers, storage, generators
     assert result["missing_numbered_copies"] == []

@@ -131,10 +131,13 @@ class ActorProcess:
                 return result
             except queue.Empty:
                 if not self._process.is_alive():
-                    code = self._process.exitcode
-                    raise RuntimeError(
-                        f"the actor process died (exit code {code}); its traceback is above"
-                    ) from None
+                    code = self._process.exitcode or 0
+                    why = (
+                        f"was killed by {signal.Signals(-code).name}"
+                        if code < 0
+                        else f"died (exit code {code}); its traceback is above"
+                    )
+                    raise RuntimeError(f"the actor process {why}") from None
 
     def close(self) -> None:
         """Stop the actor (its last, unreceived episodes are dropped) and wait for it."""
