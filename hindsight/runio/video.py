@@ -18,6 +18,7 @@ import numpy as np
 from hindsight.config.checks import ConfigError
 from hindsight.envs import make_env
 from hindsight.policy import load
+from hindsight.runio.crashpoint import crash_point
 from hindsight.runio.rundir import atomic_output
 
 CELL = 24
@@ -49,15 +50,19 @@ def record_video(
 
 def _episodes(env: Any, policy: Any, native: bool, episodes: int, seed: int) -> list[np.ndarray]:
     frames: list[np.ndarray] = []
-    for episode in range(episodes):
-        obs, _ = env.reset(seed=seed + episode)
-        frames.append(_frame(env, policy.flatten(obs), native))
-        for _ in range(policy.env_info.horizon):
-            obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+    try:
+        crash_point("video")  # the renderer is open: the episodes begin
+        for episode in range(episodes):
+            obs, _ = env.reset(seed=seed + episode)
             frames.append(_frame(env, policy.flatten(obs), native))
-            if terminated or truncated:
-                break
-    env.close()
+            for _ in range(policy.env_info.horizon):
+                obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+                frames.append(_frame(env, policy.flatten(obs), native))
+                if terminated or truncated:
+                    break
+    finally:
+        # Also on a signal: a renderer left open fails in its __del__ at exit, in ten lines.
+        env.close()
     return frames
 
 

@@ -188,3 +188,15 @@ def test_a_stop_in_a_cycle_too_long_to_finish_exits_within_the_grace(tmp_path):
     assert proc.returncode == 143, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert "the cycle under way is too long to finish; stopped at once" in err
+
+
+def test_sigterm_during_video_is_one_line_without_renderer_noise(tmp_path):
+    pytest.importorskip("gymnasium_robotics")
+    run = Path(__file__).parents[1] / "fixtures" / "saved_runs" / "ddpg-fetchreach"
+    video = ["-o", str(tmp_path / "policy.mp4"), "--episodes", "1000"]
+    proc, _ = start_paused(tmp_path / "video", "video", str(run), *video, command="video")
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 143, err
+    assert err == "hindsight: interrupted (SIGTERM); nothing was left half-written\n", err
+    assert out == "" and not (tmp_path / "policy.mp4").exists()
