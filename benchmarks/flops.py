@@ -22,6 +22,7 @@ from typing import Any
 
 from benchmarks.common import known_train_config, train_config
 from hindsight.config import TrainConfig, replace
+from hindsight.config.learners import DQNConfig, GCSLConfig, TD3Config, algo_section, section_of
 
 ALGOS = ("ddpg", "td3", "sac", "dqn", "gcsl")
 """Learners whose update is counted; the rest (ppo, coop) have other schedules."""
@@ -112,11 +113,11 @@ def update_macs(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> floa
     if config.algo == "gcsl":
         return gcsl_macs(config, env, d)
     if config.algo == "dqn":
-        q = Net.mlp(d, config.dqn.hidden_sizes, (env.discrete_actions or 1) * reward_dim)
-        targets = q.forward() * (2 if config.dqn.double else 1)
+        dqn = section_of(config, DQNConfig)
+        q = Net.mlp(d, dqn.hidden_sizes, (env.discrete_actions or 1) * reward_dim)
+        targets = q.forward() * (2 if dqn.double else 1)
         return k * targets + q.forward() + q.backward()
-    section = getattr(config, config.algo)
-    hidden = section.hidden_sizes
+    hidden = algo_section(config).hidden_sizes
     critic = Net.mlp(d + a, hidden, reward_dim)
     actor = Net.mlp(d, hidden, 2 * a if config.algo == "sac" else a)
     # The actor's loss runs through the critic(s): their input gradient (to reach the action),
@@ -127,7 +128,7 @@ def update_macs(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> floa
     if config.algo == "ddpg":
         return k * (actor.forward() + critic.forward()) + critic_step + actor_step + through_critic
     if config.algo == "td3":
-        actor_share = (actor_step + through_critic) / config.td3.policy_delay
+        actor_share = (actor_step + through_critic) / section_of(config, TD3Config).policy_delay
         return k * (actor.forward() + 2 * critic.forward()) + 2 * critic_step + actor_share
     # sac: the next action is sampled from the online actor; min over both critics.
     return (
@@ -145,7 +146,8 @@ def gcsl_macs(config: TrainConfig, env: EnvSizes, in_dim: int) -> float:
     from hindsight.replay.relabel import HindsightGoals
 
     share = HindsightGoals.from_config(config.her, config.replay).relabel_prob
-    net = Net.mlp(in_dim, config.gcsl.hidden_sizes, env.discrete_actions or env.action_dim)
+    hidden = section_of(config, GCSLConfig).hidden_sizes
+    net = Net.mlp(in_dim, hidden, env.discrete_actions or env.action_dim)
     return share * (net.forward() + net.backward())
 
 

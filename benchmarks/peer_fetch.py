@@ -27,6 +27,7 @@ from benchmarks.peer_sb3 import FINAL_SEED, run_sb3
 from hindsight.algos.factory import resolve_gamma
 from hindsight.config import TrainConfig, presets, with_overrides
 from hindsight.config.build import flatten
+from hindsight.config.learners import DDPGConfig, SACConfig, TD3Config, algo_section, section_of
 from hindsight.envs import make_env, time_limit
 from hindsight.runio.plots import read_progress
 
@@ -61,8 +62,8 @@ def per_update_tau(tau: float, updates: int) -> float:
 
 def sb3_recipe(config: TrainConfig, horizon: int) -> tuple[dict[str, Any], dict[str, Any]]:
     """(SB3 constructor arguments, the `settings` record: matched, approximated, unmatched)."""
-    algo, section = config.algo, getattr(config, config.algo)
-    if algo not in ("ddpg", "td3", "sac"):
+    algo, section = config.algo, algo_section(config)
+    if not isinstance(section, DDPGConfig | TD3Config | SACConfig):
         raise SystemExit(f"SB3's peers are ddpg, td3 and sac; the recipe's algo is {algo}")
     if config.her.strategy not in SB3_STRATEGIES:
         raise SystemExit(f"SB3's HerReplayBuffer has no strategy {config.her.strategy!r}")
@@ -135,7 +136,9 @@ def deterministic_kwargs(
     unmatched: dict[str, str],
 ) -> dict[str, Any]:
     """DDPG and TD3: Gaussian noise plus random actions, targets, twin critics."""
-    section = config.td3 if config.algo == "td3" else config.ddpg
+    section: DDPGConfig | TD3Config = (
+        section_of(config, TD3Config) if config.algo == "td3" else section_of(config, DDPGConfig)
+    )
     matched["noise_eps (Gaussian std, per env), random_eps (uniform actions)"] = [
         section.noise_eps,
         section.random_eps,
@@ -144,11 +147,11 @@ def deterministic_kwargs(
         unmatched["exploration.kind"] = f"{config.exploration.kind}: SB3 run uses Gaussian noise"
     if section.action_l2:
         unmatched["action_l2"] = f"{section.action_l2}: SB3's actor loss has no action penalty"
-    if config.algo == "ddpg" and config.ddpg.layer_norm:
-        unmatched["ddpg.layer_norm"] = "SB3's nets have no LayerNorm"
+    if isinstance(section, DDPGConfig) and section.layer_norm:
+        unmatched["learner.layer_norm"] = "SB3's nets have no LayerNorm"
     kwargs: dict[str, Any] = {"policy_kwargs": {"net_arch": hidden}}
     if config.algo == "td3":
-        td3 = config.td3
+        td3 = section_of(config, TD3Config)
         matched["tau (after each delayed actor step)"] = td3.tau
         matched["policy_delay, target_noise, target_noise_clip"] = [
             td3.policy_delay,
@@ -164,9 +167,9 @@ def deterministic_kwargs(
         return kwargs
     every = config.target_update_interval or config.updates_per_cycle
     assert every is not None  # sb3_recipe refused the recipes without updates_per_cycle
-    tau = per_update_tau(config.ddpg.tau, every)
+    tau = per_update_tau(section.tau, every)
     approximated["tau"] = (
-        f"hindsight moves targets by {config.ddpg.tau} once every {every} updates; SB3 by "
+        f"hindsight moves targets by {section.tau} once every {every} updates; SB3 by "
         f"{tau:.6f} after every update (the same total move per {every} updates)"
     )
     kwargs["tau"] = tau
@@ -176,14 +179,14 @@ def deterministic_kwargs(
 def sac_kwargs(
     config: TrainConfig, hidden: list[int], matched: dict[str, Any], unmatched: dict[str, str]
 ) -> dict[str, Any]:
-    sac = config.sac
+    sac = section_of(config, SACConfig)
     matched["tau (after every update)"] = sac.tau
     matched["ent_coef (auto, initial alpha)"] = sac.init_alpha
     matched["target_entropy"] = sac.target_entropy if sac.target_entropy is not None else "auto"
     if sac.alpha_lr != sac.actor_lr:
-        unmatched["sac.alpha_lr"] = f"SB3 has one learning rate; used actor_lr {sac.actor_lr}"
+        unmatched["learner.alpha_lr"] = f"SB3 has one learning rate; used actor_lr {sac.actor_lr}"
     if sac.action_l2:
-        unmatched["sac.action_l2"] = f"{sac.action_l2}: SB3's actor loss has no action penalty"
+        unmatched["learner.action_l2"] = f"{sac.action_l2}: SB3's actor loss has no action penalty"
     target = "auto" if sac.target_entropy is None else sac.target_entropy
     return {
         "policy_kwargs": {"net_arch": hidden},

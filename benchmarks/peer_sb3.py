@@ -10,6 +10,7 @@ import numpy as np
 import torch
 
 from hindsight.config import TrainConfig
+from hindsight.config.learners import DDPGConfig, TD3Config, section_of
 from hindsight.envs import make_env
 
 FINAL_SEED = 12345
@@ -70,7 +71,11 @@ def build_sb3(config: TrainConfig, kwargs: dict[str, Any]) -> tuple[Any, Any]:
     kwargs["policy_kwargs"]["features_extractor_class"] = goal_inputs_extractor()
     cls: type = {"ddpg": sb3.DDPG, "td3": sb3.TD3, "sac": sb3.SAC}[config.algo]
     if config.algo != "sac":
-        section = config.td3 if config.algo == "td3" else config.ddpg
+        section: DDPGConfig | TD3Config = (
+            section_of(config, TD3Config)
+            if config.algo == "td3"
+            else section_of(config, DDPGConfig)
+        )
         a = int(np.prod(venv.action_space.shape or (1,)))
         noise = NormalActionNoise(np.zeros(a), section.noise_eps * np.ones(a))
         kwargs["action_noise"] = VectorizedActionNoise(noise, config.num_envs)

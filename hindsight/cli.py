@@ -6,7 +6,6 @@ import argparse
 import dataclasses
 import json
 import signal
-import sys
 import types
 import typing
 from collections.abc import Sequence
@@ -16,7 +15,9 @@ from typing import Any, NoReturn
 from hindsight import tune
 from hindsight.config import HerConfig, TrainConfig, presets, replace
 from hindsight.config.build import field_docs, flatten
-from hindsight.config.checks import ConfigError, unread_keys
+from hindsight.config.checks import ConfigError
+from hindsight.config.fields import OneOf
+from hindsight.config.learners import LEARNERS, SECTION
 from hindsight.runio import failures, runlock
 from hindsight.runio.failures import BAD_INPUT, CRASHED, STOPPED
 from hindsight.runio.rundir import check_out_dir
@@ -71,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override any config field, e.g. --set ddpg.tau=0.1 (JSON value)",
+        help="override any config field, e.g. --set learner.tau=0.1 (JSON value)",
     )
     ev = sub.add_parser("eval", help="evaluate a trained run's checkpoint")
     ev.add_argument("run_dir")
@@ -105,20 +106,9 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 
 def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     """Config keys the user set: preset first, then flags, then --set (last wins). A preset's
-    value in a learner section the run's algo does not read is left out (a preset tuned for
-    DDPG still serves --algo td3); the user's own are kept, so the config refuses them."""
+    learner fields apply to the run's algo, another than the preset's too."""
     preset, own = _preset_and_own(args)
-    overrides = {**preset, **own}
-    for key in _unread_preset_keys(preset, own, overrides):
-        del overrides[key]
-    return overrides
-
-
-def _unread_preset_keys(
-    preset: dict[str, Any], own: dict[str, Any], overrides: dict[str, Any]
-) -> list[str]:
-    algo = overrides.get("algo")
-    return [k for k in unread_keys(preset, algo) if k not in own]
+    return {**preset, **own}
 
 
 def _preset_and_own(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -135,22 +125,6 @@ def _preset_and_own(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str,
             raise ConfigError(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key.strip()] = _parse_value(raw)
     return preset, overrides
-
-
-def _preset_note(args: argparse.Namespace) -> str | None:
-    """The line that says which preset values the run's algo leaves unread, if any."""
-    preset, own = _preset_and_own(args)
-    unread = _unread_preset_keys(preset, own, {**preset, **own})
-    if not unread:
-        return None
-    algo = own.get("algo", preset.get("algo"))
-    values = {k: json.dumps(preset[k], separators=(",", ":")) for k in unread if "." in k}
-    same = " ".join(f"--set {algo}.{k.partition('.')[2]}={v}" for k, v in values.items())
-    keep = f"; to keep them, give {same} (where {algo} has such a field)" if same else ""
-    return (
-        f"note: preset {args.preset} sets {', '.join(unread)}, which algo {algo} does not "
-        f"read: left out{keep}"
-    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -224,9 +198,6 @@ def _train(args: argparse.Namespace, context: dict[str, Path]) -> int:
     if args.resume:
         runlock.check_unlocked(args.resume)  # a live run: refused before its files are read
     config = config_from_args(args)
-    note = _preset_note(args)
-    if note:
-        print(note, file=sys.stderr, flush=True)
     check_out_dir(config.out)  # before any env is built: a bad --out fails in a second
     if not args.resume:
         runlock.check_new_run(config.out, args.overwrite)
@@ -284,7 +255,7 @@ def _flag_keys() -> dict[str, str]:
 
 
 def _is_section(name: str) -> bool:
-    return dataclasses.is_dataclass(typing.get_type_hints(TrainConfig)[name])
+    return name == SECTION or dataclasses.is_dataclass(typing.get_type_hints(TrainConfig)[name])
 
 
 def _add_config_flags(parser: argparse.ArgumentParser) -> None:
@@ -299,6 +270,9 @@ def _add_config_flags(parser: argparse.ArgumentParser) -> None:
         hint = hints[key] if "." not in key else typing.get_type_hints(HerConfig)[key[4:]]
         flag = "--" + dest.replace("_", "-")
         kwargs: dict[str, Any] = {"help": docs.get(key, ""), "dest": dest}
+        choices = [r for r in getattr(hint, "__metadata__", ()) if isinstance(r, OneOf)]
+        if choices:
+            kwargs["metavar"] = "{" + ",".join(choices[0].choices) + "}"
         inner = [a for a in typing.get_args(hint) if a is not type(None)]
         base = inner[0] if typing.get_origin(hint) in (typing.Union, types.UnionType) else hint
         if base is bool:
@@ -316,18 +290,29 @@ def _add_config_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def _nested_fields_help() -> str:
-    """Every field of every section, as `--set` keys with their docstrings."""
+    """Every field of every section, as `--set` keys with their docstrings; the learner
+    section's fields for each algo."""
     lines = ["config sections (set with --set KEY=VALUE):"]
     hints = typing.get_type_hints(TrainConfig)
     for f in dataclasses.fields(TrainConfig):
-        if not _is_section(f.name):
-            continue
-        docs = field_docs(hints[f.name])
-        for sub in dataclasses.fields(hints[f.name]):
-            doc = docs.get(sub.name, "")
-            default = getattr(hints[f.name](), sub.name)
-            lines.append(f"  {f.name}.{sub.name} = {default!r}" + (f": {doc}" if doc else ""))
+        if f.name != SECTION and _is_section(f.name):
+            lines += _section_help(f.name, hints[f.name])
+    for algo, spec in LEARNERS.items():
+        lines.append(f"learner section of --algo {algo} ([learner] in a preset):")
+        lines += _section_help(SECTION, spec.config)
     return "\n".join(lines)
+
+
+def _section_help(name: str, cls: type) -> list[str]:
+    docs, lines = field_docs(cls), []
+    for sub in dataclasses.fields(cls):
+        doc = docs.get(sub.name, "")
+        default = getattr(cls(), sub.name)
+        if dataclasses.is_dataclass(default):
+            lines.append(f"  {name}.{sub.name}.*: {doc} (its fields as --algo {sub.name}'s)")
+            continue
+        lines.append(f"  {name}.{sub.name} = {default!r}" + (f": {doc}" if doc else ""))
+    return lines
 
 
 def _parse_value(raw: str) -> Any:

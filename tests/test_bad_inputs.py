@@ -46,9 +46,19 @@ TRAIN_CASES = [
     ("buffer-negative", ["--set", "buffer_size=-100"], "buffer_size must be >= 1", "give"),
     ("buffer-under-episode", ["--set", "buffer_size=3"], "less than one episode", "N >= 4"),
     ("buffer-vs-horizon", ["--horizon", "8", "--set", "buffer_size=5"], "one episode", "N >= 8"),
-    ("dqn-gamma-2", ["--set", "dqn.gamma=2"], "dqn.gamma must be in (0, 1]", "give a value"),
-    ("dqn-gamma-0", ["--set", "dqn.gamma=0"], "dqn.gamma must be in (0, 1]", "give a value"),
-    ("gamma-1-clipped", ["--set", "dqn.gamma=1"], "target clip", "clip_target=false"),
+    (
+        "dqn-gamma-2",
+        ["--set", "learner.gamma=2"],
+        "learner.gamma must be in (0, 1]",
+        "give a value",
+    ),
+    (
+        "dqn-gamma-0",
+        ["--set", "learner.gamma=0"],
+        "learner.gamma must be in (0, 1]",
+        "give a value",
+    ),
+    ("gamma-1-clipped", ["--set", "learner.gamma=1"], "target clip", "clip_target=false"),
     ("device-gpu0", ["--device", "gpu0"], "not a torch device", "use cpu"),
     ("seed-negative", ["--seed", "-1"], "seed must be >= 0", "give a value"),
     ("num-envs-0", ["--num-envs", "0"], "num_envs must be >= 1", "give a value"),
@@ -57,23 +67,43 @@ TRAIN_CASES = [
     ("replay-k-negative", ["--replay-k", "-1"], "replay_k must be >= 0", "relabeling off"),
     ("strategy-typo", ["--strategy", "futur"], "unknown strategy 'futur'", "choose one of"),
     ("algo-unknown", ["--algo", "a2c"], "unknown algo 'a2c'", "choose one of"),
-    ("lr-0", ["--set", "dqn.lr=0"], "dqn.lr must be > 0", "give a value"),
-    ("lr-nan", ["--set", "dqn.lr=NaN"], "dqn.lr must be a finite number", "finite value"),
-    ("gcsl-lr-negative", ["--algo", "gcsl", "--set", "gcsl.lr=-1"], "gcsl.lr must be > 0", "give"),
-    ("gcsl-gamma-2", ["--algo", "gcsl", "--set", "gcsl.gamma=2"], "gcsl.gamma must be in", "give"),
-    ("random-eps-1.5", ["--set", "ddpg.random_eps=1.5"], "a probability in [0, 1]", "give"),
-    ("epsilon-2", ["--set", "dqn.epsilon_start=2"], "a probability in [0, 1]", "give a value"),
-    ("td3-tau-0", ["--set", "td3.tau=0"], "td3.tau must be in (0, 1]", "give a value"),
-    ("sac-log-std", ["--set", "sac.log_std_bounds=[2,-2]"], "low < high", "e.g."),
+    ("lr-0", ["--set", "learner.lr=0"], "learner.lr must be > 0", "give a value"),
+    ("lr-nan", ["--set", "learner.lr=NaN"], "learner.lr must be a finite number", "finite value"),
+    (
+        "gcsl-lr-negative",
+        ["--algo", "gcsl", "--set", "learner.lr=-1"],
+        "learner.lr must be > 0",
+        "give",
+    ),
+    (
+        "gcsl-gamma-2",
+        ["--algo", "gcsl", "--set", "learner.gamma=2"],
+        "learner.gamma must be in",
+        "give",
+    ),
+    (
+        "random-eps-1.5",
+        ["--algo", "gcsl", "--set", "learner.random_eps=1.5"],
+        "a probability in [0, 1]",
+        "give",
+    ),
+    ("epsilon-2", ["--set", "learner.epsilon_start=2"], "a probability in [0, 1]", "give a value"),
+    ("td3-tau-0", ["--set", "learner.tau=0"], "learner.tau must be in (0, 1]", "give a value"),
+    (
+        "sac-log-std",
+        ["--algo", "sac", "--set", "learner.log_std_bounds=[2,-2]"],
+        "low < high",
+        "e.g.",
+    ),
     ("cycles-0", ["--set", "cycles_per_epoch=0"], "cycles_per_epoch must be >= 1", "give"),
     ("episodes-per-cycle-0", ["--set", "episodes_per_cycle=0"], "must be >= 1", "give"),
     ("checkpoint-every-negative", ["--set", "checkpoint_every=-1"], "must be >= 0", "give"),
     ("workers-0", ["--workers", "0"], "workers must be >= 1", "give a value"),
     ("time-limit-negative", ["--set", "time_limit_s=-5"], "time_limit_s must be > 0", "give"),
     ("normalizer-clip-0", ["--set", "normalizer.clip=0"], "normalizer.clip must be > 0", "give"),
-    ("hidden-size-0", ["--set", "dqn.hidden_sizes=[0]"], "positive layer widths", "e.g."),
-    ("hidden-sizes-scalar", ["--set", "dqn.hidden_sizes=16"], "must be a list", "e.g."),
-    ("section-not-table", ["--set", "ddpg=3"], "must be a table of fields", "e.g."),
+    ("hidden-size-0", ["--set", "learner.hidden_sizes=[0]"], "positive layer widths", "e.g."),
+    ("hidden-sizes-scalar", ["--set", "learner.hidden_sizes=16"], "must be a list", "e.g."),
+    ("section-not-table", ["--set", "learner=3"], "learner must be a table of fields", "e.g."),
     ("unknown-key", ["--set", "nosuchkey=1"], "unknown config key 'nosuchkey'", "spelling"),
     ("wrong-type", ["--set", "batch_size=big"], "batch_size must be of type int", "give"),
     ("bool-for-int", ["--set", "batch_size=true"], "must be an integer", "whole number"),
@@ -82,7 +112,7 @@ TRAIN_CASES = [
     ("env-kwargs-list", ["--env-kwargs", "[4]"], "env_kwargs must be a JSON object", "e.g."),
     ("vector-mode", ["--set", "vector_mode=threads"], "unknown vector_mode", "choose one of"),
     ("reward-kind", ["--reward", "dense"], "unknown reward.kind 'dense'", "choose"),
-    ("dqn-loss", ["--set", "dqn.loss=l1"], "unknown dqn.loss 'l1'", "choose one of"),
+    ("dqn-loss", ["--set", "learner.loss=l1"], "unknown learner.loss 'l1'", "choose one of"),
     ("progress-choice", ["--progress", "fancy"], "unknown progress 'fancy'", "choose one of"),
     *[
         (
@@ -136,10 +166,17 @@ RESUME_CASES = [
     # (id, run to resume, how it is spoiled, extra flags, problem, fix)
     ("resume-other-algo", "ddpg", None, ["--algo", "td3"], "with algo='td3'", "drop that flag"),
     ("resume-other-env", "ddpg", None, ["--env", "FetchReach-v4"], "env_id=", "fresh --out"),
-    ("resume-other-net", "dqn", None, ["--set", "dqn.hidden_sizes=[8]"], "hidden_sizes", "drop"),
+    (
+        "resume-other-net",
+        "dqn",
+        None,
+        ["--set", "learner.hidden_sizes=[8]"],
+        "hidden_sizes",
+        "drop",
+    ),
     ("resume-horizon", "dqn", None, ["--horizon", "9"], "with horizon=9", "drop that flag"),
     ("resume-other-spaces", "dqn", None, ["--env-kwargs", '{"n_bits": 5}'], "env_kwargs", "fresh"),
-    ("resume-lr", "ddpg", None, ["--set", "ddpg.actor_lr=1e6"], "learning rates", "fresh --out"),
+    ("resume-lr", "ddpg", None, ["--set", "learner.actor_lr=1e6"], "learning rates", "fresh --out"),
     ("resume-bad-value", "dqn", None, ["--total-steps", "-5"], "total_steps must be", "give"),
     ("resume-cuda", "dqn", None, ["--device", "gpu0"], "not a torch device", "use cpu"),
     ("resume-no-checkpoint", "dqn", "no-checkpoint", [], "no checkpoint at", "train first"),
@@ -200,7 +237,7 @@ def runs(tmp_path_factory) -> dict[str, Path]:
 def replace_out(config: TrainConfig, out: Path) -> TrainConfig:
     from hindsight.config import replace
 
-    return replace(config, {"out": str(out), "ddpg.hidden_sizes": [16, 16]})
+    return replace(config, {"out": str(out), "learner.hidden_sizes": [16, 16]})
 
 
 def run_cli(argv: list[str]) -> int:

@@ -47,12 +47,12 @@ def summarize(monkeypatch, tmp_path: Path, *extra: str) -> dict:
 
 @pytest.mark.slow
 def test_seeds_trained_apart_are_found_and_described_by_their_config(monkeypatch, tmp_path):
-    recipe = {"batch_size": 512, "ddpg.hidden_sizes": [128, 128, 128]}
+    recipe = {"batch_size": 512, "learner.hidden_sizes": [128, 128, 128]}
     finished_run(tmp_path / "runs", RUN, 0, recipe, [0.0, 0.9, 0.95])
     finished_run(tmp_path / "runs", RUN, 2, recipe, [0.0, 0.5, 0.9])
     figures = summarize(monkeypatch, tmp_path)
     assert [e["seed"] for e in figures["seeds"]] == [0, 2]
-    assert figures["overrides"] == ["batch_size=512", "ddpg.hidden_sizes=[128,128,128]"]
+    assert figures["overrides"] == ["batch_size=512", "learner.hidden_sizes=[128,128,128]"]
     assert not figures["recipe_differs_between_seeds"]
     for key in ("median_steps_to_threshold", "median_final_success_100", "machine"):
         assert key in figures

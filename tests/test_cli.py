@@ -114,8 +114,10 @@ def test_progress_output_is_plain_lines_when_not_a_terminal(tiny_run):
 
 
 def test_set_rejects_unknown_keys_and_wrong_types(tmp_path):
-    proc = hindsight("train", "--set", "ddpg.polyakk=0.9", "--out", str(tmp_path))
-    assert proc.returncode == 2 and "unknown config key 'ddpg.polyakk'" in proc.stderr
+    proc = hindsight(
+        "train", "--algo", "ddpg", "--set", "learner.polyakk=0.9", "--out", str(tmp_path)
+    )
+    assert proc.returncode == 2 and "unknown config key 'learner.polyakk'" in proc.stderr
     proc = hindsight("train", "--set", "batch_size=big", "--out", str(tmp_path))
     assert proc.returncode == 2 and "batch_size must be of type int" in proc.stderr
 

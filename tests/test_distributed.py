@@ -34,7 +34,7 @@ TINY = {
     "buffer_size": 5_000,
     "eval_episodes": 1,
     "algo": "ddpg",
-    "ddpg.hidden_sizes": [16, 16],
+    "learner.hidden_sizes": [16, 16],
 }
 
 
@@ -160,7 +160,7 @@ def test_workers_two_writes_one_set_of_outputs(tmp_path):
     out = tmp_path / "run"
     budget = ["--total-steps", "200", "--num-envs", "1", "--batch-size", "32", "--set",
               "cycles_per_epoch=1", "--set", "updates_per_cycle=2", "--set", "eval_episodes=1",
-              "--algo", "ddpg", "--set", "ddpg.hidden_sizes=[16,16]"]  # fmt: skip
+              "--algo", "ddpg", "--set", "learner.hidden_sizes=[16,16]"]  # fmt: skip
     proc = subprocess.run(
         [sys.executable, "-m", "hindsight", "train", "--env", "FetchReach-v4", "--workers", "2",
          "--out", str(out), *budget],

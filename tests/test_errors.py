@@ -9,7 +9,15 @@ import pytest
 
 from hindsight.algos.factory import build_learner
 from hindsight.algos.learner import RecordsTDErrors
-from hindsight.config import Algo, HerConfig, TrainConfig, replace
+from hindsight.config import (
+    ALGOS,
+    DDPGConfig,
+    HerConfig,
+    SACConfig,
+    TD3Config,
+    TrainConfig,
+    replace,
+)
 from hindsight.config.checks import ConfigError
 from hindsight.envs import EnvSpecError, inspect_goal_env, make_env
 from hindsight.runio.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
@@ -65,13 +73,13 @@ def test_unknown_algo_is_rejected():
 
 
 def test_overrides_reject_unknown_keys_and_wrong_types():
-    with pytest.raises(ConfigError, match="unknown config key 'ddpg.polyakk'"):
-        replace(TrainConfig(), {"ddpg.polyakk": 0.9})
+    with pytest.raises(ConfigError, match="unknown config key 'learner.polyakk'"):
+        replace(TrainConfig(algo="ddpg"), {"learner.polyakk": 0.9})
     with pytest.raises(ConfigError, match="batch_size must be of type int"):
         replace(TrainConfig(), {"batch_size": "big"})
-    assert replace(TrainConfig(), {"ddpg.tau": 0.1}).ddpg.tau == 0.1
-    with pytest.raises(ConfigError, match="renamed: set ddpg.tau = 1 - polyak"):
-        replace(TrainConfig(), {"ddpg.polyak": 0.9})
+    assert replace(TrainConfig(algo="ddpg"), {"learner.tau": 0.1}).learner == DDPGConfig(tau=0.1)
+    with pytest.raises(ConfigError, match="renamed: set learner.tau = 1 - polyak"):
+        replace(TrainConfig(algo="ddpg"), {"ddpg.polyak": 0.9})
 
 
 def test_missing_checkpoint_names_the_path(tmp_path):
@@ -95,14 +103,13 @@ def test_foreign_file_is_not_a_checkpoint(tmp_path):
         load_checkpoint(tmp_path)
 
 
-def test_options_of_a_learner_the_run_does_not_use_are_refused_not_ignored():
-    with pytest.raises(
-        ConfigError, match="ddpg.clip_target is set but algo is td3.*td3.clip_target"
-    ):
+def test_a_run_carries_its_own_learners_section_only_and_old_keys_name_it():
+    with pytest.raises(ConfigError, match="ddpg.clip_target names the ddpg section.*algo td3"):
         replace(TrainConfig(), {"algo": "td3", "ddpg.clip_target": False})
-    assert (
-        replace(TrainConfig(), {"algo": "td3", "td3.clip_target": False}).td3.clip_target is False
-    )
+    config = replace(TrainConfig(), {"algo": "td3", "td3.clip_target": False})
+    assert config.learner == TD3Config(clip_target=False)
+    assert "ddpg" not in config.to_dict() and "td3" not in config.to_dict()
+    assert replace(config, {"algo": "sac"}).learner == SACConfig()  # another learner: its own
 
 
 def test_enum_fields_name_their_choices_however_the_config_is_made():
@@ -114,7 +121,7 @@ def test_enum_fields_name_their_choices_however_the_config_is_made():
         replace(TrainConfig(), {"progress": "fancy"})
 
 
-@pytest.mark.parametrize("algo", [a for a in typing.get_args(Algo) if a != "auto"])
+@pytest.mark.parametrize("algo", [a for a in ALGOS if a != "auto"])
 def test_prioritized_replay_is_refused_at_start_up_for_learners_without_td_errors(algo):
     """Prioritised replay sets new priorities from the learner's TD errors after each update;
     a learner without them (gcsl, ppo, coop) would crash at the first update instead."""

@@ -90,7 +90,7 @@ def recipe(algo: str, hidden: tuple[int, ...], batch: int, **extra: object) -> T
         ((256, 256, 256), 1024, {}),
         ((128, 128, 128), 512, {}),
         ((64, 64, 64), 1024, {}),
-        ((128, 128, 128), 256, {"ddpg.layer_norm": True}),
+        ((128, 128, 128), 256, {"learner.layer_norm": True}),
     ],
 )
 def test_ddpg_formula_matches_the_flop_counter(hidden, batch, extra):
@@ -107,7 +107,7 @@ def test_ddpg_3x256_batch_1024_is_the_measured_2_824_gflop():
 
 @pytest.mark.parametrize("delay", [1, 2])
 def test_td3_formula_averages_the_delayed_actor_step(delay):
-    config = recipe("td3", (128, 128), 256, **{"td3.policy_delay": delay})
+    config = recipe("td3", (128, 128), 256, **{"learner.policy_delay": delay})
     counted = update_cost(config, FETCH).gflop_per_update
     assert counted == pytest.approx(measured_gflop(config, FETCH, updates=2), rel=0.02)
 
@@ -123,7 +123,7 @@ def test_dqn_formula_matches_the_flop_counter(double):
     env = EnvSizes(obs_dim=8, goal_dim=8, action_dim=1, horizon=8, discrete_actions=8)
     config = replace(
         TrainConfig(env_id="FetchPush-v4", algo="dqn"),
-        {"batch_size": 128, "dqn.hidden_sizes": [256], "dqn.double": double},
+        {"batch_size": 128, "learner.hidden_sizes": [256], "learner.double": double},
     )
     counted = update_cost(config, env).gflop_per_update
     assert counted == pytest.approx(measured_gflop(config, env), rel=0.02)
@@ -192,10 +192,10 @@ def test_unsupported_learners_are_refused():
 def test_the_command_reads_its_arguments_as_train_does(capsys):
     """`--algo gcsl` on the DDPG-tuned fetch-push preset: train leaves the preset's ddpg.* out,
     and so does the command, which counts the config train would run."""
-    main(["--algo", "gcsl", "--set", "gcsl.hidden_sizes=[128,128,128]"])
+    main(["--algo", "gcsl", "--set", "learner.hidden_sizes=[128,128,128]"])
     printed = json.loads(capsys.readouterr().out)
     config = train_config(["--preset", "fetch-push", "--algo", "gcsl"])
-    config = replace(config, {"gcsl.hidden_sizes": [128, 128, 128]})
+    config = replace(config, {"learner.hidden_sizes": [128, 128, 128]})
     assert config.batch_size == 1024  # the preset applied
     assert printed["gflop_per_env_step"] == pytest.approx(
         update_cost(config, FETCH).gflop_per_env_step, abs=1e-6

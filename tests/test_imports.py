@@ -97,10 +97,14 @@ def test_the_shared_types_import_nothing_else_from_the_package():
     assert internal_edges("hindsight.types", top_level_only=False) == set()
 
 
-def test_the_learner_kinds_import_only_the_shared_types_and_no_torch():
+def test_the_learner_kinds_import_only_the_ground_and_no_torch():
     """`algos.kinds` is the contract the trainer and the builders name; the networks come
     with the package it lives in, not with it."""
-    assert internal_edges("hindsight.algos.kinds", top_level_only=False) == {"hindsight.types"}
+    assert internal_edges("hindsight.algos.kinds", top_level_only=False) == {
+        "hindsight.types",
+        "hindsight.config",
+        "hindsight.config.learners",
+    }
     assert "torch" not in external_imports({"hindsight.algos.kinds"})
 
 

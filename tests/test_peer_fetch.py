@@ -46,7 +46,7 @@ def test_the_fetch_push_recipe_s_n_step_and_movement_draws_are_unmatched():
 
 def test_the_candidate_s_futureactual_and_layer_norm_are_unmatched():
     _, settings = sb3_recipe(resolve("fetch-push-fa", []), 50)
-    assert {"her.actual_share", "ddpg.layer_norm"} <= set(settings["unmatched"])
+    assert {"her.actual_share", "learner.layer_norm"} <= set(settings["unmatched"])
 
 
 def test_td3_and_sac_keep_their_own_target_rates():
@@ -66,7 +66,7 @@ def sb3_model(sets: list[str]):
     pytest.importorskip("stable_baselines3")
     from benchmarks.peer_sb3 import build_sb3
 
-    base = ["env_id=FetchReach-v4", "num_envs=1", "buffer_size=1000", "ddpg.hidden_sizes=[16]"]
+    base = ["env_id=FetchReach-v4", "num_envs=1", "buffer_size=1000", "learner.hidden_sizes=[16]"]
     config = resolve("fetch-push", [*base, *sets])
     kwargs, _ = sb3_recipe(config, 50)
     return build_sb3(config, kwargs)
@@ -82,7 +82,7 @@ def test_sb3_nets_see_observation_and_desired_goal_as_ours_do():
 
 @pytest.mark.parametrize(("random_eps", "same"), [(0.0, True), (1.0, False)])
 def test_random_eps_replaces_actions_by_uniform_ones(random_eps, same):
-    model, norm = sb3_model([f"ddpg.random_eps={random_eps}"])
+    model, norm = sb3_model([f"learner.random_eps={random_eps}"])
     model._last_obs = norm.reset()
     first, _ = model._sample_action(0, None, 1)  # no Gaussian noise: only random_eps varies
     second, _ = model._sample_action(0, None, 1)

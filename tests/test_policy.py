@@ -29,7 +29,7 @@ def trained(tmp_path, obs: str, goal: str):
         TrainConfig(),
         {"env_id": ENTRY, "env_kwargs": kwargs, "algo": "dqn", "total_steps": 48,
          "num_envs": 2, "cycles_per_epoch": 2, "updates_per_cycle": 2, "batch_size": 16,
-         "eval_episodes": 1, "dqn.hidden_sizes": [16], "progress": "none",
+         "eval_episodes": 1, "learner.hidden_sizes": [16], "progress": "none",
          "out": str(tmp_path)},
     )  # fmt: skip
     train(config)

@@ -70,7 +70,8 @@ class Coop:
         if shapes != [p.shape for p in ppo.net.mean.parameters()]:
             raise ValueError(
                 "coop copies actors between DDPG and PPO, so their shapes must match: set "
-                "ppo.hidden_sizes equal to ddpg.hidden_sizes and drop ddpg.layer_norm"
+                "learner.ppo.hidden_sizes equal to learner.ddpg.hidden_sizes and drop "
+                "learner.ddpg.layer_norm"
             )
         self.config = config
         self.ddpg = ddpg

@@ -1,9 +1,11 @@
-"""Build the learner and its exploration from a run's config: the one place that knows which
-class and config section each algo builds (and so its gamma, `config.fields.resolve_discount`),
-and which learner of a run is of which kind."""
+"""Build the learner and its exploration from a run's config: each algo's builder, named by
+its registry entry (`hindsight.config.learners.LEARNERS`), the gamma and target clip of its
+section (`config.fields.resolve_discount`), and which learner of a run is of which kind."""
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Callable
 from dataclasses import replace
 
 from hindsight.algos.common import GradientHook, no_gradient_sync, resolve_precision
@@ -20,8 +22,20 @@ from hindsight.algos.recurrent import GRUEncoder
 from hindsight.algos.sac import SAC
 from hindsight.algos.stack import StackEncoder
 from hindsight.algos.td3 import TD3
-from hindsight.config import AlgoConfig, TrainConfig
+from hindsight.config import TrainConfig
 from hindsight.config.fields import resolve_discount
+from hindsight.config.learners import (
+    LEARNERS,
+    CoopConfig,
+    DDPGConfig,
+    DQNConfig,
+    GCSLConfig,
+    SACConfig,
+    TD3Config,
+    algo_section,
+    ppo_section,
+    section_of,
+)
 from hindsight.training.exploration import (
     EpsilonGreedy,
     GaussianExploration,
@@ -33,18 +47,6 @@ from hindsight.types import Exploration, GoalEnvInfo
 
 RunLearner = OffPolicyLearner | OnPolicyLearner | Coop
 """What `build_learner` returns: a learner of either kind (`algos.kinds`), or coop's pair."""
-
-
-def algo_section(config: TrainConfig) -> AlgoConfig:
-    """The config section the chosen learner reads (`config.ddpg` for algo ddpg, ...; coop's
-    replay learner is DDPG, so its gamma and target clip come from `config.ddpg`)."""
-    if config.algo == "auto":
-        raise ValueError(
-            "algo auto is decided once the env is inspected (hindsight.training.defaults."
-            "resolve_defaults, called by build_parts); resolve it first or give algo"
-        )
-    section: AlgoConfig = getattr(config, "ddpg" if config.algo == "coop" else config.algo)
-    return section
 
 
 def replay_learner(learner: RunLearner) -> OffPolicyLearner:
@@ -97,68 +99,94 @@ def build_encoder(config: TrainConfig, env_info: GoalEnvInfo) -> InputEncoder:
     return InputEncoder(*dims, config.normalizer, config.device)
 
 
+Builder = Callable[[TrainConfig, LearnerSetup], "RunLearner"]
+"""What a registry entry's `build` names: the learner of a run from its config and setup."""
+
+
 def build_learner(
     config: TrainConfig,
     env_info: GoalEnvInfo,
     grad_hook: GradientHook = no_gradient_sync,
     reward_dim: int = 1,
 ) -> RunLearner:
-    """`reward_dim` > 1: critics with one output per reward dimension (multi-reward)."""
+    """The learner the registry entry of `config.algo` builds. `reward_dim` > 1: critics with
+    one output per reward dimension (multi-reward)."""
     encoder = build_encoder(config, env_info)
     bounds = target_bounds(config, env_info, resolve_gamma(config, env_info.horizon))
     setup = LearnerSetup(env_info, encoder, bounds, grad_hook, reward_dim)
-    # bf16 where the hardware has it, for the learners whose updates autocast; DQN, GCSL and
-    # PPO stay fp32.
-    mixed = replace(setup, precision=resolve_precision(config.precision, config.device))
-    match config.algo:
-        case "ddpg":
-            return DDPG(config.ddpg, mixed, noisy_actor(config, encoder, env_info))
-        case "td3":
-            return TD3(config.td3, mixed)
-        case "sac":
-            return SAC(config.sac, mixed)
-        case "dqn":
-            return DQN(config.dqn, setup)
-        case "gcsl":
-            return GCSL(config.gcsl, setup)
-        case "ppo":
-            return build_ppo(config, setup)
-        case "coop":
-            return Coop(config.coop, DDPG(config.ddpg, mixed), build_ppo(config, setup))
-    raise ValueError(f"unknown algo {config.algo!r}")
+    return builder(config.algo)(config, setup)
+
+
+def builder(algo: str) -> Builder:
+    """The function `module:function` (a module of `hindsight.algos`) that builds `algo`."""
+    if algo not in LEARNERS:
+        raise ValueError(f"unknown algo {algo!r}")
+    module, _, function = LEARNERS[algo].build.partition(":")
+    built: Builder = getattr(importlib.import_module(f"hindsight.algos.{module}"), function)
+    return built
+
+
+def mixed(config: TrainConfig, setup: LearnerSetup) -> LearnerSetup:
+    """`setup` with bf16 where the hardware has it, for the learners whose updates autocast
+    (DDPG, TD3, SAC); DQN, GCSL and PPO stay fp32."""
+    return replace(setup, precision=resolve_precision(config.precision, config.device))
+
+
+def build_ddpg(config: TrainConfig, setup: LearnerSetup) -> DDPG:
+    actor = noisy_actor(config, section_of(config, DDPGConfig), setup)
+    return DDPG(section_of(config, DDPGConfig), mixed(config, setup), actor)
+
+
+def build_td3(config: TrainConfig, setup: LearnerSetup) -> TD3:
+    return TD3(section_of(config, TD3Config), mixed(config, setup))
+
+
+def build_sac(config: TrainConfig, setup: LearnerSetup) -> SAC:
+    return SAC(section_of(config, SACConfig), mixed(config, setup))
+
+
+def build_dqn(config: TrainConfig, setup: LearnerSetup) -> DQN:
+    return DQN(section_of(config, DQNConfig), setup)
+
+
+def build_gcsl(config: TrainConfig, setup: LearnerSetup) -> GCSL:
+    return GCSL(section_of(config, GCSLConfig), setup)
 
 
 def build_ppo(config: TrainConfig, setup: LearnerSetup) -> PPO:
-    """PPO with its own gamma (ppo.gamma, else 1 - 1/T) and its return-range clip."""
+    """PPO with its own gamma (its section's, else 1 - 1/T) and its return-range clip."""
     info = setup.env_info
     bounds = ppo_value_bounds(config, info)
-    return PPO(config.ppo, replace(setup, target_bounds=bounds), ppo_gamma(config, info))
+    return PPO(ppo_section(config), replace(setup, target_bounds=bounds), ppo_gamma(config, info))
+
+
+def build_coop(config: TrainConfig, setup: LearnerSetup) -> Coop:
+    coop = section_of(config, CoopConfig)
+    return Coop(coop, DDPG(coop.ddpg, mixed(config, setup)), build_ppo(config, setup))
 
 
 def ppo_gamma(config: TrainConfig, env_info: GoalEnvInfo) -> float:
-    """PPO's discount: ppo.gamma, else 1 - 1/T (its own also under coop, where DDPG's differs)."""
-    return resolve_discount(config.ppo.gamma, env_info.horizon)
+    """PPO's discount: its section's gamma, else 1 - 1/T (its own under coop too)."""
+    return resolve_discount(ppo_section(config).gamma, env_info.horizon)
 
 
 def ppo_value_bounds(config: TrainConfig, env_info: GoalEnvInfo) -> tuple[float, float] | None:
     """Where PPO clips its value targets (GAE returns) and bootstrap values: the return range
-    of `target_bounds` at PPO's gamma; nowhere when ppo.clip_target is off or the range is
+    of `target_bounds` at PPO's gamma; nowhere when its clip_target is off or the range is
     unknown."""
-    if not config.ppo.clip_target or env_info.reward_range is None:
+    if not ppo_section(config).clip_target or env_info.reward_range is None:
         return None
     return return_bounds(env_info.reward_range, ppo_gamma(config, env_info))
 
 
-def noisy_actor(
-    config: TrainConfig, encoder: InputEncoder, env_info: GoalEnvInfo
-) -> NoisyMLP | None:
+def noisy_actor(config: TrainConfig, ddpg: DDPGConfig, setup: LearnerSetup) -> NoisyMLP | None:
     """The NoisyLinear actor of exploration.kind=noisy, one noise head per env; else None."""
     if config.exploration.kind != "noisy":
         return None
     return NoisyMLP(
-        encoder.out_dim,
-        config.ddpg.hidden_sizes,
-        env_info.action_dim,
+        setup.encoder.out_dim,
+        ddpg.hidden_sizes,
+        setup.env_info.action_dim,
         heads=config.num_envs,
         sigma0=config.exploration.noisy_sigma0,
     )
@@ -175,25 +203,26 @@ def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration
         return OrnsteinUhlenbeck(explore.ou_theta, explore.ou_sigma, explore.ou_dt)
     if explore.kind == "noisy":
         return NoisyHeads(explore.noisy_renoise)
-    match algo:
-        case "ddpg" | "td3":
-            section = config.td3 if algo == "td3" else config.ddpg
+    section = config.learner
+    match section:
+        case DDPGConfig() | TD3Config():
             return GaussianExploration(section.noise_eps, section.random_eps)
-        case "dqn":
-            return epsilon_greedy(config, env_info)
-        case "gcsl":
-            gcsl = config.gcsl
+        case DQNConfig():
+            return epsilon_greedy(section, env_info)
+        case GCSLConfig():
             if env_info.discrete_actions is not None:
-                return EpsilonGreedy(env_info.discrete_actions, gcsl.random_eps, gcsl.random_eps, 0)
-            return GaussianExploration(gcsl.noise_eps, gcsl.random_eps)
-        case "sac" | "ppo" | "coop":
-            return PolicySampling()  # coop: PPO's samples (DDPG's own, if it acts, are Gaussian)
-    raise ValueError(f"unknown algo {algo!r}: no exploration for it")
+                eps = section.random_eps
+                return EpsilonGreedy(env_info.discrete_actions, eps, eps, 0)
+            return GaussianExploration(section.noise_eps, section.random_eps)
+        case None:
+            raise ValueError(f"algo {algo} has no learner yet: resolve algo auto first")
+    # SAC, PPO, coop (PPO's samples; DDPG's own, if it acts, are Gaussian), and any learner
+    # that samples its own policy.
+    return PolicySampling()
 
 
-def epsilon_greedy(config: TrainConfig, env_info: GoalEnvInfo) -> EpsilonGreedy:
+def epsilon_greedy(dqn: DQNConfig, env_info: GoalEnvInfo) -> EpsilonGreedy:
     """DQN's epsilon-greedy, epsilon falling linearly from epsilon_start to epsilon_end."""
-    dqn = config.dqn
     if env_info.discrete_actions is None:
         raise ValueError("DQN needs a Discrete action space; for a Box one use --algo ddpg")
     return EpsilonGreedy(

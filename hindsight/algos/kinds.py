@@ -2,62 +2,37 @@
 
 An `OffPolicyLearner` learns from the replay's minibatches (`update`); an `OnPolicyLearner`
 learns from the episodes its own policy just collected (`learn`). Beyond that, what each
-algo's learner can be asked for is declared once, in `CAPABILITIES`, and each learner class
-carries its entry as `capabilities`. The config's checks read the table
-(`hindsight.config.checks.check_capabilities`): a config that asks for a capability its
-learner lacks is refused in one line when it is built, or, for algo auto, when the run is
-built and the env has decided the learner, before any network exists. The trainer reads
-declarations, never probes for methods: a learner offers nothing it cannot do.
+algo's learner can be asked for is declared once, in its registry entry
+(`hindsight.config.learners.LEARNERS`), and each learner class carries it as
+`capabilities`: a config that asks for a capability its learner lacks is refused in one line
+when it is built, or, for algo auto, when the run is built and the env has decided the
+learner, before any network exists. The trainer reads declarations, never probes for
+methods: a learner offers nothing it cannot do.
 
-These protocols live with the learners that implement them (this module itself imports no
-torch and nothing of the package but `hindsight.types`, so the config can read the table
-without importing a learner), and the trainer and the builders name one contract. The two
+These protocols live with the learners that implement them (this module imports no torch),
+and the trainer and the builders name one contract. The two
 kinds are runtime_checkable for the tests' conformance checks; the run itself reads `kind`.
 """
 
 from __future__ import annotations
 
-from enum import Enum
 from typing import Any, ClassVar, Literal, Protocol, TypeGuard, runtime_checkable
 
 import numpy as np
 
+from hindsight.config.learners import CAPABILITIES, Capability
 from hindsight.types import Actor, EpisodeBatch, InputStatistics, TransitionBatch
 
-
-class Capability(Enum):
-    """What a config can ask of a learner. The value completes "needs a learner that ..."."""
-
-    TD_ERRORS = "reports per-sample TD errors"
-    """replay.prioritized: priorities are set from each update's |TD errors|."""
-    SEQUENCE_INPUT = "trains a recurrent encoder through its critic"
-    """encoder.kind=gru: the GRU learns from the critic's loss on sequence windows."""
-    STACKED_INPUT = "reads stacked observations in its updates"
-    """encoder.stack > 1: updates encode the sampler's stacks of past observations."""
-    NOISE_PROCESS = "adds the chosen noise to a deterministic actor"
-    """exploration.kind=ou: Ornstein-Uhlenbeck noise on a deterministic actor's actions."""
-    NOISY_ACTOR = "has an actor of noisy layers"
-    """exploration.kind=noisy: a NoisyLinear actor with one noise head per env."""
-
-
-TD_LEARNER = frozenset({Capability.TD_ERRORS, Capability.STACKED_INPUT})
-"""What every TD learner here has (DQN, SAC): per-sample TD errors, and updates that read
-the encoder's batches, stacked ones too."""
-ACTOR_CRITIC = TD_LEARNER | {Capability.SEQUENCE_INPUT, Capability.NOISE_PROCESS}
-"""DDPG's and TD3's besides: a critic whose loss trains a GRU encoder, and a deterministic
-actor that explores with the noise the config chooses."""
-
-CAPABILITIES: dict[str, frozenset[Capability]] = {
-    "ddpg": ACTOR_CRITIC | {Capability.NOISY_ACTOR},
-    "td3": ACTOR_CRITIC,
-    "sac": TD_LEARNER,
-    "dqn": TD_LEARNER,
-    "gcsl": frozenset({Capability.STACKED_INPUT}),  # supervised: no TD target, no critic
-    "ppo": frozenset(),  # on-policy, from plain observations
-    "coop": frozenset(),  # its DDPG's updates go through the pair, which reports no TD errors
-}
-"""What each algo's learner declares, in the order refusals name them; every learner class's
-`capabilities` is its algo's entry here."""
+__all__ = [
+    "CAPABILITIES",
+    "Capability",
+    "Learner",
+    "OffPolicyLearner",
+    "OnPolicyLearner",
+    "TDErrorSource",
+    "TargetNetworks",
+    "reports_td_errors",
+]
 
 
 class Learner(Protocol):

@@ -17,24 +17,34 @@ import typing
 from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
-from hindsight.config import checks
+from hindsight.config import checks, migrate
 from hindsight.config.build import apply_overrides, build
 from hindsight.config.fields import (
     AT_LEAST_ONE,
     NON_NEGATIVE,
     POSITIVE,
     PROBABILITY,
-    TAU,
     UNIT,
-    Discount,
     EntryPoint,
-    Gamma,
     NonBlank,
-    Only,
+    OneOf,
     Pair,
     Range,
     TorchDevice,
-    Widths,
+)
+from hindsight.config.learners import (
+    LEARNERS,
+    SECTION,
+    AlgoConfig,
+    CoopConfig,
+    DDPGConfig,
+    DQNConfig,
+    GCSLConfig,
+    LearnerConfig,
+    PPOConfig,
+    SACConfig,
+    TD3Config,
+    check_capabilities,
 )
 
 ConfigError = checks.ConfigError
@@ -42,9 +52,35 @@ ConfigError = checks.ConfigError
 here, where user code that catches it has always found it."""
 
 Strategy = Literal["future", "final", "episode", "random", "none"]
-Algo = Literal["auto", "ddpg", "dqn", "td3", "sac", "gcsl", "ppo", "coop"]
+Algo = str
+"""An algo: auto or the name of a registered learner (`hindsight.config.learners.LEARNERS`)."""
 STRATEGIES: tuple[str, ...] = typing.get_args(Strategy)
-ALGOS: tuple[str, ...] = typing.get_args(Algo)
+ALGOS: tuple[str, ...] = ("auto", *LEARNERS)
+__all__ = [
+    "ALGOS",
+    "AlgoConfig",
+    "STRATEGIES",
+    "Algo",
+    "ConfigError",
+    "CoopConfig",
+    "DDPGConfig",
+    "DQNConfig",
+    "EncoderConfig",
+    "ExplorationConfig",
+    "GCSLConfig",
+    "HerConfig",
+    "LearnerConfig",
+    "NormalizerConfig",
+    "PPOConfig",
+    "ReplayConfig",
+    "RewardConfig",
+    "SACConfig",
+    "Strategy",
+    "TD3Config",
+    "TrainConfig",
+    "replace",
+    "with_overrides",
+]
 
 
 @dataclass(frozen=True)
@@ -84,206 +120,6 @@ class NormalizerConfig:
 
     def __post_init__(self) -> None:
         checks.check_fields(self, "normalizer")
-
-
-@dataclass(frozen=True)
-class DDPGConfig:
-    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
-    """Hidden layer widths of actor and critic (ReLU)."""
-    actor_lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the actor."""
-    critic_lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the critic(s)."""
-    gamma: Annotated[float | None, Discount(example_horizon=50)] = None
-    tau: Annotated[float, TAU] = 0.05
-    """Target update rate: targets move this fraction toward the online nets at each target
-    update (once per cycle; baselines' polyak 0.95 is tau 0.05)."""
-    action_l2: Annotated[float, NON_NEGATIVE] = 1.0
-    """L2 penalty on the actor's pre-scaled (tanh) output."""
-    clip_target: bool = True
-    """Clip the critic target to the discounted-return range of the reward range found at
-    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
-    random_eps: Annotated[float, PROBABILITY] = 0.3
-    """Exploration: probability of a uniform random action."""
-    noise_eps: Annotated[float, NON_NEGATIVE] = 0.2
-    """Exploration: std of Gaussian action noise, as a fraction of the action range."""
-    layer_norm: bool = False
-    """LayerNorm after each hidden Linear of actor and critic (mrl's Fetch nets)."""
-
-    def __post_init__(self) -> None:
-        checks.check_fields(self, "ddpg")
-        checks.check_discount_clip("ddpg", self.gamma, self.clip_target)
-
-
-@dataclass(frozen=True)
-class DQNConfig:
-    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256,)
-    """Hidden layer widths of Q(o || g, .) (ReLU); the paper's bit-flipping net is one of 256."""
-    lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the Q network."""
-    gamma: Gamma = None
-    tau: Annotated[float, Range(gt=0, le=1, note="1 copies the online net")] = 1.0
-    """Target update rate per target update (once per cycle); 1 copies the online net, DQN's
-    periodic target. 0.05 learnt bit flipping n=50 far slower."""
-    double: bool = True
-    """Double DQN: the online net picks the next action and the target net values it."""
-    loss: Literal["mse", "huber"] = "mse"
-    """TD loss: mse or huber (smooth L1, delta 1). Huber caps the gradient of the large early
-    errors of -1/0 returns and was slower on bit flipping; it suits unbounded rewards."""
-    clip_target: bool = True
-    """Clip the TD target to the discounted-return range of the reward range found at
-    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
-    epsilon_start: Annotated[float, PROBABILITY] = 1.0
-    """Epsilon-greedy: probability of a uniform random action at the first step."""
-    epsilon_end: Annotated[float, PROBABILITY] = 0.1
-    """Epsilon after the decay; kept from then on."""
-    epsilon_decay_steps: Annotated[int, NON_NEGATIVE] = 10_000
-    """Exploring env steps (per process) over which epsilon falls linearly; 0: always end."""
-
-    def __post_init__(self) -> None:
-        checks.check_fields(self, "dqn")
-        checks.check_discount_clip("dqn", self.gamma, self.clip_target)
-
-
-@dataclass(frozen=True)
-class TD3Config:
-    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
-    """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
-    actor_lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the actor."""
-    critic_lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the critic(s)."""
-    gamma: Gamma = None
-    tau: Annotated[float, TAU] = 0.005
-    """Soft target update fraction, applied at every delayed actor step (not per cycle)."""
-    policy_delay: Annotated[int, AT_LEAST_ONE] = 2
-    """Critic steps per actor (and target) step."""
-    target_noise: Annotated[float, NON_NEGATIVE] = 0.2
-    """Std of the smoothing noise on target actions, in [-1, 1] action units."""
-    target_noise_clip: Annotated[float, NON_NEGATIVE] = 0.5
-    """Smoothing noise is clipped to +-this."""
-    action_l2: Annotated[float, NON_NEGATIVE] = 1.0
-    """L2 penalty on the actor's pre-scaled (tanh) output."""
-    clip_target: bool = True
-    """Clip the critic target to the discounted-return range of the reward range found at
-    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
-    random_eps: Annotated[float, PROBABILITY] = 0.3
-    """Exploration: probability of a uniform random action."""
-    noise_eps: Annotated[float, NON_NEGATIVE] = 0.2
-    """Exploration: std of Gaussian action noise, as a fraction of the action range."""
-
-    def __post_init__(self) -> None:
-        checks.check_fields(self, "td3")
-        checks.check_discount_clip("td3", self.gamma, self.clip_target)
-
-
-@dataclass(frozen=True)
-class SACConfig:
-    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
-    """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
-    actor_lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the actor."""
-    critic_lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the critic(s)."""
-    alpha_lr: Annotated[float, POSITIVE] = 1e-3
-    """Learning rate of log(alpha), the entropy temperature."""
-    gamma: Gamma = None
-    tau: Annotated[float, TAU] = 0.005
-    """Soft target update fraction, applied after every critic step (not per cycle)."""
-    init_alpha: Annotated[float, POSITIVE] = 0.1
-    """Initial entropy temperature."""
-    target_entropy: Annotated[float | None, Range(none="-action_dim")] = None
-    """Entropy the temperature aims for; None resolves to -action_dim."""
-    log_std_bounds: Annotated[tuple[float, ...], Pair(strict=True, example="[-20,2]")] = (
-        -20.0,
-        2.0,
-    )
-    """Clamp of the actor's log standard deviation (low, high)."""
-    action_l2: Annotated[float, NON_NEGATIVE] = 0.0
-    """L2 penalty on the squashed (pre-scaled) action; 0 by default as entropy already
-    regularises the policy."""
-    clip_target: bool = True
-    """Clip the soft target to the discounted-return range of the reward range found at
-    start-up ([-1/(1-gamma), 0] for -1/0 rewards); no clip where that range is unknown."""
-
-    def __post_init__(self) -> None:
-        checks.check_fields(self, "sac")
-        checks.check_discount_clip("sac", self.gamma, self.clip_target)
-
-
-@dataclass(frozen=True)
-class PPOConfig:
-    """PPO (Schulman et al. 2017) for Box actions, on-policy: a PPO round is one cycle, whose
-    num_envs * episodes_per_cycle fresh episodes are the rollout (no replay, no HER; the
-    reward is the env's compute_reward for the episode's own goal). The policy is
-    tanh(x), x ~ N(mean(o || g), exp(log_std)); acting deterministically takes tanh(mean)."""
-
-    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
-    """Hidden layer widths of the policy mean and of the value function (ReLU); coop needs the
-    mean's to equal ddpg.hidden_sizes, as the actors are copied into each other."""
-    lr: Annotated[float, POSITIVE] = 3e-4
-    """Adam learning rate of policy, log std and value function (one optimiser)."""
-    gamma: Gamma = None
-    gae_lambda: Annotated[
-        float, Range(ge=0, le=1, note="0: one-step TD advantage, 1: Monte Carlo")
-    ] = 0.95
-    """lambda of GAE (Schulman et al. 2016): 0 is the one-step TD advantage, 1 Monte Carlo."""
-    clip_range: Annotated[float, Range(gt=0, lt=1, note="PPO's epsilon, 0.2 in the paper")] = 0.2
-    """epsilon of the clipped surrogate: the ratio pi/pi_old is clipped to [1 - eps, 1 + eps]."""
-    epochs: Annotated[int, AT_LEAST_ONE] = 10
-    """Passes over each rollout."""
-    minibatch_size: Annotated[int, AT_LEAST_ONE] = 64
-    """Steps per gradient step; each epoch shuffles the rollout into minibatches of this size
-    (the last one smaller)."""
-    ent_coef: Annotated[float, Range(ge=0, note="0: no entropy bonus")] = 0.0
-    """Entropy bonus weight (entropy of the Gaussian before tanh); 0: none (CleanRL and SB3's
-    default for continuous actions)."""
-    vf_coef: Annotated[float, POSITIVE] = 0.5
-    """Weight of the value loss in the joint loss."""
-    max_grad_norm: Annotated[float, POSITIVE] = 0.5
-    """Global gradient-norm clip of each step."""
-    init_log_std: Annotated[float, Range(ge=-5, le=2)] = 0.0
-    """Initial log std of the Gaussian (state-independent, learnt)."""
-    normalize_advantage: bool = True
-    """Standardise the advantages of each minibatch (mean 0, std 1)."""
-    clip_target: bool = True
-    """Clip the value targets (GAE returns) and bootstrap values to the discounted-return
-    range of the reward range found at start-up; no clip where that range is unknown."""
-
-    def __post_init__(self) -> None:
-        checks.check_fields(self, "ppo")
-        checks.check_discount_clip("ppo", self.gamma, self.clip_target)
-
-
-@dataclass(frozen=True)
-class CoopConfig:
-    """PPO+DDPG cooperation (`--algo coop`). PPO's
-    sampled episodes feed its own on-policy update and DDPG+HER's replay; DDPG, the learner
-    that is evaluated and checkpointed as the run's policy, learns only from them (unless
-    ddpg_act_every). A round is one cycle: sync, collect, DDPG updates, PPO update, sync.
-    ddpg.* configures DDPG, ppo.* PPO; the two share one input normaliser."""
-
-    mode: Literal["v1", "v2"] = "v1"
-    """v1: copy the actors one way at a time (PPO's mean <- DDPG's actor before rounds,
-    DDPG's online actor <- PPO's mean after rounds; targets adapt by their soft updates).
-    v2: after every swap_every-th round exchange the actors outright (DDPG's online and
-    target actor take PPO's mean, PPO's mean takes DDPG's online actor; Adam moments move
-    with the weights)."""
-    ppo_from_ddpg_every: Annotated[int, Range(ge=0, unit="rounds", note="0: never")] = 1
-    """v1: before every N-th round PPO's policy mean becomes a copy of DDPG's actor (1: every
-    round, a round being each env's episode). 0: never."""
-    ddpg_from_ppo_every: Annotated[int, Range(ge=0, unit="rounds", note="0: never")] = 2
-    """v1: after every N-th round DDPG's online actor becomes a copy of PPO's mean. 0: never."""
-    swap_every: Annotated[int, Range(ge=1, unit="rounds")] = 2
-    """v2: after every N-th round the actors swap."""
-    ddpg_act_every: Annotated[int, Range(ge=0, unit="rounds", note="0: DDPG never acts")] = 0
-    """Every N-th round DDPG also collects one batch of episodes with its own exploration
-    (ddpg.noise_eps, ddpg.random_eps) into the replay only (PPO never sees them); 0: DDPG
-    never acts."""
-
-    def __post_init__(self) -> None:
-        checks.check_fields(self, "coop")
-        checks.check_coop_mode(self.mode, checks.changed_fields(self))
 
 
 @dataclass(frozen=True)
@@ -444,33 +280,6 @@ class EncoderConfig:
 
 
 @dataclass(frozen=True)
-class GCSLConfig:
-    """Goal-conditioned supervised learning (Ghosh et al. 2021): (s_t, a_t) relabeled with a
-    goal achieved later in the same episode (the sampler's `future` goals), the policy fit by
-    maximum likelihood; no critic, no reward."""
-
-    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256)
-    """Hidden layer widths of the policy (ReLU)."""
-    lr: Annotated[float, POSITIVE] = 1e-3
-    """Adam learning rate of the policy."""
-    gamma: Gamma = None
-    """Only the discount the sampler attaches to samples; GCSL's loss has none."""
-    clip_target: Annotated[bool, Only(False, "GCSL has no TD target to clip")] = False
-    """GCSL has no TD target: must stay false (kept so every learner section has it)."""
-    random_eps: Annotated[float, PROBABILITY] = 0.3
-    """Exploration: probability of a uniform random action (discrete and Box actions)."""
-    noise_eps: Annotated[float, NON_NEGATIVE] = 0.2
-    """Exploration (Box actions): std of Gaussian action noise, in [-1, 1] units."""
-
-    def __post_init__(self) -> None:
-        checks.check_fields(self, "gcsl")
-
-
-AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig | PPOConfig
-"""A learner's section; each has hidden_sizes, gamma and clip_target."""
-
-
-@dataclass(frozen=True)
 class TrainConfig:
     env_id: Annotated[str, NonBlank("a gymnasium id or module:Class")] = "FetchReach-v4"
     """A registered gymnasium id or a `module:Class` entry point."""
@@ -483,10 +292,10 @@ class TrainConfig:
     """Share of training episodes that start with the box held in the gripper, the paper's aid
     for pick-and-place (section 4.1: half); Fetch envs with an object and a free gripper only.
     Evaluation episodes always start from the env's own reset."""
-    algo: Algo = "auto"
+    algo: Annotated[Algo, OneOf(ALGOS)] = "auto"
     """Learner: ddpg, td3, sac, ppo (Box actions), dqn (Discrete actions), gcsl (either),
-    coop (PPO explores for DDPG+HER, their actors synced; see the coop section), or auto: sac
-    for Box actions, dqn for Discrete ones (measured: benchmarks.goal_envs)."""
+    coop (PPO explores for DDPG+HER, their actors synced), or auto: sac for Box actions, dqn
+    for Discrete ones (benchmarks.goal_envs). Its settings are the learner section."""
     seed: Annotated[int, NON_NEGATIVE] = 0
     """Seeds every generator of the run (numpy, torch, envs), per rank and stream."""
     total_steps: Annotated[int, AT_LEAST_ONE] = 100_000
@@ -562,29 +371,30 @@ class TrainConfig:
     """Put the replay storage into checkpoints, so a resumed run continues bit for bit."""
     her: HerConfig = field(default_factory=HerConfig)
     normalizer: NormalizerConfig = field(default_factory=NormalizerConfig)
-    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
-    dqn: DQNConfig = field(default_factory=DQNConfig)
-    td3: TD3Config = field(default_factory=TD3Config)
-    sac: SACConfig = field(default_factory=SACConfig)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
-    coop: CoopConfig = field(default_factory=CoopConfig)
+    learner: LearnerConfig | None = None
+    """The chosen learner's settings (`[learner]`, `--set learner.tau=...`): the section of
+    algo's entry in the registry, its defaults where unset; None while algo is auto, until
+    start-up has chosen the learner."""
     reward: RewardConfig = field(default_factory=RewardConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
-    gcsl: GCSLConfig = field(default_factory=GCSLConfig)
 
     def __post_init__(self) -> None:
         checks.check_fields(self)
+        if self.learner is None and self.algo in LEARNERS:
+            object.__setattr__(self, "learner", LEARNERS[self.algo].config())
+        checks.check_learner_section(
+            self.algo, self.learner, LEARNERS[self.algo].config if self.algo in LEARNERS else None
+        )
         if self.horizon is not None:
             checks.check_horizon(self.buffer_size, self.horizon)
         r = self.replay
         uniform_one_step = not (
             r.windowed or r.prioritized or r.fresh_frac > 0 or r.movement_share > 0
         )
-        checks.check_capabilities(self)
+        check_capabilities(self)
         checks.check_recurrent(self.encoder.kind, uniform_one_step)
-        checks.check_sections_used(self.algo, self)
         checks.check_on_policy(
             self.algo,
             collect_mode=self.collect_mode,
@@ -602,15 +412,31 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
-        return build(cls, data)  # type: ignore[no-any-return]
+        """The config of a nested dict in the current shape (one learner section); its
+        `learner` table is built as the section of its algo."""
+        algo = data.get("algo", "auto")
+        spec = LEARNERS.get(algo) if isinstance(algo, str) else None
+        sections = {SECTION: spec.config} if spec is not None else {}
+        return build(cls, data, sections=sections)  # type: ignore[no-any-return]
 
 
 def replace(config: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
-    """Return a copy with dotted-key overrides (`ddpg.tau`) applied, type-checked."""
+    """Return a copy with dotted-key overrides (`learner.tau`, `replay.n_step`) applied,
+    type-checked. A new algo starts from its learner's defaults."""
     return with_overrides(config.to_dict(), overrides)
 
 
 def with_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> TrainConfig:
-    """The config of the nested dict `data` (a saved config.json) with dotted-key overrides
-    applied before anything is validated, so an override can fix a saved value."""
+    """The config of the nested dict `data` (a saved config.json, of this version or an
+    earlier one) with dotted-key overrides applied before anything is validated, so an
+    override can fix a saved value. Keys of the earlier per-learner sections (`ddpg.tau`)
+    are read as the learner's (`learner.tau`), with a note."""
+    data = migrate.current_shape(data)
+    algo = overrides.get("algo", data.get("algo", "auto"))
+    overrides = migrate.current_keys(overrides, algo)
+    if algo != data.get("algo"):
+        data = {**data, SECTION: None}  # another learner: its own defaults
+    learner_keys = [k for k in overrides if k.split(".")[0] == SECTION]
+    if learner_keys:
+        data = {**data, SECTION: migrate.learner_table(algo, data.get(SECTION), learner_keys)}
     return TrainConfig.from_dict(apply_overrides(data, overrides))

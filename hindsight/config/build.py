@@ -11,21 +11,24 @@ import inspect
 import textwrap
 import types
 import typing
+from collections.abc import Mapping
 from functools import cache
 from typing import Any, Literal, Union
 
 from hindsight.config.checks import ConfigError, field_doc
 
 RENAMED = {
-    "ddpg.polyak": "ddpg.tau = 1 - polyak (the fraction moved toward the online net)",
-    "dqn.polyak": "dqn.tau = 1 - polyak (1 copies the online net)",
+    "learner.polyak": "learner.tau = 1 - polyak (the fraction moved toward the online net)",
 }
 """Keys of earlier versions: an override naming one is refused with its replacement."""
-_KEYS_HINT = "the keys are those of a run's config.json (e.g. ddpg.actor_lr); check the spelling"
+_KEYS_HINT = (
+    "the keys are those of a run's config.json (e.g. learner.tau, replay.n_step); check the "
+    "spelling"
+)
 
 
 def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    """A copy of the nested dict `data` with dotted-key overrides (`ddpg.tau`) set; a key
+    """A copy of the nested dict `data` with dotted-key overrides (`learner.tau`) set; a key
     that is not in `data` (misspelt or renamed) is refused. Nothing is validated yet, so an
     override can fix a saved value."""
     data = copy.deepcopy(data)
@@ -45,7 +48,7 @@ def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str
 
 
 def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested config sections -> dotted keys (`ddpg.tau`), the form `--set` and
+    """Nested config sections -> dotted keys (`learner.tau`), the form `--set` and
     `apply_overrides` take; env_kwargs stays one value, being the env's own dict."""
     flat: dict[str, Any] = {}
     for key, value in data.items():
@@ -56,10 +59,13 @@ def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
+def build(
+    cls: type, data: dict[str, Any], prefix: str = "", sections: Mapping[str, type] | None = None
+) -> Any:
     """An instance of the dataclass `cls` from the nested dict `data` (a config.json), each
-    value checked against its field type; unknown keys are refused."""
-    hints = typing.get_type_hints(cls)
+    value checked against its field type; unknown keys are refused. `sections` names the
+    dataclass of a field whose type depends on another (the learner's section on algo)."""
+    hints = {**typing.get_type_hints(cls), **(sections or {})}
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = set(data) - names
     if unknown:
@@ -67,10 +73,12 @@ def build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
             f"unknown config key(s): {', '.join(prefix + u for u in sorted(unknown))}; "
             + _KEYS_HINT
         )
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for name, value in data.items():
         hint = hints[name]
-        if dataclasses.is_dataclass(hint):
+        if value is None and name in (sections or {}):
+            kwargs[name] = None
+        elif dataclasses.is_dataclass(hint):
             if not isinstance(value, dict):
                 raise ConfigError(
                     f"{prefix}{name} must be a table of fields, got {value!r}; e.g. "

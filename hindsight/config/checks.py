@@ -5,14 +5,12 @@ Each field of `hindsight.config` declares what it may hold beside itself
 `check_fields` is the one validator that reads those declarations, run by every section when
 it is built. The rules that relate fields to each other are the named `check_*` functions
 after it, each called with the values it relates; `check_horizon` needs the env's episode
-length and runs once the env is inspected. What a learner can be asked for is not listed
-here: `check_capabilities` reads what the learners declare (`hindsight.algos.kinds`, which
-imports no torch), once when the config is built and again when the run is built (algo auto
-is decided then). A refusal is a ConfigError that names the key, the value, what is allowed
-and the fix.
+length and runs once the env is inspected. What a learner can be asked for is its registry
+entry's (`hindsight.config.learners.check_capabilities`). A refusal is a ConfigError that
+names the key, the value, what is allowed and the fix.
 
 Imports go one way: `hindsight.config` imports this module and `hindsight.config.fields`;
-this module imports only `hindsight.config.fields` and the learners' declarations.
+this module imports only `hindsight.config.fields`.
 """
 
 from __future__ import annotations
@@ -26,13 +24,10 @@ from dataclasses import dataclass
 from functools import cache
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
-from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.config.fields import RULE_TYPES, Discount, FieldRule, TorchDevice
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
-
-    from hindsight.config import TrainConfig
 
 
 class ConfigError(ValueError):
@@ -126,16 +121,17 @@ def check_discount_clip(prefix: str, gamma: float | None, clip_target: bool) -> 
 
 
 COOP_MODE_FIELDS = {"v1": ("ppo_from_ddpg_every", "ddpg_from_ppo_every"), "v2": ("swap_every",)}
-"""The coop fields only one coop.mode reads."""
+"""The coop fields only one coop mode reads."""
 
 
 def check_coop_mode(mode: str, changed: Collection[str]) -> None:
-    """No schedule field of the other coop.mode (it would do nothing)."""
+    """No schedule field of the other coop mode (it would do nothing)."""
     other = "v2" if mode == "v1" else "v1"
     for name in COOP_MODE_FIELDS[other]:
         if name in changed:
             raise ConfigError(
-                f"coop.{name} does nothing in coop.mode {mode}: drop it or set coop.mode={other}"
+                f"learner.{name} does nothing in coop mode {mode}: drop it or set "
+                f"learner.mode={other}"
             )
 
 
@@ -189,28 +185,18 @@ def check_horizon(buffer_size: int, horizon: int) -> None:
         )
 
 
-def check_capabilities(config: TrainConfig) -> None:
-    """Refuse, in one line with its fix, an option that asks for a capability the chosen
-    learner does not declare (`algos.kinds.CAPABILITIES`). Algo auto passes here and is
-    checked again when the run is built, once the env has decided the learner."""
-    if config.algo == "auto":
-        return
-    encoder, exploration = config.encoder, config.exploration.kind
-    asked = (
-        (config.replay.prioritized, Capability.TD_ERRORS, "replay.prioritized"),
-        (encoder.kind == "gru", Capability.SEQUENCE_INPUT, "encoder.kind=gru"),
-        (encoder.stack > 1, Capability.STACKED_INPUT, "encoder.stack > 1"),
-        (exploration == "ou", Capability.NOISE_PROCESS, "exploration.kind=ou"),
-        (exploration == "noisy", Capability.NOISY_ACTOR, "exploration.kind=noisy"),
-    )
-    for demanded, capability, option in asked:
-        if demanded and capability not in CAPABILITIES[config.algo]:
-            able = ", ".join(algo for algo, has in CAPABILITIES.items() if capability in has)
-            field = option.split("=")[0].split(" ")[0]
-            raise ConfigError(
-                f"{option} is not supported with algo {config.algo}: it needs a learner that "
-                f"{capability.value} ({able}); drop {field} or choose one of those algos"
-            )
+def check_learner_section(algo: str, section: object, expected: type | None) -> None:
+    """The learner section is the one of algo's learner (`expected`), or none for algo auto."""
+    if expected is None and section is not None:
+        raise ConfigError(
+            "learner.* is set but algo is auto, which chooses the learner at start-up: give "
+            "--algo to set the learner's fields"
+        )
+    if expected is not None and not isinstance(section, expected):
+        raise ConfigError(
+            f"the learner section is a {type(section).__name__} but algo {algo} reads a "
+            f"{expected.__name__}: build the config with algo {algo}'s section"
+        )
 
 
 def check_recurrent(encoder_kind: str, uniform_one_step: bool) -> None:
@@ -223,46 +209,8 @@ def check_recurrent(encoder_kind: str, uniform_one_step: bool) -> None:
         )
 
 
-LEARNER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "gcsl", "ppo")
-SECTIONS_READ = {"coop": ("ddpg", "ppo", "coop")}
-"""The sections an algo reads when not only its own (coop: both learners and its schedule)."""
-
-
-def sections_read(algo: str) -> tuple[str, ...]:
-    """The learner sections (and coop's schedule) that `algo` reads."""
-    return SECTIONS_READ.get(algo, (algo,))
-
-
 ON_POLICY = ("ppo", "coop")
 """The algos trained by the on-policy schedule, which collects in its own process."""
-
-
-def unread_keys(keys: Collection[str], algo: str | None) -> list[str]:
-    """The dotted keys among `keys` that belong to a learner section `algo` does not read,
-    and `collect_mode` for the on-policy algos, whose schedule has no actor process (none
-    while the learner is still to be decided: algo None or auto)."""
-    if algo in (None, "auto"):
-        return []
-    read = sections_read(algo)
-    sections = (*LEARNER_SECTIONS, "coop")
-    unread = [k for k in keys if k.split(".")[0] in sections and k.split(".")[0] not in read]
-    return unread + [k for k in keys if k == "collect_mode" and algo in ON_POLICY]
-
-
-def check_sections_used(algo: str, config: DataclassInstance) -> None:
-    """Refuse options of a learner section the chosen algo does not read (e.g. ddpg.clip_target
-    on a td3 run), which would otherwise be ignored without a word."""
-    if algo == "auto":  # checked again once the env has decided the learner
-        return
-    read = sections_read(algo)
-    for name in (*LEARNER_SECTIONS, "coop"):
-        changed = [] if name in read else changed_fields(getattr(config, name))
-        if changed:
-            raise ConfigError(
-                f"{name}.{changed[0]} is set but algo is {algo}, which reads only "
-                f"{'.*, '.join(read)}.*: set {read[0]}.{changed[0]} instead (if it has one) or "
-                f"drop {name}.{changed[0]}"
-            )
 
 
 def check_on_policy(

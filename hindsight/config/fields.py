@@ -174,8 +174,20 @@ class EntryPoint:
 
 
 @dataclass(frozen=True)
+class OneOf:
+    """One of a list of names known only at run time (the registered learners)."""
+
+    choices: tuple[str, ...]
+
+    def problem(self, key: str, value: Any) -> str | None:
+        if value in self.choices:
+            return None
+        return f"unknown {key} {value!r}: choose one of {', '.join(self.choices)}"
+
+
+@dataclass(frozen=True)
 class Only:
-    """The one value a field may hold, and why (a field kept for symmetry: gcsl.clip_target)."""
+    """The one value a field may hold, and why (a field kept for symmetry: GCSL's clip_target)."""
 
     value: Any
     why: str
@@ -186,5 +198,5 @@ class Only:
         return f"{key} must be {str(self.value).lower()}: {self.why}"
 
 
-FieldRule = Range | Discount | Widths | Pair | NonBlank | TorchDevice | EntryPoint | Only
+FieldRule = Range | Discount | Widths | Pair | NonBlank | TorchDevice | EntryPoint | OneOf | Only
 RULE_TYPES = typing.get_args(FieldRule)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from hindsight.config import TrainConfig, with_overrides
+from hindsight.config import TrainConfig, migrate, with_overrides
 from hindsight.envs.state import generator_states, restore_generator_states
 from hindsight.runio import integrity, rundir
 from hindsight.runio.rundir import TEMP_SUFFIX, crash_point
@@ -138,13 +138,15 @@ def restore_run(data: dict[str, Any], parts: Parts, config: TrainConfig) -> Coun
 def resumed_config(run_dir: str | Path, overrides: dict[str, Any] | None = None) -> TrainConfig:
     """The saved config of the run in `run_dir`, with `overrides` (e.g. total_steps) on top."""
     data = load_checkpoint(run_dir)
-    rundir.check_resume(run_dir, data["config"], overrides or {})
+    saved = migrate.current_shape(data["config"])  # a run of an earlier version too
+    overrides = migrate.current_keys(overrides or {}, (overrides or {}).get("algo", saved["algo"]))
+    rundir.check_resume(run_dir, saved, overrides)
     counters = data["counters"]
     logged = _logged_env_steps(data)
     if logged is not None:
         rundir.check_progress(run_dir, int(counters["epoch"]), logged)
     integrity.check_no_later_work(run_dir, int(counters["epoch"]))
-    return with_overrides(data["config"], {**(overrides or {}), "out": str(run_dir)})
+    return with_overrides(saved, {**overrides, "out": str(run_dir)})
 
 
 def _logged_env_steps(data: dict[str, Any]) -> int | None:

@@ -20,6 +20,7 @@ from typing import Any
 
 from hindsight.config.build import flatten
 from hindsight.config.checks import ConfigError
+from hindsight.config.migrate import current_shape
 from hindsight.runio.crashpoint import crash_point
 
 TEMP_SUFFIX = ".tmp"
@@ -199,7 +200,7 @@ def check_resume(run_dir: str | Path, saved: dict[str, Any], overrides: dict[str
                 "the optimiser state; start a new run with a fresh --out to use another"
             )
         if key in IDENTITY_KEYS or part[-1] == "hidden_sizes":
-            old = saved.get(part[0]) if len(part) == 1 else saved.get(part[0], {}).get(part[1])
+            old = _get(saved, part)
             if _same(old, value):
                 continue
             raise ConfigError(
@@ -231,7 +232,9 @@ def _check_config_json(run_dir: str | Path, saved: dict[str, Any], run: str) -> 
             on_disk = json.loads(config_json.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError):
             on_disk = None
-        if not isinstance(on_disk, dict):
+        if isinstance(on_disk, dict):
+            on_disk = current_shape(on_disk)  # a run of an earlier version too
+        else:
             raise ConfigError(
                 f"{config_json} is not a JSON config; restore it, or delete it to resume from "
                 "the checkpoint's own config"

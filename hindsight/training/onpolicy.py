@@ -24,6 +24,7 @@ import numpy as np
 from hindsight.algos.coop import Coop
 from hindsight.algos.factory import rollout_learner
 from hindsight.config import TrainConfig
+from hindsight.config.learners import CoopConfig, DDPGConfig, ppo_section, section_of
 from hindsight.runio.checkpoint import Counters
 from hindsight.runio.logger import ProgressLogger
 from hindsight.training import guards
@@ -55,9 +56,10 @@ class OnPolicyTrainer(Trainer):
         learner = parts.learner
         self.coop = learner if learner.kind == "coop" else None
         self.ppo = rollout_learner(learner)
-        ddpg = config.ddpg
+        section = self.config.learner
+        ddpg = section.ddpg if isinstance(section, CoopConfig) else DDPGConfig()
         self.ddpg_exploration = GaussianExploration(ddpg.noise_eps, ddpg.random_eps)
-        """How DDPG explores in the rounds it collects (coop.ddpg_act_every)."""
+        """How coop's DDPG explores in the rounds it collects (learner.ddpg_act_every)."""
 
     def rollout(self, actor: Actor, exploration: Exploration) -> tuple[EpisodeBatch, RolloutStats]:
         p, c = self.parts, self.counters
@@ -102,7 +104,8 @@ class OnPolicyTrainer(Trainer):
         t1 = time.perf_counter()
         self.timings["collect"] += t1 - t0
         metrics = self.ppo.learn(rollout, self.rewards(rollout), self.parts.rng)
-        c.updates += cfg.ppo.epochs * -(-rollout.num_steps // cfg.ppo.minibatch_size)
+        ppo = ppo_section(cfg)
+        c.updates += ppo.epochs * -(-rollout.num_steps // ppo.minibatch_size)
         self.timings["update"] += time.perf_counter() - t1
         if coop is None:
             self.observe(rollout)
@@ -112,7 +115,7 @@ class OnPolicyTrainer(Trainer):
 
     def coop_updates(self, coop: Coop, batches: list[EpisodeBatch]) -> dict[str, float]:
         """PPO's episodes (and DDPG's own, in its rounds) -> replay; DDPG updates; sync."""
-        every = self.config.coop.ddpg_act_every
+        every = section_of(self.config, CoopConfig).ddpg_act_every
         if every and coop.rounds % every == every - 1:
             batches.append(self.rollout(coop.ddpg.policy(), self.ddpg_exploration)[0])
         for episodes in batches:

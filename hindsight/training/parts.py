@@ -24,7 +24,8 @@ from hindsight.algos.factory import (
     target_bounds,
 )
 from hindsight.config import TrainConfig
-from hindsight.config.checks import ConfigError, check_capabilities, check_horizon
+from hindsight.config.checks import ConfigError, check_horizon
+from hindsight.config.learners import algo_section, check_capabilities, ppo_section
 from hindsight.device import check_device
 from hindsight.distributed import step_accounting
 from hindsight.envs import FlatGoalEnv, make_vector_env
@@ -223,8 +224,7 @@ def memory_needed(config: TrainConfig, info: GoalEnvInfo) -> tuple[int, int]:
     episodes = max(config.buffer_size // T, config.num_envs)
     row = info.obs_dim + 2 * info.goal_dim + info.action_dim
     storage = episodes * ((T + 1) * row * 4 + T * 5 + 8)
-    section = getattr(config, config.algo, None)
-    width = sum(getattr(section, "hidden_sizes", (256, 256, 256)))
+    width = sum(algo_section(config).hidden_sizes)
     sample = 4 * (8 * (info.obs_dim + info.goal_dim + info.action_dim) + 16 * width)
     return storage, config.batch_size * sample
 
@@ -260,13 +260,13 @@ def startup_line(config: TrainConfig, parts: Parts) -> str:
     clip of replay learners, PPO's clip of its value targets (coop: both); GCSL has none."""
     info = parts.env_info
     td_clip = _clip(target_bounds(config, info, resolve_gamma(config, info.horizon)))
-    ppo_clip = f"PPO value-target clip {_clip(ppo_value_bounds(config, info))}"
-    clips = {
-        "ppo": ppo_clip,
-        "coop": f"DDPG TD-target clip {td_clip}; {ppo_clip}",
-        "gcsl": "no critic (GCSL fits relabeled actions)",
-    }
-    clip = clips.get(config.algo, f"TD-target clip {td_clip}")
+    if config.algo in ("ppo", "coop"):
+        ppo_clip = f"PPO value-target clip {_clip(ppo_value_bounds(config, info))}"
+        clip = ppo_clip if config.algo == "ppo" else f"DDPG TD-target clip {td_clip}; {ppo_clip}"
+    elif config.algo == "gcsl":
+        clip = "no critic (GCSL fits relabeled actions)"
+    else:
+        clip = f"TD-target clip {td_clip}"
     decided = f"; defaults: {parts.defaults_note}" if parts.defaults_note else ""
     return f"env {config.env_id}: {describe_env(info)}; {clip}; {schedule_line(config)}{decided}"
 
@@ -283,7 +283,7 @@ def cycle_line(config: TrainConfig, parts: Parts) -> str:
     line = step_accounting(world, config.num_envs, config.episodes_per_cycle, horizon, replay_batch)
     if config.algo not in ("ppo", "coop"):
         return line
-    ppo = config.ppo
+    ppo = ppo_section(config)
     return (
         f"{line}; PPO learns from each cycle's episodes (no replay, no HER): {ppo.epochs} epochs "
         f"of minibatches of {ppo.minibatch_size} steps"

@@ -105,13 +105,17 @@ def test_coop_is_ddpg_to_the_replay_and_its_state_keeps_the_sync_clock(rng):
 
 
 def test_coop_needs_actors_of_one_shape_and_mode_specific_fields():
-    with pytest.raises(ValueError, match="ppo.hidden_sizes equal to ddpg.hidden_sizes"):
+    with pytest.raises(
+        ValueError, match="learner.ppo.hidden_sizes equal to learner.ddpg.hidden_sizes"
+    ):
         coop(**{"ppo.hidden_sizes": [16]})
-    with pytest.raises(ValueError, match="coop.swap_every does nothing in coop.mode v1"):
+    with pytest.raises(ValueError, match="learner.swap_every does nothing in coop mode v1"):
         coop(**{"coop.swap_every": 3})
-    with pytest.raises(ValueError, match="coop.ddpg_from_ppo_every must be >= 0"):
+    with pytest.raises(ValueError, match="learner.ddpg_from_ppo_every must be >= 0"):
         coop(**{"coop.ddpg_from_ppo_every": -1})
-    with pytest.raises(ValueError, match="ppo.lr is set but algo is ddpg"):
+    with pytest.raises(
+        ValueError, match="ppo.lr names the ppo section, but a run carries only its own"
+    ):
         replace(TrainConfig(algo="ddpg"), {"ppo.lr": 1e-3})
-    with pytest.raises(ValueError, match="coop.mode is set but algo is ppo"):
+    with pytest.raises(ValueError, match="coop.mode names the coop section"):
         replace(TrainConfig(algo="ppo"), {"coop.mode": "v2"})

@@ -156,10 +156,10 @@ def test_dqn_refuses_continuous_actions_and_bad_config():
     box = GoalEnvInfo(2, 2, 1, 10, np.array([-1.0]), np.array([1.0]), None)
     with pytest.raises(ValueError, match="--algo ddpg"):
         make_learner(DQN, DQNConfig(), box, GAMMA)
-    with pytest.raises(ConfigError, match="unknown dqn.loss 'l1': choose one of mse, huber"):
-        replace(TrainConfig(), {"algo": "dqn", "dqn.loss": "l1"})
+    with pytest.raises(ConfigError, match="unknown learner.loss 'l1': choose one of mse, huber"):
+        replace(TrainConfig(), {"algo": "dqn", "learner.loss": "l1"})
     with pytest.raises(ConfigError, match="epsilon_end"):
-        replace(TrainConfig(), {"dqn.epsilon_end": 1.5})
+        replace(TrainConfig(), {"learner.epsilon_end": 1.5})
 
 
 def test_cli_trains_and_evaluates_dqn_on_bit_flipping(tmp_path, capsys):
@@ -172,7 +172,7 @@ def test_cli_trains_and_evaluates_dqn_on_bit_flipping(tmp_path, capsys):
     assert code == 0
     saved = json.loads((out / "config.json").read_text())
     assert saved["algo"] == "dqn" and saved["env_kwargs"] == {"n_bits": 4}
-    assert saved["dqn"]["double"] is True
+    assert saved["learner"]["double"] is True and "dqn" not in saved
     capsys.readouterr()
     assert main(["eval", str(out), "--episodes", "8", "--json"]) == 0
     figures = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

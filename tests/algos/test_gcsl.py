@@ -76,7 +76,7 @@ def test_gcsl_solves_five_bits_in_1600_steps(tmp_path):
             "batch_size": 128,
             "cycles_per_epoch": 5,
             "eval_episodes": 16,
-            "gcsl.hidden_sizes": [256],
+            "learner.hidden_sizes": [256],
             "progress": "none",
             "out": str(tmp_path),
         },

@@ -25,7 +25,8 @@ from hindsight.config import (
     TrainConfig,
     replace,
 )
-from hindsight.config.checks import ConfigError, check_capabilities
+from hindsight.config.checks import ConfigError
+from hindsight.config.learners import check_capabilities
 from hindsight.training import parts
 from hindsight.training.parts import build_parts
 from tests.helpers import BOX_INFO, random_batch

@@ -66,7 +66,7 @@ def test_heads_differ_and_partial_renoise_touches_one_layer_of_the_masked_heads(
 def test_noisy_heads_draw_everything_first_then_one_layer_per_episode_start():
     torch.manual_seed(0)
     config = replace(TrainConfig(algo="ddpg"), {"exploration.kind": "noisy", "num_envs": 2})
-    learner = build_learner(replace(config, {"ddpg.hidden_sizes": [8, 8]}), BOX_INFO)
+    learner = build_learner(replace(config, {"learner.hidden_sizes": [8, 8]}), BOX_INFO)
     actor = learner.policy()
     assert isinstance(actor, NoisyTanhActor)
     explore, rng = NoisyHeads("one_layer"), np.random.default_rng(0)
@@ -88,7 +88,7 @@ def test_noisy_heads_draw_everything_first_then_one_layer_per_episode_start():
 def test_ddpg_with_a_noisy_actor_trains_sigma_and_keeps_its_target_noise_free():
     torch.manual_seed(0)
     config = replace(
-        TrainConfig(algo="ddpg"), {"exploration.kind": "noisy", "ddpg.hidden_sizes": [16]}
+        TrainConfig(algo="ddpg"), {"exploration.kind": "noisy", "learner.hidden_sizes": [16]}
     )
     learner = cast(DDPG, build_learner(config, BOX_INFO))
     actor_net = cast(NoisyMLP, learner.actor)  # exploration.kind=noisy

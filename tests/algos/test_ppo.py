@@ -141,11 +141,11 @@ def test_ppo_offers_no_replay_update_and_round_trips_its_state(rng):
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("clip_range", 0.0, "ppo.clip_range must be in \\(0, 1\\)"),
-        ("gae_lambda", 1.5, "ppo.gae_lambda must be in \\[0, 1\\]"),
-        ("epochs", 0, "ppo.epochs must be >= 1"),
-        ("ent_coef", -0.1, "ppo.ent_coef must be >= 0"),
-        ("hidden_sizes", (0,), "ppo.hidden_sizes must be positive layer widths"),
+        ("clip_range", 0.0, "learner.clip_range must be in \\(0, 1\\)"),
+        ("gae_lambda", 1.5, "learner.gae_lambda must be in \\[0, 1\\]"),
+        ("epochs", 0, "learner.epochs must be >= 1"),
+        ("ent_coef", -0.1, "learner.ent_coef must be >= 0"),
+        ("hidden_sizes", (0,), "learner.hidden_sizes must be positive layer widths"),
     ],
 )
 def test_bad_ppo_values_are_refused_naming_the_field(field, value, message):

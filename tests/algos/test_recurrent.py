@@ -16,8 +16,9 @@ from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.factory import build_encoder, build_learner
 from hindsight.algos.recurrent import GRUEncoder
 from hindsight.algos.td3 import TD3
-from hindsight.config import EncoderConfig, TrainConfig, replace
+from hindsight.config import DDPGConfig, EncoderConfig, TD3Config, TrainConfig, replace
 from hindsight.config.checks import ConfigError
+from hindsight.config.learners import section_of
 from hindsight.envs import inspect_goal_env, make_env, make_vector_env
 from hindsight.policy import load
 from hindsight.replay import HerSampler
@@ -139,7 +140,9 @@ def test_the_critic_trains_the_gru_and_the_target_gru_follows_by_tau(cls, sectio
         if learner.targets is not None:  # DDPG's, which the trainer moves; TD3 moves its own
             learner.targets.update()
     assert not torch.equal(online, flat(encoder.gru))
-    tau = getattr(config, section).tau
+    tau = (
+        section_of(config, DDPGConfig) if section == "ddpg" else section_of(config, TD3Config)
+    ).tau
     moved = flat(encoder.gru_target) - target
     assert moved.abs().sum() > 0 and moved.abs().max() <= tau * 2
 

@@ -90,11 +90,11 @@ def test_targets_follow_each_step_and_state_round_trips(rng):
 
 def test_config_cli_and_errors():
     config = config_from_args(
-        build_parser().parse_args(["train", "--algo", "sac", "--set", "sac.init_alpha=0.2"])
+        build_parser().parse_args(["train", "--algo", "sac", "--set", "learner.init_alpha=0.2"])
     )
-    assert config.algo == "sac" and config.sac.init_alpha == 0.2
+    assert config.algo == "sac" and config.learner == SACConfig(init_alpha=0.2)
     assert isinstance(build_learner(config, INFO), SAC)
-    with pytest.raises(ConfigError, match="sac.init_alpha"):
+    with pytest.raises(ConfigError, match="learner.init_alpha"):
         SACConfig(init_alpha=0.0)
     with pytest.raises(ConfigError, match="log_std_bounds"):
         SACConfig(log_std_bounds=(2.0, -2.0))

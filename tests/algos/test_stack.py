@@ -182,7 +182,7 @@ def test_a_run_with_a_stack_and_n_step_returns_trains_end_to_end(tmp_path, mode)
             "eval_episodes": 1,
             "progress": "none",
             "out": str(tmp_path),
-            "ddpg.hidden_sizes": [16],
+            "learner.hidden_sizes": [16],
             "encoder.stack": 3,
             "replay.n_step": 3,
             "replay.n_step_mode": mode,

@@ -83,11 +83,11 @@ def test_state_dict_round_trip_restores_actions_and_step_counter(rng):
 
 def test_config_cli_and_errors():
     config = config_from_args(
-        build_parser().parse_args(["train", "--algo", "td3", "--set", "td3.policy_delay=4"])
+        build_parser().parse_args(["train", "--algo", "td3", "--set", "learner.policy_delay=4"])
     )
-    assert config.algo == "td3" and config.td3.policy_delay == 4
+    assert config.algo == "td3" and config.learner == TD3Config(policy_delay=4)
     assert isinstance(build_learner(config, INFO), TD3)
-    with pytest.raises(ConfigError, match="td3.policy_delay"):
+    with pytest.raises(ConfigError, match="learner.policy_delay"):
         TD3Config(policy_delay=0)
     discrete = GoalEnvInfo(3, 2, 1, 10, np.zeros(1, np.float32), np.ones(1, np.float32), 2)
     with pytest.raises(ValueError, match="--algo dqn"):

@@ -105,13 +105,13 @@ def test_ranges_read_as_the_interval_they_allow():
 @pytest.mark.parametrize(
     ("key", "value", "message"),
     [
-        ("gcsl.lr", -1, r"gcsl.lr must be > 0 \(got -1.0\)"),
-        ("gcsl.gamma", 2, r"gcsl.gamma must be in \(0, 1\] or null \(1 - 1/horizon\)"),
-        ("gcsl.noise_eps", -0.1, "gcsl.noise_eps must be >= 0"),
-        ("gcsl.random_eps", 1.5, r"gcsl.random_eps must be a probability in \[0, 1\]"),
-        ("gcsl.hidden_sizes", [0], "gcsl.hidden_sizes must be positive layer widths"),
-        ("gcsl.clip_target", True, "gcsl.clip_target must be false: GCSL has no TD target"),
-        ("gcsl.lr", math.nan, "gcsl.lr must be a finite number"),
+        ("learner.lr", -1, r"learner.lr must be > 0 \(got -1.0\)"),
+        ("learner.gamma", 2, r"learner.gamma must be in \(0, 1\] or null \(1 - 1/horizon\)"),
+        ("learner.noise_eps", -0.1, "learner.noise_eps must be >= 0"),
+        ("learner.random_eps", 1.5, r"learner.random_eps must be a probability in \[0, 1\]"),
+        ("learner.hidden_sizes", [0], "learner.hidden_sizes must be positive layer widths"),
+        ("learner.clip_target", True, "learner.clip_target must be false: GCSL has no TD target"),
+        ("learner.lr", math.nan, "learner.lr must be a finite number"),
     ],
 )
 def test_the_gcsl_section_is_validated_like_every_other(key, value, message):
@@ -171,10 +171,10 @@ def test_algo_auto_defers_the_algo_rules_until_the_env_decides():
 
 
 def test_the_config_modules_import_in_one_direction():
-    """config (the package's __init__) imports build, checks and fields; build imports
-    checks, which imports fields and the learners' declarations (`algos.kinds`, no torch;
-    the config itself only for annotations), and fields imports nothing of the package (not
-    even for annotations): no cycle among them."""
+    """config (the package's __init__) imports build, checks, learners, migrate and fields;
+    build imports checks, which imports fields ; the
+    learner registry imports checks and fields, migrate the registry and checks; fields
+    imports nothing of the package (not even for annotations): no cycle among them."""
 
     def package_imports(module: str) -> set[str]:
         path = Path(config_checks.__file__).with_name(f"{module}.py")
@@ -187,9 +187,14 @@ def test_the_config_modules_import_in_one_direction():
         return found
 
     assert package_imports("fields") == set()
-    assert package_imports("checks") == {
+    assert package_imports("checks") == {"hindsight.config.fields"}
+    assert package_imports("learners") == {
+        "hindsight.config",  # its checks, and TrainConfig under TYPE_CHECKING
         "hindsight.config.fields",
-        "hindsight.algos.kinds",
-        "hindsight.config",  # TrainConfig, under TYPE_CHECKING
+    }
+    assert package_imports("migrate") == {
+        "hindsight.config.build",
+        "hindsight.config.checks",
+        "hindsight.config.learners",
     }
     assert package_imports("build") == {"hindsight.config.checks"}

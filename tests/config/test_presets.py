@@ -7,10 +7,11 @@ from functools import cache
 
 import pytest
 
-from hindsight.cli import _preset_note, build_parser, config_from_args
-from hindsight.config import TrainConfig, presets, replace
+from hindsight.cli import build_parser, config_from_args
+from hindsight.config import DDPGConfig, PPOConfig, TrainConfig, presets, replace
 from hindsight.config.build import flatten
 from hindsight.config.checks import ConfigError
+from hindsight.config.learners import LEARNERS
 
 
 @pytest.mark.parametrize("name", sorted(presets.available()))
@@ -39,47 +40,35 @@ def config_of(*argv: str) -> TrainConfig:
 
 
 @pytest.mark.parametrize("algo", ["td3", "sac", "gcsl"])
-def test_a_preset_tuned_for_ddpg_serves_another_algo_without_its_ddpg_values(algo):
-    """fetch-push sets ddpg.hidden_sizes; --algo td3 does not read it, so it is left out
-    (the run's config keeps ddpg's defaults) rather than refused, and the note says so."""
+def test_a_preset_tuned_for_ddpg_gives_its_learner_fields_to_another_algo(algo):
+    """fetch-push's [learner] sets hidden_sizes, which td3, sac and gcsl have too."""
     config = config_of("--preset", "fetch-push", "--algo", algo)
     assert config.algo == algo
-    assert config.ddpg.hidden_sizes == TrainConfig().ddpg.hidden_sizes
+    assert config.learner == LEARNERS[algo].config(hidden_sizes=(128, 128, 128))
     assert config.replay.n_step == 3 and config.replay.movement_share == 0.5  # still the preset
-    args = parser().parse_args(["train", "--preset", "fetch-push", "--algo", algo])
-    note = _preset_note(args)
-    assert note is not None
-    assert "ddpg.hidden_sizes" in note and f"--set {algo}.hidden_sizes=[128,128,128]" in note
 
 
-@pytest.mark.parametrize("algo", ["ppo", "coop"])
-def test_an_on_policy_algo_leaves_the_presets_actor_process_out(algo):
-    """fetch-push collects with an actor process; PPO's schedule has none, so the preset's
-    collect_mode is left out with a note, while the user's own is still refused."""
-    assert config_of("--preset", "fetch-push", "--algo", algo).collect_mode == "sync"
-    note = _preset_note(parser().parse_args(["train", "--preset", "fetch-push", "--algo", algo]))
-    assert note is not None and "collect_mode" in note
+def test_a_preset_learner_field_the_other_algo_lacks_is_refused_naming_its_fields():
+    with pytest.raises(ConfigError, match="'learner.layer_norm': algo td3's learner has"):
+        config_of("--preset", "fetch-push-fa", "--algo", "td3")
+
+
+def test_an_on_policy_algo_refuses_the_presets_actor_process_until_told_sync():
     with pytest.raises(ConfigError, match="collect_mode process is not supported"):
-        config_of("--preset", "fetch-push", "--algo", algo, "--set", "collect_mode=process")
+        config_of("--preset", "fetch-push", "--algo", "ppo")
+    config = config_of("--preset", "fetch-push", "--algo", "ppo", "--collect-mode", "sync")
+    assert config.learner == PPOConfig(hidden_sizes=(128, 128, 128))
 
 
-def test_the_preset_values_its_own_algo_reads_stay_and_need_no_note():
-    assert config_of("--preset", "fetch-push").ddpg.hidden_sizes == (128, 128, 128)
-    assert _preset_note(parser().parse_args(["train", "--preset", "fetch-push"])) is None
+def test_the_preset_learner_values_stay_under_its_own_algo():
+    assert config_of("--preset", "fetch-push").learner == DDPGConfig(hidden_sizes=(128, 128, 128))
 
 
-def test_the_users_own_value_for_a_section_the_algo_does_not_read_is_still_refused():
-    with pytest.raises(ConfigError, match="ddpg.hidden_sizes is set but algo is td3"):
-        config_of("--preset", "fetch-push", "--algo", "td3", "--set", "ddpg.hidden_sizes=[64]")
-    with pytest.raises(ConfigError, match="ddpg.tau is set but algo is td3"):
-        config_of("--algo", "td3", "--set", "ddpg.tau=0.1")
-
-
-def test_the_other_algos_section_is_set_by_the_user_on_top_of_the_preset():
-    config = config_of(
-        "--preset", "fetch-push", "--algo", "gcsl", "--set", "gcsl.hidden_sizes=[128,128,128]"
-    )
-    assert config.gcsl.hidden_sizes == (128, 128, 128)
+def test_a_key_of_the_earlier_learner_sections_names_the_runs_own_learner():
+    config = config_of("--preset", "fetch-push", "--set", "ddpg.tau=0.1")
+    assert config.learner == DDPGConfig(hidden_sizes=(128, 128, 128), tau=0.1)
+    with pytest.raises(ConfigError, match="ddpg.tau names the ddpg section"):
+        config_of("--preset", "fetch-push", "--algo", "td3", "--set", "ddpg.tau=0.1")
 
 
 PUSH = {
@@ -98,7 +87,7 @@ WHOLE = {
         "torch_threads": 2,
         "grasp_start": 0.5,
         "total_steps": 600000,
-        "ddpg.hidden_sizes": [128, 128, 128],
+        "learner.hidden_sizes": [128, 128, 128],
         "replay.n_step": 3,
         "replay.movement_share": 0.5,
     },
@@ -107,7 +96,7 @@ WHOLE = {
         "env_id": "FetchSlide-v4",
         "torch_threads": 2,
         "total_steps": 2000000,
-        "ddpg.hidden_sizes": [128, 128, 128],
+        "learner.hidden_sizes": [128, 128, 128],
         "replay.n_step": 3,
         "replay.movement_share": 0.5,
     },
@@ -119,8 +108,8 @@ WHOLE = {
         "torch_threads": 2,
         "total_steps": 250000,
         "her.actual_share": 0.5,
-        "ddpg.layer_norm": True,
-        "ddpg.tau": 0.2,
+        "learner.layer_norm": True,
+        "learner.tau": 0.2,
     },
 }
 """The variants' fields as they were written out in full, before they extended fetch-push."""

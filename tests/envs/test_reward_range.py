@@ -37,7 +37,7 @@ def test_an_unknown_range_or_clip_target_false_turns_clipping_off():
     assert target_bounds(None, 0.98) is None
     assert (
         target_bounds(
-            (-1.0, 0.0), 0.98, replace(TrainConfig(algo="ddpg"), {"ddpg.clip_target": False})
+            (-1.0, 0.0), 0.98, replace(TrainConfig(algo="ddpg"), {"learner.clip_target": False})
         )
         is None
     )

@@ -80,7 +80,7 @@ def test_goal_env_trains_one_cycle_and_evaluates(env_id, source, entry, tmp_path
             "buffer_size": 100,
             "eval_episodes": 1,
             "algo": "ddpg",
-            "ddpg.hidden_sizes": [8],
+            "learner.hidden_sizes": [8],
             "progress": "none",
             "out": str(tmp_path),
         },

@@ -25,7 +25,7 @@ def bitflip_config(n_bits: int, steps: int, strategy: str, out: str) -> TrainCon
             "updates_per_cycle": 40,  # the schedule these budgets were measured with
             "eval_episodes": 16,
             "her.strategy": strategy,
-            "dqn.epsilon_decay_steps": 5000,
+            "learner.epsilon_decay_steps": 5000,
             "out": out,
         },
     )

@@ -26,7 +26,7 @@ def flipped_line_success(kind: str, out: str) -> float:
             "updates_per_cycle": 10,
             "batch_size": 128,
             "eval_episodes": 10,
-            "ddpg.hidden_sizes": [64, 64],
+            "learner.hidden_sizes": [64, 64],
             "encoder.kind": kind,
             "encoder.burn_in": 3,
             "encoder.sequence_length": 3,

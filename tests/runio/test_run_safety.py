@@ -321,7 +321,7 @@ RESUME_CHANGES = [
     ("num-envs", ["--num-envs", "3"], "cannot change num_envs", "drop that flag"),
     ("workers", ["--workers", "2"], "cannot change workers", "drop that flag"),
     ("eval-episodes", ["--set", "eval_episodes=7"], "cannot change eval_episodes", "drop"),
-    ("dqn-tau", ["--set", "dqn.tau=0.5"], "cannot change dqn.tau", "drop that flag"),
+    ("dqn-tau", ["--set", "learner.tau=0.5"], "cannot change learner.tau", "drop that flag"),
     ("preset", ["--preset", "bitflip"], "cannot change", "resuming"),
 ]
 
@@ -339,7 +339,7 @@ def test_a_resume_that_would_change_the_run_is_refused(capsys, copy, tmp_path, f
 EDITS = [
     ("seed", {"seed": 7}, "seed=7"),
     ("batch", {"batch_size": 12}, "batch_size=12"),
-    ("nested", {"dqn": {"tau": 0.3}}, "dqn.tau=0.3"),
+    ("nested", {"learner": {"tau": 0.3}}, "learner.tau=0.3"),
     ("kwargs", {"env_kwargs": {"n_bits": 5}}, "env_kwargs="),
 ]
 
@@ -643,7 +643,7 @@ def fetch_run(tmp_path_factory) -> Path:
         env_id="FetchReach-v4", algo="ddpg", total_steps=50, num_envs=1, progress="none"
     )
     train(replace(config, {"out": str(out), "cycles_per_epoch": 1, "updates_per_cycle": 1,
-                           "eval_episodes": 1, "ddpg.hidden_sizes": [8]}))  # fmt: skip
+                           "eval_episodes": 1, "learner.hidden_sizes": [8]}))  # fmt: skip
     return out
 
 

@@ -21,7 +21,7 @@ TINY = [
     "--set", "updates_per_cycle=2",
     "--set", "eval_episodes=1",
     "--algo", "ddpg",
-    "--set", "ddpg.hidden_sizes=[16,16]",
+    "--set", "learner.hidden_sizes=[16,16]",
     "--batch-size", "32",
     "--progress", "none",
 ]  # fmt: skip
@@ -84,7 +84,7 @@ def test_a_huge_learning_rate_stops_the_run_before_any_checkpoint(capsys, tmp_pa
     out = tmp_path / "run"
     status, err = train_cli(
         capsys, "--env", "tests.toy_envs:PointGoalEnv", "--total-steps", "400",
-        "--set", "ddpg.actor_lr=1e6", "--set", "ddpg.critic_lr=1e6", "--out", str(out),
+        "--set", "learner.actor_lr=1e6", "--set", "learner.critic_lr=1e6", "--out", str(out),
     )  # fmt: skip
     assert status == STOPPED
     assert err.count("\n") == 1 and "non-finite critic_loss" in err

@@ -25,7 +25,7 @@ FLAGS = [
     "--env", "FetchReach-v4", "--algo", "ddpg", "--seed", "5", "--num-envs", "2",
     "--batch-size", "32", "--progress", "none", "--set", "cycles_per_epoch=1",
     "--set", "updates_per_cycle=2", "--set", "eval_episodes=1",
-    "--set", "ddpg.hidden_sizes=[16,16]", "--set", "save_storage=true",
+    "--set", "learner.hidden_sizes=[16,16]", "--set", "save_storage=true",
     "--set", "checkpoint_every=1",
 ]  # fmt: skip
 """The scale of the two-rank tests in tests/test_distributed.py, with 2 envs: two ranks x 2

@@ -78,8 +78,8 @@ def test_the_first_epoch_states_its_env_steps_as_measured_when_episodes_end_earl
 
 
 def test_options_of_a_learner_auto_did_not_choose_are_refused_with_the_fix(tmp_path):
-    with pytest.raises(ConfigError, match=r"ddpg.tau is set but algo is dqn.*give --algo"):
-        trainer(tmp_path, **{"ddpg.tau": 0.1})
+    with pytest.raises(ConfigError, match=r"learner.tau set but algo is auto.*give --algo"):
+        trainer(tmp_path, **{"learner.tau": 0.1})
 
 
 @pytest.mark.parametrize("name", sorted(presets.available()))

@@ -67,7 +67,7 @@ def test_the_documented_walk_is_the_path_a_fetch_transition_takes(tmp_path):
         TrainConfig(env_id="FetchReach-v4", algo="ddpg"),
         {"num_envs": 2, "eval_episodes": 1, "batch_size": 64, "progress": "none"},
     )
-    parts = build_parts(replace(config, {"out": str(tmp_path), "ddpg.hidden_sizes": [32, 32]}))
+    parts = build_parts(replace(config, {"out": str(tmp_path), "learner.hidden_sizes": [32, 32]}))
     policy = parts.learner.policy()
     for _ in range(2):  # a batch to learn from; the traced episodes come on top
         parts.storage.add(
