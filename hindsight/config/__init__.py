@@ -367,8 +367,10 @@ class TrainConfig:
     """Also write TensorBoard event files to OUT/tensorboard (needs the tensorboard package)."""
     checkpoint_every: Annotated[int, Range(ge=0, note="0 keeps only the latest")] = 0
     """Keep a numbered copy OUT/checkpoints/epoch_N.pt every N epochs (0: only the latest)."""
-    save_storage: bool = False
-    """Put the replay storage into checkpoints, so a resumed run continues bit for bit."""
+    save_storage: bool | None = None
+    """Put the replay storage into checkpoints, so a resumed run continues bit for bit. None:
+    decided at start-up, on while the storage the run can fill (full-length episodes up to
+    total_steps or buffer_size) takes at most 32 MB and no numbered copies are kept."""
     her: HerConfig = field(default_factory=HerConfig)
     normalizer: NormalizerConfig = field(default_factory=NormalizerConfig)
     learner: LearnerConfig | None = None

@@ -36,6 +36,13 @@ def layout_of(lengths: np.ndarray, table: bool = True) -> Layout:
     return Layout(np.cumsum(lengths), common, rows)
 
 
+def storage_bytes(episodes: int, horizon: int, row: int) -> int:
+    """Bytes of `episodes` stored episodes of horizon T whose packed rows hold `row` floats
+    (observation, two goals, action): [T+1, row] float32 plus per-step success, terminated
+    and reward, plus the length."""
+    return episodes * ((horizon + 1) * row * 4 + horizon * 9 + 8)
+
+
 class EpisodeStorage:
     """Ring buffer of whole episodes; the oldest episode is overwritten first."""
 

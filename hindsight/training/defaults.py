@@ -1,8 +1,9 @@
 """Defaults that depend on the env, decided once start-up has inspected it.
 
-Three fields may be left to the env: `algo = auto` (the learner), `cycles_per_epoch = None`
-(how often to evaluate) and `updates_per_cycle = None` (the schedule is then the replay ratio
-`updates_per_step`). Presets set all three, so the tuned recipes run as they always did; an
+Four fields may be left to the env: `algo = auto` (the learner), `cycles_per_epoch = None`
+(how often to evaluate), `updates_per_cycle = None` (the schedule is then the replay ratio
+`updates_per_step`) and `save_storage = None` (whether checkpoints hold the replay storage,
+by its size). Presets set the first three, so the tuned recipes train as they always did; an
 env without a preset gets the choice measured on `benchmarks.goal_envs`, a suite of small
 goal envs from other packages and written by hand (docs/own-env.md, "Defaults for your own env").
 The resolved config is the run's config: it is saved to config.json, so resume and `eval`
@@ -15,6 +16,7 @@ import dataclasses
 
 from hindsight.config import TrainConfig
 from hindsight.config.checks import ConfigError
+from hindsight.replay.storage import storage_bytes
 from hindsight.types import GoalEnvInfo
 
 EPOCH_STEPS = 2_000
@@ -26,6 +28,31 @@ AUTO_ALGO_WHY = {
     "defaults, DDPG's deterministic start barely moved on some",
     "dqn": "Discrete actions",
 }
+
+
+SAVED_STORAGE_BYTES = 32_000_000
+"""Replay storage up to which checkpoints hold it when save_storage is None (measured with
+benchmarks.save_storage: seconds per save grow with the storage, about a second per 10 MB on
+a loaded 2-core machine)."""
+
+
+def save_storage_default(config: TrainConfig, info: GoalEnvInfo) -> tuple[bool, str]:
+    """(whether checkpoints hold the replay storage, why): on while what the run can store
+    is small, so that a resume continues the run; off for large buffers, whose saves take
+    seconds each, and when numbered copies would each hold one."""
+    T = info.horizon
+    capacity = max(config.buffer_size // T, config.num_envs)
+    episodes = min(capacity, -(-config.total_steps // T) + config.num_envs)
+    row = info.obs_dim + 2 * info.goal_dim + info.action_dim
+    mb = storage_bytes(episodes, T, row) / 1e6
+    if config.checkpoint_every:
+        return False, "save_storage off (numbered copies would each hold the replay storage)"
+    if mb * 1e6 <= SAVED_STORAGE_BYTES:
+        return True, f"save_storage on (the replay storage takes at most {mb:.1f} MB)"
+    return False, (
+        f"save_storage off (the replay storage can reach {mb:.0f} MB, too slow to save every "
+        "epoch; --save-storage keeps it, and a resume says when it starts empty)"
+    )
 
 
 def resolve_defaults(config: TrainConfig, info: GoalEnvInfo) -> tuple[TrainConfig, str]:
@@ -45,6 +72,9 @@ def resolve_defaults(config: TrainConfig, info: GoalEnvInfo) -> tuple[TrainConfi
             f"{cycles} {plural} per epoch ({cycles * per_cycle:,} env steps if episodes last the "
             "horizon; the first epoch's log says how many it took)"
         )
+    if config.save_storage is None:
+        changes["save_storage"], note = save_storage_default(config, info)
+        notes.append(note)
     try:
         resolved = dataclasses.replace(config, **changes)  # type: ignore[arg-type]
     except ConfigError as exc:

@@ -43,6 +43,7 @@ from hindsight.replay.rewards import (
     trained_reward_range,
 )
 from hindsight.replay.stack import ObservationStack
+from hindsight.replay.storage import storage_bytes
 from hindsight.replay.target import EnvReward, StepReward, TerminationRule, on_flat_goals
 from hindsight.replay.termination import rule_for_env
 from hindsight.replay.vector_reward import build_vector_reward
@@ -223,7 +224,7 @@ def memory_needed(config: TrainConfig, info: GoalEnvInfo) -> tuple[int, int]:
     T = info.horizon
     episodes = max(config.buffer_size // T, config.num_envs)
     row = info.obs_dim + 2 * info.goal_dim + info.action_dim
-    storage = episodes * ((T + 1) * row * 4 + T * 5 + 8)
+    storage = storage_bytes(episodes, T, row)
     width = sum(algo_section(config).hidden_sizes)
     sample = 4 * (8 * (info.obs_dim + info.goal_dim + info.action_dim) + 16 * width)
     return storage, config.batch_size * sample
