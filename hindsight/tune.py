@@ -4,8 +4,8 @@ over its periodic evals of the mean success over its seeds (the area under its l
 so a recipe that learns sooner scores higher; `--score final` takes the last eval instead).
 
     hindsight tune --preset fetch-push --steps 100000 --trials 20 --out runs/tune-push \\
-        --param ddpg.critic_lr=float:3e-4:3e-3:log --param replay.n_step=int:1:5 \\
-        --param ddpg.layer_norm=choice:true,false --stop-below 60000:0.2
+        --param learner.critic_lr=float:3e-4:3e-3:log --param replay.n_step=int:1:5 \\
+        --param learner.layer_norm=choice:true,false --stop-below 60000:0.2
 
 The study lives in an SQLite file (OUT/study.db unless --storage names another): repeating a
 stopped command resumes the search, and two processes given the same file share it. Finished

@@ -17,7 +17,7 @@ TOY = [
     "--steps",
     "100",
     "--param",
-    "dqn.lr=float:1e-4:1e-2:log",
+    "learner.lr=float:1e-4:1e-2:log",
     "--set",
     'env_kwargs={"n_bits":5}',
     "--set",
@@ -106,7 +106,7 @@ def test_a_stopped_search_resumes_from_its_sqlite_file_and_reruns_no_finished_tr
         assert (tmp_path / f"tune/trial_{n}/s0/progress.csv").read_text() == text
     best = json.loads((tmp_path / "tune/best.json").read_text())
     assert best["score"] == max(t.value for t in trials if t.value is not None)
-    assert best["set"][0].startswith("dqn.lr=")
+    assert best["set"][0].startswith("learner.lr=")
 
 
 @pytest.mark.slow
@@ -132,10 +132,10 @@ def test_an_interrupted_trial_is_tried_again_with_the_same_settings(tmp_path):
     opened.add_trial(
         optuna.trial.create_trial(
             state=optuna.trial.TrialState.FAIL,
-            params={"dqn.lr": 0.00321},
-            distributions={"dqn.lr": lr},
+            params={"learner.lr": 0.00321},
+            distributions={"learner.lr": lr},
         )
     )
     assert search(tmp_path, "--trials", "1") == 0
     done = [t for t in study(tmp_path).trials if t.state.name == "COMPLETE"]
-    assert [t.params["dqn.lr"] for t in done] == [pytest.approx(0.00321)]
+    assert [t.params["learner.lr"] for t in done] == [pytest.approx(0.00321)]
