@@ -157,8 +157,8 @@ def noise_probe(episodes: int = 40, seed: int = 0) -> None:
     import gymnasium as gym
     import numpy as np
 
+    from hindsight.algos.exploration import GaussianExploration, OrnsteinUhlenbeck
     from hindsight.envs import inspect_goal_env, make_env
-    from hindsight.training.exploration import GaussianExploration, OrnsteinUhlenbeck
     from hindsight.training.rollout import collect_episodes
     from hindsight.types import Actor
 

@@ -157,11 +157,13 @@ def _command(args: argparse.Namespace, context: dict[str, Path]) -> int:
         print(f"wrote {plot_runs(args.run_dirs, args.output, x=args.x)}")
         return 0
     if args.command == "video":
+        from hindsight.policy import load
         from hindsight.runio.video import record_video
 
         _at_least_one(episodes=args.episodes, fps=args.fps)
         _seed(args.seed)
-        path, frames = record_video(args.run_dir, args.output, args.episodes, args.seed, args.fps)
+        policy = load(args.run_dir)
+        path, frames = record_video(policy, args.output, args.episodes, args.seed, args.fps)
         print(f"wrote {path} ({frames} frames, {args.episodes} episodes)")
         return 0
     for name, line in presets.available().items():

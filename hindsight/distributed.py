@@ -285,24 +285,6 @@ def _first_failure(
     return RankFailed(line) if failures[rank].get("started") else RuntimeError(line)
 
 
-def step_accounting(
-    world_size: int, num_envs: int, episodes_per_cycle: int, horizon: int, batch_size: int | None
-) -> str:
-    """One line that says what a cycle costs per rank and in total, and the replay
-    minibatch per rank and summed over ranks; `batch_size` None: no replay (on-policy PPO)."""
-    per_rank = num_envs * episodes_per_cycle * horizon
-    line = (
-        f"{world_size} rank(s) x {num_envs} env(s): {per_rank} env steps per rank per cycle, "
-        f"{per_rank * world_size} in total (progress.csv counts the total)"
-    )
-    if batch_size is None:
-        return line
-    return (
-        f"{line}; batch {batch_size} per rank, effective batch {world_size} x {batch_size} = "
-        f"{world_size * batch_size}"
-    )
-
-
 def _to_cpu(value: Any) -> Any:
     if isinstance(value, torch.Tensor):
         return value.detach().cpu()

@@ -22,7 +22,8 @@ from torch.distributed.elastic.utils.distributed import get_free_port
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.factory import build_learner
 from hindsight.config import TrainConfig, replace
-from hindsight.distributed import launch, spawn, step_accounting
+from hindsight.distributed import launch, spawn
+from hindsight.training.defaults import step_accounting
 from hindsight.training.parts import build_parts
 from hindsight.training.train import Trainer
 from hindsight.types import LocalReducer, Reducer, Run

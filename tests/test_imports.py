@@ -2,8 +2,9 @@
 
 Imports are read from the source with `ast`, so the test sees what each module asks for, not
 what happens to be loaded. The whole tree is read: an import inside a function counts, since it
-runs when the function does. Imports under `if TYPE_CHECKING:` are annotations only and do not
-count. The top-level `hindsight` package is the API facade and is left out of the graph.
+runs when the function does. Imports under `if TYPE_CHECKING:` are annotations only: the
+runtime checks leave them out, the layer and cycle checks at the end count them. The
+top-level `hindsight` package is the API facade and is left out of the graph.
 """
 
 from __future__ import annotations
@@ -43,10 +44,17 @@ def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
 
 
 @cache
-def imports_of(name: str, top_level_only: bool = False) -> frozenset[str]:
-    """Absolute names a module imports (`from a import b` yields a and, if a module, a.b)."""
+def imports_of(
+    name: str, top_level_only: bool = False, annotations: bool = False
+) -> frozenset[str]:
+    """Absolute names a module imports (`from a import b` yields a and, if a module, a.b);
+    with `annotations`, those under `if TYPE_CHECKING:` too."""
     tree = ast.parse(MODULES[name].read_text())
-    nodes = tree.body if top_level_only else _runtime_nodes(tree)
+    nodes: list[ast.AST]
+    if annotations:
+        nodes = list(ast.walk(tree))
+    else:
+        nodes = list(tree.body) if top_level_only else _runtime_nodes(tree)
     found: set[str] = set()
     for node in nodes:
         if isinstance(node, ast.Import):
@@ -57,12 +65,12 @@ def imports_of(name: str, top_level_only: bool = False) -> frozenset[str]:
     return frozenset(found)
 
 
-def internal_edges(name: str, top_level_only: bool) -> set[str]:
+def internal_edges(name: str, top_level_only: bool, annotations: bool = False) -> set[str]:
     """Package modules that importing `name` runs: each imported module and the packages above
     it, except the packages `name` itself lives in (a package importing its own modules is
     not a cycle) and the top-level facade."""
     edges = set()
-    for imported in imports_of(name, top_level_only):
+    for imported in imports_of(name, top_level_only, annotations):
         if imported not in MODULES:
             continue
         parts = imported.split(".")
@@ -135,10 +143,10 @@ def test_only_distributed_imports_torch_distributed():
     assert users == {"hindsight.distributed"}
 
 
-def import_cycles(top_level_only: bool) -> list[set[str]]:
+def import_cycles(top_level_only: bool, annotations: bool = False) -> list[set[str]]:
     """The groups of package modules that reach each other through imports (the strongly
     connected components of the import graph with more than one member), by Tarjan's method."""
-    graph = {n: internal_edges(n, top_level_only) - {"hindsight"} for n in MODULES}
+    graph = {n: internal_edges(n, top_level_only, annotations) - {"hindsight"} for n in MODULES}
     del graph["hindsight"]
     index: dict[str, int] = {}
     low: dict[str, int] = {}
@@ -199,3 +207,62 @@ def test_the_off_policy_schedule_does_not_know_the_on_policy_one():
     assert {"hindsight.training.train", "hindsight.training.onpolicy"} <= internal_edges(
         "hindsight.training.runs", False
     )
+
+
+LAYERS = {
+    **dict.fromkeys(("types", "config", "seeding", "device"), 0),
+    **dict.fromkeys(("replay", "envs", "algos"), 1),
+    "runio": 2,
+    "training": 3,
+    **dict.fromkeys(("cli", "policy", "distributed", "buffer", "tune", "__main__"), 4),
+}
+"""Each package of the tree (a folder or a module beside them) and its layer: the ground (the
+values that travel, the run config), replay, envs and algos beside each other, the run's
+input and output, the schedules, the face. A package imports only from the layers below
+it; within the ground and within the face, freely."""
+KNOWN_BACK_EDGES = {
+    ("envs", "replay"): "envs.probes asks replay how a compute_terminated answers",
+    ("runio", "training"): "runio.failures and checkpoint take training's guards and stopping",
+}
+"""The back-edges still to be moved, each with what is behind it; none may be added."""
+KNOWN_TYPE_ONLY_CYCLES = [{"hindsight.training.session", "hindsight.training.train"}]
+"""Cycles through `if TYPE_CHECKING:` imports still to be untied; none may be added."""
+
+
+def package_of(module: str) -> str:
+    return module.split(".")[1] if "." in module else module
+
+
+def back_edges() -> dict[tuple[str, str], set[str]]:
+    """(importer, imported) packages against the layers, with the imports behind each,
+    counting imports inside functions and under `if TYPE_CHECKING:`."""
+    found: dict[tuple[str, str], set[str]] = {}
+    for name in MODULES:
+        if name == "hindsight":  # the facade, above everything
+            continue
+        for target in internal_edges(name, top_level_only=False, annotations=True):
+            low, high = package_of(name), package_of(target)
+            if low == high or target == "hindsight":
+                continue
+            below = LAYERS[high] < LAYERS[low]
+            if not below and not (LAYERS[high] == LAYERS[low] in (0, 4)):
+                found.setdefault((low, high), set()).add(f"{name} -> {target}")
+    return found
+
+
+def test_every_package_has_a_layer():
+    assert {package_of(m) for m in MODULES} - {"hindsight"} == set(LAYERS)
+
+
+def test_packages_import_only_from_the_layers_below_them():
+    assert set(back_edges()) == set(KNOWN_BACK_EDGES), back_edges()
+
+
+def test_the_config_imports_no_learner_and_training_no_face():
+    edges = back_edges()
+    assert ("config", "algos") not in edges and ("training", "distributed") not in edges
+    assert ("algos", "training") not in edges and ("runio", "policy") not in edges
+
+
+def test_import_cycles_counting_type_checking_imports_are_only_the_known_ones():
+    assert import_cycles(top_level_only=False, annotations=True) == KNOWN_TYPE_ONLY_CYCLES

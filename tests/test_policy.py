@@ -66,7 +66,7 @@ def test_a_wrongly_shaped_observation_is_refused_naming_the_env_s_space(tmp_path
 @pytest.mark.slow
 def test_a_video_of_a_converted_space_env_steps_it_with_raw_observations(tmp_path):
     policy, _ = trained(tmp_path / "run", "grid", "discrete")
-    path, frames = record_video(tmp_path / "run", tmp_path / "line.gif", episodes=1)
+    path, frames = record_video(hindsight.load(tmp_path / "run"), tmp_path / "line.gif", episodes=1)
     assert path.exists() and frames == policy.env_info.horizon + 1
 
 

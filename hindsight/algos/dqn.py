@@ -2,7 +2,7 @@
 
 The paper's bit-flipping learner (section 3.1, appendix A): one Q network and a target copy
 that the trainer moves once per cycle (`targets`). Exploration (epsilon-greedy with its
-step clock) lives in `hindsight.training.exploration`, not here. Actions travel as float rows [B, 1]
+step clock) lives in `hindsight.algos.exploration`, not here. Actions travel as float rows [B, 1]
 holding the action index, like every other learner's [B, action_dim].
 """
 

@@ -13,6 +13,13 @@ from hindsight.algos.coop import Coop
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
 from hindsight.algos.encoder import InputEncoder
+from hindsight.algos.exploration import (
+    EpsilonGreedy,
+    GaussianExploration,
+    NoisyHeads,
+    OrnsteinUhlenbeck,
+    PolicySampling,
+)
 from hindsight.algos.gcsl import GCSL
 from hindsight.algos.kinds import OffPolicyLearner, OnPolicyLearner
 from hindsight.algos.learner import LearnerSetup
@@ -35,13 +42,6 @@ from hindsight.config.learners import (
     algo_section,
     ppo_section,
     section_of,
-)
-from hindsight.training.exploration import (
-    EpsilonGreedy,
-    GaussianExploration,
-    NoisyHeads,
-    OrnsteinUhlenbeck,
-    PolicySampling,
 )
 from hindsight.types import Exploration, GoalEnvInfo
 

@@ -11,30 +11,43 @@ import os
 import sys
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
+from hindsight.config import TrainConfig
 from hindsight.config.checks import ConfigError
 from hindsight.envs import make_env
-from hindsight.policy import load
 from hindsight.runio.crashpoint import crash_point
 from hindsight.runio.rundir import atomic_output
+from hindsight.types import GoalEnvInfo
 
 CELL = 24
 
 
+class Rendered(Protocol):
+    """What a video asks of a policy (`hindsight.policy.Policy`): its run's config and env,
+    its flat view of the env's observation, and an action for it."""
+
+    config: TrainConfig
+    env_info: GoalEnvInfo
+
+    def flatten(self, obs: dict[str, Any]) -> dict[str, np.ndarray]: ...
+
+    def act(self, obs: dict[str, Any]) -> np.ndarray: ...
+
+
 def record_video(
-    run_dir: str | Path, output: str | Path, episodes: int = 3, seed: int = 0, fps: int = 25
+    policy: Rendered, output: str | Path, episodes: int = 3, seed: int = 0, fps: int = 25
 ) -> tuple[Path, int]:
-    """Run `episodes` deterministic episodes and write their frames; returns (path, frames)."""
+    """Run `episodes` deterministic episodes of `policy` (`hindsight.policy.load`) and write
+    their frames; returns (path, frames)."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     output = Path(output)
     if output.is_dir() or str(output).endswith(os.sep):
         output = output / "policy.mp4"
     if output.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"video output must end in .mp4 or .gif, not {output.name!r}")
-    policy = load(run_dir)
     cfg = policy.config
     try:
         with warnings.catch_warnings():
@@ -48,7 +61,9 @@ def record_video(
     return output, len(frames)
 
 
-def _episodes(env: Any, policy: Any, native: bool, episodes: int, seed: int) -> list[np.ndarray]:
+def _episodes(
+    env: Any, policy: Rendered, native: bool, episodes: int, seed: int
+) -> list[np.ndarray]:
     frames: list[np.ndarray] = []
     try:
         crash_point("video")  # the renderer is open: the episodes begin

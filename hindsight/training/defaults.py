@@ -7,7 +7,7 @@ by its size). Presets set the first three, so the tuned recipes train as they al
 env without a preset gets the choice measured on `benchmarks.goal_envs`, a suite of small
 goal envs from other packages and written by hand (docs/own-env.md, "Defaults for your own env").
 The resolved config is the run's config: it is saved to config.json, so resume and `eval`
-never decide again.
+never decide again. `step_accounting` says what a cycle of the resolved schedule costs.
 """
 
 from __future__ import annotations
@@ -92,4 +92,22 @@ def schedule_line(config: TrainConfig) -> str:
     return (
         f"{config.updates_per_step:g} updates per env step (replay ratio, updates_per_step; "
         "0.4 is the paper's 40 per 2 x 50 steps, and it holds for short and long episodes)"
+    )
+
+
+def step_accounting(
+    world_size: int, num_envs: int, episodes_per_cycle: int, horizon: int, batch_size: int | None
+) -> str:
+    """One line that says what a cycle costs per rank and in total, and the replay
+    minibatch per rank and summed over ranks; `batch_size` None: no replay (on-policy PPO)."""
+    per_rank = num_envs * episodes_per_cycle * horizon
+    line = (
+        f"{world_size} rank(s) x {num_envs} env(s): {per_rank} env steps per rank per cycle, "
+        f"{per_rank * world_size} in total (progress.csv counts the total)"
+    )
+    if batch_size is None:
+        return line
+    return (
+        f"{line}; batch {batch_size} per rank, effective batch {world_size} x {batch_size} = "
+        f"{world_size * batch_size}"
     )

@@ -22,13 +22,13 @@ import time
 import numpy as np
 
 from hindsight.algos.coop import Coop
+from hindsight.algos.exploration import GaussianExploration
 from hindsight.algos.factory import rollout_learner
 from hindsight.config import TrainConfig
 from hindsight.config.learners import CoopConfig, DDPGConfig, ppo_section, section_of
 from hindsight.runio.checkpoint import Counters
 from hindsight.runio.logger import ProgressLogger
 from hindsight.training import guards
-from hindsight.training.exploration import GaussianExploration
 from hindsight.training.parts import Parts
 from hindsight.training.rollout import collect_episodes, evaluate
 from hindsight.training.train import Trainer

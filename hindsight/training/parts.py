@@ -27,7 +27,6 @@ from hindsight.config import TrainConfig
 from hindsight.config.checks import ConfigError, check_horizon
 from hindsight.config.learners import algo_section, check_capabilities, ppo_section
 from hindsight.device import check_device
-from hindsight.distributed import step_accounting
 from hindsight.envs import FlatGoalEnv, make_vector_env
 from hindsight.envs.checks import describe_env
 from hindsight.envs.grasp_start import GraspStart
@@ -49,7 +48,7 @@ from hindsight.replay.termination import rule_for_env
 from hindsight.replay.vector_reward import build_vector_reward
 from hindsight.replay.window import target_for
 from hindsight.seeding import derive_seed
-from hindsight.training.defaults import resolve_defaults, schedule_line
+from hindsight.training.defaults import resolve_defaults, schedule_line, step_accounting
 from hindsight.types import Exploration, GoalEnvInfo, LocalReducer, Reducer
 
 

@@ -11,10 +11,10 @@ import torch
 from torch import nn
 
 from hindsight.algos.dqn import DQN
+from hindsight.algos.exploration import EpsilonGreedy
 from hindsight.cli import main
 from hindsight.config import DQNConfig, TrainConfig, replace
 from hindsight.config.checks import ConfigError
-from hindsight.training.exploration import EpsilonGreedy
 from hindsight.types import GoalEnvInfo
 from tests.helpers import make_learner, with_discount
 

@@ -10,10 +10,10 @@ import torch.nn.functional as F
 
 from hindsight.algos.actors import NoisyTanhActor
 from hindsight.algos.ddpg import DDPG
+from hindsight.algos.exploration import NoisyHeads
 from hindsight.algos.factory import build_learner
 from hindsight.algos.noisy import NoisyLinear, NoisyMLP, scaled
 from hindsight.config import TrainConfig, replace
-from hindsight.training.exploration import NoisyHeads
 from tests.helpers import BOX_INFO, random_batch
 
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import torch
 
+from hindsight.algos.exploration import PolicySampling
 from hindsight.algos.factory import build_learner
 from hindsight.algos.sac import SAC, squashed_sample
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import SACConfig
 from hindsight.config.checks import ConfigError
-from hindsight.training.exploration import PolicySampling
 from tests.helpers import BOX_INFO as INFO
 from tests.helpers import constant, flat, make_learner, random_batch
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import torch
 
+from hindsight.algos.exploration import GaussianExploration
 from hindsight.algos.factory import build_learner
 from hindsight.algos.td3 import TD3
 from hindsight.cli import build_parser, config_from_args
 from hindsight.config import TD3Config
 from hindsight.config.checks import ConfigError
-from hindsight.training.exploration import GaussianExploration
 from hindsight.types import GoalEnvInfo
 from tests.helpers import BOX_INFO as INFO
 from tests.helpers import constant, flat, make_learner, random_batch

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from hindsight.algos.exploration import GaussianExploration
 from hindsight.algos.factory import build_learner
 from hindsight.config import TrainConfig
 from hindsight.envs import GoalAdapter, at_least, inspect_goal_env, make_env, within_distance
@@ -16,7 +17,6 @@ from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.relabel import HindsightGoals
 from hindsight.replay.target import GoalReward, OneStepTarget, TerminationRule
 from hindsight.replay.termination import BatchTerminated, terminated_by
-from hindsight.training.exploration import GaussianExploration
 from hindsight.training.rollout import collect_episodes
 from tests.helpers import plain_her
 

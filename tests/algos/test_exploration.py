@@ -7,10 +7,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from hindsight.algos.exploration import GaussianExploration, OrnsteinUhlenbeck
 from hindsight.algos.factory import build_exploration
 from hindsight.config import ConfigError, TrainConfig, replace
 from hindsight.envs import inspect_goal_env
-from hindsight.training.exploration import GaussianExploration, OrnsteinUhlenbeck
 from hindsight.training.rollout import collect_episodes, evaluate
 from tests.envs.test_goal_adapter import HORIZON, GoRight, line_goal_env
 from tests.helpers import BOX_INFO
