@@ -194,6 +194,22 @@ def sample_and_update(overrides: dict[str, Any], out: str) -> dict[str, str]:
     }
 
 
+ENV_KEYS = (
+    "action_dim", "action_high", "action_low", "discrete_actions", "entry_spaces",
+    "goal_diameter", "goal_dim", "goal_encoding", "goal_layout", "horizon", "obs_dim",
+    "observation_encoding", "reward_note", "reward_range", "success_reward", "success_source",
+    "target_bounds", "termination", "termination_in_force", "termination_note", "time_limit",
+)  # fmt: skip
+"""The env.json keys the fingerprint reads: what start-up decided when it was first recorded
+(reports added since are left out, so a new report does not change it)."""
+
+
+def start_up_report(path: Path) -> dict[str, Any]:
+    """env.json's decisions, `ENV_KEYS` only."""
+    report = json.loads(path.read_text())
+    return {key: report.get(key) for key in ENV_KEYS}
+
+
 def short_run(overrides: dict[str, Any], out: str) -> dict[str, str]:
     """Hashes of a short run's progress, final learner state and env report."""
     config = config_of(overrides, out)
@@ -205,7 +221,7 @@ def short_run(overrides: dict[str, Any], out: str) -> dict[str, str]:
                 "progress": progress_rows(Path(out) / "progress.csv"),
                 "learner": saved["learner"],
                 "counters": {k: v for k, v in saved["counters"].items() if "seconds" not in k},
-                "env": json.loads((Path(out) / "env.json").read_text()),
+                "env": start_up_report(Path(out) / "env.json"),
                 "success": [result.final_success_rate, result.best_success_rate],
             }
         )
