@@ -225,8 +225,6 @@ KNOWN_BACK_EDGES = {
     ("runio", "training"): "runio.failures and checkpoint take training's guards and stopping",
 }
 """The back-edges still to be moved, each with what is behind it; none may be added."""
-KNOWN_TYPE_ONLY_CYCLES = [{"hindsight.training.session", "hindsight.training.train"}]
-"""Cycles through `if TYPE_CHECKING:` imports still to be untied; none may be added."""
 
 
 def package_of(module: str) -> str:
@@ -264,5 +262,5 @@ def test_the_config_imports_no_learner_and_training_no_face():
     assert ("algos", "training") not in edges and ("runio", "policy") not in edges
 
 
-def test_import_cycles_counting_type_checking_imports_are_only_the_known_ones():
-    assert import_cycles(top_level_only=False, annotations=True) == KNOWN_TYPE_ONLY_CYCLES
+def test_there_are_no_import_cycles_counting_type_checking_imports():
+    assert import_cycles(top_level_only=False, annotations=True) == []

@@ -9,18 +9,46 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import Any, Protocol
 
+from hindsight.config import TrainConfig
 from hindsight.runio import rundir, runlock
+from hindsight.runio.checkpoint import Counters
 from hindsight.runio.logger import ProgressLogger
 from hindsight.runio.plots import plot_learning_curve, run_title
 from hindsight.training import stopping
-from hindsight.training.actor_process import ActorProcess
-from hindsight.training.parts import cycle_line, startup_line, write_env_report
+from hindsight.training.parts import Parts, cycle_line, startup_line, write_env_report
 from hindsight.types import Run
 
-if TYPE_CHECKING:
-    from hindsight.training.train import Trainer
+
+class Trainer(Protocol):
+    """What the bookkeeping reads of the schedule's trainer (`train.Trainer`), and the calls
+    by which the trainer starts its own clock and actor process."""
+
+    config: TrainConfig
+    parts: Parts
+    counters: Counters
+    saved_row: dict[str, Any] | None
+    storage_restored: bool
+    clock: float
+
+    @property
+    def start(self) -> str:
+        """new, overwrite or resume."""
+        ...
+
+    @property
+    def out(self) -> Path: ...
+
+    @property
+    def is_main(self) -> bool: ...
+
+    def start_clock(self) -> None: ...
+
+    def start_actor_process(self) -> bool: ...
+
+    def close_actor_process(self) -> None: ...
 
 
 @contextmanager
@@ -72,13 +100,11 @@ def epochs_logged(trainer: Trainer) -> Iterator[tuple[ProgressLogger, str]]:
         logger.message(rounded)
     if c.epoch or c.cycle:
         logger.message(resume_line(trainer))
-    trainer.clock = time.perf_counter() - c.wall_seconds
+    trainer.start_clock()
     untrained = nothing_to_train(trainer, trainer.clock)
     if untrained:
         logger.message(f"nothing trained: {untrained}")
-    if cfg.collect_mode == "process":
-        snapshot = trainer.parts.learner.policy().snapshot()
-        trainer.actor_process = ActorProcess(cfg, snapshot, trainer.parts.reducer.rank, c.epoch)
+    if trainer.start_actor_process():
         logger.message("collect_mode process: an actor process collects, one cycle stale")
     stopping.set_hint(f"resume with: hindsight train --resume {trainer.out}")
     stopping.defer()  # a signal now asks for a stop at the next safe point
@@ -87,9 +113,7 @@ def epochs_logged(trainer: Trainer) -> Iterator[tuple[ProgressLogger, str]]:
     finally:
         stopping.defer(False)
         logger.close()
-        if trainer.actor_process is not None:
-            trainer.actor_process.close()
-            trainer.actor_process = None
+        trainer.close_actor_process()
 
 
 def budget_note(trainer: Trainer) -> str:

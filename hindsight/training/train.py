@@ -70,6 +70,25 @@ class Trainer:
     def _seed(self, stream: str) -> int:
         return derive_seed(self.config.seed, self.parts.reducer.rank, stream)
 
+    def start_clock(self) -> None:
+        """The run's clock starts where the checkpoint's wall seconds left it."""
+        self.clock = time.perf_counter() - self.counters.wall_seconds
+
+    def start_actor_process(self) -> bool:
+        """With collect_mode process, start the actor process that collects from a snapshot
+        of the policy; whether one started."""
+        if self.config.collect_mode != "process":
+            return False
+        snapshot = self.parts.learner.policy().snapshot()
+        rank = self.parts.reducer.rank
+        self.actor_process = ActorProcess(self.config, snapshot, rank, self.counters.epoch)
+        return True
+
+    def close_actor_process(self) -> None:
+        if self.actor_process is not None:
+            self.actor_process.close()
+            self.actor_process = None
+
     def collect(self) -> RolloutStats:
         """One batch of episodes -> storage; normaliser updated from their relabeled samples."""
         p, c = self.parts, self.counters

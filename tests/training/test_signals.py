@@ -198,5 +198,7 @@ def test_sigterm_during_video_is_one_line_without_renderer_noise(tmp_path):
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 143, err
-    assert err == "hindsight: interrupted (SIGTERM); nothing was left half-written\n", err
+    # The saved run is of the earlier config shape: its migration says so in one note.
+    lines = [line for line in err.splitlines() if "config of the earlier shape" not in line]
+    assert lines == ["hindsight: interrupted (SIGTERM); nothing was left half-written"], err
     assert out == "" and not (tmp_path / "policy.mp4").exists()
