@@ -26,3 +26,13 @@ def test_a_run_killed_four_times_ends_bit_for_bit_like_an_uninterrupted_one(tmp_
     assert result["every_epoch_once"] and result["progress_rows_equal"]
     assert result["temp_files_left"] == []
     assert result["passed"]
+
+
+def test_a_negative_number_of_kills_is_a_usage_error_not_a_traceback():
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "benchmarks.crash", "--kills", "-1"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert "--kills: expected a whole number >= 0, got '-1'" in proc.stderr
