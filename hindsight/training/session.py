@@ -117,14 +117,14 @@ def epochs_logged(trainer: Trainer) -> Iterator[tuple[ProgressLogger, str]]:
 
 
 def budget_note(trainer: Trainer) -> str:
-    """The line that says the run trains whole cycles past total_steps ('' if it ends on
-    it): the budget is checked between cycles, never inside one."""
+    """The line that says the run trains whole cycles well past total_steps ('' if it ends
+    within 5% of it): the budget is checked between cycles, never inside one."""
     cfg, c, p = trainer.config, trainer.counters, trainer.parts
     cycle = p.reducer.world_size * cfg.num_envs * cfg.episodes_per_cycle * p.env_info.horizon
     left = cfg.total_steps - c.env_steps
-    if left <= 0 or left % cycle == 0:
-        return ""
     trained = c.env_steps + -(-left // cycle) * cycle
+    if left <= 0 or trained - cfg.total_steps <= 0.05 * cfg.total_steps:
+        return ""
     return (
         f"note: total_steps {cfg.total_steps} is not a whole number of cycles of {cycle} env "
         f"steps (a cycle ends early only if its episodes do): the run trains up to {trained}; "
