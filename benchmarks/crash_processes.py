@@ -123,7 +123,7 @@ def kill_actor_run(out: Path, total_steps: int, rng: random.Random, learner: boo
 def kill_rank_run(out: Path, total_steps: int, rng: random.Random) -> Outcome:
     """kill -9 of a random rank of two while both pause between two cycles."""
     cmd = command(RANK_FLAGS, out, total_steps)
-    proc, marker = paused(cmd, out, f"cycle:{rng.randint(1, 3)}")
+    proc, marker = paused(cmd, out, f"cycle:{rng.randint(1, 2)}")
     if proc.poll() is not None:
         return False, "" if proc.returncode == 0 else f"failed by itself: {proc.stderr!r}"
     ranks = sorted(p for p, line in children(proc.pid).items() if "spawn_main" in line)
@@ -157,12 +157,15 @@ def gaps(out: Path) -> int:
 
 
 def landed_kills(kills: int, kill: Any) -> tuple[int, list[str]]:
-    """Call `kill(i)` until `kills` kills landed (a run that ended first is resumed)."""
-    landed, problems, attempts = 0, [], 0
-    while landed < kills and attempts < 3 * kills:
+    """Call `kill(i)` until `kills` kills landed, or the run ended before one did."""
+    landed, problems = 0, []
+    while landed < kills:
         hit, problem = kill(landed)
-        landed, attempts = landed + hit, attempts + 1
+        landed += hit
         problems += [problem] if problem else []
+        if not hit and not problem:
+            problems.append(f"the run ended after {landed} of {kills} kills: raise total_steps")
+            break
     return landed, problems
 
 
@@ -209,7 +212,7 @@ def run_process_harness(
     rng = random.Random(seed)
     start = time.perf_counter()
     actor = run_actor_harness(workdir, actor_kills, rng, total_steps=900)
-    ranks = run_rank_harness(workdir, rank_kills, rng, total_steps=2400)
+    ranks = run_rank_harness(workdir, rank_kills, rng, total_steps=4000)
     passed = actor["kills"] == actor_kills and ranks["kills"] == rank_kills
     passed = passed and not actor["problems"] and not actor["lost_rows"]
     passed = passed and actor["every_epoch_once"]
