@@ -43,9 +43,9 @@ class HerSampler:
     `stack` adds the observations before each sample's states (encoder.stack). `prioritised`
     is the prioritised draw inside `draw`, if there is one: storage adds, the learner's TD
     errors and checkpoints reach it through `added`, `update_priorities` and `state_dict`.
-    `movement` is the movement draw inside `draw`, if there is one, and `learners` the other
-    parts that learn from stored episodes (a detected termination rule, the count bonus):
-    storage adds reach them through `added`.
+    `movement` is the movement draw inside `draw`, if there is one, and `on_add` the other
+    parts that learn from stored episodes (a termination rule still detecting, the count
+    bonus, the reward check): storage adds reach them through `added`.
     """
 
     def __init__(
@@ -57,15 +57,15 @@ class HerSampler:
         stack: ObservationStack | None = None,
         prioritised: PrioritisedDraw | None = None,
         movement: MovementDraw | None = None,
-        learners: Sequence[LearnsFromAdds] = (),
+        on_add: Sequence[LearnsFromAdds] = (),
     ) -> None:
         self.draw: Draw = draw or UniformDraw()
         self.goals = goals
         self.target = target
         self.stack = stack
         self.prioritised = prioritised
-        self.learners: tuple[LearnsFromAdds, ...] = tuple(
-            part for part in (prioritised, movement, *learners) if part is not None
+        self.on_add: tuple[LearnsFromAdds, ...] = tuple(
+            part for part in (prioritised, movement, *on_add) if part is not None
         )
         """Everything that hears of storage adds, in this order."""
 
@@ -114,7 +114,7 @@ class HerSampler:
     def added(self, storage: EpisodeStorage, rows: np.ndarray) -> list[str]:
         """Storage just wrote episodes into `rows` (the trainer calls this after each add):
         the messages of the parts whose decisions changed."""
-        notes = [part.added(storage, rows) for part in self.learners]
+        notes = [part.added(storage, rows) for part in self.on_add]
         return [note for note in notes if note]
 
     def update_priorities(self, batch: TransitionBatch, td_error: np.ndarray) -> None:

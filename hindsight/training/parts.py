@@ -186,7 +186,7 @@ def build_sampler(
         stack=ObservationStack.of(config.encoder.stack),
         prioritised=prioritised,
         movement=movement,
-        learners=[
+        on_add=[
             part
             for part in (
                 termination if termination.mode == "detect" else None,

@@ -58,9 +58,7 @@ def sampler(residual: StepResidual | None, relabel_prob: float = 0.8, n_step: in
     if n_step > 1:
         target = NStepTarget(ReturnWindow(reward, 0.9, n_step, residual=residual))
     learners = [residual] if residual is not None else []
-    return HerSampler(
-        goals=HindsightGoals("future", relabel_prob), target=target, learners=learners
-    )
+    return HerSampler(goals=HindsightGoals("future", relabel_prob), target=target, on_add=learners)
 
 
 def test_the_check_counts_the_steps_whose_env_reward_differs_and_which_were_terminal():
