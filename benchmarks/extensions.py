@@ -35,7 +35,7 @@ SETTINGS: dict[str, list[tuple[str, list[str]]]] = {
         ("n_step=3, goals real", ["replay.n_step=3", "replay.n_step_goals=real"]),
         (
             "n_step=3, goals all, her_max_ratio=0.5",
-            ["replay.n_step=3", "replay.her_max_ratio=0.5"],
+            ["replay.n_step=3", "her.max_ratio=0.5"],
         ),
     ],
     "floating": [("floating, n_step=3", ["replay.n_step=3", "replay.n_step_mode=floating"])],

@@ -62,7 +62,7 @@ CONFIGS: dict[str, dict[str, Any]] = {
     },
     "ddpg-lambda": {**REACH, "algo": "ddpg", "replay.n_step": 3, "replay.n_step_mode": "lambda"},
     "ddpg-nstep-real": {**REACH, "algo": "ddpg", "replay.n_step": 2, "replay.n_step_goals": "real"},
-    "ddpg-hermax": {**REACH, "algo": "ddpg", "replay.her_max_ratio": 0.5},
+    "ddpg-hermax": {**REACH, "algo": "ddpg", "her.max_ratio": 0.5},
     "ddpg-movement": {**REACH, "algo": "ddpg", "replay.n_step": 3, "replay.movement_share": 0.5},
     "ddpg-prioritized": {
         **REACH,

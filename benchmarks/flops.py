@@ -145,7 +145,7 @@ def gcsl_macs(config: TrainConfig, env: EnvSizes, in_dim: int) -> float:
     itself uses (`HindsightGoals.from_config`). No target, no input gradient."""
     from hindsight.replay.relabel import HindsightGoals
 
-    share = HindsightGoals.from_config(config.her, config.replay).relabel_prob
+    share = HindsightGoals.from_config(config.her).relabel_prob
     hidden = section_of(config, GCSLConfig).hidden_sizes
     net = Net.mlp(in_dim, hidden, env.discrete_actions or env.action_dim)
     return share * (net.forward() + net.backward())

@@ -113,7 +113,7 @@ def her_sampler(compute_reward: EnvReward, replay: ReplayConfig | None = None) -
     vector = per_dimension_reward(0.05) if replay.reward_mode == "per_dimension" else None
     draw, prioritised, _ = draw_for(replay)
     return HerSampler(
-        goals=HindsightGoals.from_config(HerConfig(replay_k=4), replay),
+        goals=HindsightGoals.from_config(HerConfig(replay_k=4)),
         target=target_for(replay, step_reward(compute_reward, vector=vector), 0.98),
         draw=draw,
         prioritised=prioritised,

@@ -170,9 +170,7 @@ def test_gflop_per_env_step_is_the_product():
 def test_gcsl_formula_counts_only_the_relabeled_rows(k, cap):
     """The sampler relabels k / (k + 1) of a batch (at most her_max_ratio), and GCSL fits only
     those rows: the formula's expected share, against a batch holding exactly that share."""
-    config = recipe(
-        "gcsl", (128, 128, 128), 1000, **{"her.replay_k": k, "replay.her_max_ratio": cap}
-    )
+    config = recipe("gcsl", (128, 128, 128), 1000, **{"her.replay_k": k, "her.max_ratio": cap})
     share = min(k / (k + 1), cap)
     counted = update_cost(config, FETCH).gflop_per_update
     assert counted == pytest.approx(measured_gflop(config, FETCH, relabeled=share), rel=0.02)

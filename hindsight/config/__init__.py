@@ -93,6 +93,10 @@ class HerConfig:
     """Share of the relabeled goals taken from the desired goals of random stored episodes
     (mrl's `futureactual`) instead of the strategy; with k = 4, 0.5 gives real 1/5, future 2/5,
     actual 2/5 (mrl's futureactual_2_2). 0 keeps the paper's relabeling."""
+    max_ratio: Annotated[float, UNIT] = 1.0
+    """Cap on the share of relabeled samples in a batch (the sampler's relabel probability
+    becomes min(relabel_prob, max_ratio), for n-step windows of real goals); 1 leaves HER's
+    share as it is."""
 
     @property
     def relabel_prob(self) -> float:
@@ -173,9 +177,6 @@ class ReplayConfig:
     n_step_goals: Literal["all", "real"] = "all"
     """all: n-step windows for every sample; real: only for samples that kept their real goal,
     one-step for relabeled ones (their window's actions were chosen for another goal)."""
-    her_max_ratio: Annotated[float, UNIT] = 1.0
-    """Cap on the share of relabeled samples in a batch (the relabel probability becomes
-    min(relabel_prob, her_max_ratio)); 1 leaves HER's share as it is."""
     td_lambda: Annotated[float, UNIT] = 0.7
     """lambda of n_step_mode = lambda (MHER(lambda)'s default)."""
     reward_mode: Literal["scalar", "per_dimension"] = "scalar"

@@ -4,7 +4,8 @@ Until this version every run carried a section per learner (`ddpg`, `dqn`, `td3`
 `ppo`, `gcsl`, `coop`) and read only its own; now a run carries one, `learner`, the section
 of its algo. A saved config.json or checkpoint of the earlier shape becomes one of the
 current shape here (its algo's section kept, coop's with its DDPG and PPO inside), and an
-override of the earlier kind (`ddpg.tau`) names the learner's field (`learner.tau`). Each
+override of the earlier kind (`ddpg.tau`) names the learner's field (`learner.tau`). The cap
+on HER's share moved into the HER section (`replay.her_max_ratio` is `her.max_ratio`). Each
 migration says so once per process, on stderr.
 """
 
@@ -21,6 +22,8 @@ from hindsight.config.learners import LEARNERS, SECTION
 
 EARLIER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "ppo", "gcsl", "coop")
 """The learner sections every run carried in the earlier shape."""
+MOVED = {"replay.her_max_ratio": "her.max_ratio"}
+"""Fields that moved to another section: earlier key -> current key."""
 _said: set[str] = set()
 
 
@@ -33,11 +36,26 @@ def note(text: str) -> None:
 
 def current_shape(data: dict[str, Any]) -> dict[str, Any]:
     """`data` (a config dict) in the current shape: one of the earlier shape keeps its algo's
-    section as `learner` (coop's schedule with `ddpg` and `ppo` inside) and drops the others;
-    one already current is returned as it is."""
+    section as `learner` (coop's schedule with `ddpg` and `ppo` inside) and drops the others,
+    and its moved fields (`MOVED`) go to their sections; one already current is returned as
+    it is. One note says what was read how."""
+    data, moved = _moved_fields(data)
     earlier = [name for name in EARLIER_SECTIONS if isinstance(data.get(name), dict)]
-    if not earlier:
-        return data
+    said = [f"{old} as {MOVED[old]}" for old in moved]
+    if earlier:
+        data = _one_learner_section(data, earlier)
+        said.insert(
+            0, f"its section per learner ({', '.join(earlier)}) as algo {data.get('algo')}'s"
+        )
+    if said:
+        note(
+            f"a config of the earlier shape is read in the current one: {'; '.join(said)}; "
+            "runs save the current shape from now on"
+        )
+    return data
+
+
+def _one_learner_section(data: dict[str, Any], earlier: list[str]) -> dict[str, Any]:
     algo = data.get("algo", "auto")
     current = {k: v for k, v in data.items() if k not in EARLIER_SECTIONS}
     if algo == "coop":
@@ -50,11 +68,22 @@ def current_shape(data: dict[str, Any]) -> dict[str, Any]:
         current[SECTION] = dict(data[algo])
     else:
         current[SECTION] = None
-    note(
-        f"a config of the earlier shape (a section per learner: {', '.join(earlier)}) is read "
-        f"as one learner section, algo {algo}'s; runs save the new shape from now on"
-    )
     return current
+
+
+def _moved_fields(data: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """`data` with each field of `MOVED` in its current section, and the keys moved."""
+    moved = []
+    for old, new in MOVED.items():
+        (old_section, old_name), (new_section, new_name) = old.split("."), new.split(".")
+        section = data.get(old_section)
+        if isinstance(section, dict) and old_name in section:
+            data = {**data, old_section: {k: v for k, v in section.items() if k != old_name}}
+            target = data.get(new_section)
+            if isinstance(target, dict) and new_name not in target:
+                data[new_section] = {**target, new_name: section[old_name]}
+            moved.append(old)
+    return data, moved
 
 
 def current_keys(overrides: dict[str, Any], algo: Any) -> dict[str, Any]:
@@ -64,6 +93,10 @@ def current_keys(overrides: dict[str, Any], algo: Any) -> dict[str, Any]:
     renamed: dict[str, Any] = {}
     moved = []
     for key, value in overrides.items():
+        if key in MOVED:
+            renamed[MOVED[key]] = value
+            moved.append(f"{key} as {MOVED[key]}")
+            continue
         head, _, rest = key.partition(".")
         if head not in EARLIER_SECTIONS or not rest:
             renamed[key] = value
@@ -72,7 +105,7 @@ def current_keys(overrides: dict[str, Any], algo: Any) -> dict[str, Any]:
         renamed[new] = value
         moved.append(f"{key} as {new}")
     if moved:
-        note(f"the learner's fields are learner.*: read {', '.join(moved)}")
+        note(f"keys of the earlier config shape: read {', '.join(moved)}")
     return renamed
 
 

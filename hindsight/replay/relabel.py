@@ -20,7 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from hindsight.config import HerConfig, ReplayConfig
+from hindsight.config import HerConfig
 from hindsight.replay.storage import EpisodeStorage, Layout, layout_of
 from hindsight.types import SequenceWindow
 
@@ -163,9 +163,9 @@ class HindsightGoals:
         """Share of relabeled goals drawn from stored desired goals (HerConfig.actual_share)."""
 
     @classmethod
-    def from_config(cls, her: HerConfig, replay: ReplayConfig) -> HindsightGoals:
-        """HER's relabel probability, capped at replay.her_max_ratio."""
-        return cls(her.strategy, min(her.relabel_prob, replay.her_max_ratio), her.actual_share)
+    def from_config(cls, her: HerConfig) -> HindsightGoals:
+        """HER's relabel probability, capped at her.max_ratio."""
+        return cls(her.strategy, min(her.relabel_prob, her.max_ratio), her.actual_share)
 
     def __call__(
         self,

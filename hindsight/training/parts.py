@@ -181,7 +181,7 @@ def build_sampler(
     )
     return HerSampler(
         draw=draw,
-        goals=HindsightGoals.from_config(config.her, config.replay),
+        goals=HindsightGoals.from_config(config.her),
         target=target_for(config.replay, reward, gamma, termination, applied(residual)),
         stack=ObservationStack.of(config.encoder.stack),
         prioritised=prioritised,

@@ -21,6 +21,7 @@ from hindsight.config import (
     TD3Config,
     TrainConfig,
     replace,
+    with_overrides,
 )
 from hindsight.config import checks as config_checks
 from hindsight.config import fields as config_fields
@@ -198,3 +199,11 @@ def test_the_config_modules_import_in_one_direction():
         "hindsight.config.learners",
     }
     assert package_imports("build") == {"hindsight.config.checks"}
+
+
+def test_the_cap_on_hers_share_is_in_the_her_section_and_the_earlier_key_names_it():
+    assert replace(TrainConfig(), {"replay.her_max_ratio": 0.5}).her.max_ratio == 0.5
+    earlier = TrainConfig().to_dict()
+    earlier["replay"] = {**earlier["replay"], "her_max_ratio": 0.25}
+    del earlier["her"]["max_ratio"]
+    assert with_overrides(earlier, {}).her.max_ratio == 0.25

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hindsight.config import HerConfig, ReplayConfig
+from hindsight.config import HerConfig
 from hindsight.replay.relabel import HindsightGoals, UniformDraw
 from tests.helpers import tagged_storage
 
@@ -65,14 +65,12 @@ def test_actual_goals_are_what_stored_episodes_were_asked_to_reach():
     assert (goal[actual, 1] == -1).all()
 
 
-def test_the_run_s_relabel_probability_is_her_s_capped_by_her_max_ratio():
+def test_the_run_s_relabel_probability_is_her_s_capped_by_its_max_ratio():
     her = HerConfig(replay_k=4)
-    assert HindsightGoals.from_config(her, ReplayConfig()).relabel_prob == pytest.approx(0.8)
-    capped = HindsightGoals.from_config(her, ReplayConfig(her_max_ratio=0.25))
+    assert HindsightGoals.from_config(her).relabel_prob == pytest.approx(0.8)
+    capped = HindsightGoals.from_config(HerConfig(replay_k=her.replay_k, max_ratio=0.25))
     assert capped.relabel_prob == 0.25
-    assert (
-        HindsightGoals.from_config(HerConfig(actual_share=0.5), ReplayConfig()).actual_share == 0.5
-    )
+    assert HindsightGoals.from_config(HerConfig(actual_share=0.5)).actual_share == 0.5
 
 
 def test_a_relabel_probability_outside_zero_one_is_refused():

@@ -108,8 +108,8 @@ def test_goals_real_gives_relabeled_samples_one_step_targets():
 
 
 def test_her_max_ratio_caps_the_relabeled_share():
-    replay = ReplayConfig(n_step=3, her_max_ratio=0.25)
-    goals = HindsightGoals.from_config(HerConfig(replay_k=4), replay)  # 4/5, capped
+    replay = ReplayConfig(n_step=3)
+    goals = HindsightGoals.from_config(HerConfig(replay_k=4, max_ratio=0.25))  # 4/5, capped
     _, batch, _, _ = sample(replay, prob=goals.relabel_prob, n=20_000)
     assert abs(batch.relabeled.mean() - 0.25) < 0.02
 
@@ -179,7 +179,7 @@ def test_lambda_zero_is_the_one_step_target():
 def test_bad_replay_values_are_refused_with_the_field_name():
     with pytest.raises(ConfigError, match="replay.n_step"):
         ReplayConfig(n_step=0)
-    with pytest.raises(ConfigError, match="replay.her_max_ratio"):
-        ReplayConfig(her_max_ratio=1.5)
+    with pytest.raises(ConfigError, match="her.max_ratio"):
+        HerConfig(max_ratio=1.5)
     with pytest.raises(ConfigError, match="reward_mode = per_dimension"):
         ReplayConfig(vector_reward="m:f")

@@ -37,7 +37,7 @@ def test_each_replay_option_changes_one_part():
     assert isinstance(prioritised.target, OneStepTarget)
     windowed = sampler_of(**{"replay.n_step": 3, "replay.n_step_mode": "lambda"})
     assert isinstance(windowed.draw, UniformDraw) and isinstance(windowed.target, LambdaTarget)
-    fixed = sampler_of(**{"replay.n_step": 3, "her.replay_k": 1.0, "replay.her_max_ratio": 0.3})
+    fixed = sampler_of(**{"replay.n_step": 3, "her.replay_k": 1.0, "her.max_ratio": 0.3})
     assert isinstance(fixed.target, NStepTarget) and fixed.goals.relabel_prob == 0.3
 
 
