@@ -84,7 +84,9 @@ class NanObservationEnv(PointGoalEnv):
 
 
 class NanRewardEnv(PointGoalEnv):
-    """compute_reward turns NaN after its first 20 calls: a reward with a 0/0 in it."""
+    """compute_reward turns NaN after its first 150 calls: a reward with a 0/0 in it. The
+    start-up probes step one instance about 100 times, and that instance then computes the
+    replay's rewards, so the NaN comes a few epochs into training."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -93,7 +95,7 @@ class NanRewardEnv(PointGoalEnv):
     def compute_reward(self, achieved_goal, desired_goal, info):
         self.reward_calls += 1
         reward = super().compute_reward(achieved_goal, desired_goal, info)
-        return reward * np.nan if self.reward_calls > 20 else reward
+        return reward * np.nan if self.reward_calls > 150 else reward
 
 
 class WidePointGoalEnv(PointGoalEnv):

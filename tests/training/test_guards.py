@@ -70,7 +70,7 @@ def test_a_nan_from_compute_reward_stops_the_run(capsys, tmp_path):
     source = re.search(r"non-finite reward from (compute_reward|the env's step) ", err)
     assert source is not None, err
     assert "compute_reward" in err  # named either way: as the source, or in the fix
-    # Calls 21+ are NaN; how many of the first 20 the start-up probes use decides the epoch,
+    # Calls 151+ are NaN; how many of the first 150 the start-up probes use decides the epoch,
     # so check the relation instead: the checkpoint is of the last epoch before the NaN.
     step = re.search(r"at env step (\d+)", err)
     assert step is not None, err
