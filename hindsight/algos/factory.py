@@ -40,6 +40,7 @@ from hindsight.config.learners import (
     SACConfig,
     TD3Config,
     algo_section,
+    clips_target,
     ppo_section,
     section_of,
 )
@@ -76,7 +77,7 @@ def target_bounds(
     [min(r_min, r_min/(1-gamma)), max(r_max, r_max/(1-gamma))]: for -1/0 rewards baselines'
     clip_return [-1/(1-gamma), 0], for 0/1 [0, 1/(1-gamma)]. Nowhere when clip_target is off
     or the range is unknown (a shaped reward nobody declared a range for)."""
-    if not algo_section(config).clip_target or env_info.reward_range is None:
+    if not clips_target(algo_section(config)) or env_info.reward_range is None:
         return None
     return return_bounds(env_info.reward_range, gamma)
 

@@ -2,7 +2,7 @@
 
 `Range` bounds a number; `Discount` is every learner's gamma (its range, its --help text and
 the 1 - 1/T rule, `resolve_discount`, in one place); `Widths`, `Pair`, `NonBlank`,
-`TorchDevice`, `EntryPoint` and `Only` cover the rest. Each marker says what is wrong with a
+`TorchDevice`, `EntryPoint` and `OneOf` cover the rest. Each marker says what is wrong with a
 value (`problem`: the message naming the key, the value, what is allowed and the fix, or
 None); `hindsight.config.checks.check_fields` is the one validator that asks them. This
 module imports nothing from the package.
@@ -185,18 +185,5 @@ class OneOf:
         return f"unknown {key} {value!r}: choose one of {', '.join(self.choices)}"
 
 
-@dataclass(frozen=True)
-class Only:
-    """The one value a field may hold, and why (a field kept for symmetry: GCSL's clip_target)."""
-
-    value: Any
-    why: str
-
-    def problem(self, key: str, value: Any) -> str | None:
-        if value == self.value:
-            return None
-        return f"{key} must be {str(self.value).lower()}: {self.why}"
-
-
-FieldRule = Range | Discount | Widths | Pair | NonBlank | TorchDevice | EntryPoint | OneOf | Only
+FieldRule = Range | Discount | Widths | Pair | NonBlank | TorchDevice | EntryPoint | OneOf
 RULE_TYPES = typing.get_args(FieldRule)

@@ -22,7 +22,6 @@ from hindsight.config.fields import (
     TAU,
     Discount,
     Gamma,
-    Only,
     Pair,
     Range,
     Widths,
@@ -274,8 +273,6 @@ class GCSLConfig:
     """Adam learning rate of the policy."""
     gamma: Gamma = None
     """Only the discount the sampler attaches to samples; GCSL's loss has none."""
-    clip_target: Annotated[bool, Only(False, "GCSL has no TD target to clip")] = False
-    """GCSL has no TD target: must stay false (kept so every learner section has it)."""
     random_eps: Annotated[float, PROBABILITY] = 0.3
     """Exploration: probability of a uniform random action (discrete and Box actions)."""
     noise_eps: Annotated[float, NON_NEGATIVE] = 0.2
@@ -314,7 +311,8 @@ CAPABILITIES: dict[str, frozenset[Capability]] = {a: s.capabilities for a, s in 
 LearnerConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig | PPOConfig | CoopConfig
 """A learner's section."""
 AlgoConfig = DDPGConfig | DQNConfig | TD3Config | SACConfig | GCSLConfig | PPOConfig
-"""A section with a discount and a target clip: each learner's own, coop's DDPG's and PPO's."""
+"""A section with a discount: each learner's own, coop's DDPG's and PPO's. All but GCSL's,
+which has no TD target, have a target clip (`clips_target`)."""
 S = TypeVar("S")
 
 
@@ -338,6 +336,11 @@ def algo_section(config: TrainConfig) -> AlgoConfig:
             "resolve_defaults, called by build_parts); resolve it first or give algo"
         )
     return section.ddpg if isinstance(section, CoopConfig) else section
+
+
+def clips_target(section: AlgoConfig) -> bool:
+    """Whether the section's learner clips its TD (or value) targets; GCSL has none."""
+    return not isinstance(section, GCSLConfig) and section.clip_target
 
 
 def ppo_section(config: TrainConfig) -> PPOConfig:

@@ -24,6 +24,8 @@ EARLIER_SECTIONS = ("ddpg", "dqn", "td3", "sac", "ppo", "gcsl", "coop")
 """The learner sections every run carried in the earlier shape."""
 MOVED = {"replay.her_max_ratio": "her.max_ratio"}
 """Fields that moved to another section: earlier key -> current key."""
+DROPPED = {("gcsl", "clip_target")}
+"""(learner, field) of the earlier sections that are gone: GCSL has no TD target to clip."""
 _said: set[str] = set()
 
 
@@ -65,7 +67,7 @@ def _one_learner_section(data: dict[str, Any], earlier: list[str]) -> dict[str, 
             "ppo": data.get("ppo", {}),
         }
     elif algo in earlier:
-        current[SECTION] = dict(data[algo])
+        current[SECTION] = {k: v for k, v in data[algo].items() if (algo, k) not in DROPPED}
     else:
         current[SECTION] = None
     return current

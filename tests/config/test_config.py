@@ -111,7 +111,7 @@ def test_ranges_read_as_the_interval_they_allow():
         ("learner.noise_eps", -0.1, "learner.noise_eps must be >= 0"),
         ("learner.random_eps", 1.5, r"learner.random_eps must be a probability in \[0, 1\]"),
         ("learner.hidden_sizes", [0], "learner.hidden_sizes must be positive layer widths"),
-        ("learner.clip_target", True, "learner.clip_target must be false: GCSL has no TD target"),
+        ("learner.clip_target", False, "'learner.clip_target': algo gcsl's learner has"),
         ("learner.lr", math.nan, "learner.lr must be a finite number"),
     ],
 )
