@@ -22,11 +22,12 @@ from benchmarks.flops import run_cost  # noqa: E402
 from benchmarks.her_paper import stats  # noqa: E402
 from hindsight.config import TrainConfig, presets, with_overrides  # noqa: E402
 from hindsight.config.build import flatten  # noqa: E402
+from hindsight.config.migrate import current_shape  # noqa: E402
 from hindsight.runio.plots import read_progress  # noqa: E402
 
 EPS = 1e-6
 """Rates are means of float32 flags: 0.9 may be stored as 0.89999998."""
-RUN_KEYS = ("seed", "out", "progress", "time_limit_s")
+RUN_KEYS = ("seed", "out", "progress", "time_limit_s", "save_storage")
 """Config keys that name or bound one run, not the recipe (left out of `overrides`)."""
 
 
@@ -51,7 +52,7 @@ def seed_figures(run: Path, threshold: float, final_success: float) -> dict[str,
 def cost_figures(run: Path, steps_to_threshold: int | None) -> dict[str, Any]:
     """The run's update cost per env step (from its config.json and env.json) and the update
     TFLOP it spent to the threshold; None where the learner's update is not counted."""
-    cost = run_cost(json.loads((run / "config.json").read_text()), env_report(run))
+    cost = run_cost(run_config(run), env_report(run))
     if cost is None:
         keys = ("gflop_per_update", "updates_per_env_step", "gflop_per_env_step")
         return dict.fromkeys((*keys, "update_tflop_to_threshold"))
@@ -59,6 +60,11 @@ def cost_figures(run: Path, steps_to_threshold: int | None) -> dict[str, Any]:
     if steps_to_threshold is not None:
         to_threshold = round(cost.gflop_per_env_step * steps_to_threshold / 1000, 3)
     return {**cost.figures(), "update_tflop_to_threshold": to_threshold}
+
+
+def run_config(run: Path) -> dict[str, Any]:
+    """The run's config.json in the current shape (runs of earlier versions migrate)."""
+    return current_shape(json.loads((run / "config.json").read_text()))
 
 
 def env_report(run: Path) -> dict[str, Any]:
@@ -71,7 +77,7 @@ def overrides(run: Path, preset: str) -> list[str]:
     seeds trained by separate invocations are described by what they ran, not by flags."""
     preset_config = with_overrides(TrainConfig().to_dict(), flatten(presets.load(preset)))
     base = flatten(json.loads(preset_config.to_json()))
-    ran = flatten(json.loads((run / "config.json").read_text()))
+    ran = flatten(run_config(run))
     keys = sorted(k for k in ran if k not in RUN_KEYS and ran[k] != base.get(k))
     return [f"{k}={json.dumps(ran[k], separators=(',', ':'))}" for k in keys]
 
@@ -100,11 +106,11 @@ def seed_entry(run: Path, seed: int, preset: str, threshold: float) -> dict[str,
     `eval_episodes` episodes."""
     final_eval = json.loads((run / "final_eval_100.json").read_text())
     entry = {"seed": seed, **seed_figures(run, threshold, final_eval["success_rate"])}
-    entry["eval_episodes"] = json.loads((run / "config.json").read_text())["eval_episodes"]
+    entry["eval_episodes"] = run_config(run)["eval_episodes"]
     entry["final_eval_episodes"] = final_eval.get("episodes")
     entry["stopped_by_rule"] = bool(final_eval.get("stopped_by_rule", False))
     entry["stop_rule"] = final_eval.get("stop_rule")
-    entry["time_limit_s"] = json.loads((run / "config.json").read_text())["time_limit_s"]
+    entry["time_limit_s"] = run_config(run)["time_limit_s"]
     entry["overrides"] = overrides(run, preset)
     recorded = run / "machine.json"
     entry["machine"] = json.loads(recorded.read_text()) if recorded.exists() else None
@@ -135,7 +141,8 @@ def run_machine(entries: list[dict[str, Any]], runs: list[Path]) -> dict[str, An
         config = json.loads((runs[0] / "config.json").read_text())
         here = machine(int(config["torch_threads"]), str(config["device"]))
         return {**here, "recorded": "at summary time: these runs did not record their machine"}
-    steady = [m and {k: v for k, v in m.items() if k != "load_average_1min"} for m in recorded]
+    varying = ("load_average_1min", "sittings")
+    steady = [m and {k: v for k, v in m.items() if k not in varying} for m in recorded]
     if any(m != steady[0] for m in steady):
         return "differs between seeds (see each seed's machine)"
     return {**steady[0], "recorded": "at training"}
