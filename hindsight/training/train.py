@@ -206,8 +206,9 @@ class Trainer:
                 c.epoch_train_success, c.epoch_timings = train_success, dict(self.timings)
                 rundir.crash_point("cycle")
                 self.stop_if_asked(logger)
+        done = c.cycle
         c.cycle, c.epoch_train_success, c.epoch_timings = 0, [], {}
-        steps_note = self.epoch_steps_note(c.env_steps - start_steps) if first_epoch else None
+        steps_note = self.epoch_steps_note(c.env_steps - start_steps, done) if first_epoch else None
         self.notes += [note for note in (steps_note, p.residual.epoch_note()) if note]
         for note in self.notes:
             logger.message(note)
@@ -232,11 +233,12 @@ class Trainer:
             **(self.actor_process.metrics() if self.actor_process else {}),
         }
 
-    def epoch_steps_note(self, steps: int) -> str | None:
-        """The first epoch's env steps as measured, when episodes that ended early made
-        them fewer than the start-up line's count of full-length episodes."""
+    def epoch_steps_note(self, steps: int, cycles: int) -> str | None:
+        """The first epoch's env steps as measured over its `cycles` (fewer than
+        cycles_per_epoch when the budget ended it), when episodes that ended early made them
+        fewer than full-length episodes would."""
         cfg, world = self.config, self.parts.reducer.world_size
-        episodes = (cfg.cycles_per_epoch or 1) * cfg.num_envs * cfg.episodes_per_cycle * world
+        episodes = cycles * cfg.num_envs * cfg.episodes_per_cycle * world
         full = episodes * self.parts.env_info.horizon
         if steps >= full:
             return None

@@ -69,12 +69,13 @@ def test_the_epoch_line_counts_its_cycles_in_the_plural_only_above_one(tmp_path)
 
 def test_the_first_epoch_states_its_env_steps_as_measured_when_episodes_end_early(tmp_path):
     t = trainer(tmp_path, horizon=50, env_kwargs={"time_limit": None})  # 20 cycles of 2 x 50
-    assert t.epoch_steps_note(2_000) is None
-    note = t.epoch_steps_note(320)
+    assert t.epoch_steps_note(2_000, cycles=20) is None
+    note = t.epoch_steps_note(320, cycles=20)
     assert note == (
         "epoch 1 took 320 env steps, not 2,000: its 40 episodes ended early (mean length 8.0 "
         "of horizon 50)"
     )
+    assert t.epoch_steps_note(500, cycles=5) is None  # the budget ended it after 5 cycles
 
 
 def test_options_of_a_learner_auto_did_not_choose_are_refused_with_the_fix(tmp_path):
