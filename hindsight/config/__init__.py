@@ -128,8 +128,9 @@ class NormalizerConfig:
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Reward used when sampling (the sampler recomputes it for every, relabeled or not,
-    transition, so relabeling always respects it)."""
+    """Reward used when sampling (the sampler recomputes it for every transition, relabeled
+    or not, so relabeling always respects it; `residual` puts back what the env's own step
+    reward holds beyond compute_reward)."""
 
     kind: Literal["env", "shaped"] = "env"
     """env: the env's own compute_reward; shaped: the paper's section 4.4 reward
@@ -143,13 +144,13 @@ class RewardConfig:
     cell (the object position on Fetch); 0 turns it off."""
     count_cell: Annotated[float, POSITIVE] = 0.05
     """Edge of the cubic cells the achieved goal is discretised into (metres on Fetch)."""
-    residual: Literal["none", "real", "all", "detect"] = "none"
+    residual: Literal["none", "real", "all", "detect"] = "detect"
     """What of the env's step reward compute_reward leaves out (the stored reward minus
     compute_reward under the stored goal: a crash penalty, a control cost) reaches the
     learner. none: every reward recomputed (the paper's HER); real: samples that keep their
     real goal take the stored reward (Stable-Baselines3's); all: relabeled samples also get
     their transition's difference added; detect: none until collected step rewards are seen
-    to differ from compute_reward, then all. Needs the env's own scalar reward (no shaping,
+    to differ from compute_reward, then real. Needs the env's own scalar reward (no shaping,
     count bonus or per-dimension rewards)."""
 
     def __post_init__(self) -> None:

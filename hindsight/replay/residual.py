@@ -15,8 +15,10 @@ every collected episode (`StepResidual.added`). `StepResidual` puts it back by
 - all: as real, and relabeled samples get the residual of their transition added to the
   reward of their new goal. Right when the residual does not depend on the goal (a crash
   penalty does not); a residual that does is reported by the check all the same;
-- detect: none while collected step rewards agree with compute_reward, all from the add in
-  which they are first seen to differ.
+- detect (the default): none while collected step rewards agree with compute_reward, so
+  such envs train exactly as with none; real from the add in which they are first seen to
+  differ. Measured on `benchmarks.crash_env` (docs/own-env.md): real and all both stopped
+  the crashes that none learnt, real with the higher success.
 """
 
 from __future__ import annotations
@@ -102,14 +104,14 @@ class StepResidual:
 
     @property
     def active(self) -> str:
-        """The mode in force now (detect resolves to none or all)."""
+        """The mode in force now (detect resolves to none or real)."""
         if self.mode != "detect":
             return self.mode
-        return "all" if self.detected else "none"
+        return "real" if self.detected else "none"
 
     def added(self, storage: EpisodeStorage, rows: np.ndarray) -> str | None:
-        """Compare the real steps of the episodes just stored in `rows`; a message when
-        detect mode switches on."""
+        """Compare the real steps of the episodes just stored in `rows`. Detect mode switches
+        on here; the epoch's note says so (no message of its own)."""
         length = storage.length[rows]
         real = np.arange(storage.horizon)[None, :] < length[:, None]  # [n, T]
         stored = storage.reward[rows][real]
@@ -118,14 +120,9 @@ class StepResidual:
         )
         recomputed = np.asarray(recomputed, np.float32).reshape(stored.shape)
         self.gap.add(stored, recomputed, storage.terminated[rows][real])
-        if self.mode != "detect" or self.detected or self.gap.differ < DETECT_STEPS:
-            return None
-        self.detected = True
-        return (
-            f"reward check: {self.gap.describe('collected steps')}; reward.residual detect: "
-            "from now on samples that keep their real goal take the env's reward, relabeled "
-            "ones get the difference added to their new goal's reward"
-        )
+        if self.mode == "detect" and self.gap.differ >= DETECT_STEPS:
+            self.detected = True
+        return None
 
     def epoch_note(self) -> str | None:
         """The check's line for the log, once: at the end of the first epoch in which the
@@ -141,15 +138,15 @@ class StepResidual:
         if active == "none":
             return (
                 "replay recomputes every reward with compute_reward, so the learner never sees "
-                "the difference: set reward.residual all (or real) to keep it, or add the term "
-                "to compute_reward"
+                "the difference: set reward.residual detect, real or all to keep it, or add the "
+                "term to compute_reward"
             )
         if active == "real":
-            return "samples that keep their real goal take the env's reward (reward.residual real)"
-        return (
-            f"the difference is kept: real goals take the env's reward, relabeled ones get it "
-            f"added (reward.residual {self.mode})"
-        )
+            return (
+                f"samples that keep their real goal take the env's reward (reward.residual "
+                f"{self.mode}; all also adds the difference to relabeled samples)"
+            )
+        return "real goals take the env's reward, relabeled ones get the difference added"
 
     def apply(self, reward: np.ndarray, storage: EpisodeStorage, at: StepRewards) -> np.ndarray:
         """`reward` [N], computed by replay for each sample's goal, with the residual put back

@@ -86,7 +86,9 @@ def test_collected_episodes_feed_the_check_and_its_epoch_note_comes_once():
     # 2 crashed episodes of 3 steps, 2 of 5: 16 real steps, the 2 crashes differ.
     assert (residual.gap.steps, residual.gap.differ, residual.gap.differ_terminal) == (16, 2, 2)
     note = residual.epoch_note()
-    assert note is not None and "2 of 16 collected steps" in note and "reward.residual all" in note
+    assert (
+        note is not None and "2 of 16 collected steps" in note and "reward.residual detect" in note
+    )
     assert residual.epoch_note() is None
 
 
@@ -97,14 +99,18 @@ def test_agreeing_rewards_give_no_note():
     assert residual.active == "none"
 
 
-def test_detect_puts_the_difference_back_once_enough_steps_differ():
+def test_detect_keeps_the_env_reward_of_real_goals_once_enough_steps_differ():
     residual = StepResidual("detect", distance_reward)
-    storage = stored(episodes(n=2))  # one crash: below DETECT_STEPS
-    assert residual.added(storage, np.arange(2)) is None and residual.active == "none"
-    storage = stored(episodes(n=2 * DETECT_STEPS))
-    message = residual.added(storage, np.arange(2 * DETECT_STEPS))
-    assert message is not None and "reward.residual detect" in message
-    assert residual.active == "all"
+    residual.added(stored(episodes(n=2)), np.arange(2))  # one crash: below DETECT_STEPS
+    assert residual.active == "none"
+    residual.added(stored(episodes(n=2 * DETECT_STEPS)), np.arange(2 * DETECT_STEPS))
+    assert residual.active == "real"
+    note = residual.epoch_note()
+    assert note is not None and "take the env's reward (reward.residual detect" in note
+
+
+def test_a_difference_seen_at_start_up_is_kept_from_the_first_sample():
+    assert StepResidual("detect", distance_reward, detected=True).active == "real"
 
 
 def test_none_recomputes_every_reward(rng):
