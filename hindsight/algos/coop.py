@@ -22,8 +22,10 @@ train `ppo`, and the pair is what is evaluated (DDPG's policy) and saved (both).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar, Literal
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -83,6 +85,12 @@ class Coop:
     @property
     def encoder(self) -> InputEncoder:
         return self.ddpg.encoder
+
+    def observe_inputs(
+        self, observation: np.ndarray, goal: np.ndarray, total: Callable[[np.ndarray], np.ndarray]
+    ) -> None:
+        """The one normaliser DDPG and PPO share."""
+        self.ddpg.observe_inputs(observation, goal, total)
 
     def policy(self) -> TanhActor:
         """DDPG's: the policy that is evaluated and that `hindsight.policy` loads."""

@@ -16,6 +16,7 @@ kinds are runtime_checkable for the tests' conformance checks; the run itself re
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar, Literal, Protocol, TypeGuard, runtime_checkable
 
 import numpy as np
@@ -43,6 +44,12 @@ class Learner(Protocol):
 
     @property
     def encoder(self) -> InputStatistics: ...
+
+    def observe_inputs(
+        self, observation: np.ndarray, goal: np.ndarray, total: Callable[[np.ndarray], np.ndarray]
+    ) -> None:
+        """Feed the normaliser with these inputs' statistics, summed over ranks by `total`."""
+        ...
 
     def policy(self) -> Actor: ...
 

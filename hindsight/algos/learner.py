@@ -9,7 +9,7 @@ A learner's own module then holds only its networks, its update and what it decl
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Generic, TypeVar
 
@@ -89,6 +89,12 @@ class NetworkLearner(Generic[ConfigT, ActorT]):
     @property
     def normalizer(self) -> GoalInputNormalizer:
         return self.encoder.normalizer
+
+    def observe_inputs(
+        self, observation: np.ndarray, goal: np.ndarray, total: Callable[[np.ndarray], np.ndarray]
+    ) -> None:
+        """Feed the normaliser with these inputs' statistics, summed over ranks by `total`."""
+        self.encoder.merge(total(self.encoder.local_stats(observation, goal)))
 
     def policy(self) -> ActorT:
         return self._policy

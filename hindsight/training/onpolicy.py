@@ -85,10 +85,8 @@ class OnPolicyTrainer(Trainer):
         c.env_steps += episodes.num_steps * p.reducer.world_size
         T = episodes.action.shape[1]
         valid = np.arange(T)[None, :] < episodes.length[:, None]
-        stats = p.learner.encoder.local_stats(
-            episodes.observation[:, :-1][valid], episodes.desired_goal[valid]
-        )
-        p.learner.encoder.merge(p.reducer.sum_stats(stats))
+        inputs = episodes.observation[:, :-1][valid], episodes.desired_goal[valid]
+        p.learner.observe_inputs(*inputs, p.reducer.sum_stats)
 
     def cycle(self) -> tuple[list[float], dict[str, float]]:
         cfg, c = self.config, self.counters

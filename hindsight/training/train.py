@@ -109,8 +109,7 @@ class Trainer:
         self.notes += p.sampler.added(p.storage, rows)  # e.g. a termination rule detected
         c.env_steps += episodes.num_steps * p.reducer.world_size
         sample = p.sampler.sample(p.storage, episodes.num_steps, p.rng, episodes=rows)
-        stats_vec = p.learner.encoder.local_stats(sample.observation, sample.goal)
-        p.learner.encoder.merge(p.reducer.sum_stats(stats_vec))
+        p.learner.observe_inputs(sample.observation, sample.goal, p.reducer.sum_stats)
 
     def collect_cycle(self) -> list[float]:
         """Train success rates of this cycle's episodes, collected here (sync) or received from
