@@ -167,7 +167,7 @@ class Search:
         self.rule = parse_stop_rule(args.stop_below)
         self.seeds = _seeds(args.seeds)
         if not self.params:
-            raise TuneError("give at least one --param KEY=SPEC to search")
+            raise TuneError("give at least one --param KEY=RANGE to search")
         self.settings = {
             "preset": args.preset,
             "steps": args.steps,
@@ -366,7 +366,7 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> None:
         "--param",
         action="append",
         default=[],
-        metavar="KEY=SPEC",
+        metavar="KEY=RANGE",
         help="a searched key: KEY=float:LO:HI[:log], KEY=int:LO:HI[:log] or KEY=choice:A,B",
     )
     tune.add_argument(
