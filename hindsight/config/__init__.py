@@ -150,7 +150,7 @@ class RewardConfig:
     learner. none: every reward recomputed (the paper's HER); real: samples that keep their
     real goal take the stored reward (Stable-Baselines3's); all: relabeled samples also get
     their transition's difference added; detect: none until collected step rewards are seen
-    to differ from compute_reward, then real. Needs the env's own scalar reward (no shaping,
+    to differ from compute_reward, then all. Needs the env's own scalar reward (no shaping,
     count bonus or per-dimension rewards)."""
 
     def __post_init__(self) -> None:

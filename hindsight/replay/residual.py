@@ -16,9 +16,10 @@ every collected episode (`StepResidual.added`). `StepResidual` puts it back by
   reward of their new goal. Right when the residual does not depend on the goal (a crash
   penalty does not); a residual that does is reported by the check all the same;
 - detect (the default): none while collected step rewards agree with compute_reward, so
-  such envs train exactly as with none; real from the add in which they are first seen to
+  such envs train exactly as with none; all from the add in which they are first seen to
   differ. Measured on `benchmarks.crash_env` (docs/own-env.md): real and all both stopped
-  the crashes that none learnt, real with the higher success.
+  the crashes that none learnt with a large penalty; with a small one, which the relabeled
+  share dilutes in real, all crashed less on average.
 """
 
 from __future__ import annotations
@@ -104,10 +105,10 @@ class StepResidual:
 
     @property
     def active(self) -> str:
-        """The mode in force now (detect resolves to none or real)."""
+        """The mode in force now (detect resolves to none or all)."""
         if self.mode != "detect":
             return self.mode
-        return "real" if self.detected else "none"
+        return "all" if self.detected else "none"
 
     def added(self, storage: EpisodeStorage, rows: np.ndarray) -> str | None:
         """Compare the real steps of the episodes just stored in `rows`. Detect mode switches
@@ -143,10 +144,13 @@ class StepResidual:
             )
         if active == "real":
             return (
-                f"samples that keep their real goal take the env's reward (reward.residual "
-                f"{self.mode}; all also adds the difference to relabeled samples)"
+                "samples that keep their real goal take the env's reward (reward.residual "
+                "real; all also adds the difference to relabeled samples)"
             )
-        return "real goals take the env's reward, relabeled ones get the difference added"
+        return (
+            f"samples that keep their real goal take the env's reward, relabeled ones get the "
+            f"difference added (reward.residual {self.mode})"
+        )
 
     def apply(self, reward: np.ndarray, storage: EpisodeStorage, at: StepRewards) -> np.ndarray:
         """`reward` [N], computed by replay for each sample's goal, with the residual put back

@@ -1,6 +1,6 @@
 """Learning tier: a crash penalty that compute_reward leaves out is named by the reward check,
-and with the default reward.residual (detect: the env's reward kept for real goals once the
-check sees it differ) the learner stops crashing."""
+and with the default reward.residual (detect: the difference put back once the check sees
+the rewards differ) the learner stops crashing."""
 
 from __future__ import annotations
 

@@ -99,18 +99,18 @@ def test_agreeing_rewards_give_no_note():
     assert residual.active == "none"
 
 
-def test_detect_keeps_the_env_reward_of_real_goals_once_enough_steps_differ():
+def test_detect_puts_the_difference_back_once_enough_steps_differ():
     residual = StepResidual("detect", distance_reward)
     residual.added(stored(episodes(n=2)), np.arange(2))  # one crash: below DETECT_STEPS
     assert residual.active == "none"
     residual.added(stored(episodes(n=2 * DETECT_STEPS)), np.arange(2 * DETECT_STEPS))
-    assert residual.active == "real"
+    assert residual.active == "all"
     note = residual.epoch_note()
-    assert note is not None and "take the env's reward (reward.residual detect" in note
+    assert note is not None and "get the difference added (reward.residual detect)" in note
 
 
 def test_a_difference_seen_at_start_up_is_kept_from_the_first_sample():
-    assert StepResidual("detect", distance_reward, detected=True).active == "real"
+    assert StepResidual("detect", distance_reward, detected=True).active == "all"
 
 
 def test_none_recomputes_every_reward(rng):
