@@ -24,6 +24,7 @@ import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -38,6 +39,8 @@ from hindsight.training import stopping
 from hindsight.types import LocalReducer, Run
 
 T = TypeVar("T")
+STOP_FILE = "stop_signal"
+"""In the rendezvous folder: the first stop signal the parent forwarded to the ranks."""
 
 
 class TorchReducer:
@@ -151,24 +154,34 @@ def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu"
     together at the next safe point, each with its checkpoint, and `stopping.Interrupted`
     is raised here as in a one-process run. A rank whose parent dies is sent SIGTERM.
 
-    The ranks start with the stop signals blocked (a blocked set survives exec), so a
-    Ctrl-C while they import torch waits until their handlers are in place; a rank prints
-    nothing on a signal (`stopping.quiet`), its parent speaks for the run.
+    The ranks start with the stop signals ignored (an ignored signal stays ignored across
+    exec; a blocked set does not survive `spawn`), so a Ctrl-C while they import torch does
+    not reach them; a signal the parent forwards before a rank's handlers are in place is
+    left in a file the rank reads once they are. A rank prints nothing on a signal
+    (`stopping.quiet`), its parent speaks for the run.
 
     `fn` and `args` must pickle (a module-level function and plain data)."""
     logging.getLogger("torch.multiprocessing.spawn").setLevel(logging.ERROR)  # "Terminating"
     with tempfile.TemporaryDirectory(prefix="hindsight-rdzv-") as tmp:
         folder = Path(tmp)
         ranks = (world_size, folder, device, fn, args)
+        # The resource tracker unblocks SIGINT and SIGTERM when it starts: start it first.
+        resource_tracker.ensure_running()
         held = signal.pthread_sigmask(signal.SIG_BLOCK, stopping.SIGNALS)
+        # Blocked here, a signal stays pending for the forwarding below (Linux keeps a blocked
+        # signal pending even while it is ignored); ignored, it is ignored by the new ranks.
+        handlers: dict[int, Any] = {s: signal.signal(s, signal.SIG_IGN) for s in stopping.SIGNALS}
         try:
             context = mp.start_processes(_spawned_rank, ranks, world_size, join=False)
         except BaseException:
+            stopping.restore(handlers)
             signal.pthread_sigmask(signal.SIG_SETMASK, held)
             raise
+        stopping.restore(handlers)
         forwarded: list[int] = []
+        pids = [p.pid for p in context.processes]
         try:
-            with _signals_forwarded([p.pid for p in context.processes], forwarded, held):
+            with _signals_forwarded(pids, forwarded, held, folder / STOP_FILE):
                 while not context.join():
                     pass
         except (mp.ProcessRaisedException, mp.ProcessExitedException) as exc:
@@ -185,15 +198,16 @@ def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu"
 
 @contextmanager
 def _signals_forwarded(
-    pids: Sequence[int], forwarded: list[int], mask: set[int | signal.Signals]
+    pids: Sequence[int], forwarded: list[int], mask: set[int | signal.Signals], note: Path
 ) -> Iterator[None]:
-    """While the ranks run, each stop signal this process gets is sent on to every rank (and
-    appended to `forwarded`); the signal mask `mask` is restored once the forwarding is in
-    place (a signal held until then is forwarded too)."""
+    """While the ranks run, each stop signal this process gets is written to `note` and sent
+    on to every rank (and appended to `forwarded`); the signal mask `mask` is restored once
+    the forwarding is in place (a signal held until then is forwarded too)."""
 
     def forward(signum: int, frame: object) -> None:
         if not forwarded:
             stopping.acknowledge(signum)
+            note.write_text(str(signum))
         forwarded.append(signum)
         for pid in pids:
             with suppress(ProcessLookupError):
@@ -228,10 +242,12 @@ def _spawned_rank(
     # Rank 0's return value goes through a file: mp.spawn returns nothing, and a pipe would
     # block on results larger than its buffer until the parent reads, which is after join.
     os.environ["LOCAL_RANK"] = str(rank)
-    _own_group_and_parent_watch()
-    stopping.install()
     stopping.quiet()  # the parent acknowledges the signals it forwards
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, stopping.SIGNALS)  # blocked by `spawn`
+    stopping.install()  # the stop signals were ignored until here (`spawn`)
+    _own_group_and_parent_watch()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, stopping.SIGNALS)
+    if (folder / STOP_FILE).exists():  # forwarded while this rank still ignored it
+        os._exit(128 + int((folder / STOP_FILE).read_text() or signal.SIGINT))
     init = (folder / "rendezvous").resolve().as_uri()
     with process_group(device, init, rank, world_size) as reducer:
         try:

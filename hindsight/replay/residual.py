@@ -100,6 +100,9 @@ class StepResidual:
         self.gap = RewardGap()
         self.detected = detected
         """Detect mode: the step rewards were seen to differ (at start-up or since)."""
+        self.in_force = mode in ("real", "all") or (mode == "detect" and detected)
+        """Whether replay's rewards change at all (`active` is not none); read by the target
+        on every sample, so a run whose rewards agree skips `apply`."""
         self.reported = False
         """Whether the check's epoch note was given (once per run)."""
 
@@ -122,7 +125,7 @@ class StepResidual:
         recomputed = np.asarray(recomputed, np.float32).reshape(stored.shape)
         self.gap.add(stored, recomputed, storage.terminated[rows][real])
         if self.mode == "detect" and self.gap.differ >= DETECT_STEPS:
-            self.detected = True
+            self.detected = self.in_force = True
         return None
 
     def epoch_note(self) -> str | None:
@@ -176,5 +179,6 @@ class StepResidual:
         state = dict(state)
         self.detected = bool(state.pop("detected", self.detected))
         self.reported = bool(state.pop("reported", False))
+        self.in_force = self.in_force or (self.mode == "detect" and self.detected)
         for key, value in state.items():
             setattr(self.gap, key, type(getattr(self.gap, key))(value))

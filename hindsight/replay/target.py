@@ -108,6 +108,9 @@ class Residual(Protocol):
     """Puts back what compute_reward leaves out of the env's step reward (`replay.residual`):
     rewards [N] replay computed for each sample's goal -> the rewards the learner sees."""
 
+    in_force: bool
+    """False while `apply` would return its rewards unchanged: the target skips it then."""
+
     def apply(self, reward: np.ndarray, storage: EpisodeStorage, at: StepRewards) -> np.ndarray: ...
 
 
@@ -318,7 +321,7 @@ class OneStepTarget:
         achieved = rows[:, 0, cols["achieved_goal"]]
         next_achieved = rows[:, 1, cols["achieved_goal"]]
         reward = self.reward(achieved, next_achieved, goal).reshape(B, -1)
-        if self.residual is not None:
+        if self.residual is not None and self.residual.in_force:
             stored_goal = rows[:, 0, cols["desired_goal"]]
             at = StepRewards(episode, step, next_achieved, stored_goal, relabeled)
             reward = self.residual.apply(reward.reshape(B), storage, at).reshape(B, 1)
