@@ -59,13 +59,13 @@ from benchmarks.common import (
     train_config,
 )
 from benchmarks.fetch_summary import (
-    EPS,
     finished_seeds,
     plot_seeds,
     seed_entry,
     summarize,
     write_seed_csv,
 )
+from hindsight import tune
 from hindsight.config import presets
 from hindsight.runio.plots import read_progress
 
@@ -83,34 +83,18 @@ TUNED_ON: dict[str, tuple[int, ...]] = {
 
 
 def parse_stop_rule(text: str) -> tuple[int, float] | None:
-    """`STEPS:SUCCESS` -> (steps, success); '' -> None."""
-    if not text:
-        return None
+    """`STEPS:SUCCESS` -> (steps, success); '' -> None; the rule of `hindsight tune`."""
     try:
-        steps, success = text.split(":")
-        return int(float(steps)), float(success)
-    except ValueError:
-        raise SystemExit(
-            f"--stop-below takes STEPS:SUCCESS, e.g. 200000:0.2; got {text!r}"
-        ) from None
+        return tune.parse_stop_rule(text)
+    except tune.TuneError as exc:
+        raise SystemExit(str(exc)) from None
 
 
 def hopeless(progress: Path, rule: tuple[int, float] | None) -> bool:
-    """True once the run has passed rule's env steps with no periodic eval above its success
-    in the second half of those steps: the screening rule fixed before the run starts, never
-    a judgement made while watching. Only the second half counts, because the first
-    evaluations of an untrained Push policy score up to 0.3 by chance (object near the goal)."""
-    if rule is None or not progress.exists():
-        return False
-    data = read_progress(progress)
-    if not data or data["env_steps"][-1] < rule[0]:
-        return False
-    late = [
-        s
-        for steps, s in zip(data["env_steps"], data["eval_success_rate"], strict=True)
-        if steps > rule[0] / 2
-    ]
-    return max(late) <= rule[1] + EPS
+    """The screening rule fixed before the run starts, never a judgement made while watching
+    (`hindsight.tune.hopeless`): True once the run has passed rule's env steps with no
+    periodic eval above its success in the second half of those steps."""
+    return tune.hopeless(tune.read_curve(progress), rule)
 
 
 def parse_seeds(text: str) -> list[int]:
