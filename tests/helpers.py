@@ -83,6 +83,17 @@ BOX_INFO = GoalEnvInfo(
 )
 """A small continuous-action goal env's dimensions, for learner unit tests."""
 
+FETCH_PUSH_INFO = GoalEnvInfo(
+    obs_dim=25,
+    goal_dim=3,
+    action_dim=4,
+    horizon=50,
+    action_low=-np.ones(4, np.float32),
+    action_high=np.ones(4, np.float32),
+    discrete_actions=None,
+)
+"""FetchPush-v4's dimensions, for tests at Fetch's sizes without the env."""
+
 ANY_ACTION_BOUND = np.zeros(1, np.float32)
 """A GoalEnvInfo's action_low or action_high in tests that never read them."""
 

@@ -90,7 +90,11 @@ def _render_error(exc: Exception) -> Exception:
     sys.unraisablehook = lambda *_: None
     cause = " ".join(str(exc).split())[:160] or type(exc).__name__
     no_display = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    hint = " (glfw needs a display; this session has none)" if gl == "glfw" and no_display else ""
+    hint = (
+        " (glfw needs a display, and DISPLAY and WAYLAND_DISPLAY are unset)"
+        if gl == "glfw" and no_display
+        else ""
+    )
     return ConfigError(
         f"MUJOCO_GL={gl} cannot render here{hint}: {cause}; use MUJOCO_GL=egl, which renders "
         "offscreen on a CPU with Mesa"

@@ -18,17 +18,10 @@ from hindsight.algos.sac import SAC
 from hindsight.algos.td3 import TD3
 from hindsight.config import DDPGConfig, SACConfig, TD3Config, TrainConfig
 from hindsight.config.checks import ConfigError
-from hindsight.types import GoalEnvInfo, TransitionBatch
+from hindsight.types import TransitionBatch
+from tests.helpers import FETCH_PUSH_INFO
 
-INFO = GoalEnvInfo(
-    obs_dim=25,
-    goal_dim=3,
-    action_dim=4,
-    horizon=50,
-    action_low=-np.ones(4, np.float32),
-    action_high=np.ones(4, np.float32),
-    discrete_actions=None,
-)
+INFO = FETCH_PUSH_INFO
 SECTIONS = {
     "ddpg": (DDPG, DDPGConfig(hidden_sizes=(64, 64))),
     "td3": (TD3, TD3Config(hidden_sizes=(64, 64), policy_delay=1)),

@@ -2,22 +2,12 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from hindsight.cli import main
 from hindsight.config import TrainConfig, replace
 from hindsight.training.defaults import resolve_defaults
-from hindsight.types import GoalEnvInfo
+from tests.helpers import FETCH_PUSH_INFO
 
-FETCH_PUSH = GoalEnvInfo(
-    obs_dim=25,
-    goal_dim=3,
-    action_dim=4,
-    horizon=50,
-    action_low=-np.ones(4, np.float32),
-    action_high=np.ones(4, np.float32),
-    discrete_actions=None,
-)
+FETCH_PUSH = FETCH_PUSH_INFO
 
 LINE = ["--env", "tests.envs.synthetic:LineGoalEnv", "--algo", "dqn", "--progress", "lines"]
 SMALL = ["--cycles-per-epoch", "2", "--eval-episodes", "4", "--num-envs", "2"]
