@@ -16,12 +16,16 @@ once, with the same settings when a search next opens the study.
 The stop rule (`--stop-below STEPS:SUCCESS`) is fixed when the study is created, before any
 trial runs: the pruner stops a trial once it has passed STEPS env steps with no eval above
 SUCCESS from STEPS/2 on. A later command with another rule, budget, seeds or space is refused.
+
+`--grid` tries every combination of the choices once, in place of TPE's draws: a screen of
+named candidates. Two processes sharing a grid study each take a combination no one has begun.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -168,6 +172,10 @@ class Search:
         self.seeds = _seeds(args.seeds)
         if not self.params:
             raise TuneError("give at least one --param KEY=RANGE to search")
+        if args.grid and any(p.kind != "choice" for p in self.params):
+            raise TuneError(
+                "--grid tries every combination of choices: give each --param as KEY=choice:A,B"
+            )
         self.settings = {
             "preset": args.preset,
             "steps": args.steps,
@@ -176,7 +184,22 @@ class Search:
             "param": list(args.param),
             "stop_below": args.stop_below,
             "score": args.score,
+            "grid": args.grid,
         }
+
+    def grid_size(self) -> int:
+        """How many combinations a grid search holds (1 when the search is not a grid)."""
+        return math.prod(len(p.choices) for p in self.params) if self.args.grid else 1
+
+    def sampler(self) -> optuna.samplers.BaseSampler:
+        """TPE, or the grid sampler with --grid: it hands each combination to one trial only,
+        also when two processes share the study."""
+        import optuna
+
+        if self.args.grid:
+            space = {p.key: list(p.choices) for p in self.params}
+            return optuna.samplers.GridSampler(space, seed=self.args.sampler_seed)
+        return optuna.samplers.TPESampler(seed=self.args.sampler_seed)
 
     def train_args(self, seed: int, sets: list[str]) -> list[str]:
         args = [
@@ -274,7 +297,7 @@ def open_study(search: Search, storage_path: Path) -> optuna.Study:
         study_name=search.args.study,
         direction="maximize",
         load_if_exists=True,
-        sampler=optuna.samplers.TPESampler(seed=search.args.sampler_seed),
+        sampler=search.sampler(),
         pruner=stop_rule_pruner(search.rule),
     )
     retry_interrupted(study)
@@ -323,8 +346,11 @@ def best_overrides(study: optuna.Study) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """`hindsight tune`: trials until the study holds --trials finished ones, then the best."""
+    import importlib.util
     import warnings
 
+    if importlib.util.find_spec("optuna") is None:
+        raise TuneError("hindsight tune needs Optuna: pip install 'hindsight-rl[tune]'")
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -336,7 +362,8 @@ def run(args: argparse.Namespace) -> int:
     done = finished(study)
     if done:
         print(f"study {args.study!r}: {done} finished trial(s) kept from {storage_path}")
-    while finished(study) < args.trials:
+    wanted = min(args.trials, search.grid_size()) if args.grid else args.trials
+    while finished(study) < wanted:
         study.optimize(search.objective, n_trials=1, catch=())
     try:
         best = best_overrides(study)
@@ -382,4 +409,9 @@ def add_parser(sub: argparse._SubParsersAction[Any]) -> None:
     tune.add_argument("--out", default="runs/tune", help="trial runs, study.db and best.json")
     tune.add_argument("--storage", help="the SQLite file of the study (default OUT/study.db)")
     tune.add_argument("--study", default="tune", help="the study's name in its storage")
-    tune.add_argument("--sampler-seed", type=int, default=0, help="seeds the TPE sampler")
+    tune.add_argument(
+        "--grid",
+        action="store_true",
+        help="try every combination of the choices once (all --param must be choices)",
+    )
+    tune.add_argument("--sampler-seed", type=int, default=0, help="seeds the sampler")

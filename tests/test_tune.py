@@ -139,3 +139,32 @@ def test_an_interrupted_trial_is_tried_again_with_the_same_settings(tmp_path):
     assert search(tmp_path, "--trials", "1") == 0
     done = [t for t in study(tmp_path).trials if t.state.name == "COMPLETE"]
     assert [t.params["learner.lr"] for t in done] == [pytest.approx(0.00321)]
+
+
+def test_a_grid_tries_each_combination_once_and_stops_there(tmp_path, capsys):
+    grid = ["--param", "learner.lr=choice:0.001,0.003", "--param", "replay.n_step=choice:1,2"]
+    toy = [a for a in TOY if a != "learner.lr=float:1e-4:1e-2:log" and a != "--param"]
+    code = cli.main(
+        ["tune", *toy, *grid, "--grid", "--trials", "9", "--out", str(tmp_path / "tune")]
+    )
+    assert code == 0
+    tried = sorted(tuple(sorted(t.params.items())) for t in study(tmp_path).trials)
+    assert tried == [
+        (("learner.lr", lr), ("replay.n_step", n)) for lr in ("0.001", "0.003") for n in ("1", "2")
+    ]
+
+
+def test_a_grid_of_ranges_is_refused_in_one_line(tmp_path, capsys):
+    assert search(tmp_path, "--grid") == 2
+    assert "--grid tries every combination of choices" in capsys.readouterr().err
+
+
+def test_a_search_without_optuna_names_the_extra_to_install(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "optuna" else real(name, *a)
+    )
+    assert search(tmp_path) == 2
+    assert "pip install 'hindsight-rl[tune]'" in capsys.readouterr().err
