@@ -334,6 +334,13 @@ def finished(study: optuna.Study) -> int:
     return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)))
 
 
+def begun(study: optuna.Study) -> int:
+    from optuna.trial import TrialState
+
+    states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)
+    return len(study.get_trials(deepcopy=False, states=states))
+
+
 def best_overrides(study: optuna.Study) -> dict[str, Any]:
     """The best complete trial: its number, score and `--set` items."""
     best = study.best_trial
@@ -362,8 +369,10 @@ def run(args: argparse.Namespace) -> int:
     done = finished(study)
     if done:
         print(f"study {args.study!r}: {done} finished trial(s) kept from {storage_path}")
+    # A grid process stops once every combination has begun somewhere: none runs twice.
+    count = begun if args.grid else finished
     wanted = min(args.trials, search.grid_size()) if args.grid else args.trials
-    while finished(study) < wanted:
+    while count(study) < wanted:
         study.optimize(search.objective, n_trials=1, catch=())
     try:
         best = best_overrides(study)

@@ -168,3 +168,14 @@ def test_a_search_without_optuna_names_the_extra_to_install(tmp_path, capsys, mo
     )
     assert search(tmp_path) == 2
     assert "pip install 'hindsight-rl[tune]'" in capsys.readouterr().err
+
+
+def test_a_grid_process_leaves_a_combination_another_has_begun(tmp_path):
+    grid = ["--param", "learner.lr=choice:0.001,0.003", "--grid"]
+    toy = [a for a in TOY if a != "learner.lr=float:1e-4:1e-2:log" and a != "--param"]
+    args = cli.build_parser().parse_args(["tune", *toy, *grid, "--out", str(tmp_path / "tune")])
+    other = tune.open_study(tune.Search(args), tmp_path / "tune/study.db")
+    other.ask()  # a second process has begun one combination and is still training it
+    assert cli.main(["tune", *toy, *grid, "--out", str(tmp_path / "tune")]) == 0
+    states = sorted(t.state.name for t in study(tmp_path).trials)
+    assert states == ["COMPLETE", "RUNNING"]
