@@ -8,8 +8,8 @@ from __future__ import annotations
 import signal
 import sys
 
+from hindsight.runio import stopping
 from hindsight.runio.crashpoint import crash_point
-from hindsight.training import stopping
 
 
 def main() -> int:

@@ -18,10 +18,9 @@ from hindsight.config.build import field_docs, flatten
 from hindsight.config.checks import ConfigError
 from hindsight.config.fields import OneOf
 from hindsight.config.learners import LEARNERS, SECTION
-from hindsight.runio import failures, runlock
+from hindsight.runio import failures, runlock, stopping
 from hindsight.runio.failures import BAD_INPUT, CRASHED, STOPPED
 from hindsight.runio.rundir import check_out_dir
-from hindsight.training import stopping
 
 __all__ = ["BAD_INPUT", "CRASHED", "STOPPED", "build_parser", "config_from_args", "main"]
 ALIASES = {"env": "env_id", "strategy": "her.strategy", "replay_k": "her.replay_k"}

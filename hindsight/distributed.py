@@ -35,7 +35,7 @@ import torch.multiprocessing as mp
 
 from hindsight.config import TrainConfig, replace
 from hindsight.config.checks import ConfigError
-from hindsight.training import stopping
+from hindsight.runio import stopping
 from hindsight.types import LocalReducer, Run
 
 T = TypeVar("T")

@@ -222,7 +222,6 @@ input and output, the schedules, the face. A package imports only from the layer
 it; within the ground and within the face, freely."""
 KNOWN_BACK_EDGES = {
     ("envs", "replay"): "envs.probes asks replay how a compute_terminated answers",
-    ("runio", "training"): "runio.failures and checkpoint take training's guards and stopping",
 }
 """The back-edges still to be moved, each with what is behind it; none may be added."""
 

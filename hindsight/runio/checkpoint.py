@@ -10,26 +10,62 @@ import tempfile
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
+import gymnasium as gym
 import numpy as np
 import torch
 
 from hindsight.config import TrainConfig, migrate, with_overrides
 from hindsight.envs.state import generator_states, restore_generator_states
 from hindsight.runio import integrity, rundir
+from hindsight.runio.guards import check_finite_state
 from hindsight.runio.rundir import TEMP_SUFFIX, crash_point
 from hindsight.seeding import derive_seed
-from hindsight.training.guards import check_finite_state
-from hindsight.types import GoalEnvInfo
-
-if TYPE_CHECKING:  # acting from a checkpoint (policy.py) needs no builders
-    from hindsight.training.parts import Parts
+from hindsight.types import GoalEnvInfo, Reducer
 
 FORMAT = "hindsight-checkpoint"
 VERSION = 2
 """2: exploration state has its own entry (DQN's epsilon clock left the learner)."""
 CHECKPOINT_NAME = "checkpoint.pt"
+
+
+class Saved(Protocol):
+    """A part whose state a checkpoint carries."""
+
+    def state_dict(self) -> Any: ...
+
+    def load_state_dict(self, state: Any) -> None: ...
+
+
+class Parts(Protocol):
+    """What a checkpoint saves of a run's parts and puts back (`training.parts.Parts`)."""
+
+    rng: np.random.Generator
+    """Replaced on resume when the checkpoint holds no state of this rank's own."""
+
+    @property
+    def env_info(self) -> GoalEnvInfo: ...
+    @property
+    def envs(self) -> gym.vector.VectorEnv: ...
+    @property
+    def eval_envs(self) -> gym.vector.VectorEnv: ...
+    @property
+    def reducer(self) -> Reducer: ...
+    @property
+    def learner(self) -> Saved: ...
+    @property
+    def exploration(self) -> Saved: ...
+    @property
+    def storage(self) -> Saved: ...
+    @property
+    def sampler(self) -> Saved: ...
+    @property
+    def sample_reward(self) -> Saved | None: ...
+    @property
+    def termination(self) -> Saved: ...
+    @property
+    def residual(self) -> Saved: ...
 
 
 @dataclass

@@ -19,8 +19,8 @@ import traceback
 from pathlib import Path
 
 from hindsight.config.checks import ConfigError
-from hindsight.training import stopping
-from hindsight.training.guards import NonFiniteError
+from hindsight.runio import stopping
+from hindsight.runio.guards import NonFiniteError
 
 CRASHED = 1
 BAD_INPUT = 2

@@ -26,9 +26,9 @@ from hindsight.algos.exploration import GaussianExploration
 from hindsight.algos.factory import rollout_learner
 from hindsight.config import TrainConfig
 from hindsight.config.learners import CoopConfig, DDPGConfig, ppo_section, section_of
+from hindsight.runio import guards
 from hindsight.runio.checkpoint import Counters
 from hindsight.runio.logger import ProgressLogger
-from hindsight.training import guards
 from hindsight.training.parts import Parts
 from hindsight.training.rollout import collect_episodes, evaluate
 from hindsight.training.train import Trainer

@@ -14,7 +14,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from hindsight.training import stopping
+from hindsight.runio import stopping
 from hindsight.types import (
     Acting,
     EpisodeBatch,

@@ -13,11 +13,10 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from hindsight.config import TrainConfig
-from hindsight.runio import rundir, runlock
+from hindsight.runio import rundir, runlock, stopping
 from hindsight.runio.checkpoint import Counters
 from hindsight.runio.logger import ProgressLogger
 from hindsight.runio.plots import plot_learning_curve, run_title
-from hindsight.training import stopping
 from hindsight.training.parts import Parts, cycle_line, startup_line, write_env_report
 from hindsight.types import Run
 

@@ -19,12 +19,12 @@ import numpy as np
 from hindsight.algos.factory import replay_learner
 from hindsight.algos.kinds import OffPolicyLearner, reports_td_errors
 from hindsight.config import TrainConfig
-from hindsight.runio import rundir
+from hindsight.runio import guards, rundir, stopping
 from hindsight.runio.checkpoint import Counters, save_run
 from hindsight.runio.logger import ProgressLogger
 from hindsight.runio.ranks import rank_home
 from hindsight.seeding import derive_seed
-from hindsight.training import guards, session, stopping
+from hindsight.training import session
 from hindsight.training.actor_process import ActorProcess
 from hindsight.training.parts import Parts, write_env_report
 from hindsight.training.rollout import collect_episodes, evaluate

@@ -12,8 +12,8 @@ import torch
 import hindsight
 from hindsight.cli import STOPPED, main
 from hindsight.runio.checkpoint import load_checkpoint, save_checkpoint
+from hindsight.runio.guards import NonFiniteError
 from hindsight.runio.integrity import digest
-from hindsight.training.guards import NonFiniteError
 
 TINY = [
     "--num-envs", "1",
