@@ -11,7 +11,9 @@ gives the mean final success over the seeds and whether the target is met: a mea
 one); a case without a target reports its curves and best figures only. progress.csv of each
 run is copied to benchmarks/results/goal_envs/NAME_sSEED.csv, the summary to
 benchmarks/results/goal_envs.json. Each run is merged into the summary as it ends, so the suite
-can be run an env and a seed at a time, in several sittings, and still make one JSON.
+can be run an env and a seed at a time, in several sittings, and still make one JSON: a finished
+seed is summarized again, not retrained (delete its run directory to retrain it), and a stopped
+one continues from its checkpoint when the same command is run again.
 
     python -m benchmarks.goal_envs                             # the whole suite, seed 0
     python -m benchmarks.goal_envs --envs pointmaze-medium --seeds 0,1,2
@@ -39,7 +41,7 @@ from pathlib import Path
 from statistics import mean
 from typing import Any
 
-from benchmarks.common import RESULTS, evaluate, machine, start_train
+from benchmarks.common import RESULTS, evaluate, machine, resume_train, start_train
 
 SB3_BITS = "stable_baselines3.common.envs.bit_flipping_env:BitFlippingEnv"
 THRESHOLD = 0.9
@@ -47,6 +49,9 @@ FINAL_EPISODES = 50
 MIN_SEEDS = 3
 """Seeds a target is judged on: the mean of fewer says nothing yet."""
 LOAD_EVERY_S = 30.0
+ARGS_FILE = "suite_args.json"
+"""The train arguments a run was started with: a stopped run continues only with the same."""
+CHECKPOINT = "checkpoint.pt"
 
 
 @dataclass(frozen=True)
@@ -90,7 +95,8 @@ SUITE = {
 
 def train_args(case: Case, seed: int, extra: list[str]) -> list[str]:
     args = ["--env", case.env, "--total-steps", str(case.budget), "--seed", str(seed), *extra]
-    args += ["--progress", "lines"]
+    # A seed stopped between sittings continues bit for bit (its replay storage is kept).
+    args += ["--progress", "lines", "--save-storage"]
     if case.kwargs:
         args += ["--env-kwargs", json.dumps(case.kwargs)]
     if case.horizon is not None:
@@ -99,21 +105,40 @@ def train_args(case: Case, seed: int, extra: list[str]) -> list[str]:
 
 
 def train(out: Path, args: list[str]) -> None:
-    """Train into a fresh `out`, writing the 1-minute load average to OUT/load.csv every
-    LOAD_EVERY_S seconds while it runs; a failed run raises and names its log."""
-    proc = start_train(out, args)
-    with open(out / "load.csv", "w") as load:
-        load.write("unix_time,load_1min\n")
+    """Train `out` to its budget: a fresh run, or a stopped one continued from its checkpoint
+    when it was started with the same arguments. The 1-minute load average goes to
+    OUT/load.csv every LOAD_EVERY_S seconds while it trains; a failed run raises."""
+    saved = out / ARGS_FILE
+    if (out / CHECKPOINT).exists() and saved.exists():
+        if json.loads(saved.read_text()) != args:
+            raise SystemExit(f"{out} was started with other arguments; delete it to start again")
+        print(f"{out.name}: continuing from its checkpoint", flush=True)
+        proc = resume_train(out, ["--progress", "lines"])
+    else:
+        proc = start_train(out, args)
+        saved.write_text(json.dumps(args) + "\n")
+    code = wait_sampling_load(proc, out / "load.csv")
+    if code > 128:
+        raise SystemExit(
+            f"{out.name} stopped by signal {code - 128}; the same command continues it"
+        )
+    if code != 0:
+        raise SystemExit(f"training failed (exit {code}); see {out / 'train.log'}")
+
+
+def wait_sampling_load(proc: subprocess.Popen[bytes], path: Path) -> int:
+    """Wait for `proc`, appending the 1-minute load average to `path` meanwhile."""
+    new = not path.exists()
+    with open(path, "a") as load:
+        if new:
+            load.write("unix_time,load_1min\n")
         while True:
             load.write(f"{time.time():.0f},{os.getloadavg()[0]:.2f}\n")
             load.flush()
             try:
-                code = proc.wait(timeout=LOAD_EVERY_S)
-                break
+                return proc.wait(timeout=LOAD_EVERY_S)
             except subprocess.TimeoutExpired:
                 continue
-    if code != 0:
-        raise SystemExit(f"training failed (exit {code}); see {out / 'train.log'}")
 
 
 def final_eval(out: Path) -> float:
@@ -238,10 +263,10 @@ def record(path: Path, name: str, case: Case, seed: int, figures: dict[str, Any]
 def run_seed(name: str, case: Case, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     extra = [item for pair in args.set for item in ("--set", pair)]
     out = Path(args.runs) / (args.tag or "default") / f"{name}_s{seed}"
-    if not args.summarize_only:
+    if not finished(out, case):
+        if args.summarize_only:
+            raise SystemExit(f"{out} holds no run trained to its {case.budget} env steps")
         train(out, train_args(case, seed, extra))
-    elif not finished(out, case):
-        raise SystemExit(f"{out} holds no run trained to its {case.budget} env steps")
     (RESULTS / "goal_envs").mkdir(parents=True, exist_ok=True)
     tag = f"-{args.tag}" if args.tag else ""
     shutil.copy(out / "progress.csv", RESULTS / "goal_envs" / f"{name}{tag}_s{seed}.csv")

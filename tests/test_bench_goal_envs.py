@@ -110,7 +110,8 @@ def test_a_trained_seed_records_the_load_sampled_while_it_ran(monkeypatch, tmp_p
     def fake_train(out: Path, args: list[str]) -> subprocess.Popen[bytes]:
         assert args[:4] == ["--env", CASE.env, "--total-steps", "4000"]
         finished_run(tmp_path / "runs", 0, [0.5, 0.9], 0.9)
-        return subprocess.Popen([sys.executable, "-c", "pass"])
+        (out / "load.csv").unlink()  # a run leaves none: the suite samples it
+        return fake_process()
 
     monkeypatch.setattr(goal_envs, "start_train", fake_train)
     monkeypatch.setattr(goal_envs, "RESULTS", tmp_path / "results")
@@ -118,5 +119,50 @@ def test_a_trained_seed_records_the_load_sampled_while_it_ran(monkeypatch, tmp_p
     goal_envs.main(["--envs", "pointmaze-medium", "--runs", str(tmp_path / "runs")])
     envs = json.loads((tmp_path / "results" / "goal_envs.json").read_text())["envs"]
     load = envs["pointmaze-medium"]["seeds"]["0"]["machine"]["load_during_run"]
-    assert load["samples"] == 1  # sampled here, replacing the file the fake run left
+    assert load["samples"] == 1
     assert (tmp_path / "results" / "goal_envs" / "pointmaze-medium_s0.csv").exists()
+
+
+def fake_process() -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-c", "pass"])
+
+
+def run_dir(tmp_path: Path) -> Path:
+    return tmp_path / "runs" / "default" / "pointmaze-medium_s0"
+
+
+def test_a_stopped_seed_continues_from_its_checkpoint(monkeypatch, tmp_path):
+    finished_run(tmp_path / "runs", 0, [0.5], 0.5)  # 2,000 of 4,000 env steps
+    (run_dir(tmp_path) / "checkpoint.pt").write_bytes(b"")
+    args = goal_envs.train_args(CASE, 0, [])
+    (run_dir(tmp_path) / goal_envs.ARGS_FILE).write_text(json.dumps(args))
+    resumed = []
+
+    def fake_resume(run: Path, extra: list[str]) -> subprocess.Popen[bytes]:
+        resumed.append(run)
+        finished_run(tmp_path / "runs2", 0, [0.5, 0.9], 0.9)
+        (tmp_path / "runs2" / "default" / "pointmaze-medium_s0" / "progress.csv").replace(
+            run / "progress.csv"
+        )
+        return fake_process()
+
+    monkeypatch.setattr(goal_envs, "resume_train", fake_resume)
+    monkeypatch.setattr(goal_envs, "RESULTS", tmp_path / "results")
+    monkeypatch.setitem(goal_envs.SUITE, "pointmaze-medium", CASE)
+    goal_envs.main(["--envs", "pointmaze-medium", "--runs", str(tmp_path / "runs")])
+    assert resumed == [run_dir(tmp_path)]
+
+
+def test_a_stopped_seed_of_other_arguments_is_refused(monkeypatch, tmp_path):
+    finished_run(tmp_path / "runs", 0, [0.5], 0.5)
+    (run_dir(tmp_path) / "checkpoint.pt").write_bytes(b"")
+    (run_dir(tmp_path) / goal_envs.ARGS_FILE).write_text(json.dumps(["--env", "other"]))
+    monkeypatch.setitem(goal_envs.SUITE, "pointmaze-medium", CASE)
+    with pytest.raises(SystemExit, match="other arguments"):
+        goal_envs.main(["--envs", "pointmaze-medium", "--runs", str(tmp_path / "runs")])
+
+
+def test_a_finished_seed_is_summarized_not_trained_again(monkeypatch, tmp_path):
+    finished_run(tmp_path / "runs", 0, [0.5, 0.9], 0.9)
+    monkeypatch.setattr(goal_envs, "start_train", lambda *a: pytest.fail("trained again"))
+    assert summarize(monkeypatch, tmp_path, "0")["final_success_50"] == {"0": 0.9}
