@@ -119,8 +119,9 @@ def flat(module: torch.nn.Module) -> torch.Tensor:
     return torch.cat([p.detach().flatten() for p in module.parameters()]).clone()
 
 
-def constant(module: torch.nn.Sequential, value: float) -> None:
+def constant(module: torch.nn.Module, value: float) -> None:
     """Make an MLP output `value` everywhere (last layer zero weights, bias value)."""
+    assert isinstance(module, torch.nn.Sequential), "an MLP, not a critic ensemble"
     last = cast(torch.nn.Linear, module[-1])
     with torch.no_grad():
         last.weight.zero_()

@@ -82,11 +82,15 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
 
 
 def tanh_actor_loss(
-    actor: nn.Module, critic: nn.Module, inputs: torch.Tensor, action_l2: float, cast: Autocast
+    actor: nn.Module,
+    critic: Callable[[torch.Tensor], torch.Tensor],
+    inputs: torch.Tensor,
+    action_l2: float,
+    cast: Autocast,
 ) -> torch.Tensor:
     """DDPG's and TD3's actor loss -Q(s, pi(s)) + action_l2 * mean(pi^2), pi = tanh(actor),
-    forwards under `cast`. The inputs are detached: the actor's loss never trains the
-    encoder."""
+    forwards under `cast`; `critic` maps (o || g || a) rows to Q [B, D] (a critic ensemble's
+    mean). The inputs are detached: the actor's loss never trains the encoder."""
     inputs = inputs.detach()
     with cast():
         pi = torch.tanh(actor(inputs)).float()

@@ -120,6 +120,15 @@ def check_discount_clip(prefix: str, gamma: float | None, clip_target: bool) -> 
         )
 
 
+def check_critic_subset(prefix: str, critics: int, subset: int) -> None:
+    """An ensemble's target subset is drawn from its critics, so it cannot be larger."""
+    if critics > 1 and subset > critics:
+        raise ConfigError(
+            f"{prefix}.critic_subset {subset} is more than the {critics} critics it is drawn "
+            f"from: use --set {prefix}.critic_subset=M with M <= {critics}"
+        )
+
+
 COOP_MODE_FIELDS = {"v1": ("ppo_from_ddpg_every", "ddpg_from_ppo_every"), "v2": ("swap_every",)}
 """The coop fields only one coop mode reads."""
 

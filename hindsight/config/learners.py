@@ -80,10 +80,19 @@ class DDPGConfig:
     """Exploration: std of Gaussian action noise, as a fraction of the action range."""
     layer_norm: bool = False
     """LayerNorm after each hidden Linear of actor and critic (mrl's Fetch nets)."""
+    critics: Annotated[int, Range(ge=1, note="1: the one critic of DDPG")] = 1
+    """Critics in an ensemble of one shape (REDQ, Chen et al. 2021), run as one batched
+    network: each regresses on the same TD target and the actor climbs their mean Q. 1: the
+    one critic of DDPG."""
+    critic_subset: Annotated[int, AT_LEAST_ONE] = 2
+    """With critics > 1: the TD target takes the min over this many target critics, drawn
+    at random without replacement for each update (REDQ's M; 2 as in the paper; equal to
+    critics: the min over all). At most critics; unused with one critic."""
 
     def __post_init__(self) -> None:
         checks.check_fields(self, SECTION)
         checks.check_discount_clip(SECTION, self.gamma, self.clip_target)
+        checks.check_critic_subset(SECTION, self.critics, self.critic_subset)
 
 
 @dataclass(frozen=True)
