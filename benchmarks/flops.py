@@ -22,7 +22,14 @@ from typing import Any
 
 from benchmarks.common import known_train_config, train_config
 from hindsight.config import TrainConfig, replace
-from hindsight.config.learners import DQNConfig, GCSLConfig, TD3Config, algo_section, section_of
+from hindsight.config.learners import (
+    DDPGConfig,
+    DQNConfig,
+    GCSLConfig,
+    TD3Config,
+    algo_section,
+    section_of,
+)
 
 ALGOS = ("ddpg", "td3", "sac", "dqn", "gcsl")
 """Learners whose update is counted; the rest (ppo, coop) have other schedules."""
@@ -126,7 +133,12 @@ def update_macs(config: TrainConfig, env: EnvSizes, reward_dim: int = 1) -> floa
     through_critic = critic.forward() + critic.backward(weights=False, input_grad=True)
     critic_step = critic.forward() + critic.backward()
     if config.algo == "ddpg":
-        return k * (actor.forward() + critic.forward()) + critic_step + actor_step + through_critic
+        # An ensemble of N critics: the target runs the M drawn members only, the critic step
+        # trains all N, and the actor's loss runs through all N (their mean).
+        ddpg = section_of(config, DDPGConfig)
+        n, m = ddpg.critics, 1 if ddpg.critics == 1 else ddpg.critic_subset
+        critics = n * (critic_step + through_critic)
+        return k * (actor.forward() + m * critic.forward()) + critics + actor_step
     if config.algo == "td3":
         actor_share = (actor_step + through_critic) / section_of(config, TD3Config).policy_delay
         return k * (actor.forward() + 2 * critic.forward()) + 2 * critic_step + actor_share

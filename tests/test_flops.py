@@ -1,5 +1,6 @@
 """The update-FLOP formula (benchmarks.flops) counts what torch's FLOP counter sees in one real
-learner update, for DDPG, TD3, SAC, DQN and GCSL, and the trainer's updates per env step."""
+learner update, for DDPG (one critic or an ensemble), TD3, SAC, DQN and GCSL, and the trainer's
+updates per env step."""
 
 from __future__ import annotations
 
@@ -97,6 +98,23 @@ def test_ddpg_formula_matches_the_flop_counter(hidden, batch, extra):
     config = recipe("ddpg", hidden, batch, **extra)
     counted = update_cost(config, FETCH).gflop_per_update
     assert counted == pytest.approx(measured_gflop(config, FETCH), rel=0.02)
+
+
+@pytest.mark.parametrize(
+    ("critics", "subset", "extra", "k"),
+    [
+        (2, 2, {}, 1),
+        (5, 2, {"learner.layer_norm": True}, 1),
+        (4, 3, {"replay.n_step": 3, "replay.n_step_mode": "lambda"}, 3),
+    ],
+)
+def test_a_critic_ensemble_counts_its_drawn_targets_and_every_member(critics, subset, extra, k):
+    """The target runs the `subset` drawn target critics on each bootstrap point; the critic
+    step and the actor's pass through the critics run all of them."""
+    fields = {"learner.critics": critics, "learner.critic_subset": subset, **extra}
+    config = recipe("ddpg", (64, 64), 128, **fields)
+    counted = update_cost(config, FETCH).gflop_per_update
+    assert counted == pytest.approx(measured_gflop(config, FETCH, k=k), rel=0.02)
 
 
 def test_ddpg_3x256_batch_1024_is_the_measured_2_824_gflop():
