@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hindsight.config import TrainConfig
+from hindsight.config import TrainConfig, replace
 from hindsight.policy import evaluate_run
 from hindsight.training.runs import train
 
@@ -31,6 +31,30 @@ def test_her_reaches_90_percent_on_fetch_reach_within_a_small_budget(tmp_path, a
     history = [h["eval_success_rate"] for h in result.history]
     assert stats.success_rate >= 0.9, (algo, stats.success_rate, history)
     assert np.all(stats.lengths == 50)
+
+
+@pytest.mark.learning
+def test_ddpg_with_an_ensemble_of_layer_norm_critics_reaches_90_percent_too(tmp_path):
+    """learner.critics 3: the target is the min over a random pair of three critics and the
+    actor climbs their mean; FetchReach within DDPG's budget of one critic."""
+    config = replace(
+        TrainConfig(
+            env_id="FetchReach-v4",
+            algo="ddpg",
+            seed=1,
+            total_steps=6000,
+            num_envs=2,
+            cycles_per_epoch=10,
+            updates_per_cycle=40,
+            out=str(tmp_path),
+            progress="none",
+        ),
+        {"learner.critics": 3, "learner.layer_norm": True},
+    )
+    result = train(config)
+    stats = evaluate_run(tmp_path, episodes=50, seed=777)
+    history = [h["eval_success_rate"] for h in result.history]
+    assert stats.success_rate >= 0.9, (stats.success_rate, history)
 
 
 @pytest.mark.learning
