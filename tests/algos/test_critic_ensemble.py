@@ -4,6 +4,7 @@ target stays in the reachable return range, and one critic is DDPG as it always 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter
 from typing import Any
@@ -122,6 +123,19 @@ def test_every_member_regresses_on_the_one_target(rng):
     constant_members(learner.critic_target, [-2.0, -2.0])
     loss = learner.update(rewarded_batch(rng))["critic_loss"]
     assert loss == pytest.approx(2.8**2 + 1.8**2, rel=1e-5)
+
+
+def test_prioritised_replay_weights_each_member_and_keeps_their_mean_td_error(rng):
+    """Members at 0 and -1 against the target -2.8, rows weighted w: the loss is
+    mean(w 2.8^2) + mean(w 1.8^2), and each row's |TD error| is the members' mean 2.3."""
+    learner = ensemble_learner(2)
+    constant_members(learner.critic, [0.0, -1.0])
+    constant_members(learner.critic_target, [-2.0, -2.0])
+    batch = rewarded_batch(rng)
+    weight = np.linspace(0.5, 1.5, len(batch.reward)).astype(np.float32)
+    loss = learner.update(dataclasses.replace(batch, weight=weight))["critic_loss"]
+    assert loss == pytest.approx(np.mean(weight) * (2.8**2 + 1.8**2), rel=1e-5)
+    np.testing.assert_allclose(learner.td_errors(), np.full(len(weight), 2.3), rtol=1e-5)
 
 
 def test_the_actor_climbs_the_mean_of_the_ensemble_not_its_min(rng):
