@@ -25,13 +25,13 @@ import torch
 from benchmarks.common import time_per_call, write_result
 from hindsight.config import HerConfig, ReplayConfig
 from hindsight.envs import horizon_of, make_env
+from hindsight.goal_functions import EnvReward
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.relabel import HindsightGoals
 from hindsight.replay.rewards import step_reward
-from hindsight.replay.target import EnvReward
+from hindsight.replay.target import target_for
 from hindsight.replay.vector_reward import per_dimension_reward
-from hindsight.replay.window import target_for
 from hindsight.types import EpisodeBatch, TransitionBatch
 
 ENV_ID = "FetchPush-v4"

@@ -26,9 +26,9 @@ from hindsight.config import HerConfig, TrainConfig
 from hindsight.config.fields import resolve_discount
 from hindsight.envs.checks import inspect_goal_env
 from hindsight.envs.goal_env import FlatGoalEnv
+from hindsight.goal_functions import on_flat_goals
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.rewards import step_reward
-from hindsight.replay.target import on_flat_goals
 from hindsight.replay.termination import rule_for_env
 from hindsight.training.parts import build_sampler
 from hindsight.types import EpisodeBatch, GoalEnvInfo, TransitionBatch

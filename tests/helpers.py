@@ -9,9 +9,11 @@ import torch
 
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.learner import LearnerSetup
+from hindsight.goal_functions import EnvReward
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.target import EnvReward, GoalReward, OneStepTarget
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
 from hindsight.types import EpisodeBatch, GoalEnvInfo, TransitionBatch
 
 

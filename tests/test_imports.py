@@ -210,20 +210,16 @@ def test_the_off_policy_schedule_does_not_know_the_on_policy_one():
 
 
 LAYERS = {
-    **dict.fromkeys(("types", "config", "seeding", "device"), 0),
+    **dict.fromkeys(("types", "config", "goal_functions", "seeding", "device"), 0),
     **dict.fromkeys(("replay", "envs", "algos"), 1),
     "runio": 2,
     "training": 3,
     **dict.fromkeys(("cli", "policy", "distributed", "buffer", "tune", "__main__"), 4),
 }
 """Each package of the tree (a folder or a module beside them) and its layer: the ground (the
-values that travel, the run config), replay, envs and algos beside each other, the run's
-input and output, the schedules, the face. A package imports only from the layers below
-it; within the ground and within the face, freely."""
-KNOWN_BACK_EDGES = {
-    ("envs", "replay"): "envs.probes asks replay how a compute_terminated answers",
-}
-"""The back-edges still to be moved, each with what is behind it; none may be added."""
+values that travel, the run config, the env's goal functions), replay, envs and algos beside
+each other, the run's input and output, the schedules, the face. A package imports only from
+the layers below it; within the ground and within the face, freely."""
 
 
 def package_of(module: str) -> str:
@@ -252,7 +248,7 @@ def test_every_package_has_a_layer():
 
 
 def test_packages_import_only_from_the_layers_below_them():
-    assert set(back_edges()) == set(KNOWN_BACK_EDGES), back_edges()
+    assert back_edges() == {}
 
 
 def test_the_config_imports_no_learner_and_training_no_face():

@@ -89,7 +89,7 @@ class FlatGoalEnv(gym.Wrapper):
         """The env's goal dtype when a cast alone turns flat goal rows into its own format (a
         1-D float Box taken as rows: every Fetch task, float64); None when the codec's
         decoding is needed. Replay then calls the env's functions through
-        `replay.target.CastGoals`, with the values `env_goals` would give."""
+        `goal_functions.CastGoals`, with the values `env_goals` would give."""
         space = self.codecs["achieved_goal"].space
         flat_box = isinstance(space, gym.spaces.Box) and len(space.shape) == 1
         if flat_box and np.issubdtype(space.dtype, np.floating) and self.goal_layout == "rows":

@@ -1,6 +1,6 @@
 """Start-up probes of a goal env's functions: reward range and success value, success
-source, and whether `compute_terminated` is vectorised (the rule for that is replay's, in
-`replay.termination`). Each returns plain values and a note for the start-up line;
+source, and whether `compute_terminated` is vectorised (the rule for that is replay's too,
+in `hindsight.goal_functions`). Each returns plain values and a note for the start-up line;
 `checks.inspect_goal_env` turns them into `GoalEnvInfo`."""
 
 from __future__ import annotations
@@ -12,8 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from hindsight.envs.goal_env import Codec, success_source
-from hindsight.replay.residual import DETECT_STEPS, RewardGap
-from hindsight.replay.termination import TerminatedShapeError, answer_mode
+from hindsight.goal_functions import DETECT_STEPS, RewardGap, TerminatedShapeError, answer_mode
 
 PROBE_BATCH = 16
 REWARD_CHECK_STEPS = 100
@@ -115,7 +114,7 @@ def probe_terminated(
     fn: Callable[..., Any], goals: tuple[np.ndarray, ...]
 ) -> tuple[str, str | None]:
     """("env" | "env_rowwise", warning) for a compute_terminated probed on a mixed batch:
-    half the rows reach their goal, half do not (`replay.termination.answer_mode` decides)."""
+    half the rows reach their goal, half do not (`goal_functions.answer_mode` decides)."""
     same, others, _ = goals
     half = PROBE_BATCH // 2
     achieved = np.concatenate([same[:half], others[half:]])

@@ -4,10 +4,10 @@ Replay recomputes the reward of every sampled transition, relabeled or not, with
 `compute_reward(ag_t+1, goal)`. An env whose `step()` adds a term that `compute_reward` does not
 know (a crash penalty, a control cost) then trains on rewards without it, and a crash that ends
 the episode early can look like the best return. The residual of a stored transition,
-`r_env - compute_reward(ag_t+1, g_stored)`, is that term. The reward check (`RewardGap`)
-counts the steps where it is not zero: on random steps at start-up (`envs.probes`) and on
-every collected episode (`StepResidual.added`). `StepResidual` puts it back by
-`reward.residual`:
+`r_env - compute_reward(ag_t+1, g_stored)`, is that term. The reward check
+(`goal_functions.RewardGap`) counts the steps where it is not zero: on random steps at
+start-up (`envs.probes`) and on every collected episode (`StepResidual.added`).
+`StepResidual` puts it back by `reward.residual`:
 
 - none: every reward recomputed (the paper's HER);
 - real: samples that keep their real goal take the stored reward (Stable-Baselines3's
@@ -24,68 +24,14 @@ every collected episode (`StepResidual.added`). `StepResidual` puts it back by
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
+from hindsight.goal_functions import DETECT_STEPS, EnvReward, RewardGap
+from hindsight.replay.rewards import StepRewards
 from hindsight.replay.storage import EpisodeStorage
-from hindsight.replay.target import EnvReward, StepRewards
-
-RTOL, ATOL = 1e-4, 1e-5
-"""A step reward differs from compute_reward beyond float32 rounding of rewards and goals."""
-DETECT_STEPS = 3
-"""Differing steps that switch detect on: one sparse reward flipped by the float32 rounding of
-a goal right at the success threshold is not an env that adds a term."""
-
-
-@dataclass
-class RewardGap:
-    """Steps whose env step reward was compared with compute_reward under their real goal."""
-
-    steps: int = 0
-    differ: int = 0
-    terminal: int = 0
-    """Compared steps that ended their episode (terminated, not truncated)."""
-    differ_terminal: int = 0
-    low: float = 0.0
-    """Smallest and largest residual of the differing steps (0 while none differ)."""
-    high: float = 0.0
-    total: float = 0.0
-    """Sum of the residuals of the differing steps."""
-
-    def add(self, stored: np.ndarray, recomputed: np.ndarray, terminal: np.ndarray) -> None:
-        """Count steps [N]: the env's rewards, compute_reward's, and which ended an episode.
-        Steps where either is not finite are left to the non-finite guards."""
-        known = np.isfinite(stored) & np.isfinite(recomputed)
-        stored, recomputed, terminal = stored[known], recomputed[known], terminal[known]
-        differ = ~np.isclose(stored, recomputed, rtol=RTOL, atol=ATOL)
-        residual = (stored - recomputed)[differ]
-        if residual.size:
-            first = self.differ == 0
-            low, high = float(residual.min()), float(residual.max())
-            self.low = low if first else min(self.low, low)
-            self.high = high if first else max(self.high, high)
-            self.total += float(residual.sum())
-        self.steps += int(stored.size)
-        self.differ += int(differ.sum())
-        self.terminal += int(terminal.sum())
-        self.differ_terminal += int((differ & terminal).sum())
-
-    def describe(self, steps: str) -> str:
-        """One clause: how often, by how much and on which steps they differ. `steps` names
-        the compared steps ("random steps", "collected steps")."""
-        if not self.steps:
-            return f"not checked (no {steps})"
-        if not self.differ:
-            return f"the env's step rewards agree with compute_reward on {self.steps:,} {steps}"
-        by = f"{self.low:g}" if self.low == self.high else f"{self.low:g} to {self.high:g}"
-        return (
-            f"the env's step reward differs from compute_reward under the real goal on "
-            f"{self.differ:,} of {self.steps:,} {steps} ({self.differ / self.steps:.1%}), by "
-            f"{by} (mean {self.total / self.differ:g}); {self.differ_terminal:,} of them "
-            f"terminal, of {self.terminal:,} terminal steps"
-        )
 
 
 class StepResidual:

@@ -1,9 +1,9 @@
-"""Rewards that replace or add to the env's, computed at sample time for the goal each carries.
+"""The rewards of sampled transitions, computed at sample time for the goal each carries.
 
-The target part asks a `target.StepReward` for the rewards of steps ag_t -> ag_t+1 under a
-goal: the env's own (`target.GoalReward`), one that replaces or adds to it
-(`TransitionReward`), or one reward per goal dimension (`VectorReward`). The replacements need
-more than
+The target part asks a `StepReward` for the rewards of steps ag_t -> ag_t+1 under a goal: the
+env's own (`GoalReward`), one that replaces or adds to it (`TransitionReward`), or one reward
+per goal dimension (`VectorReward`); a `Residual` puts back what compute_reward leaves out of
+the env's step reward (`replay.residual`). The replacements need more than
 `compute_reward(next_achieved_goal, goal)`: the paper's shaped reward (section 4.4) compares
 the achieved goal before and after the step, and the count bonus (the "DDPG + count-based
 exploration" baseline of section 4.2) depends on visit counts gathered from stored episodes.
@@ -16,15 +16,64 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from hindsight.config import RewardConfig
+from hindsight.goal_functions import EnvReward
 from hindsight.replay.storage import EpisodeStorage
-from hindsight.replay.target import EnvReward, GoalReward, StepReward
 from hindsight.replay.vector_reward import VectorRewardFn
 from hindsight.types import GoalEnvInfo
+
+
+class StepReward(Protocol):
+    """(ag_t, ag_t+1, goal), each [N, goal_dim] -> float32 rewards [N], or [N, D] when
+    `per_dimension` (one column per critic output)."""
+
+    @property
+    def per_dimension(self) -> bool: ...
+
+    def __call__(
+        self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalReward:
+    """The env's own compute_reward, earned on arrival: it reads the achieved goal of s_t+1."""
+
+    compute_reward: EnvReward
+    per_dimension = False
+
+    def __call__(
+        self, achieved_goal: np.ndarray, next_achieved_goal: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray:
+        return np.asarray(self.compute_reward(next_achieved_goal, goal, {}), dtype=np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class StepRewards:
+    """The stored transitions (episode, step) [N] whose rewards replay computed for a goal."""
+
+    episode: np.ndarray
+    step: np.ndarray
+    next_achieved: np.ndarray
+    """[N, goal_dim] the achieved goal the reward was earned on (s_t+1)."""
+    stored_goal: np.ndarray
+    """[N, goal_dim] the goal the env rewarded the step for."""
+    relabeled: np.ndarray
+
+
+class Residual(Protocol):
+    """Puts back what compute_reward leaves out of the env's step reward (`replay.residual`):
+    rewards [N] replay computed for each sample's goal -> the rewards the learner sees."""
+
+    in_force: bool
+    """False while `apply` would return its rewards unchanged: the target skips it then."""
+
+    def apply(self, reward: np.ndarray, storage: EpisodeStorage, at: StepRewards) -> np.ndarray: ...
+
 
 TransitionRewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(achieved goal of s_t, achieved goal of s_t+1, goal), each [B, goal_dim] -> rewards [B]."""

@@ -1,103 +1,164 @@
-"""An env's `compute_terminated` as replay calls it, and the termination rule of a run.
+"""How a goal ends its sample's episode: the termination rule of a run.
 
-How a (maybe new) goal ends a sampled transition is the target's `target.TerminationRule`,
-in the mode start-up decided (`GoalEnvInfo.termination`); `rule_for_env` builds it over the
-run's flat goals. Whether a `compute_terminated` answers a batch row by row is checked here,
-once for both of its callers: the start-up probe (`envs.probes.probe_terminated`) and a rule
-built by hand from a bare function (`terminated_by`), which checks on its first scalar answer
-instead; one that is not vectorised is called row by row (`rowwise`).
+`TerminationRule` decides it in the mode start-up chose (`GoalEnvInfo.termination`), and
+`rule_for_env` builds it over the run's flat goals; `terminated_at` asks it for stored
+transitions. How the env's own `compute_terminated` answers a batch (row by row or
+vectorised) is decided in `hindsight.goal_functions`, for the start-up probe and for a rule
+built by hand from a bare function (`terminated_by`) alike.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
 
-from hindsight.replay.target import FlatGoals, TerminatedFn, TerminationRule, on_flat_goals
+from hindsight.goal_functions import (
+    BatchTerminated,
+    FlatGoals,
+    ReachedFn,
+    TerminatedFn,
+    on_flat_goals,
+    rowwise,
+)
+from hindsight.replay.storage import EpisodeStorage
 from hindsight.types import GoalEnvInfo
 
 
-class TerminatedShapeError(ValueError):
-    """compute_terminated answered a batch with neither one flag per row nor one scalar."""
+class Termination(Protocol):
+    """(next achieved goal, goal, stored flag, relabeled, stored success), each [N] or
+    [N, goal_dim] -> terminated [N] for the goal each row carries."""
+
+    def __call__(
+        self,
+        next_achieved: np.ndarray,
+        goal: np.ndarray,
+        stored: np.ndarray,
+        relabeled: np.ndarray,
+        stored_success: np.ndarray,
+    ) -> np.ndarray: ...
 
 
-def rowwise(fn: TerminatedFn) -> Callable[[np.ndarray, np.ndarray, Any], np.ndarray]:
-    """A batch call made of one call per row: for a compute_terminated that is not vectorised."""
+class TerminationRule:
+    """How a goal ends its sample's episode, by `mode`:
 
-    def call(achieved: np.ndarray, desired: np.ndarray, info: Any) -> np.ndarray:
-        pairs = zip(achieved, desired, strict=True)
-        return np.array([bool(np.asarray(fn(a, d, info)).reshape(-1)[0]) for a, d in pairs])
+    - env / env_rowwise: the env's `compute_terminated` on flat goals (`terminated`; row by
+      row when it is not vectorised, `goal_functions.rowwise`);
+    - success: the goal is reached (`reached`; declared `terminate_on_success`);
+    - stored: a new goal never ends an episode (real goals keep their stored flag);
+    - detect: `stored` until rollouts show that episodes end whenever they succeed, then
+      `success` (an env that ends episodes on success but has no `compute_terminated`).
 
-    return call
+    Under every mode a stored end at an unsuccessful step (a crash, a fall) stays terminal:
+    only the part of the stored flag that success explains belongs to the old goal
+    (Stable-Baselines3 keeps the stored flag too). `termination.rule_for_env` builds the
+    rule start-up decided."""
 
+    def __init__(
+        self,
+        mode: str = "stored",
+        terminated: TerminatedFn | None = None,
+        reached: ReachedFn | None = None,
+    ) -> None:
+        if mode in ("env", "env_rowwise") and terminated is None:
+            raise ValueError(f"termination {mode!r} needs a compute_terminated")
+        if mode in ("success", "detect") and reached is None:
+            raise ValueError(f"termination {mode!r} needs to know when a goal is reached")
+        self.mode = mode
+        self.terminated = terminated
+        self.reached = reached
+        self.counts = {"success_end": 0, "other_end": 0, "success_go_on": 0}
+        """Detect mode: real steps that ended on success, ended otherwise, went on after one."""
 
-def _is_scalar(answer: np.ndarray, rows: int) -> bool:
-    """False for one flag per row, True for one scalar; any other shape is refused."""
-    if answer.shape == (rows,):
-        return False
-    if answer.ndim != 0:
-        raise TerminatedShapeError(
-            f"compute_terminated returned shape {answer.shape} for a batch of {rows} goals; it "
-            f"must return one flag per row, shape ({rows},)"
+    @property
+    def active(self) -> str:
+        """The rule in force now (detect resolves to success or stored)."""
+        if self.mode != "detect":
+            return self.mode
+        c = self.counts
+        # Ends for other reasons (crashes) are allowed: they keep their stored flag anyway.
+        on_success = c["success_end"] > 0 and c["success_go_on"] == 0
+        return "success" if on_success else "stored"
+
+    def __call__(
+        self,
+        next_achieved: np.ndarray,
+        goal: np.ndarray,
+        stored: np.ndarray,
+        relabeled: np.ndarray,
+        stored_success: np.ndarray,
+    ) -> np.ndarray:
+        """terminated [B] for flat goals [B, goal_dim]. `stored` is the env's flag and
+        `stored_success` the success of the same step, both under the real goal."""
+        ended_otherwise = stored & ~stored_success
+        return self.goal_terminated(next_achieved, goal, stored, relabeled) | ended_otherwise
+
+    def goal_terminated(
+        self, next_achieved: np.ndarray, goal: np.ndarray, stored: np.ndarray, relabeled: np.ndarray
+    ) -> np.ndarray:
+        """[B]: whether reaching `goal`'s state ends the episode, by the rule in force."""
+        mode = self.active
+        if mode in ("env", "env_rowwise"):
+            done = np.asarray(self.terminated(next_achieved, goal, {}), np.bool_)  # type: ignore[misc]
+            if done.ndim == 0:  # a continuing task's constant answer (Fetch returns False)
+                return np.full(stored.shape, bool(done))
+            return done.reshape(stored.shape)
+        if mode == "success":
+            return self.reached(next_achieved, goal)  # type: ignore[misc]
+        return stored & ~relabeled
+
+    def observe(
+        self, terminated: np.ndarray, success: np.ndarray, length: np.ndarray
+    ) -> str | None:
+        """Count new episodes ([E, T] flags, [E] lengths); a message when the rule changes."""
+        if self.mode != "detect":
+            return None
+        before = self.active
+        real = np.arange(terminated.shape[1])[None, :] < length[:, None]
+        ended, won = terminated & real, (success > 0.5) & real
+        self.counts["success_end"] += int((ended & won).sum())
+        self.counts["other_end"] += int((ended & ~won).sum())
+        self.counts["success_go_on"] += int((won & ~ended).sum())
+        after = self.active
+        if after == before:
+            return None
+        if after == "success":
+            return (
+                "termination detected from rollouts: episodes end whenever they succeed, so "
+                "relabeled transitions now terminate when they reach their goal"
+            )
+        return (
+            "termination detected from rollouts: an episode went on after success, so "
+            "reaching a relabeled goal no longer ends its transition"
         )
-    return True
+
+    def added(self, storage: EpisodeStorage, rows: np.ndarray) -> str | None:
+        """Storage just wrote episodes into `rows`: count them (detect mode learns from
+        them, through the sampler); a message when the rule in force changes."""
+        return self.observe(storage.terminated[rows], storage.success[rows], storage.length[rows])
+
+    def state_dict(self) -> dict[str, Any]:
+        return dict(self.counts)
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.counts.update({k: int(v) for k, v in state.items()})
 
 
-def answer_mode(
-    fn: TerminatedFn, answer: Any, achieved: np.ndarray, desired: np.ndarray, info: Any
-) -> tuple[str, str | None]:
-    """("env" | "env_rowwise", warning) from `answer`, fn's call on a batch in which some
-    rows reach their goal and some do not.
-
-    A [B] answer is vectorised; one scalar that each row's own call agrees with is a constant
-    (Fetch answers False); a scalar that the rows contradict comes from a reduction over the
-    whole batch (a norm without an axis): then replay calls it row by row, with a warning."""
-    answer = np.asarray(answer)
-    rows = achieved.shape[0]
-    if not _is_scalar(answer, rows):
-        return "env", None
-    disagree = int((rowwise(fn)(achieved, desired, info) != bool(answer)).sum())
-    if not disagree:
-        return "env", None
-    return "env_rowwise", (
-        f"compute_terminated returned one scalar for a batch of {rows} goals, and {disagree} "
-        "rows disagree with it: it is not vectorised, so replay calls it once per row (slow); "
-        "vectorise it (reduce with axis=-1) to fix"
-    )
-
-
-class BatchTerminated:
-    """`fn` called on batches [B, goal_dim] -> flags [B], for a function no start-up probe
-    has seen: its first scalar answer is checked (`answer_mode`) on a mixed batch, the
-    sampled goals with half the rows made to reach their goal. A constant is spread over
-    later batches; otherwise `fn` is called row by row from then on and `warning` says so."""
-
-    def __init__(self, fn: TerminatedFn) -> None:
-        self.fn = fn
-        self.rowwise = False
-        self.checked = False
-        self.warning: str | None = None
-
-    def __call__(self, achieved: np.ndarray, desired: np.ndarray, info: Any) -> np.ndarray:
-        rows = achieved.shape[0]
-        if self.rowwise:
-            return rowwise(self.fn)(achieved, desired, info)
-        done = np.asarray(self.fn(achieved, desired, info), np.bool_)
-        if not _is_scalar(done, rows):
-            return done
-        if not self.checked:
-            self.checked = True
-            mixed = achieved.copy()
-            half = max(1, rows // 2)
-            mixed[:half] = desired[:half]
-            answer = self.fn(mixed, desired, info)
-            mode, self.warning = answer_mode(self.fn, answer, mixed, desired, info)
-            if mode == "env_rowwise":
-                self.rowwise = True
-                return rowwise(self.fn)(achieved, desired, info)
-        return np.full(rows, bool(done.reshape(())))
+def terminated_at(
+    termination: Termination,
+    storage: EpisodeStorage,
+    episode: np.ndarray,
+    step: np.ndarray,
+    next_achieved: np.ndarray,
+    goal: np.ndarray,
+    relabeled: np.ndarray,
+) -> np.ndarray:
+    """[N] whether reaching `next_achieved` after (episode, step) [N] ends it for `goal`,
+    from the step's stored flag and success under the real goal."""
+    stored = storage.terminated[episode, step]
+    success = storage.success[episode, step] > 0.5
+    done = termination(next_achieved, goal, stored, relabeled, success)
+    return np.asarray(done, np.bool_).reshape(stored.shape)
 
 
 def terminated_by(fn: TerminatedFn) -> TerminationRule:
@@ -117,7 +178,7 @@ class GoalFunctions(FlatGoals, Protocol):
 
 def rule_for_env(env: GoalFunctions, info: GoalEnvInfo) -> TerminationRule:
     """The rule start-up decided (`info.termination`), over flat goals that reach the env's
-    compute_terminated in its own format (`target.on_flat_goals`)."""
+    compute_terminated in its own format (`goal_functions.on_flat_goals`)."""
     fn = getattr(env.unwrapped, "compute_terminated", None)
     if fn is None:
         return TerminationRule(info.termination, None, env.reached)

@@ -1,4 +1,4 @@
-"""n-step and lambda targets over return windows, and the choice of the run's target.
+"""Return windows: the n steps after each sample, their rewards, ends and k-step returns.
 
 A sample (episode e, step t) of an episode with `length` real steps has the window steps
 t, t+1, ..., t+n-1. Step j of the window earns reward r_j = reward(ag_{t+j+1}, goal) for the
@@ -7,9 +7,9 @@ at the first termination and at the episode's end: `valid[b, j]` says whether st
 The k-step return is R_k = sum_{j<k} gamma^j r_j, bootstrapped with gamma^k Q'(s_{t+k}) unless
 the window terminated at step k-1.
 
-The functions below are pure and vectorised; the targets built on them (`NStepTarget`,
-`LambdaTarget`) are `target.TargetPart`s, as the one-step target is, and `target_for` picks
-the run's from its config.
+The functions below are pure and vectorised; `ReturnWindow` computes a batch's windows in
+one call, and the targets built on them (`target.NStepTarget`, `target.LambdaTarget`) sit
+beside the one-step target.
 """
 
 from __future__ import annotations
@@ -18,20 +18,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hindsight.config import ReplayConfig
+from hindsight.replay.rewards import Residual, StepReward, StepRewards
 from hindsight.replay.storage import EpisodeStorage
-from hindsight.replay.target import (
-    OneStepTarget,
-    Residual,
-    StepReward,
-    StepRewards,
-    Target,
-    TargetPart,
-    Termination,
-    TerminationRule,
-    check_gamma,
-    terminated_at,
-)
+from hindsight.replay.termination import Termination, TerminationRule, terminated_at
+
+
+def check_gamma(gamma: float) -> None:
+    if not 0.0 < gamma <= 1.0:
+        raise ValueError(f"gamma must be in (0, 1], got {gamma}")
 
 
 def state_indices(steps: np.ndarray, lengths: np.ndarray, n: int) -> np.ndarray:
@@ -145,84 +139,3 @@ class ReturnWindow:
         powers = (self.gamma ** np.arange(1, n + 1)).astype(np.float32)
         observation = rows[:, :, cols["observation"]]
         return Window(states, observation, returns, valid, done & valid, powers)
-
-
-@dataclass(frozen=True)
-class NStepTarget:
-    """R_k + gamma^k V(s_t+k): k = n cut to the window (fixed), or drawn uniformly in
-    [1, n] per sample at every sampling, then cut (floating)."""
-
-    window: ReturnWindow
-    floating: bool = False
-
-    def __call__(
-        self,
-        storage: EpisodeStorage,
-        episode: np.ndarray,
-        step: np.ndarray,
-        rows: np.ndarray,
-        goal: np.ndarray,
-        relabeled: np.ndarray,
-        rng: np.random.Generator,
-    ) -> Target:
-        w = self.window(storage, episode, step, goal, relabeled)
-        k = draw_k(w.valid, self.window.n, self.floating, rng)
-        b = np.arange(episode.shape[0])
-        terminated = w.done[b, k - 1]
-        return Target(
-            reward=w.returns[b, k - 1],
-            next_observation=w.observation[b, k],
-            discount=np.where(terminated, 0.0, w.powers[k - 1]).astype(np.float32),
-            terminated=terminated,
-            next_steps=w.states[b, k],
-        )
-
-
-@dataclass(frozen=True)
-class LambdaTarget:
-    """MHER(lambda): the lambda^(k-1)-weighted mean of the k-step targets k = 1..n, so the
-    learner bootstraps at every k of the window (discount [B, n])."""
-
-    window: ReturnWindow
-    td_lambda: float
-
-    def __call__(
-        self,
-        storage: EpisodeStorage,
-        episode: np.ndarray,
-        step: np.ndarray,
-        rows: np.ndarray,
-        goal: np.ndarray,
-        relabeled: np.ndarray,
-        rng: np.random.Generator,
-    ) -> Target:
-        w = self.window(storage, episode, step, goal, relabeled)
-        weight = lambda_weights(w.valid, self.td_lambda)  # [B, n]
-        per_k = weight[..., None] if w.returns.ndim == 3 else weight
-        return Target(
-            reward=(w.returns * per_k).sum(axis=1).astype(np.float32),
-            next_observation=w.observation[:, 1:],
-            discount=(weight * w.powers * ~w.done).astype(np.float32),
-            terminated=np.asarray(w.done.any(axis=1)),
-            next_steps=w.states[:, 1:],
-        )
-
-
-def target_for(
-    replay: ReplayConfig,
-    reward: StepReward,
-    gamma: float,
-    termination: Termination | None = None,
-    residual: Residual | None = None,
-) -> TargetPart:
-    """The run's target: one-step, or the window of replay.n_step > 1 in its mode.
-    `termination` defaults to the stored flags (`TerminationRule()`); `residual` (None: none)
-    puts back what compute_reward leaves out of the env's reward."""
-    termination = termination or TerminationRule()
-    if not replay.windowed:
-        return OneStepTarget(reward, gamma, termination, residual)
-    real_only = replay.n_step_goals == "real"
-    returns = ReturnWindow(reward, gamma, replay.n_step, termination, real_only, residual)
-    if replay.n_step_mode == "lambda":
-        return LambdaTarget(returns, replay.td_lambda)
-    return NStepTarget(returns, floating=replay.n_step_mode == "floating")

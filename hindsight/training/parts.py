@@ -31,22 +31,23 @@ from hindsight.envs import FlatGoalEnv, make_vector_env
 from hindsight.envs.checks import describe_env
 from hindsight.envs.grasp_start import GraspStart
 from hindsight.envs.setup import open_goal_env
+from hindsight.goal_functions import EnvReward, on_flat_goals
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.relabel import HindsightGoals
 from hindsight.replay.residual import StepResidual
 from hindsight.replay.rewards import (
     SampleReward,
+    StepReward,
     build_sample_reward,
     step_reward,
     trained_reward_range,
 )
 from hindsight.replay.stack import ObservationStack
 from hindsight.replay.storage import storage_bytes
-from hindsight.replay.target import EnvReward, StepReward, TerminationRule, on_flat_goals
-from hindsight.replay.termination import rule_for_env
+from hindsight.replay.target import target_for
+from hindsight.replay.termination import TerminationRule, rule_for_env
 from hindsight.replay.vector_reward import build_vector_reward
-from hindsight.replay.window import target_for
 from hindsight.seeding import derive_seed
 from hindsight.training.defaults import resolve_defaults, schedule_line, step_accounting
 from hindsight.types import Exploration, GoalEnvInfo, LocalReducer, Reducer
@@ -77,7 +78,7 @@ class Parts:
     compute_reward leaves out the sampler puts back (`reward.residual`)."""
     goal_env: FlatGoalEnv
     """The run's goal env: its compute_reward on flat goals is what the on-policy learners
-    call; replay calls the env's own functions through `replay.target.on_flat_goals`."""
+    call; replay calls the env's own functions through `goal_functions.on_flat_goals`."""
     learner: RunLearner
     """What is evaluated and saved (`algos.factory.replay_learner` and `rollout_learner`
     give the learner of each kind in it)."""

@@ -24,7 +24,8 @@ from hindsight.policy import load
 from hindsight.replay import HerSampler
 from hindsight.replay.draw import SequenceDraw
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.target import GoalReward, OneStepTarget
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
 from hindsight.runio.checkpoint import load_checkpoint
 from hindsight.training.rollout import collect_episodes
 from hindsight.training.runs import resume, train

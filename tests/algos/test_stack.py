@@ -19,9 +19,9 @@ from hindsight.config import (
 )
 from hindsight.replay import HerSampler
 from hindsight.replay.relabel import HindsightGoals
+from hindsight.replay.rewards import GoalReward
 from hindsight.replay.stack import ObservationStack, history_steps
-from hindsight.replay.target import GoalReward
-from hindsight.replay.window import target_for
+from hindsight.replay.target import target_for
 from hindsight.training.runs import train
 from tests.helpers import exact_match_reward, tagged_storage
 

@@ -13,10 +13,12 @@ from hindsight.algos.factory import build_learner
 from hindsight.config import TrainConfig
 from hindsight.envs import GoalAdapter, at_least, inspect_goal_env, make_env, within_distance
 from hindsight.envs.state import generator_states, restore_generator_states
+from hindsight.goal_functions import BatchTerminated
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.target import GoalReward, OneStepTarget, TerminationRule
-from hindsight.replay.termination import BatchTerminated, terminated_by
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
+from hindsight.replay.termination import TerminationRule, terminated_by
 from hindsight.training.rollout import collect_episodes
 from tests.helpers import plain_her
 

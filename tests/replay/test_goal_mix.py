@@ -9,7 +9,8 @@ from hindsight.config import HerConfig
 from hindsight.config.checks import ConfigError
 from hindsight.replay import HerSampler
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.target import GoalReward, OneStepTarget
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
 from tests.helpers import exact_match_reward, plain_her, tagged_storage
 
 LENGTHS = [6, 3, 5, 6, 2, 6, 4, 6]

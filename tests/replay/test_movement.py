@@ -12,7 +12,8 @@ from hindsight.replay import HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.movement import draw_by_movement, episode_movement
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.target import GoalReward, OneStepTarget
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
 from tests.helpers import exact_match_reward, tagged_storage
 
 

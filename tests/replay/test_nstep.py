@@ -16,9 +16,9 @@ from hindsight.config import HerConfig, ReplayConfig
 from hindsight.config.checks import ConfigError
 from hindsight.replay import HerSampler
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.target import GoalReward, TerminationRule
-from hindsight.replay.termination import terminated_by
-from hindsight.replay.window import target_for
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import target_for
+from hindsight.replay.termination import TerminationRule, terminated_by
 from tests.helpers import exact_match_reward, tagged_storage
 
 GAMMA = 0.5

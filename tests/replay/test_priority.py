@@ -11,7 +11,8 @@ from hindsight.replay import HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.priority import SumTree, TransitionPriorities
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.target import GoalReward, OneStepTarget
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import OneStepTarget
 from tests.helpers import exact_match_reward, tagged_storage
 
 CHI2_999 = {7: 24.32, 9: 27.88}

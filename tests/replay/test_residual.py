@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hindsight.goal_functions import DETECT_STEPS, RewardGap
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.relabel import HindsightGoals
-from hindsight.replay.residual import DETECT_STEPS, RewardGap, StepResidual
-from hindsight.replay.target import GoalReward, OneStepTarget, TargetPart
-from hindsight.replay.window import NStepTarget, ReturnWindow
+from hindsight.replay.residual import StepResidual
+from hindsight.replay.rewards import GoalReward
+from hindsight.replay.target import NStepTarget, OneStepTarget, TargetPart
+from hindsight.replay.window import ReturnWindow
 from hindsight.types import EpisodeBatch
 
 PENALTY = 10.0

@@ -16,6 +16,7 @@ from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.relabel import HindsightGoals
 from hindsight.replay.rewards import (
     CountBonus,
+    GoalReward,
     SampleReward,
     TransitionReward,
     VectorReward,
@@ -24,7 +25,7 @@ from hindsight.replay.rewards import (
     step_reward,
     trained_reward_range,
 )
-from hindsight.replay.target import GoalReward, OneStepTarget
+from hindsight.replay.target import OneStepTarget
 from hindsight.replay.vector_reward import per_dimension_reward
 from hindsight.types import EpisodeBatch, GoalEnvInfo
 from tests.helpers import ANY_ACTION_BOUND, exact_match_reward, tagged_storage

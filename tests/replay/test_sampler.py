@@ -15,9 +15,9 @@ from hindsight.config import ReplayConfig
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.draw import draw_for
 from hindsight.replay.relabel import HindsightGoals, UniformDraw
+from hindsight.replay.rewards import GoalReward
 from hindsight.replay.stack import ObservationStack
-from hindsight.replay.target import GoalReward, OneStepTarget
-from hindsight.replay.window import target_for
+from hindsight.replay.target import OneStepTarget, target_for
 from tests.helpers import exact_match_reward, plain_her, tagged_storage
 
 LENGTHS = [6, 3, 5]

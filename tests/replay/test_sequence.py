@@ -8,8 +8,9 @@ import numpy as np
 from hindsight.replay import HerSampler
 from hindsight.replay.draw import SequenceDraw
 from hindsight.replay.relabel import HindsightGoals
+from hindsight.replay.rewards import GoalReward
 from hindsight.replay.sequence import sequence_starts, window_steps
-from hindsight.replay.target import GoalReward, OneStepTarget
+from hindsight.replay.target import OneStepTarget
 from tests.helpers import exact_match_reward, tagged_storage
 
 HORIZON = 6

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from hindsight.config import ReplayConfig
-from hindsight.replay.rewards import VectorReward
-from hindsight.replay.target import GoalReward, OneStepTarget, TerminationRule
+from hindsight.replay.rewards import GoalReward, VectorReward
+from hindsight.replay.target import LambdaTarget, NStepTarget, OneStepTarget, target_for
+from hindsight.replay.termination import TerminationRule
 from hindsight.replay.vector_reward import per_dimension_reward
-from hindsight.replay.window import LambdaTarget, NStepTarget, ReturnWindow, target_for
+from hindsight.replay.window import ReturnWindow
 from tests.helpers import exact_match_reward, tagged_storage
 
 GAMMA = 0.5
@@ -145,7 +146,7 @@ GOALS = ["box32", "box64", "int", "grid", "discrete", "multibinary"]
 )
 def test_replay_calls_the_env_itself_where_a_cast_is_all_decoding_means(goal, column):
     from hindsight.envs.goal_env import FlatGoalEnv
-    from hindsight.replay.target import CastGoals, on_flat_goals
+    from hindsight.goal_functions import CastGoals, on_flat_goals
     from tests.envs.synthetic import CELLS, Encoding, LineGoalEnv
 
     env = FlatGoalEnv(LineGoalEnv(goal=goal), goal_layout="column" if column else "rows")

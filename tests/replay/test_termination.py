@@ -6,14 +6,8 @@ import numpy as np
 import pytest
 
 from hindsight.envs import FlatGoalEnv, inspect_goal_env, make_env
-from hindsight.replay.target import TerminationRule
-from hindsight.replay.termination import (
-    BatchTerminated,
-    TerminatedShapeError,
-    answer_mode,
-    rule_for_env,
-    terminated_by,
-)
+from hindsight.goal_functions import BatchTerminated, TerminatedShapeError, answer_mode
+from hindsight.replay.termination import TerminationRule, rule_for_env, terminated_by
 
 LINE = "tests.envs.synthetic:LineGoalEnv"
 

@@ -11,9 +11,8 @@ from hindsight.envs.bitflip import BitFlippingEnv
 from hindsight.replay import EpisodeStorage, HerSampler
 from hindsight.replay.relabel import HindsightGoals
 from hindsight.replay.rewards import VectorReward, step_reward
-from hindsight.replay.target import OneStepTarget
+from hindsight.replay.target import OneStepTarget, target_for
 from hindsight.replay.vector_reward import build_vector_reward, per_dimension_reward
-from hindsight.replay.window import target_for
 from hindsight.types import EpisodeBatch
 from tests.helpers import tagged_storage
 

@@ -6,9 +6,10 @@ from __future__ import annotations
 from hindsight.config import TrainConfig, replace
 from hindsight.replay.draw import FreshDraw, PrioritisedDraw, SequenceDraw
 from hindsight.replay.relabel import UniformDraw
+from hindsight.replay.rewards import GoalReward
 from hindsight.replay.stack import ObservationStack
-from hindsight.replay.target import GoalReward, OneStepTarget, TerminationRule
-from hindsight.replay.window import LambdaTarget, NStepTarget
+from hindsight.replay.target import LambdaTarget, NStepTarget, OneStepTarget
+from hindsight.replay.termination import TerminationRule
 from hindsight.training.parts import build_sampler, eval_env_count
 from tests.helpers import exact_match_reward
 
