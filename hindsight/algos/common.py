@@ -1,6 +1,5 @@
 """Small pure helpers shared by the learners: networks (`mlp`, `TwinCritics`), soft target
-updates, the actor loss of tanh policies, optimiser steps, precision and state. The TD
-target and loss are with the batch they read (`algos.encoder`)."""
+updates, optimiser steps, precision and state. The losses are in `algos.losses`."""
 
 from __future__ import annotations
 
@@ -79,23 +78,6 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     s_params: list[torch.Tensor] = list(source.parameters())
     torch._foreach_mul_(t_params, 1.0 - tau)
     torch._foreach_add_(t_params, s_params, alpha=tau)
-
-
-def tanh_actor_loss(
-    actor: nn.Module,
-    critic: Callable[[torch.Tensor], torch.Tensor],
-    inputs: torch.Tensor,
-    action_l2: float,
-    cast: Autocast,
-) -> torch.Tensor:
-    """DDPG's and TD3's actor loss -Q(s, pi(s)) + action_l2 * mean(pi^2), pi = tanh(actor),
-    forwards under `cast`; `critic` maps (o || g || a) rows to Q [B, D] (a critic ensemble's
-    mean). The inputs are detached: the actor's loss never trains the encoder."""
-    inputs = inputs.detach()
-    with cast():
-        pi = torch.tanh(actor(inputs)).float()
-        q_pi = critic(torch.cat([inputs, pi], -1)).float()
-    return -q_pi.mean() + action_l2 * pi.pow(2).mean()
 
 
 class TwinCritics(nn.ModuleList):

@@ -16,8 +16,7 @@ from typing import ClassVar, Literal
 import torch
 
 from hindsight.algos.actors import NoisyTanhActor, TanhActor
-from hindsight.algos.common import mlp, optimizer_step, tanh_actor_loss
-from hindsight.algos.encoder import td_loss, td_target
+from hindsight.algos.common import mlp, optimizer_step
 from hindsight.algos.ensemble import CriticEnsemble, ensemble_td_loss
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import (
@@ -27,6 +26,7 @@ from hindsight.algos.learner import (
     SoftTargets,
     critic_training,
 )
+from hindsight.algos.losses import tanh_actor_loss, td_loss, td_target
 from hindsight.algos.noisy import NoisyMLP
 from hindsight.config import DDPGConfig
 from hindsight.types import TransitionBatch

@@ -14,9 +14,9 @@ import torch
 
 from hindsight.algos.actors import GreedyQActor
 from hindsight.algos.common import mlp, optimizer_step
-from hindsight.algos.encoder import td_loss, td_target
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import LearnerSetup, NetworkLearner, RecordsTDErrors, SoftTargets
+from hindsight.algos.losses import td_loss, td_target
 from hindsight.config import DQNConfig
 from hindsight.types import TransitionBatch
 

@@ -21,9 +21,10 @@ import torch.nn.functional as F
 
 from hindsight.algos.actors import SquashedGaussianActor
 from hindsight.algos.common import TwinCritics, mlp, optimizer_step
-from hindsight.algos.encoder import EncodedBatch, td_target, twin_critic_loss
+from hindsight.algos.encoder import EncodedBatch
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import LearnerSetup, NetworkLearner, RecordsTDErrors, SoftTargets
+from hindsight.algos.losses import td_target, twin_critic_loss
 from hindsight.config import SACConfig
 from hindsight.types import TransitionBatch
 

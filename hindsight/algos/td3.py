@@ -17,8 +17,8 @@ from typing import Any, ClassVar, Literal
 import torch
 
 from hindsight.algos.actors import TanhActor
-from hindsight.algos.common import TwinCritics, mlp, optimizer_step, tanh_actor_loss
-from hindsight.algos.encoder import EncodedBatch, td_target, twin_critic_loss
+from hindsight.algos.common import TwinCritics, mlp, optimizer_step
+from hindsight.algos.encoder import EncodedBatch
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import (
     LearnerSetup,
@@ -27,6 +27,7 @@ from hindsight.algos.learner import (
     SoftTargets,
     critic_training,
 )
+from hindsight.algos.losses import tanh_actor_loss, td_target, twin_critic_loss
 from hindsight.config import TD3Config
 from hindsight.types import TransitionBatch
 

@@ -14,8 +14,9 @@ from torch import nn
 
 from hindsight.algos.ddpg import DDPG
 from hindsight.algos.dqn import DQN
-from hindsight.algos.encoder import InputEncoder, weighted_td_loss
+from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.learner import LearnerSetup
+from hindsight.algos.losses import weighted_td_loss
 from hindsight.algos.sac import SAC
 from hindsight.algos.td3 import TD3
 from hindsight.config import DDPGConfig, DQNConfig, SACConfig, TD3Config

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from hindsight.algos.encoder import td_target
 from hindsight.algos.factory import target_bounds as config_bounds
+from hindsight.algos.losses import td_target
 from hindsight.config import RewardConfig, TrainConfig, replace
 from hindsight.replay.rewards import sample_reward_range
 from hindsight.types import GoalEnvInfo

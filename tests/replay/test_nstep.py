@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from hindsight.algos.encoder import td_target
+from hindsight.algos.losses import td_target
 from hindsight.config import HerConfig, ReplayConfig
 from hindsight.config.checks import ConfigError
 from hindsight.replay import HerSampler
