@@ -198,8 +198,5 @@ class HindsightGoals:
 def _state_column(
     storage: EpisodeStorage, episode: np.ndarray, step: np.ndarray, column: str
 ) -> np.ndarray:
-    """`column` of the stored states (episode, step): whole rows, then the column, because
-    `take` on a strided view would copy the buffer."""
-    flat_rows = storage.packed.reshape(-1, storage.packed.shape[-1])
-    rows = flat_rows.take(episode * (storage.horizon + 1) + step, axis=0)
-    return rows[:, storage.columns[column]]
+    """`column` of the stored states (episode, step): whole rows, then the column."""
+    return storage.rows_at(episode, step)[:, storage.columns[column]]

@@ -85,10 +85,8 @@ class HerSampler:
         else:
             drawn = draw_within(storage, episodes, batch_size, rng)
         episode, step = drawn.episode, drawn.step
-        # Rows t and t+1 of each sampled transition in one gather: [B, 2, width]. `take` on
-        # flat row numbers is about twice as fast as tuple fancy indexing here.
-        flat_rows = storage.packed.reshape(-1, storage.packed.shape[-1])
-        rows = flat_rows.take((episode * (storage.horizon + 1) + step)[:, None] + _PAIR, axis=0)
+        # Rows t and t+1 of each sampled transition in one gather: [B, 2, width].
+        rows = storage.rows_at(episode[:, None], step[:, None] + _PAIR)
         cols = storage.columns
         goal, relabeled = self.goals(storage, episode, step, rows[:, 0, cols["desired_goal"]], rng)
         target = self.target(storage, episode, step, rows, goal, relabeled, rng)

@@ -48,9 +48,8 @@ def draw_sequences(
     ep_length = storage.length[ep][:, None]
     positions = window_steps(start, burn_in, length)  # [S, W]
     # Observations exist for steps 0 .. length of an episode; clamping repeats the nearest.
-    obs_rows = ep[:, None] * (storage.horizon + 1) + np.clip(positions, 0, ep_length)
-    flat = storage.packed.reshape(-1, storage.packed.shape[-1])
-    observation = flat.take(obs_rows.reshape(-1), axis=0)[:, storage.columns["observation"]]
+    states = np.clip(positions, 0, ep_length)
+    observation = storage.rows_at(ep[:, None], states)[..., storage.columns["observation"]]
     rows = positions[:, burn_in : burn_in + length]  # [S, L] trained steps
     window = SequenceWindow(
         observation=observation.reshape(count, positions.shape[1], -1),

@@ -29,9 +29,7 @@ def gather_history(
     """[B, ..., n-1, obs_dim] the observations before (episodes[i], steps[i, ...]): `steps`
     is [B] or [B, K] (K bootstrap points of one sample, all in episode episodes[i])."""
     episode = episodes.reshape(episodes.shape + (1,) * steps.ndim)  # [B, 1, ...]
-    rows = episode * (storage.horizon + 1) + history_steps(steps, n)
-    flat = storage.packed.reshape(-1, storage.packed.shape[-1])
-    picked = flat.take(rows.reshape(-1), axis=0)[:, storage.columns["observation"]]
+    picked = storage.rows_at(episode, history_steps(steps, n))[..., storage.columns["observation"]]
     return picked.reshape(*steps.shape, n - 1, -1)
 
 

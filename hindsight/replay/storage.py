@@ -107,6 +107,13 @@ class EpisodeStorage:
         self.layout = layout_of(self.length[: self.size])
         return rows
 
+    def rows_at(self, episode: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """The packed rows of the states (episode, step), index arrays broadcast together:
+        [..., row width]. One `take` on flat row numbers: about twice as fast as tuple
+        fancy indexing, and `take` on a strided view of a column would copy the buffer."""
+        flat = self.packed.reshape(-1, self.packed.shape[-1])
+        return flat.take(episode * (self.horizon + 1) + step, axis=0)
+
     @property
     def num_transitions(self) -> int:
         return int(self.length[: self.size].sum())

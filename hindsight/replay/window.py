@@ -115,8 +115,7 @@ class ReturnWindow:
         n, cols, B = self.n, storage.columns, episode.shape[0]
         lengths = storage.length[episode]
         states = state_indices(step, lengths, n)  # [B, n+1]
-        flat_rows = storage.packed.reshape(-1, storage.packed.shape[-1])
-        rows = flat_rows.take(episode[:, None] * (storage.horizon + 1) + states, axis=0)
+        rows = storage.rows_at(episode[:, None], states)
         achieved = rows[:, :, cols["achieved_goal"]]
         goals = np.repeat(goal, n, axis=0)  # [B*n, G], row b*n + j
         before = achieved[:, :-1].reshape(B * n, -1)
