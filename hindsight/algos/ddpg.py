@@ -17,7 +17,7 @@ import torch
 
 from hindsight.algos.actors import NoisyTanhActor, TanhActor
 from hindsight.algos.common import mlp, optimizer_step
-from hindsight.algos.ensemble import CriticEnsemble, ensemble_td_loss
+from hindsight.algos.ensemble import CriticEnsemble
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import (
     LearnerSetup,
@@ -26,7 +26,7 @@ from hindsight.algos.learner import (
     SoftTargets,
     critic_training,
 )
-from hindsight.algos.losses import tanh_actor_loss, td_loss, td_target
+from hindsight.algos.losses import ensemble_td_loss, tanh_actor_loss, td_loss, td_target
 from hindsight.algos.noisy import NoisyMLP
 from hindsight.config import DDPGConfig
 from hindsight.types import TransitionBatch

@@ -83,18 +83,3 @@ class CriticEnsemble(nn.Module):
 def uniform(shape: tuple[int, ...], bound: float) -> torch.Tensor:
     """Draws from U(-bound, bound): nn.Linear's default for weights and biases."""
     return torch.empty(shape).uniform_(-bound, bound)
-
-
-def ensemble_td_loss(
-    q: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None
-) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """The sum over members of each member's mean squared error against the one target, as
-    each would be trained alone (TD3's twin loss for N = 2), for q [N, B, D] and target
-    [B, D]; under prioritised replay (`weight` [B, 1]) each error is importance-weighted and
-    the per-sample |TD error| [B] is the members' mean."""
-    error = q - target
-    per_row = error.pow(2).mean(-1, keepdim=True)
-    if weight is not None:
-        per_row = weight * per_row
-    loss = per_row.mean(dim=(1, 2)).sum()
-    return loss, None if weight is None else error.detach().abs().mean(dim=(0, 2))

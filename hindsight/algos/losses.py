@@ -3,8 +3,8 @@
 Every critic's target is `td_target(reward, discount, V')` with the discount as the data the
 sampler set (gamma^k, or 0 where the goal's episode ended), and its loss `td_loss`, weighted
 under prioritised replay (`weighted_td_loss`, which also gives the new priorities). TD3 and
-SAC train two critics against one target (`twin_critic_loss`); DDPG and TD3 train their
-actor by `tanh_actor_loss`.
+SAC train two critics against one target (`twin_critic_loss`), a DDPG critic ensemble its N
+members (`ensemble_td_loss`); DDPG and TD3 train their actor by `tanh_actor_loss`.
 """
 
 from __future__ import annotations
@@ -70,6 +70,21 @@ def twin_critic_loss(
     loss1, td1 = td_loss(q1, target, weight)
     loss2, td2 = td_loss(q2, target, weight)
     return loss1 + loss2, None if td1 is None or td2 is None else (td1 + td2) / 2
+
+
+def ensemble_td_loss(
+    q: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """The sum over members of each member's mean squared error against the one target, as
+    each would be trained alone (TD3's twin loss for N = 2), for q [N, B, D] and target
+    [B, D]; under prioritised replay (`weight` [B, 1]) each error is importance-weighted and
+    the per-sample |TD error| [B] is the members' mean."""
+    error = q - target
+    per_row = error.pow(2).mean(-1, keepdim=True)
+    if weight is not None:
+        per_row = weight * per_row
+    loss = per_row.mean(dim=(1, 2)).sum()
+    return loss, None if weight is None else error.detach().abs().mean(dim=(0, 2))
 
 
 def tanh_actor_loss(
