@@ -4,7 +4,8 @@
 `[N, in, out]`, so one batched matmul per layer runs every member (or a chosen subset of them)
 on the same rows. `subset_min` is REDQ's in-target minimisation: the smallest value of M
 members drawn at random for each update, which keeps the overestimation of a max over actions
-in check while N > M members keep the target's variance low (REDQ, section 3).
+in check while N > M members keep the target's variance low (REDQ, section 3). The members'
+loss against that one target is `losses.ensemble_td_loss`.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ class CriticEnsemble(nn.Module):
         return h
 
     def mean(self, x: torch.Tensor) -> torch.Tensor:
-        """The ensemble's mean Q [B, out]: what the actor climbs (REDQ, Algorithm 1 line 12)."""
+        """The ensemble's mean Q [B, out]: what the actor climbs (REDQ, Algorithm 1)."""
         return self(x).mean(0)
 
     def subset_min(self, x: torch.Tensor, size: int) -> torch.Tensor:
