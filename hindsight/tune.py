@@ -377,7 +377,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         best = best_overrides(study)
     except ValueError:
-        print("no trial completed: every one was pruned by the stop rule")
+        from optuna.trial import TrialState
+
+        running = len(study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)))
+        later = f"; {running} still running in another process" if running else ""
+        print(f"no trial has completed: {finished(study)} pruned by the stop rule{later}")
         return 0
     (search.out / "best.json").write_text(json.dumps(best, indent=2) + "\n")
     print(f"best: trial {best['trial']}, {args.score} {best['score']:.4f}")

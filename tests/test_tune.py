@@ -120,7 +120,8 @@ def test_the_pruner_stops_a_trial_by_the_stated_rule(tmp_path, capsys):
     assert 40 <= max(trial.intermediate_values) < 20_000
     rows = (tmp_path / "tune/trial_0/s0/progress.csv").read_text().splitlines()
     assert int(rows[-1].split(",")[0]) < 20_000  # its training was stopped
-    assert "pruned at" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "pruned at" in out and "no trial has completed: 1 pruned by the stop rule" in out
 
 
 @pytest.mark.slow
