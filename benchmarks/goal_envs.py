@@ -33,6 +33,7 @@ import dataclasses
 import importlib.util
 import json
 import os
+import re
 import shutil
 import subprocess
 import time
@@ -257,7 +258,13 @@ def record(path: Path, name: str, case: Case, seed: int, figures: dict[str, Any]
     seeds[str(seed)] = figures
     envs[name] = env_entry(case, seeds)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(summary, indent=2) + "\n")
+    path.write_text(dumps(summary))
+
+
+def dumps(summary: dict[str, Any]) -> str:
+    """Indented JSON with each curve point `[env_steps, success]` on one line."""
+    text = json.dumps(summary, indent=2)
+    return re.sub(r"\[\s+(-?[\d.e+-]+),\s+(-?[\d.e+-]+)\s+\]", r"[\1, \2]", text) + "\n"
 
 
 def run_seed(name: str, case: Case, seed: int, args: argparse.Namespace) -> dict[str, Any]:

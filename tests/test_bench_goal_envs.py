@@ -84,6 +84,7 @@ def test_seeds_summarized_apart_merge_and_three_judge_the_target(monkeypatch, tm
     assert seed["curve"] == [[2000, 0.5], [4000, 0.9]]
     assert seed["steps_to_0.9"] == 4000 and seed["env_steps_per_s"] == 100.0
     assert seed["machine"]["load_during_run"] == {"mean_1min": 3.0, "max_1min": 4.0, "samples": 2}
+    assert "[2000, 0.5]," in (tmp_path / "results" / "goal_envs.json").read_text()  # a line each
 
 
 def test_a_mean_below_the_target_is_not_met(monkeypatch, tmp_path):
