@@ -38,6 +38,7 @@ from hindsight.config import ConfigError
 
 if TYPE_CHECKING:
     import optuna
+    from optuna.trial import TrialState
 
 EPS = 1e-6
 """Success rates are means of float32 flags: 0.2 may be stored as 0.19999999."""
@@ -328,17 +329,21 @@ def retry_interrupted(study: optuna.Study) -> None:
     study.set_user_attr("retried", sorted(retried))
 
 
+def count(study: optuna.Study, *states: TrialState) -> int:
+    """How many of the study's trials are in any of these states."""
+    return len(study.get_trials(deepcopy=False, states=states))
+
+
 def finished(study: optuna.Study) -> int:
     from optuna.trial import TrialState
 
-    return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)))
+    return count(study, TrialState.COMPLETE, TrialState.PRUNED)
 
 
 def begun(study: optuna.Study) -> int:
     from optuna.trial import TrialState
 
-    states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)
-    return len(study.get_trials(deepcopy=False, states=states))
+    return count(study, TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)
 
 
 def best_overrides(study: optuna.Study) -> dict[str, Any]:
@@ -370,16 +375,16 @@ def run(args: argparse.Namespace) -> int:
     if done:
         print(f"study {args.study!r}: {done} finished trial(s) kept from {storage_path}")
     # A grid process stops once every combination has begun somewhere: none runs twice.
-    count = begun if args.grid else finished
+    progress = begun if args.grid else finished
     wanted = min(args.trials, search.grid_size()) if args.grid else args.trials
-    while count(study) < wanted:
+    while progress(study) < wanted:
         study.optimize(search.objective, n_trials=1, catch=())
     try:
         best = best_overrides(study)
     except ValueError:
         from optuna.trial import TrialState
 
-        running = len(study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)))
+        running = count(study, TrialState.RUNNING)
         later = f"; {running} still running in another process" if running else ""
         print(f"no trial has completed: {finished(study)} pruned by the stop rule{later}")
         return 0
