@@ -12,7 +12,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from hindsight.types import Acting, Actor, StochasticActor
+from hindsight.types import Acting, Actor, Exploration, StochasticActor
 
 
 class Stateless:
@@ -198,3 +198,48 @@ class NoisyHeads:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.resets, self.drawn = int(state["resets"]), bool(state["drawn"])
+
+
+class RandomStart:
+    """Uniform random actions for the first `rows` env steps this process acts on, then the
+    learner's own exploration (`inner`). Random first steps fill the replay with actions
+    spread over the whole action space before the actor has learnt anything (TD3's
+    start_timesteps, SB3's learning_starts); updates run on their schedule meanwhile.
+    Box actions are drawn in [-1, 1], discrete ones as indices below `num_actions`."""
+
+    def __init__(
+        self, inner: Exploration, rows: int, action_dim: int, num_actions: int | None = None
+    ) -> None:
+        self.inner = inner
+        self.left = rows
+        """Env steps still to act on at random (counted in rows of the vector env)."""
+        self.action_dim, self.num_actions = action_dim, num_actions
+
+    def select(
+        self, actor: Any, observation: np.ndarray, goal: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        n = observation.shape[0]
+        if self.left <= 0:
+            return self.inner.select(actor, observation, goal, rng)
+        if self.num_actions is None:
+            random_u = rng.uniform(-1.0, 1.0, size=(n, self.action_dim))
+        else:
+            random_u = rng.integers(0, self.num_actions, size=(n, 1)).astype(np.float32)
+        if self.left < n:  # the last random step: the remaining rows act as the learner does
+            own = self.inner.select(actor, observation, goal, rng)
+            random_u = np.where(np.arange(n)[:, None] < self.left, random_u, own)
+        self.left -= n
+        return random_u
+
+    def reset(self, mask: np.ndarray) -> None:
+        self.inner.reset(mask)
+
+    def metrics(self) -> dict[str, float]:
+        return self.inner.metrics()
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"random_left": self.left, "inner": self.inner.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.left = int(state["random_left"])
+        self.inner.load_state_dict(state["inner"])

@@ -19,6 +19,7 @@ from hindsight.algos.exploration import (
     NoisyHeads,
     OrnsteinUhlenbeck,
     PolicySampling,
+    RandomStart,
 )
 from hindsight.algos.gcsl import GCSL
 from hindsight.algos.kinds import OffPolicyLearner, OnPolicyLearner
@@ -193,7 +194,27 @@ def noisy_actor(config: TrainConfig, ddpg: DDPGConfig, setup: LearnerSetup) -> N
     )
 
 
-def build_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration:
+def build_exploration(
+    config: TrainConfig, env_info: GoalEnvInfo, random_rows: int | None = None
+) -> Exploration:
+    """The learner's exploration, behind uniform random first steps where
+    exploration.random_steps asks for them: `random_rows` of this process's env steps (default:
+    all of them, one process; a resumed actor process passes what is left)."""
+    own = learner_exploration(config, env_info)
+    rows = config.exploration.random_steps if random_rows is None else random_rows
+    if rows <= 0:
+        return own
+    return RandomStart(own, rows, env_info.action_dim, env_info.discrete_actions)
+
+
+def random_rows(config: TrainConfig, world_size: int, env_steps: int = 0) -> int:
+    """This process's share of the random first steps still to come, `env_steps` (all ranks)
+    into the run: exploration.random_steps is counted like total_steps, over every rank."""
+    left = max(0, config.exploration.random_steps - env_steps)
+    return -(-left // world_size)
+
+
+def learner_exploration(config: TrainConfig, env_info: GoalEnvInfo) -> Exploration:
     """exploration.kind ou or noisy (the config's checks refuse them to a learner that does not
     declare NOISE_PROCESS or NOISY_ACTOR); else each learner's own: Gaussian noise plus random
     actions (DDPG, TD3 and GCSL's Box actions, each with its section's noise_eps and

@@ -228,7 +228,8 @@ class ReplayConfig:
 
 @dataclass(frozen=True)
 class ExplorationConfig:
-    """How DDPG and TD3 explore; DQN keeps epsilon-greedy and SAC its own samples."""
+    """How DDPG and TD3 explore; DQN keeps epsilon-greedy and SAC its own samples. Random
+    first steps (`random_steps`) come before any off-policy learner's own exploration."""
 
     kind: Literal["gaussian", "ou", "noisy"] = "gaussian"
     """gaussian: N(0, noise_eps) plus random_eps uniform actions (the paper); ou: one
@@ -247,6 +248,11 @@ class ExplorationConfig:
     noisy_renoise: Literal["all", "one_layer"] = "one_layer"
     """At each episode start re-draw the env's head noise in every layer (all) or in one layer
     only, cycling through the layers (one_layer: a partial re-noise)."""
+    random_steps: Annotated[int, NON_NEGATIVE] = 0
+    """Env steps at the start of a run, counted like total_steps (all envs and ranks), whose
+    actions are uniform random, before the learner's own exploration takes over (TD3's
+    start_timesteps); updates run on their schedule meanwhile. 0: none. Off-policy
+    learners only."""
 
     def __post_init__(self) -> None:
         checks.check_fields(self, "exploration")

@@ -47,11 +47,13 @@ class Capability(Enum):
     """exploration.kind=ou: Ornstein-Uhlenbeck noise on a deterministic actor's actions."""
     NOISY_ACTOR = "has an actor of noisy layers"
     """exploration.kind=noisy: a NoisyLinear actor with one noise head per env."""
+    OFF_POLICY = "learns from actions it did not choose"
+    """exploration.random_steps: the first steps act uniformly at random."""
 
 
-TD_LEARNER = frozenset({Capability.TD_ERRORS, Capability.STACKED_INPUT})
-"""What every TD learner here has (DQN, SAC): per-sample TD errors, and updates that read
-the encoder's batches, stacked ones too."""
+TD_LEARNER = frozenset({Capability.TD_ERRORS, Capability.STACKED_INPUT, Capability.OFF_POLICY})
+"""What every TD learner here has (DQN, SAC): per-sample TD errors, updates that read the
+encoder's batches, stacked ones too, and learning from actions of any source."""
 ACTOR_CRITIC = TD_LEARNER | {Capability.SEQUENCE_INPUT, Capability.NOISE_PROCESS}
 """DDPG's and TD3's besides: a critic whose loss trains a GRU encoder, and a deterministic
 actor that explores with the noise the config chooses."""
@@ -306,7 +308,11 @@ LEARNERS: dict[str, LearnerSpec] = {
     "td3": LearnerSpec(TD3Config, ACTOR_CRITIC, "factory:build_td3"),
     "sac": LearnerSpec(SACConfig, TD_LEARNER, "factory:build_sac"),
     "dqn": LearnerSpec(DQNConfig, TD_LEARNER, "factory:build_dqn"),
-    "gcsl": LearnerSpec(GCSLConfig, frozenset({Capability.STACKED_INPUT}), "factory:build_gcsl"),
+    "gcsl": LearnerSpec(
+        GCSLConfig,
+        frozenset({Capability.STACKED_INPUT, Capability.OFF_POLICY}),
+        "factory:build_gcsl",
+    ),
     "ppo": LearnerSpec(PPOConfig, frozenset(), "factory:build_ppo"),
     "coop": LearnerSpec(CoopConfig, frozenset(), "factory:build_coop"),
 }
@@ -371,6 +377,11 @@ def check_capabilities(config: TrainConfig) -> None:
         (encoder.stack > 1, Capability.STACKED_INPUT, "encoder.stack > 1"),
         (exploration == "ou", Capability.NOISE_PROCESS, "exploration.kind=ou"),
         (exploration == "noisy", Capability.NOISY_ACTOR, "exploration.kind=noisy"),
+        (
+            config.exploration.random_steps > 0,
+            Capability.OFF_POLICY,
+            "exploration.random_steps > 0",
+        ),
     )
     for demanded, capability, option in asked:
         if demanded and capability not in CAPABILITIES[config.algo]:

@@ -59,7 +59,13 @@ def _end_with_parent(parent: int) -> None:
 
 
 def _actor_main(
-    config_json: str, rank: int, env_stream: str, requests: Any, results: Any, parent: int
+    config_json: str,
+    rank: int,
+    env_stream: str,
+    random_rows: int,
+    requests: Any,
+    results: Any,
+    parent: int,
 ) -> None:
     """The actor process: build envs and exploration once, then serve collect requests."""
     _end_with_parent(parent)
@@ -75,7 +81,7 @@ def _actor_main(
         env_info,
         config.grasp_start,
     )
-    exploration = build_exploration(config, env_info)
+    exploration = build_exploration(config, env_info, random_rows)
     rng = np.random.default_rng(derive_seed(config.seed, rank, "actor"))
     seed: int | None = derive_seed(config.seed, rank, env_stream)
     try:
@@ -94,14 +100,31 @@ def _actor_main(
 class ActorProcess:
     """The learner's handle on the actor process; see the module docstring."""
 
-    def __init__(self, config: TrainConfig, snapshot: Actor, rank: int = 0, epoch: int = 0):
+    def __init__(
+        self,
+        config: TrainConfig,
+        snapshot: Actor,
+        rank: int = 0,
+        epoch: int = 0,
+        random_rows: int | None = None,
+    ):
+        """`random_rows`: this actor's share of the random first steps still to come (default:
+        exploration.random_steps, a fresh one-process run)."""
         ctx = mp.get_context("spawn")  # no fork of a process holding torch threads and envs
         self._requests: Any = ctx.Queue()
         self._results: Any = ctx.Queue()
         stream = "envs" if epoch == 0 else f"resume{epoch}"
         self._process = ctx.Process(
             target=_actor_main,
-            args=(config.to_json(), rank, stream, self._requests, self._results, os.getpid()),
+            args=(
+                config.to_json(),
+                rank,
+                stream,
+                config.exploration.random_steps if random_rows is None else random_rows,
+                self._requests,
+                self._results,
+                os.getpid(),
+            ),
             daemon=True,
         )
         self._process.start()

@@ -20,6 +20,7 @@ from hindsight.algos.factory import (
     build_exploration,
     build_learner,
     ppo_value_bounds,
+    random_rows,
     resolve_gamma,
     target_bounds,
 )
@@ -154,7 +155,7 @@ def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:
         residual=residual,
         goal_env=goal_env,
         learner=learner,
-        exploration=build_exploration(config, env_info),
+        exploration=build_exploration(config, env_info, random_rows(config, reducer.world_size)),
         reducer=reducer,
         rng=rng,
         config=config,

@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hindsight.algos.factory import replay_learner
+from hindsight.algos.factory import random_rows, replay_learner
 from hindsight.algos.kinds import OffPolicyLearner, reports_td_errors
 from hindsight.config import TrainConfig
 from hindsight.runio import guards, rundir, stopping
@@ -81,7 +81,8 @@ class Trainer:
             return False
         snapshot = self.parts.learner.policy().snapshot()
         rank = self.parts.reducer.rank
-        self.actor_process = ActorProcess(self.config, snapshot, rank, self.counters.epoch)
+        rows = random_rows(self.config, self.parts.reducer.world_size, self.counters.env_steps)
+        self.actor_process = ActorProcess(self.config, snapshot, rank, self.counters.epoch, rows)
         return True
 
     def close_actor_process(self) -> None:
