@@ -73,14 +73,14 @@ REPORT_SEEDS = (100, 101, 102, 103, 104)
 """The seeds results are reported on: no screen or tuning run of any preset used them."""
 TUNED_ON: dict[str, tuple[int, ...]] = {
     "fetch-reach": (0, 1, 2),
-    "fetch-push": (0, 1, 2, 3),
+    "fetch-push": (0, 1, 2, 3, 4),
     "fetch-push-3x256": (0, 1, 2),
     "fetch-push-fa": (0, 1, 2),
     "fetch-pickandplace": (0, 1, 2),
     "fetch-slide": (0, 1, 2),
 }
-"""The seeds each preset's recipe was screened or tuned on: 0-2 for every preset, and 3 for the
-`hindsight tune --grid` screens of variants of fetch-push."""
+"""The seeds each preset's recipe was screened or tuned on: 0-2 for every preset, and 3 and 4
+for the screens of variants of fetch-push (`hindsight tune --grid` and paired runs)."""
 
 
 def parse_stop_rule(text: str) -> tuple[int, float] | None:
