@@ -62,7 +62,7 @@ def _actor_main(
     config_json: str,
     rank: int,
     env_stream: str,
-    random_rows: int,
+    random_rows: int | None,
     requests: Any,
     results: Any,
     parent: int,
@@ -108,8 +108,8 @@ class ActorProcess:
         epoch: int = 0,
         random_rows: int | None = None,
     ):
-        """`random_rows`: this actor's share of the random first steps still to come (default:
-        exploration.random_steps, a fresh one-process run)."""
+        """`random_rows`: this actor's share of the random first steps still to come (None:
+        `build_exploration`'s default, a fresh one-process run)."""
         ctx = mp.get_context("spawn")  # no fork of a process holding torch threads and envs
         self._requests: Any = ctx.Queue()
         self._results: Any = ctx.Queue()
@@ -120,7 +120,7 @@ class ActorProcess:
                 config.to_json(),
                 rank,
                 stream,
-                config.exploration.random_steps if random_rows is None else random_rows,
+                random_rows,
                 self._requests,
                 self._results,
                 os.getpid(),
