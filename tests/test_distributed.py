@@ -1,4 +1,4 @@
-"""Two ranks on loopback with gloo: one policy kept identical by all-reduce (issue 6)."""
+"""Two ranks on loopback with gloo: one policy kept identical by all-reduce."""
 
 from __future__ import annotations
 
@@ -182,6 +182,35 @@ def test_workers_two_writes_one_set_of_outputs(tmp_path):
     assert proc.stdout.count("epoch    1 ") == 1  # only rank 0 logs
     assert "effective batch 2 x 32 = 64" in proc.stdout
     assert "env steps: 100 per rank, 200 in total" in proc.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("env", "algo"),
+    [("BitFlipping-v0", "dqn"), ("tests.toy_envs:EarlyEndEnv", "sac")],
+    ids=["dqn-bitflip", "sac-early-end"],
+)
+def test_ranks_whose_episodes_end_early_keep_one_schedule(tmp_path, env, algo):
+    """Episodes that end early give the ranks rollouts of different lengths; the ranks still
+    agree on the run's env steps and make the same number of updates (each an all-reduce)."""
+    from benchmarks.crash import checkpoint_state
+    from hindsight.runio.ranks import rank_home
+
+    out = tmp_path / "run"
+    budget = ["--total-steps", "600", "--num-envs", "2", "--set", "cycles_per_epoch=3",
+              "--set", "eval_episodes=2", "--set", "learner.hidden_sizes=[16,16]"]  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "hindsight", "train", "--env", env, "--algo", algo,
+         "--workers", "2", "--seed", "3", "--out", str(out), *budget],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    ranks = [checkpoint_state(rank_home(out, r) / "checkpoint.pt")["counters"] for r in range(2)]
+    assert ranks[0]["env_steps"] == ranks[1]["env_steps"] >= 600
+    assert ranks[0]["updates"] == ranks[1]["updates"] > 0
+    with open(out / "progress.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert int(rows[-1]["env_steps"]) == ranks[0]["env_steps"]
 
 
 def _fail_on_rank_one(*, reducer: Reducer) -> None:

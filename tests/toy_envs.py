@@ -147,3 +147,18 @@ class NanStepRewardEnv(PointGoalEnv):
     def step(self, action):
         obs, _, terminated, truncated, info = super().step(action)
         return obs, float("nan"), terminated, truncated, info
+
+
+class EarlyEndEnv(PointGoalEnv):
+    """PointGoalEnv whose episodes end after 1 to 10 steps, drawn at reset: runs on
+    differently seeded ranks collect different numbers of env steps per cycle."""
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        self.steps_left = int(self.np_random.integers(1, 11))
+        return obs, info
+
+    def step(self, action):
+        obs, reward, _, truncated, info = super().step(action)
+        self.steps_left -= 1
+        return obs, reward, self.steps_left == 0, truncated, info

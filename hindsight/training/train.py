@@ -49,6 +49,8 @@ class Trainer:
         self.storage_restored = True
         """False when a resumed run's checkpoint held no replay storage (save_storage off)."""
         self.clock = 0.0
+        self.cycle_steps = 0
+        """Env steps this rank stored in the cycle under way (`steps_over_ranks` sums them)."""
         self.collected: list[tuple[RolloutStats, int]] = []
         """This cycle's rollout figures, checked for non-finite env rewards after its
         updates (a NaN from compute_reward is then named as such first)."""
@@ -108,7 +110,8 @@ class Trainer:
         guards.check_episodes(episodes, c.env_steps)
         rows = p.storage.add(episodes)
         self.notes += p.sampler.added(p.storage, rows)  # e.g. a termination rule detected
-        c.env_steps += episodes.num_steps * p.reducer.world_size
+        self.cycle_steps += episodes.num_steps
+        c.env_steps += episodes.num_steps * p.reducer.world_size  # until the cycle's sum
         sample = p.sampler.sample(p.storage, episodes.num_steps, p.rng, episodes=rows)
         p.learner.observe_inputs(sample.observation, sample.goal, p.reducer.sum_stats)
 
@@ -250,9 +253,9 @@ class Trainer:
     def cycle(self) -> tuple[list[float], dict[str, float]]:
         """Collect, updates, target update -> (train successes, metrics); see `onpolicy`."""
         t0 = time.perf_counter()
-        steps = self.counters.env_steps
+        start, self.cycle_steps = self.counters.env_steps, 0
         success = self.collect_cycle()
-        steps = (self.counters.env_steps - steps) // self.parts.reducer.world_size
+        steps = self.steps_over_ranks(start)
         self.timings["collect"] += time.perf_counter() - t0
         metrics = self.update_round(steps)
         for stats, env_steps in self.collected:
@@ -260,8 +263,18 @@ class Trainer:
         self.collected.clear()
         return success, metrics
 
-    def updates_due(self, steps: int) -> int:
-        """Updates for a cycle that collected `steps` env steps on this rank: updates_per_cycle,
+    def steps_over_ranks(self, start: int) -> float:
+        """Sum the cycle's env steps over the ranks into the run's count (which was `start`
+        before the cycle) and return their mean per rank. Episodes that end early make ranks
+        collect different numbers of steps, yet every rank must reach the budget's end in the
+        same cycle and make the same number of updates (each is a gradient all-reduce)."""
+        reducer = self.parts.reducer
+        total = int(reducer.sum_stats(np.array([self.cycle_steps], np.float64))[0])
+        self.counters.env_steps, self.cycle_steps = start + total, 0
+        return total / reducer.world_size
+
+    def updates_due(self, steps: float) -> int:
+        """Updates for a cycle that collected `steps` env steps per rank: updates_per_cycle,
         or the replay ratio times the steps, the fraction carried to the next cycle."""
         cfg, c = self.config, self.counters
         if cfg.updates_per_cycle is not None:
@@ -270,7 +283,7 @@ class Trainer:
         c.update_credit = owed - int(owed)
         return int(owed)
 
-    def update_round(self, steps: int) -> dict[str, float]:
+    def update_round(self, steps: float) -> dict[str, float]:
         """The cycle's updates; the learner's `targets` (where the trainer moves them) move
         after every `target_update_interval`-th of them (counted within the cycle), or once
         after the last (0)."""
