@@ -1,4 +1,4 @@
-"""Ablations of the replay options of issue 13, each against plain HER run back to back.
+"""Ablations of the replay options, each against plain HER run back to back.
 
     python -m benchmarks.extensions NAME [--env bitflip30] [--seeds 0 1 2]
 

@@ -1,4 +1,4 @@
-"""A goal env that needs memory once its velocities are hidden (issue 14's stack measurement).
+"""A goal env that needs memory once its velocities are hidden (for the frame-stack measurement).
 
 `PointMass`: a 2-D point driven by a force: v <- 0.9 v + 0.2 a, x <- clip(x + 0.1 v, -1, 1),
 observation (x, v), achieved goal x, a random goal in [-0.8, 0.8]^2, success within 0.1,

@@ -8,7 +8,7 @@ numpy figure is reported too. Needs stable-baselines3 (a benchmark-only extra).
 
     python -m benchmarks.sampler --options
 
-times the replay options of issue 13 instead (ours only, no SB3 needed), each as a ratio to
+times the replay options instead (ours only, no SB3 needed), each as a ratio to
 the plain sampler measured in the same interleaved rounds: n-step windows, lambda windows,
 per-dimension rewards, and prioritised replay (sum-tree draw plus the priority update that
 follows every learner step). Writes results/sampler_options.json.
@@ -207,7 +207,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--transitions", type=int, default=1_000_000)
     parser.add_argument("--calls", type=int, default=200)
-    parser.add_argument("--options", action="store_true", help="time issue 13's replay options")
+    parser.add_argument("--options", action="store_true", help="time the replay options")
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.options:

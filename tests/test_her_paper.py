@@ -156,7 +156,7 @@ def test_a_published_number_is_matched_within_the_tolerance() -> None:
 
 
 ALL = ("--variants", "ddpg", "ddpg+count", "her-future-k4")
-"""Fig 4's three variants (by default it runs issue 24's two)."""
+"""Fig 4's three variants (by default it runs two of them)."""
 
 
 def tiny_plan(tmp_path: Path, *extra: str) -> list[runner.Run]:

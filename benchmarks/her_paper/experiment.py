@@ -26,7 +26,7 @@ class Figure:
     preset: str | None = None
     """The recipe when --preset is not given (None: each task's own, runner.PRESETS)."""
     matrix: tuple[str, ...] | None = None
-    """The variants run when --variants is not given: issue 24's reduced matrix (None: all)."""
+    """The variants run when --variants is not given: the reduced matrix (None: all)."""
 
     @property
     def planned(self) -> tuple[runner.Variant, ...]:

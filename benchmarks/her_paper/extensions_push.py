@@ -1,4 +1,4 @@
-"""The replay and learner extensions of issues 13 and 14 on FetchPush, each against the recipe
+"""The replay and learner extensions on FetchPush, each against the recipe
 (`fetch-push`: DDPG+HER future k=4, 3x128 nets, 3-step returns, half of each batch drawn by
 achieved-goal movement), 3 seeds at the Push budget of the paper figures.
 

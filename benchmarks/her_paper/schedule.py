@@ -1,6 +1,6 @@
 """When a run may start: with `--until`, a run starts only if it is expected to finish, final
 100-episode eval included, before that time, so a sitting of known length leaves no
-half-finished run behind (issue 24).
+half-finished run behind.
 
 The expected time of a run is its env steps still to train divided by the speed of the
 finished runs of its kind (task, recipe, budget and workers) in the same results folder: the

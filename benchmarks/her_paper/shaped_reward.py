@@ -35,7 +35,7 @@ VARIANTS = (
 )
 
 MATRIX = ("her-sparse", "her-l0p1", "her-l1p1")
-"""The variants run by default (issue 24: HER, sparse against the two shaped rewards that
+"""The variants run by default (HER, sparse against the two shaped rewards that
 matter most): the negative distance -|g - s'_obj| (lambda 0, p 1), the shaping most often
 tried, and the progress |g - s_obj| - |g - s'_obj| (lambda 1, p 1), a potential-based shaping
 (Ng et al. 1999, with gamma ~ 1) that in theory keeps the optimal policy. `--variants` runs

@@ -1,7 +1,7 @@
 """Paper Figure 4 (section 4.3): one goal per task (`hindsight train --single-goal`). DDPG,
 DDPG + count-based exploration and DDPG+HER future (k=4) on FetchPush, 3 seeds each.
 
-    python -m benchmarks.her_paper.single_goal               # ddpg, her-future-k4 (issue 24)
+    python -m benchmarks.her_paper.single_goal               # ddpg, her-future-k4
     python -m benchmarks.her_paper.single_goal --variants ddpg+count
     python -m benchmarks.her_paper.single_goal --budget 4000 --cycles 2 --tag _tiny
     python -m benchmarks.her_paper.single_goal --variants ddpg-n1 ddpg-nomove ddpg-paper --seeds 1

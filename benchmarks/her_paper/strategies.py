@@ -21,7 +21,7 @@ VARIANTS = tuple(
 )
 BEST = ("future-k4", "future-k8")
 MATRIX = ("future-k1", "future-k4", "future-k16", "final-k4", "episode-k4", "random-k4")
-"""The variants run by default (issue 24): k = 1, 4, 16 of future and every other strategy at
+"""The variants run by default: k = 1, 4, 16 of future and every other strategy at
 k = 4; `--variants` runs any of the others."""
 
 FIGURE = experiment.Figure(

@@ -1,4 +1,4 @@
-"""The learners' typed seams for issue 13's replay options: importance weights and per-sample
+"""The learners' typed seams for the replay options: importance weights and per-sample
 TD errors, K bootstrap points (lambda-returns) and D reward dimensions (multi-reward)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A tiny goal task in every variant a user's env may come in (issue 10).
+"""A tiny goal task in every variant a user's env may come in.
 
 A point on a line of 6 cells moves left, stays or moves right (Discrete(3)); start and goal
 are drawn uniformly. What varies is how the env speaks: its reward convention, its success

@@ -1,5 +1,5 @@
 """Every goal env trains as it is, or is refused at start-up with the message that names the
-fix (issue 10). One tiny task (tests/envs/synthetic.py) in each variant a user's env may come
+fix. One tiny task (tests/envs/synthetic.py) in each variant a user's env may come
 in: reward convention, success key, termination rule, time limit, observation/goal spaces."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Every goal env gymnasium-robotics registers starts, trains one short cycle and evaluates,
-with success read from the source the family reports (issue 10). Tiny budgets: horizon 10,
+with success read from the source the family reports. Tiny budgets: horizon 10,
 one cycle of two updates, one evaluation episode.
 
 The mujoco-py versions (class names MujocoPy*: Fetch v1, Hand v0) cannot be built without the

@@ -1,4 +1,4 @@
-"""n-step, floating and lambda windows of issue 13 against hand computations.
+"""n-step, floating and lambda windows against hand computations.
 
 Tagged storage (tests.helpers): state s_t of episode e has observation (e, t) and achieved
 goal (e, t, 0); real goals (e, -1, 1) are never achieved, so every real-goal reward is -1.

@@ -66,7 +66,7 @@ def test_a_nan_from_compute_reward_stops_the_run(capsys, tmp_path):
     assert status == STOPPED
     assert err.count("\n") == 1
     # This env's step computes its own reward with compute_reward, so the NaN may reach the
-    # rewards step returned (checked since issue 22) before a sampled minibatch's.
+    # rewards step returned before a sampled minibatch's.
     source = re.search(r"non-finite reward from (compute_reward|the env's step) ", err)
     assert source is not None, err
     assert "compute_reward" in err  # named either way: as the source, or in the fix

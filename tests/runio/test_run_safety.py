@@ -1,4 +1,4 @@
-"""A run directory nobody destroys by accident (issue 22): no silent overwrite, one writer at a
+"""A run directory nobody destroys by accident: no silent overwrite, one writer at a
 time, torn progress rows put back, resumes that cannot change the run, exit statuses that
 tell refused input (2) from a crash (1), and clear lines for the cases that were vague.
 

@@ -85,7 +85,7 @@ def test_options_of_a_learner_auto_did_not_choose_are_refused_with_the_fix(tmp_p
 
 @pytest.mark.parametrize("name", sorted(presets.available()))
 def test_every_preset_fixes_its_learner_schedule_and_epoch_so_no_auto_default_applies(name):
-    """The tuned recipes keep the schedule they were measured with (issue 21)."""
+    """The tuned recipes keep the schedule they were measured with."""
     fields = flatten(presets.load(name))
     assert {"algo", "updates_per_cycle", "cycles_per_epoch"} <= set(fields), name
     assert replace(TrainConfig(), fields).algo != "auto"
