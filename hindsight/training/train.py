@@ -190,7 +190,8 @@ class Trainer:
     def run_epoch(self, logger: ProgressLogger) -> dict[str, float]:
         """cycles_per_epoch x (collect, updates, target update), then evaluate; one log row.
         A signal between two cycles stops the run there, with a checkpoint that resumes at
-        the next cycle (the counters hold the epoch so far)."""
+        the next cycle (the counters hold the epoch so far); with an actor process, the
+        episodes it was collecting are not stored and their steps not counted."""
         cfg, c, p = self.config, self.counters, self.parts
         self.timings = {**dict.fromkeys(self.timings, 0.0), **c.epoch_timings}
         train_success = list(c.epoch_train_success)
@@ -205,7 +206,7 @@ class Trainer:
             logger.steps(c.env_steps)
             if c.env_steps >= cfg.total_steps:
                 break
-            if c.cycle < cycles and self.actor_process is None:
+            if c.cycle < cycles:  # the actor process's cycle under way is dropped on a stop
                 c.epoch_train_success, c.epoch_timings = train_success, dict(self.timings)
                 rundir.crash_point("cycle")
                 self.stop_if_asked(logger)
