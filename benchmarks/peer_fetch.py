@@ -105,6 +105,11 @@ def sb3_recipe(config: TrainConfig, horizon: int) -> tuple[dict[str, Any], dict[
         unmatched["replay.n_step"] = f"{config.replay.n_step}: SB3's HER replay is one-step TD"
     if config.replay.movement_share:
         unmatched["replay.movement_share"] = "SB3 draws transitions uniformly"
+    if config.exploration.random_steps:
+        unmatched["exploration.random_steps"] = (
+            f"{config.exploration.random_steps}: SB3's learning_starts acts at random as long "
+            "but makes no updates meanwhile; kept at 0"
+        )
     kwargs: dict[str, Any] = {
         "batch_size": config.batch_size,
         "buffer_size": config.buffer_size,

@@ -108,6 +108,11 @@ process acts one cycle stale). The first six Push runs of Figure 3 were made bef
 written out, when the preset collected in-process anyway (their config.json: "sync"); their
 markers were given the flag on 2026-12-17."""
 
+NO_RANDOM_START = ("--set", "exploration.random_steps=0")
+"""The paper's DDPG explores with its own noise from the first step: paper runs keep that even
+where a preset acts at random first (`fetch-push`). Every run of the figures was made without
+random first steps; their markers were given the flag when `fetch-push` took them up."""
+
 
 def run_args(
     env: str, variant: Variant, seed: int, steps: int, preset: str | None, extra: Sequence[str]
@@ -116,7 +121,8 @@ def run_args(
     name = preset or PRESETS.get(env)
     head = ["--preset", name] if name else []
     fixed = ["--env", env, "--seed", str(seed), "--total-steps", str(steps)]
-    exact = ["--set", "save_storage=true", "--set", "torch_threads=1", *SYNC, "--progress", "lines"]
+    exact = ["--set", "save_storage=true", "--set", "torch_threads=1", *SYNC, *NO_RANDOM_START]
+    exact += ["--progress", "lines"]
     return (*head, *fixed, *exact, *extra, *variant.args)
 
 

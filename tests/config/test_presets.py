@@ -53,10 +53,14 @@ def test_a_preset_learner_field_the_other_algo_lacks_is_refused_naming_its_field
         config_of("--preset", "fetch-push-fa", "--algo", "td3")
 
 
-def test_an_on_policy_algo_refuses_the_presets_actor_process_until_told_sync():
+def test_an_on_policy_algo_refuses_the_presets_actor_process_and_random_start_until_told():
+    ppo = ("--preset", "fetch-push", "--algo", "ppo")
+    with pytest.raises(ConfigError, match="exploration.random_steps > 0 is not supported"):
+        config_of(*ppo, "--collect-mode", "sync")
+    no_random_start = ("--set", "exploration.random_steps=0")
     with pytest.raises(ConfigError, match="collect_mode process is not supported"):
-        config_of("--preset", "fetch-push", "--algo", "ppo")
-    config = config_of("--preset", "fetch-push", "--algo", "ppo", "--collect-mode", "sync")
+        config_of(*ppo, *no_random_start)
+    config = config_of(*ppo, *no_random_start, "--collect-mode", "sync")
     assert config.learner == PPOConfig(hidden_sizes=(128, 128, 128))
 
 
