@@ -22,6 +22,7 @@ import signal
 import sys
 import tempfile
 import time
+import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from multiprocessing import resource_tracker
@@ -187,7 +188,8 @@ def spawn(fn: Callable[..., T], world_size: int, *args: Any, device: str = "cpu"
         except (mp.ProcessRaisedException, mp.ProcessExitedException) as exc:
             if forwarded:  # stopped before training began: nothing was saved
                 raise stopping.Interrupted(forwarded[0]) from None
-            raise _first_failure(folder, world_size, exc) from exc
+            failure = _first_failure(folder, world_size, exc)
+            raise failure from failure.__cause__ or exc
         if (folder / "interrupted.json").exists():
             stop = json.loads((folder / "interrupted.json").read_text())
             raise stopping.Interrupted(stop["signum"], stop["env_steps"])
@@ -267,9 +269,15 @@ def _spawned_rank(
                 "time": time.time(),
                 "error": f"{type(exc).__name__}: {exc}",
                 "started": stopping.started(),
+                "traceback": traceback.format_exc(),
             }
             (folder / f"failure{rank}.json").write_text(json.dumps(failure))
-            raise
+            # Leave at once. Tearing gloo down while a peer's connection is half closed, or
+            # letting the interpreter's exit destroy it, can abort in C++ and print
+            # "terminate called without an active exception" on the terminal all ranks share.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(1)
     if rank == 0:
         with open(folder / "result.pkl", "wb") as f:
             pickle.dump(result, f)
@@ -280,11 +288,17 @@ class RankFailed(Exception):
     with error.log), not refused input."""
 
 
+class RankTraceback(Exception):
+    """The traceback a failed rank recorded before it left: the cause, in error.log, of the
+    failure `spawn` raises."""
+
+
 def _first_failure(
     folder: Path, world_size: int, exc: mp.ProcessRaisedException | mp.ProcessExitedException
 ) -> Exception:
     """The failure to report: a rank killed by a signal (its peers then fail in gloo with
-    "connection reset by peer", which would blame them), else the rank that failed first."""
+    "connection reset by peer", which would blame them), else the rank that failed first,
+    with that rank's traceback as its `__cause__`."""
     signal_name = getattr(exc, "signal_name", None)
     if signal_name:
         return RankFailed(f"rank {exc.error_index} of {world_size} was killed by {signal_name}")
@@ -298,7 +312,9 @@ def _first_failure(
         return RankFailed(f"rank {exc.error_index} of {world_size} failed: {last}")
     rank = min(failures, key=lambda r: failures[r]["time"])
     line = f"rank {rank} of {world_size} failed: {failures[rank]['error']}"
-    return RankFailed(line) if failures[rank].get("started") else RuntimeError(line)
+    error = RankFailed(line) if failures[rank].get("started") else RuntimeError(line)
+    error.__cause__ = RankTraceback(f"rank {rank}:\n{failures[rank]['traceback']}")
+    return error
 
 
 def _to_cpu(value: Any) -> Any:

@@ -221,8 +221,11 @@ def _fail_on_rank_one(*, reducer: Reducer) -> None:
 
 @pytest.mark.slow
 def test_a_failing_rank_stops_the_others_and_names_itself():
-    with pytest.raises(RuntimeError, match="rank 1 of 2 failed: ValueError: boom"):
+    with pytest.raises(RuntimeError, match="rank 1 of 2 failed: ValueError: boom") as caught:
         spawn(_fail_on_rank_one, 2)
+    # The failed rank's own traceback is the cause, so error.log shows where it failed.
+    cause = str(caught.value.__cause__)
+    assert cause.startswith("rank 1:") and "_fail_on_rank_one" in cause, cause
 
 
 def _world_of(config: TrainConfig, *, reducer: Reducer) -> Run:
