@@ -10,7 +10,9 @@ at a time. Per run: success of the final policy on 100 fresh episodes (`hindsigh
 coop that is DDPG's actor), the best per-epoch eval, env steps of the first eval >= 0.5 and
 >= 0.9, wall seconds; for coop also PPO's own final eval. A finished run is kept in
 runs/coop/ARM_sSEED/result.json and not rerun. Writes benchmarks/results/coop_reacher.json
-with every run, the per-arm medians and the seed's "3x faster" ratio.
+with every run, the per-arm medians and DDPG's steps over coop's, the ratio behind the claim
+that cooperation learns 3x faster (the REWheeler write-up, "Experimental techniques for
+Reinforcement Learning").
 """
 
 from __future__ import annotations
@@ -113,7 +115,7 @@ def medians(runs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 
 def speedups(table: dict[str, dict[str, Any]]) -> dict[str, float | None]:
-    """The seed's claim in numbers: DDPG's median steps to a threshold over coop's."""
+    """The 3x claim in numbers: DDPG's median steps to a threshold over coop's."""
     ratios: dict[str, float | None] = {}
     for arm in (a for a in table if a.startswith("coop")):
         for t in ("0.5", "0.9"):

@@ -153,7 +153,8 @@ def medians(runs: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 def noise_probe(episodes: int = 40, seed: int = 0) -> None:
     """No learning: an actor that always outputs 0, explored by each noise, on
     MountainCarContinuousGoal-v0. The fraction of episodes that reach the goal is what HER
-    gets to learn from (the seed's argument for OU noise)."""
+    gets to learn from (the case for OU noise: its correlated pushes rock the car up the hill,
+    where independent noise rarely gets there)."""
     import gymnasium as gym
     import numpy as np
 

@@ -133,9 +133,10 @@ def test_after_updates_ranks_hold_bit_identical_networks_and_normaliser(ranks):
 
 @pytest.mark.slow
 def test_one_process_on_both_ranks_batches_takes_the_ranks_synced_update(ranks):
-    """What lets the seed report run 8 workers in one process (her_paper.seed_report): an
-    update on the rows of every rank's batch at once computes the gradients that the ranks'
-    all-reduce gives each of them, for the critic and then for the actor."""
+    """What lets the 8-worker FetchSlide run do 8 workers' arithmetic in one process
+    (her_paper.slide_8workers): an update on the rows of every rank's batch at once computes the
+    gradients that the ranks' all-reduce gives each of them, for the critic and then for the
+    actor."""
     config = replace(TrainConfig(), TINY)
     one = cast(DDPG, build_learner(config, ranks[0]["env_info"]))
     one.load_state_dict(ranks[0]["before_update"])

@@ -19,9 +19,9 @@ from benchmarks.her_paper import (
     multi_goal,
     runner,
     schedule,
-    seed_report,
-    seed_report_forms,
     single_goal,
+    slide_8workers,
+    slide_8workers_forms,
     stats,
     tables,
 )
@@ -279,17 +279,17 @@ def test_an_inconclusive_finding_names_the_budget(tmp_path: Path) -> None:
     assert finding["needed"] == {"env_steps": multi_goal.PUSH_STEPS, "seeds": 3}
 
 
-def test_the_seed_report_is_refuted_only_after_50_epochs(tmp_path: Path) -> None:
+def test_the_8_worker_slide_run_is_refuted_only_after_50_epochs(tmp_path: Path) -> None:
     argv = ["--seeds", "2", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
     runs = experiment.plan(
-        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
+        slide_8workers.FIGURE, experiment.parser(slide_8workers.FIGURE).parse_args(argv)
     )
     for run in runs:
         fake_finished(run, [0.1, 0.5])  # 2 of the 50 epochs, both bests below 0.612
-    assert seed_report.compare(runs, 200)["verdict"] == "inconclusive"
+    assert slide_8workers.compare(runs, 200)["verdict"] == "inconclusive"
     for run in runs:  # 2 epochs again, both bests already at 0.7: epoch 50 can only add
         fake_finished(run, [0.1, 0.7])
-    assert seed_report.compare(runs, 200)["verdict"] == "confirmed"
+    assert slide_8workers.compare(runs, 200)["verdict"] == "confirmed"
     for run in runs:  # 50 epochs of 40,000 env steps, the best at 0.75 and 0.8
         rows = [
             (40_000 * e, e, 60.0 * e, 0.75 + 0.05 * (run.seed - 1) if e == 40 else 0.5, 0.0)
@@ -299,24 +299,24 @@ def test_the_seed_report_is_refuted_only_after_50_epochs(tmp_path: Path) -> None
             writer = csv.writer(f)
             writer.writerow(runner.CSV_COLUMNS)
             writer.writerows(rows)
-    result = seed_report.compare(runs, 200)
+    result = slide_8workers.compare(runs, 200)
     assert result["verdict"] == "confirmed"
     assert result["best_up_to_epoch_50"]["runs"] == [0.75, 0.8]
 
 
-def test_the_seed_report_waits_for_every_planned_seed(tmp_path: Path) -> None:
+def test_the_8_worker_slide_run_waits_for_every_planned_seed(tmp_path: Path) -> None:
     """One finished seed of three, far above 0.612: its one-run CI is a point, no verdict."""
     argv = ["--seeds", "3", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
     runs = experiment.plan(
-        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
+        slide_8workers.FIGURE, experiment.parser(slide_8workers.FIGURE).parse_args(argv)
     )
     fake_finished(runs[0], [0.1, 0.9])
-    result = seed_report.compare(runs, 200)
+    result = slide_8workers.compare(runs, 200)
     assert (result["finished_seeds"], result["planned_seeds"]) == (1, 3)
     assert result["verdict"] == "inconclusive" and result["needed_seeds"] == 3
     for run in runs[1:]:
         fake_finished(run, [0.1, 0.9])
-    assert seed_report.compare(runs, 200)["verdict"] == "confirmed"
+    assert slide_8workers.compare(runs, 200)["verdict"] == "confirmed"
 
 
 def test_a_finished_process_gets_its_csv_then_its_marker(
@@ -424,7 +424,7 @@ def test_until_without_a_known_speed_asks_for_rate(tmp_path: Path) -> None:
         experiment.deadline(args, runs)
 
 
-def test_seed_report_forms_project_a_seed_from_cycles_and_evaluations(tmp_path: Path) -> None:
+def test_slide_8workers_forms_project_a_seed_from_cycles_and_evaluations(tmp_path: Path) -> None:
     """Three evaluations, 5 cycles apart: 40 s between the first and the last, 8 s of it
     evaluating, so a cycle takes 3.2 s and an evaluation 4 s; a seed is 50 epochs of 50
     cycles and one evaluation: 50 * (160 + 4) s."""
@@ -433,21 +433,21 @@ def test_seed_report_forms_project_a_seed_from_cycles_and_evaluations(tmp_path: 
         writer = csv.writer(f)
         writer.writerow(["env_steps", "wall_seconds", "time_eval"])
         writer.writerows(rows)
-    got = seed_report_forms.timing(tmp_path, cycles=5)
+    got = slide_8workers_forms.timing(tmp_path, cycles=5)
     assert got["env_steps_per_s"] == 200.0 and got["s_per_cycle"] == pytest.approx(3.2)
     assert got["s_per_eval"] == 4.0
     assert got["projected_h_per_seed"] == pytest.approx(50 * 164 / 3600, abs=0.01)
 
 
-def test_the_seed_report_row_says_what_is_still_missing(tmp_path: Path) -> None:
+def test_the_8_worker_slide_row_says_what_is_still_missing(tmp_path: Path) -> None:
     argv = ["--seeds", "3", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs")]
     runs = experiment.plan(
-        seed_report.FIGURE, experiment.parser(seed_report.FIGURE).parse_args(argv)
+        slide_8workers.FIGURE, experiment.parser(slide_8workers.FIGURE).parse_args(argv)
     )
-    assert "not run yet" in tables.seed_report_rows(seed_report.FIGURE, None)[-1]
+    assert "not run yet" in tables.slide_8workers_rows(slide_8workers.FIGURE, None)[-1]
     fake_finished(runs[0], [0.1, 0.7])
-    row = tables.seed_report_rows(
-        seed_report.FIGURE, {"seed_report": seed_report.compare(runs, 200)}
+    row = tables.slide_8workers_rows(
+        slide_8workers.FIGURE, {"slide_8workers": slide_8workers.compare(runs, 200)}
     )[-1]
     assert "0.70 [0.70, 0.70] (1 runs)" in row and "| inconclusive |" in row
     assert "3 seeds x 2,000k env steps (1 of 3 finished)" in row

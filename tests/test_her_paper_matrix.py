@@ -17,9 +17,9 @@ from benchmarks.her_paper import (
     multi_goal,
     runner,
     schedule,
-    seed_report,
     shaped_reward,
     single_goal,
+    slide_8workers,
 )
 
 
@@ -40,13 +40,13 @@ def test_the_queue_fills_every_row_with_a_seed_before_any_row_gets_a_second(
         "strategies",
         "extensions_push",
         "multi_goal FetchPickAndPlace-v4",
-        "seed_report",
+        "slide_8workers",
     ]
 
 
 def test_a_partial_run_is_queued_before_every_new_one(tmp_path: Path) -> None:
     todo = matrix.queue(tmp_path / "out", tmp_path / "runs")
-    slide = next(r for f, r in todo if f is seed_report.FIGURE)  # last in the order
+    slide = next(r for f, r in todo if f is slide_8workers.FIGURE)  # last in the order
     slide.run_dir.mkdir(parents=True)
     (slide.run_dir / "checkpoint.pt").write_bytes(b"")
     (slide.run_dir / runner.PLANNED).write_text(json.dumps(list(slide.args)))
@@ -71,13 +71,13 @@ class Launched(Exception):
 
 
 def small_runs(tmp_path: Path) -> tuple[runner.Run, runner.Run, runner.Run]:
-    """Fig 4's ddpg at 800 steps, the seed report's two-thread run at its 2M, Fig 4's HER at
-    800."""
+    """Fig 4's ddpg at 800 steps, the two-thread 8-worker FetchSlide run at its 2M, Fig 4's HER
+    at 800."""
     argv = ["--seeds", "1", "--out", str(tmp_path / "o"), "--runs", str(tmp_path / "r")]
     fig4 = experiment.parser(single_goal.FIGURE).parse_args([*argv, "--budget", "800"])
     one, two = experiment.plan(single_goal.FIGURE, fig4)
-    report_args = experiment.parser(seed_report.FIGURE).parse_args(argv)
-    (whole,) = experiment.plan(seed_report.FIGURE, report_args)
+    report_args = experiment.parser(slide_8workers.FIGURE).parse_args(argv)
+    (whole,) = experiment.plan(slide_8workers.FIGURE, report_args)
     return one, whole, two
 
 
@@ -243,15 +243,15 @@ def test_the_list_counts_done_runs_and_hours_left_at_the_measured_speed(
     rows = [line.strip("| ").split(" | ") for line in capsys.readouterr().out.splitlines()]
     by_place = {(row[0], row[1]): row[2:] for row in rows if len(row) == 6}
     assert by_place[("multi_goal", "FetchPush-v4")] == ["1", "11", "4.22M", "11.0"]  # 1 h a run
-    assert by_place[("seed_report", "FetchSlide-v4")] == ["0", "3", "6.00M", "?"]
+    assert by_place[("slide_8workers", "FetchSlide-v4")] == ["0", "3", "6.00M", "?"]
 
-    slide = next(r for f, r in todo if f.name == "seed_report")  # a first part: 1M in 2 h
+    slide = next(r for f, r in todo if f.name == "slide_8workers")  # a first part: 1M in 2 h
     slide.run_dir.mkdir(parents=True)
     (slide.run_dir / "progress.csv").write_text("env_steps,wall_seconds\n1000000,7200\n")
     matrix.main(argv)
     rows = [line.strip("| ").split(" | ") for line in capsys.readouterr().out.splitlines()]
     by_place = {(row[0], row[1]): row[2:] for row in rows if len(row) == 6}
-    assert by_place[("seed_report", "FetchSlide-v4")] == ["0", "3", "5.00M", "2.0 + ?"]
+    assert by_place[("slide_8workers", "FetchSlide-v4")] == ["0", "3", "5.00M", "2.0 + ?"]
 
 
 def test_rate_without_until_is_refused(tmp_path: Path) -> None:

@@ -6,9 +6,9 @@ throughputs (env steps per second per run).
 
 A run whose complete arguments an earlier figure in the table already plans is shared, not
 trained again (`markers.share_finished`): it is counted under "shared" and not in the env steps
-or core-hours. One run uses one core (torch_threads=1, one process), except the seed report's
-one process on 2 threads, doing 8 workers' arithmetic; its env steps are counted the same way
-(it steps the 16 envs of 8 workers of 2).
+or core-hours. One run uses one core (torch_threads=1, one process), except the 8-worker
+FetchSlide run's one process on 2 threads, doing 8 workers' arithmetic; its env steps are
+counted the same way (it steps the 16 envs of 8 workers of 2).
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ from benchmarks.her_paper import (
     experiment,
     extensions_push,
     multi_goal,
-    seed_report,
     shaped_reward,
     single_goal,
+    slide_8workers,
     strategies,
 )
 
@@ -30,7 +30,7 @@ FIGURES = (
     single_goal.FIGURE,
     shaped_reward.FIGURE,
     strategies.FIGURE,
-    seed_report.FIGURE,
+    slide_8workers.FIGURE,
     extensions_push.FIGURE,
 )
 

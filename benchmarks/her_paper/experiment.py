@@ -67,8 +67,8 @@ def parser(figure: Figure) -> argparse.ArgumentParser:
     p.add_argument(
         "--span",
         action="store_true",
-        help="with --until: a run longer than the whole sitting starts anyway, is stopped at "
-        "TIME with its checkpoint, and the next sitting resumes it (the seed report's runs)",
+        help="with --until: a run longer than the whole sitting starts anyway, is stopped at TIME "
+        "with its checkpoint, and the next sitting resumes it (the 8-worker FetchSlide runs)",
     )
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
     p.add_argument("--out", type=Path, default=runner.RESULTS, help="results folder")

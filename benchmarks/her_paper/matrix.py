@@ -6,17 +6,17 @@ expected to finish before `--until`; then every figure's summary and PNGs.
     python -m benchmarks.her_paper.matrix --jobs 2 --until 12:20  # one sitting
     python -m benchmarks.her_paper.matrix --jobs 2 --until +3h --rate 120
 
-The order: Fig 3 on FetchPush, Fig 4, Fig 5, Fig 6, the extensions, Fig 3 on
-FetchPickAndPlace, the seed report; within a figure seed 1 of every variant before seed 2, so a
-sitting cut short leaves every row with a seed rather than some rows with three. Partial runs
-(a checkpoint left by `--span` or a stop) go before all of them, in that order. A run whose
+The order: Fig 3 on FetchPush, Fig 4, Fig 5, Fig 6, the extensions, Fig 3 on FetchPickAndPlace,
+the 8-worker FetchSlide run; within a figure seed 1 of every variant before seed 2, so a sitting
+cut short leaves every row with a seed rather than some rows with three. Partial runs (a
+checkpoint left by `--span` or a stop) go before all of them, in that order. A run whose
 arguments an earlier run of the queue has (Fig 5's `her-sparse` is Fig 3's `her-future-k4`) is
-not queued again: the report copies it (`markers.share_finished`). The seed report's one
-process on 2 threads takes every job slot (runner.cores), so it runs alone. Speeds come from
-the finished runs of each kind, as for one figure's `--until` (schedule.py); `--rate` is used
-only for the kinds none of whose runs has finished, and without it those runs wait for a
-sitting that has one. They are read again whenever a run finishes, so a kind's first run to
-finish in a sitting replaces `--rate` for the rest of it.
+not queued again: the report copies it (`markers.share_finished`). The 8-worker run's one
+process on 2 threads takes every job slot (runner.cores), so it runs alone. Speeds come from the
+finished runs of each kind, as for one figure's `--until` (schedule.py); `--rate` is used only
+for the kinds none of whose runs has finished, and without it those runs wait for a sitting that
+has one. They are read again whenever a run finishes, so a kind's first run to finish in a
+sitting replaces `--rate` for the rest of it.
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ from benchmarks.her_paper import (
     multi_goal,
     runner,
     schedule,
-    seed_report,
     shaped_reward,
     single_goal,
+    slide_8workers,
     strategies,
 )
 
@@ -44,14 +44,14 @@ QUEUE: tuple[tuple[experiment.Figure, tuple[str, ...] | None], ...] = (
     (strategies.FIGURE, None),
     (extensions_push.FIGURE, None),
     (multi_goal.FIGURE, ("FetchPickAndPlace-v4",)),
-    (seed_report.FIGURE, None),
+    (slide_8workers.FIGURE, None),
 )
 """(figure, its tasks in this place of the queue; None: all of them), in the order run."""
 
 
 def _reporter(figure: experiment.Figure) -> Callable[[list[str]], object]:
-    if figure is seed_report.FIGURE:
-        return seed_report.main
+    if figure is slide_8workers.FIGURE:
+        return slide_8workers.main
     return lambda argv: experiment.main(figure, argv)
 
 
@@ -97,7 +97,7 @@ def listing(todo: Sequence[tuple[experiment.Figure, runner.Run]], out: Path) -> 
     more = ", plus the ? rows (no speed measured for some of their runs yet)" if unknown else ""
     rows.append(
         f"\n{total:.1f} run-hours left{more}; one-process runs side by side share them out "
-        "(--jobs), the seed report's runs take every slot (both cores)."
+        "(--jobs), the 8-worker FetchSlide runs take every slot (both cores)."
     )
     return rows
 
@@ -118,8 +118,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--span",
         action="store_true",
-        help="with --until: a run longer than the whole sitting (a seed-report run) starts "
-        "anyway, is stopped at TIME with its checkpoint, and the next sitting resumes it",
+        help="with --until: a run longer than the whole sitting (an 8-worker FetchSlide run) "
+        "starts anyway, is stopped at TIME with its checkpoint, and the next sitting resumes it",
     )
     p.add_argument("--list", action="store_true", help="print what is done and left; no runs")
     p.add_argument("--no-report", action="store_true", help="skip the summaries at the end")

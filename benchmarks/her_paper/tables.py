@@ -109,15 +109,15 @@ def claim_row(
     )
 
 
-SEED_CLAIM = "FetchSlide: best success up to epoch 50 >= the report's 0.712 - 0.1"
+SLIDE_CLAIM = "FetchSlide: best success up to epoch 50 >= the report's 0.712 - 0.1"
 
 
-def seed_report_rows(fig: experiment.Figure, data: dict[str, Any] | None) -> list[str]:
+def slide_8workers_rows(fig: experiment.Figure, data: dict[str, Any] | None) -> list[str]:
     head = ["| claim | ours: mean [95% CI] | verdict | needs |", "|---|---|---|---|"]
-    found = (data or {}).get("seed_report") or {}
+    found = (data or {}).get("slide_8workers") or {}
     if found.get("verdict", "not run") == "not run":
         budget = f"{fig.seeds} seeds x {fig.budgets['FetchSlide-v4'] / 1000:.0f}k env steps"
-        return [*head, f"| {SEED_CLAIM} | | not run yet | {budget} |"]
+        return [*head, f"| {SLIDE_CLAIM} | | not run yet | {budget} |"]
     best = found["best_up_to_epoch_50"]
     ours = f"{estimate(best)} ({len(best['runs'])} runs)"
     steps, seeds = found.get("needed_env_steps"), found.get("needed_seeds")
@@ -125,7 +125,7 @@ def seed_report_rows(fig: experiment.Figure, data: dict[str, Any] | None) -> lis
     if steps is not None and seeds is not None:
         done = f"{found['finished_seeds']} of {found['planned_seeds']} finished"
         need = f"{seeds} seeds x {steps / 1000:,.0f}k env steps ({done})"
-    return [*head, f"| {SEED_CLAIM} | {ours} | {found['verdict']} | {need} |"]
+    return [*head, f"| {SLIDE_CLAIM} | {ours} | {found['verdict']} | {need} |"]
 
 
 def section(fig: experiment.Figure, data: dict[str, Any] | None, tag: str) -> str:
@@ -149,7 +149,9 @@ def section(fig: experiment.Figure, data: dict[str, Any] | None, tag: str) -> st
             "another figure."
         )
     rows = (
-        seed_report_rows(fig, data) if fig.name == "seed_report" else [HEAD, *claim_rows(fig, data)]
+        slide_8workers_rows(fig, data)
+        if fig.name == "slide_8workers"
+        else [HEAD, *claim_rows(fig, data)]
     )
     return "\n".join([*lines, "", *rows]) + "\n"
 

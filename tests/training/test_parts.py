@@ -51,7 +51,7 @@ def test_encoder_options_change_what_is_drawn():
 
 def test_evaluation_runs_its_episodes_in_the_fewest_rounds_with_no_episode_thrown_away():
     assert eval_env_count(8, 10) == 5  # 2 rounds of 5, where 8 envs would step 16 episodes
-    assert eval_env_count(16, 80) == 16  # the seed report's 8 workers: 5 rounds of 16
+    assert eval_env_count(16, 80) == 16  # the 8-worker FetchSlide run: 5 rounds of 16
     assert eval_env_count(8, 3) == 3
     for num_envs in range(1, 20):
         for episodes in range(1, 120):

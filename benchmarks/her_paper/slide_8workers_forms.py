@@ -1,17 +1,17 @@
-"""Wall time of the seed report's forms, in one run on this machine: 8 ranks of 2 envs with
-batch 256 each (`--workers 8`, one torch thread a rank), against their arithmetic in one
-process on two threads (`seed_report.EIGHT_WORKERS`), its 16 envs stepped in this process
-(sync) or in 16 subprocesses (async). All train the same short budget of the report's
-FetchSlide recipe and spend the same update GFLOP per env step.
+"""Wall time of the 8-worker FetchSlide run's forms, in one run on this machine: 8 ranks of 2
+envs with batch 256 each (`--workers 8`, one torch thread a rank), against their arithmetic in
+one process on two threads (`slide_8workers.EIGHT_WORKERS`), its 16 envs stepped in this
+process (sync) or in 16 subprocesses (async). All train the same short budget of the FetchSlide
+recipe of Borzillo and Cocci's DDPG+HER report and spend the same update GFLOP per env step.
 
-    python -m benchmarks.her_paper.seed_report_forms            # 3 epochs of 5 cycles each
-    python -m benchmarks.her_paper.seed_report_forms --epochs 2 --cycles 1   # smoke
+    python -m benchmarks.her_paper.slide_8workers_forms         # 3 epochs of 5 cycles each
+    python -m benchmarks.her_paper.slide_8workers_forms --epochs 2 --cycles 1   # smoke
 
 A form is timed from its first to its last epoch's evaluation, so start-up (8 interpreters
 importing torch, on 2 cores) is left out. Its seconds per cycle (training, evaluation left
 out) and per evaluation (80 episodes in every form) give the projected hours of one seed: 50
 epochs of 50 cycles and one evaluation each. This is a wall-time benchmark: nothing else may
-run beside it. Writes benchmarks/results/seed_report_forms.json; the last printed line is its
+run beside it. Writes benchmarks/results/slide_8workers_forms.json; the last printed line is its
 JSON.
 """
 
@@ -24,15 +24,15 @@ from pathlib import Path
 
 from benchmarks.common import machine, run_train, write_result
 from benchmarks.flops import run_cost
-from benchmarks.her_paper import seed_report
+from benchmarks.her_paper import slide_8workers
 from hindsight.runio.plots import read_progress
 
-STEPS_PER_CYCLE = seed_report.STEPS_PER_EPOCH // seed_report.CYCLES
+STEPS_PER_CYCLE = slide_8workers.STEPS_PER_EPOCH // slide_8workers.CYCLES
 """16 episodes of FetchSlide's 50 steps: one cycle of the 8 workers, in every form."""
 FORMS = {
-    "8 ranks": ("--workers", str(seed_report.WORKERS), "--set", "torch_threads=1"),
-    "one process, sync envs": (*seed_report.ONE_PROCESS, "--vector-mode", "sync"),
-    "one process, async envs": seed_report.EIGHT_WORKERS,
+    "8 ranks": ("--workers", str(slide_8workers.WORKERS), "--set", "torch_threads=1"),
+    "one process, sync envs": (*slide_8workers.ONE_PROCESS, "--vector-mode", "sync"),
+    "one process, async envs": slide_8workers.EIGHT_WORKERS,
 }
 
 
@@ -48,14 +48,14 @@ def timing(run: Path, cycles: int) -> dict[str, float]:
     evals = sum(cols["time_eval"][1:])
     per_cycle = (wall - evals) / (cycles * (evals_done - 1))
     per_eval = evals / (evals_done - 1)
-    epoch = seed_report.CYCLES * per_cycle + per_eval
+    epoch = slide_8workers.CYCLES * per_cycle + per_eval
     return {
         "env_steps_timed": steps,
         "wall_s_timed": round(wall, 2),
         "env_steps_per_s": round(steps / wall, 1),
         "s_per_cycle": round(per_cycle, 3),
         "s_per_eval": round(per_eval, 2),
-        "projected_h_per_seed": round(seed_report.EPOCHS * epoch / 3600, 2),
+        "projected_h_per_seed": round(slide_8workers.EPOCHS * epoch / 3600, 2),
     }
 
 
@@ -93,7 +93,7 @@ def main() -> None:
         for name in FORMS
         if isinstance(form := figures[name], dict)
     }
-    write_result("seed_report_forms", figures)
+    write_result("slide_8workers_forms", figures)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,10 @@
-"""The seed report's run (shared/seeds/003): DDPG+HER future on FetchSlide with 8 workers of
-2 envs, baselines' schedule (50 cycles x 40 updates of 256 per epoch, i.e. 40,000 env steps
-per epoch), 50 epochs; the report's highest success after 50 epochs is 0.712.
+"""The 8-worker FetchSlide run of Borzillo and Cocci's DDPG+HER report: DDPG+HER future on
+FetchSlide with 8 workers of 2 envs, baselines' schedule (50 cycles x 40 updates of 256 per
+epoch, i.e. 40,000 env steps per epoch), 50 epochs; the report's highest success after 50
+epochs is 0.712.
 
-    python -m benchmarks.her_paper.seed_report               # 3 seeds x 2M env steps
-    python -m benchmarks.her_paper.seed_report --seeds 1 --budget 1600 --cycles 1 --tag _tiny
+    python -m benchmarks.her_paper.slide_8workers               # 3 seeds x 2M env steps
+    python -m benchmarks.her_paper.slide_8workers --seeds 1 --budget 1600 --cycles 1 --tag _tiny
 
 The 8 workers run as their arithmetic in one process (`EIGHT_WORKERS`), not as 8 ranks: 16
 envs, so a cycle collects the 16 episodes of 8 workers x 2 envs; one batch of 8 x 256, whose
@@ -15,8 +16,8 @@ its 2,048 samples from all episodes, where each worker draws 256 from its own ei
 2 cores of this project's machines, 8 ranks run 4 to a core and meet 40 times a cycle: on the
 2-core AMD EPYC of 2026-12-17, quiet, the one process made 147 env steps/s (async envs; 138
 with sync envs) against 89 for 8 ranks, 1.65x, so a seed takes 2.8 h of the whole machine
-against 5.5 h (`python -m benchmarks.her_paper.seed_report_forms`,
-benchmarks/results/seed_report_forms.json). On 8 or more cores the ranks are the natural form:
+against 5.5 h (`python -m benchmarks.her_paper.slide_8workers_forms`,
+benchmarks/results/slide_8workers_forms.json). On 8 or more cores the ranks are the natural form:
 `hindsight train --preset baselines --env FetchSlide-v4 --workers 8 --total-steps 2000000`.
 
 Compare in env steps (epochs), not wall time. Verdict: confirmed when the 95% CI of our best
@@ -54,10 +55,10 @@ ONE_PROCESS = (
 EIGHT_WORKERS = (*ONE_PROCESS, "--vector-mode", "async")
 """8 workers' arithmetic in one process (module docstring), on two torch threads (the run has
 the machine to itself, runner.slots) with its 16 envs stepped in subprocesses: the fastest of
-the forms measured (seed_report_forms)."""
+the forms measured (slide_8workers_forms)."""
 FIGURE = experiment.Figure(
-    name="seed_report",
-    title="FetchSlide, DDPG+HER future, 8 workers (seed report)",
+    name="slide_8workers",
+    title="FetchSlide, DDPG+HER future, 8 workers (Borzillo and Cocci)",
     budgets={"FetchSlide-v4": EPOCHS * STEPS_PER_EPOCH},
     variants=(runner.Variant("her-future-k4", ("--strategy", "future", "--replay-k", "4")),),
     findings=(),
@@ -114,10 +115,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     experiment.finalize(runs)
     name = FIGURE.name + args.tag
     data = report.summary(name, FIGURE.title, runs, (), FIGURE.budgets, args.reps)
-    data["seed_report"] = compare(runs, args.reps)
+    data["slide_8workers"] = compare(runs, args.reps)
     paths = report.write(name, data, runs, args.out, args.reps)
     (args.out / f"{name}_summary.json").write_text(json.dumps(data, indent=1) + "\n")
-    print(json.dumps(data["seed_report"]))
+    print(json.dumps(data["slide_8workers"]))
     print(f"{name}: wrote {' '.join(p.name for p in paths)}")
 
 
