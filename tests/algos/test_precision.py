@@ -16,6 +16,7 @@ from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.learner import LearnerSetup
 from hindsight.algos.sac import SAC
 from hindsight.algos.td3 import TD3
+from hindsight.cli import main
 from hindsight.config import DDPGConfig, SACConfig, TD3Config, TrainConfig
 from hindsight.config.checks import ConfigError
 from hindsight.types import TransitionBatch
@@ -89,6 +90,18 @@ def test_bf16_only_where_the_hardware_has_it(monkeypatch, capsys):
     monkeypatch.setattr(common, "cpu_has_bf16", lambda: True)
     assert common.resolve_precision("bf16", "cpu") == "bf16"
     assert common.resolve_precision("fp32", "cpu") == "fp32"
+
+
+@pytest.mark.slow  # trains a run in-process
+def test_a_run_granted_bf16_says_so_at_start_up(monkeypatch, capsys, tmp_path):
+    monkeypatch.setattr(common, "cpu_has_bf16", lambda: True)
+    argv = ["train", "--env", "tests.toy_envs:PointGoalEnv", "--env-kwargs", "{}", "--algo",
+            "ddpg", "--total-steps", "100", "--set", "eval_episodes=1", "--set",
+            "learner.hidden_sizes=[16,16]", "--set", "precision=bf16", "--progress", "lines",
+            "--out", str(tmp_path / "run")]  # fmt: skip
+    assert main(argv) == 0
+    said = [line for line in capsys.readouterr().out.splitlines() if "precision bf16" in line]
+    assert len(said) == 1 and "native here" in said[0], said
 
 
 def test_an_unknown_precision_is_refused():
