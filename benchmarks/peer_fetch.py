@@ -110,6 +110,8 @@ def sb3_recipe(config: TrainConfig, horizon: int) -> tuple[dict[str, Any], dict[
             f"{config.exploration.random_steps}: SB3's learning_starts acts at random as long "
             "but makes no updates meanwhile; kept at 0"
         )
+    if config.precision == "bf16":
+        unmatched["precision"] = "bf16 here where the CPU has it; SB3 trains in fp32"
     kwargs: dict[str, Any] = {
         "batch_size": config.batch_size,
         "buffer_size": config.buffer_size,

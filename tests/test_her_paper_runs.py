@@ -87,12 +87,13 @@ def args_of(figure: str, variant: str, seed: int = 1) -> tuple[str, ...]:
 
 
 def test_the_markers_of_the_runs_in_flight_keep_their_arguments() -> None:
-    """multi_goal's Push runs were started with these arguments (collect_mode=sync and
-    random_steps=0 written out later: they were the preset's way then); `state()` refuses
-    others."""
+    """multi_goal's Push runs were started with these arguments (collect_mode=sync,
+    random_steps=0 and precision=fp32 written out later: they were the preset's way then);
+    `state()` refuses others."""
     head = ["--preset", "fetch-push", "--env", "FetchPush-v4", "--seed", "1"]
     head += ["--total-steps", "384000", "--set", "save_storage=true", "--set", "torch_threads=1"]
     head += ["--set", "collect_mode=sync", "--set", "exploration.random_steps=0"]
+    head += ["--set", "precision=fp32"]
     head += ["--progress", "lines"]
     assert list(args_of("multi_goal", "ddpg")) == [*head, "--strategy", "none"]
     assert list(args_of("multi_goal", "her-future-k4")) == [

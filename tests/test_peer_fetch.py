@@ -38,10 +38,11 @@ def test_fetch_push_maps_its_schedule_and_names_what_sb3_lacks():
     assert {"clip_target", "action_l2"} <= set(settings["unmatched"])
 
 
-def test_the_fetch_push_recipe_s_n_step_movement_draws_and_random_start_are_unmatched():
+def test_the_fetch_push_recipe_s_n_step_draws_random_start_and_bf16_are_unmatched():
     kwargs, settings = sb3_recipe(resolve("fetch-push", []), 50)
     assert kwargs["policy_kwargs"] == {"net_arch": [128, 128, 128]}
     unmatched = {"replay.n_step", "replay.movement_share", "exploration.random_steps"}
+    unmatched.add("precision")
     assert unmatched <= set(settings["unmatched"])
 
 

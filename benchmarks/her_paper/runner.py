@@ -113,6 +113,11 @@ NO_RANDOM_START = ("--set", "exploration.random_steps=0")
 where a preset acts at random first (`fetch-push`). Every run of the figures was made without
 random first steps; their markers were given the flag when `fetch-push` took them up."""
 
+FP32 = ("--set", "precision=fp32")
+"""Paper runs train in fp32 on every machine, so a figure's runs learn alike wherever they ran
+(`fetch-push` uses bf16 where the CPU has it); every run of the figures was made in fp32, and
+their markers were given the flag when `fetch-push` took bf16 up."""
+
 
 def run_args(
     env: str, variant: Variant, seed: int, steps: int, preset: str | None, extra: Sequence[str]
@@ -122,7 +127,7 @@ def run_args(
     head = ["--preset", name] if name else []
     fixed = ["--env", env, "--seed", str(seed), "--total-steps", str(steps)]
     exact = ["--set", "save_storage=true", "--set", "torch_threads=1", *SYNC, *NO_RANDOM_START]
-    exact += ["--progress", "lines"]
+    exact += [*FP32, "--progress", "lines"]
     return (*head, *fixed, *exact, *extra, *variant.args)
 
 
