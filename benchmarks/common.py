@@ -126,11 +126,15 @@ def cpu_model() -> str:
 
 
 def machine(torch_threads: int, device: str = "cpu") -> dict[str, Any]:
-    """What a wall-clock figure depends on: CPU model and cores, torch's version, the run's
+    """What a wall-clock figure depends on: CPU model and cores, whether the CPU has native
+    bf16 (a `precision = "bf16"` run falls back to fp32 without it), torch's version, the run's
     torch threads and device (a GPU's name), and the load average when this was recorded."""
+    from hindsight.algos.common import cpu_has_bf16
+
     info: dict[str, Any] = {
         "cpu": cpu_model(),
         "cores": os.cpu_count(),
+        "native_bf16": cpu_has_bf16(),
         "torch": metadata.version("torch"),
         "torch_threads": torch_threads,
         "device": device,

@@ -141,8 +141,9 @@ def run_machine(entries: list[dict[str, Any]], runs: list[Path]) -> dict[str, An
         config = json.loads((runs[0] / "config.json").read_text())
         here = machine(int(config["torch_threads"]), str(config["device"]))
         return {**here, "recorded": "at summary time: these runs did not record their machine"}
-    varying = ("load_average_1min", "sittings")
-    steady = [m and {k: v for k, v in m.items() if k not in varying} for m in recorded]
+    # Compared on the fields every run recorded (older runs lack native_bf16), load aside.
+    fields = set.intersection(*(set(m) for m in recorded if m)) - {"load_average_1min", "sittings"}
+    steady = [m and {k: m[k] for k in sorted(fields)} for m in recorded]
     if any(m != steady[0] for m in steady):
         return "differs between seeds (see each seed's machine)"
     return {**steady[0], "recorded": "at training"}

@@ -80,6 +80,19 @@ def test_runs_without_a_recorded_machine_get_this_one_marked_so(monkeypatch, tmp
     assert figures["median_steps_to_threshold"] is None
 
 
+@pytest.mark.slow
+def test_seeds_from_before_a_machine_field_existed_still_share_their_machine(monkeypatch, tmp_path):
+    host = {"cpu": "AMD EPYC", "cores": 2, "torch": "2.13.0+cpu", "torch_threads": 2}
+    for seed, extra in ((0, {}), (1, {"native_bf16": True})):  # seed 0 recorded before it
+        run = finished_run(tmp_path / "runs", RUN, seed, {}, [0.5])
+        record = {**host, **extra, "load_average_1min": 1.0 + seed}
+        (run / "machine.json").write_text(json.dumps(record))
+    figures = summarize(monkeypatch, tmp_path)
+    assert figures["machine"] == {**host, "recorded": "at training"}
+    (tmp_path / "runs" / f"{RUN}_s1" / "machine.json").write_text(json.dumps({**host, "cores": 8}))
+    assert summarize(monkeypatch, tmp_path)["machine"].startswith("differs between seeds")
+
+
 def test_a_named_seed_without_a_final_eval_is_refused(monkeypatch, tmp_path):
     run = finished_run(tmp_path / "runs", RUN, 0, {}, [0.0])
     (run / "final_eval_100.json").unlink()
