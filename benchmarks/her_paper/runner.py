@@ -101,22 +101,17 @@ def cores(args: Sequence[str]) -> int:
     return ranks * (threads[-1] if threads else 1)
 
 
-SYNC = ("--set", "collect_mode=sync")
-"""Paper runs collect in their own process whatever the preset says: two runs already share the
-two cores, and every run of a figure must learn the same way (the fetch-push preset's actor
-process acts one cycle stale). The first six Push runs of Figure 3 were made before this was
-written out, when the preset collected in-process anyway (their config.json: "sync"); their
-markers were given the flag on 2026-12-17."""
-
-NO_RANDOM_START = ("--set", "exploration.random_steps=0")
-"""The paper's DDPG explores with its own noise from the first step: paper runs keep that even
-where a preset acts at random first (`fetch-push`). Every run of the figures was made without
-random first steps; their markers were given the flag when `fetch-push` took them up."""
-
-FP32 = ("--set", "precision=fp32")
-"""Paper runs train in fp32 on every machine, so a figure's runs learn alike wherever they ran
-(`fetch-push` uses bf16 where the CPU has it); every run of the figures was made in fp32, and
-their markers were given the flag when `fetch-push` took bf16 up."""
+PINNED = (
+    *("--set", "collect_mode=sync"),
+    *("--set", "exploration.random_steps=0"),
+    *("--set", "precision=fp32"),
+)
+"""What every paper run fixes whatever its preset says, so that all runs of a figure learn the
+same way on any machine: collection in the learner's own process (two runs already share the
+two cores, and an actor process acts one cycle stale), the paper's own exploration noise from
+the first step (no random first steps), and fp32 updates (bf16 exists on some CPUs only). The
+committed runs were all made so, some before a preset changed the setting; their markers carry
+the flags, which is what lets the runner find them."""
 
 
 def run_args(
@@ -126,8 +121,8 @@ def run_args(
     name = preset or PRESETS.get(env)
     head = ["--preset", name] if name else []
     fixed = ["--env", env, "--seed", str(seed), "--total-steps", str(steps)]
-    exact = ["--set", "save_storage=true", "--set", "torch_threads=1", *SYNC, *NO_RANDOM_START]
-    exact += [*FP32, "--progress", "lines"]
+    exact = ["--set", "save_storage=true", "--set", "torch_threads=1", *PINNED]
+    exact += ["--progress", "lines"]
     return (*head, *fixed, *exact, *extra, *variant.args)
 
 
