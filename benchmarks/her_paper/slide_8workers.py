@@ -14,7 +14,7 @@ networks); 80 evaluation episodes, the 8 workers' 10 each; and a replay that kee
 transitions, as 8 workers' buffers of 1M each do. What stays different: the one replay draws
 its 2,048 samples from all episodes, where each worker draws 256 from its own eighth. On the
 2 cores of this project's machines, 8 ranks run 4 to a core and meet 40 times a cycle: on the
-2-core AMD EPYC of 2026-12-17, quiet, the one process made 147 env steps/s (async envs; 138
+2-core AMD EPYC, quiet, the one process made 147 env steps/s (async envs; 138
 with sync envs) against 89 for 8 ranks, 1.65x, so a seed takes 2.8 h of the whole machine
 against 5.5 h (`python -m benchmarks.her_paper.slide_8workers_forms`,
 benchmarks/results/slide_8workers_forms.json). On 8 or more cores the ranks are the natural form:
