@@ -1,7 +1,8 @@
 """Milliseconds per DDPG update (3x256, batch 256) through our learner against a bare torch
 loop doing the same math on the same batch, in one run; and, with --sweep, fp32 against bf16
 autocast for 3x256 and 3x512 nets at batch 1024 and 256, plus Adam's for-loop, foreach and
-fused steps, all in one run (ratios, not absolute times, are what compare across machines).
+fused steps (DDPG in fp32, the goal-env defaults' SAC in fp32 and bf16), all in one run
+(ratios, not absolute times, are what compare across machines).
 
     python -m benchmarks.update [--batch-size 256] [--threads 1]
     python -m benchmarks.update --sweep [--calls 5]
@@ -16,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import copy
+from collections.abc import Callable
 from functools import partial
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -29,10 +32,12 @@ from hindsight.algos.ddpg import DDPG
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.factory import build_learner
 from hindsight.algos.learner import LearnerSetup
-from hindsight.config import DDPGConfig, TrainConfig
+from hindsight.algos.sac import SAC
+from hindsight.config import DDPGConfig, SACConfig, TrainConfig
 from hindsight.types import GoalEnvInfo, TransitionBatch
 
 OBS, GOAL, ACT = 25, 3, 4  # FetchPush sizes
+Learner = TypeVar("Learner", DDPG, SAC)
 
 
 def random_batch(n: int, rng: np.random.Generator) -> TransitionBatch:
@@ -93,20 +98,32 @@ class BareDDPG:
 INFO = GoalEnvInfo(OBS, GOAL, ACT, 50, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), None)
 
 
+def with_adam(learner: Learner, kind: str) -> Learner:
+    """`learner` with each of its Adams rebuilt as the for-loop, foreach or fused variant (the
+    learners build fused ones where the device has the kernel, `algos.common.adam`)."""
+    variants = {"for-loop": (False, None), "foreach": (True, None), "fused": (None, True)}
+    foreach, fused = variants[kind]
+    for name, optim in list(vars(learner).items()):
+        if isinstance(optim, torch.optim.Adam):
+            params = [p for group in optim.param_groups for p in group["params"]]
+            lr = optim.param_groups[0]["lr"]
+            setattr(learner, name, torch.optim.Adam(params, lr=lr, foreach=foreach, fused=fused))
+    return learner
+
+
 def learner(width: int, precision: str = "fp32", adam: str = "for-loop") -> DDPG:
     torch.manual_seed(0)
     config = DDPGConfig(hidden_sizes=(width,) * 3)
     encoder = InputEncoder(OBS, GOAL)
     ddpg = DDPG(config, LearnerSetup(INFO, encoder, (-50.0, 0.0), precision=precision))
-    if adam != "for-loop":  # rebuild the optimisers with foreach=True or fused=True
-        foreach, fused = (True, None) if adam == "foreach" else (None, True)
-        ddpg.actor_optim = torch.optim.Adam(
-            ddpg.actor.parameters(), lr=1e-3, foreach=foreach, fused=fused
-        )
-        ddpg.critic_optim = torch.optim.Adam(
-            ddpg.critic.parameters(), lr=1e-3, foreach=foreach, fused=fused
-        )
-    return ddpg
+    return with_adam(ddpg, adam)
+
+
+def sac(precision: str, adam: str) -> SAC:
+    """The goal-env defaults' learner: SAC with 3x256 nets."""
+    torch.manual_seed(0)
+    setup = LearnerSetup(INFO, InputEncoder(OBS, GOAL), (-50.0, 0.0), precision=precision)
+    return with_adam(SAC(SACConfig(), setup), adam)
 
 
 def sweep(calls: int, threads: int) -> None:
@@ -130,12 +147,21 @@ def sweep(calls: int, threads: int) -> None:
                 }
             )
             print(rows[-1], flush=True)
-    batch = random_batch(1024, rng)
-    adam = {}
-    for kind in ("for-loop", "foreach", "fused"):
-        ddpg = learner(256, adam=kind)
-        adam[kind] = round(time_per_call(partial(ddpg.update, batch), calls, 2) * 1e3, 2)
-    print("adam 3x256 batch 1024 ms/update:", adam, flush=True)
+    adam: dict[str, dict[str, float]] = {}
+    cases: dict[str, tuple[Callable[..., DDPG | SAC], int]] = {
+        "ddpg 3x256 batch 1024 fp32": (partial(learner, 256, "fp32"), 1024),
+        "sac 3x256 batch 256 fp32": (partial(sac, "fp32"), 256),
+        "sac 3x256 batch 256 bf16": (partial(sac, "bf16"), 256),
+    }
+    for case, (make, batch_size) in cases.items():
+        batch = random_batch(batch_size, rng)
+        learners = {kind: make(adam=kind) for kind in ("for-loop", "foreach", "fused")}
+        times: dict[str, list[float]] = {kind: [] for kind in learners}
+        for _ in range(3):  # interleaved, so the variants see the same machine load
+            for kind, each in learners.items():
+                times[kind].append(time_per_call(partial(each.update, batch), calls, 2) * 1e3)
+        adam[case] = {kind: round(min(ms), 2) for kind, ms in times.items()}
+        print(f"adam, {case}, ms/update:", adam[case], flush=True)
     write_result(
         "update_precision",
         {
@@ -143,7 +169,7 @@ def sweep(calls: int, threads: int) -> None:
             "cpu_capability": torch.backends.cpu.get_cpu_capability(),
             "native_bf16": cpu_has_bf16(),
             "precision": rows,
-            "adam_ms_3x256_b1024": adam,
+            "adam_ms_per_update": adam,
         },
     )
 

@@ -86,6 +86,11 @@ class Coop:
     def encoder(self) -> InputEncoder:
         return self.ddpg.encoder
 
+    @property
+    def precision(self) -> str:
+        """DDPG's: PPO's updates run in fp32."""
+        return self.ddpg.precision
+
     def observe_inputs(
         self, observation: np.ndarray, goal: np.ndarray, total: Callable[[np.ndarray], np.ndarray]
     ) -> None:

@@ -16,7 +16,7 @@ from typing import ClassVar, Literal
 import torch
 
 from hindsight.algos.actors import NoisyTanhActor, TanhActor
-from hindsight.algos.common import mlp, optimizer_step
+from hindsight.algos.common import adam, mlp, optimizer_step
 from hindsight.algos.ensemble import CriticEnsemble
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import (
@@ -57,7 +57,7 @@ class DDPG(NetworkLearner[DDPGConfig, TanhActor], RecordsTDErrors):
         """Moved by the trainer, once per cycle as in the paper (target_update_interval)."""
         self.actor_target = self.targets.follow(self.actor).eval()  # a noisy one is noise-free
         self.critic_target = self.targets.follow(self.critic)
-        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.actor_optim = adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_params, self.critic_optim = critic_training(
             self.critic, encoder, config.critic_lr
         )

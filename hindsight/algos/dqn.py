@@ -13,7 +13,7 @@ from typing import ClassVar, Literal
 import torch
 
 from hindsight.algos.actors import GreedyQActor
-from hindsight.algos.common import mlp, optimizer_step
+from hindsight.algos.common import adam, mlp, optimizer_step
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import LearnerSetup, NetworkLearner, RecordsTDErrors, SoftTargets
 from hindsight.algos.losses import td_loss, td_target
@@ -42,7 +42,7 @@ class DQN(NetworkLearner[DQNConfig, GreedyQActor], RecordsTDErrors):
         self.targets = SoftTargets(config.tau)
         """Moved by the trainer, once per cycle as in the paper (target_update_interval)."""
         self.q_target = self.targets.follow(self.q)
-        self.optim = torch.optim.Adam(self.q.parameters(), lr=config.lr)
+        self.optim = adam(self.q.parameters(), lr=config.lr)
         self._policy = GreedyQActor(setup.encoder, self.q, num_actions, setup.reward_dim)
 
     def update(self, batch: TransitionBatch) -> dict[str, float]:

@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from hindsight.algos.actors import GreedyQActor, TanhActor
-from hindsight.algos.common import mlp, optimizer_step
+from hindsight.algos.common import adam, mlp, optimizer_step
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import LearnerSetup, NetworkLearner
 from hindsight.config import GCSLConfig
@@ -45,7 +45,7 @@ class GCSL(NetworkLearner[GCSLConfig, GreedyQActor | TanhActor]):
         self.discrete = setup.env_info.discrete_actions
         out_dim = self.discrete if self.discrete is not None else setup.env_info.action_dim
         self.net = mlp(setup.in_dim, config.hidden_sizes, out_dim).to(setup.device)
-        self.optim = torch.optim.Adam(self.net.parameters(), lr=config.lr)
+        self.optim = adam(self.net.parameters(), lr=config.lr)
         self._policy = (
             GreedyQActor(setup.encoder, self.net, self.discrete)
             if self.discrete is not None

@@ -43,6 +43,11 @@ class Learner(Protocol):
     capabilities: ClassVar[frozenset[Capability]]
 
     @property
+    def precision(self) -> str:
+        """fp32 or bf16: the arithmetic its updates were granted (`resolve_precision`)."""
+        ...
+
+    @property
     def encoder(self) -> InputStatistics: ...
 
     def observe_inputs(

@@ -19,6 +19,7 @@ from torch import nn
 
 from hindsight.algos.common import (
     GradientHook,
+    adam,
     autocast,
     gather_state,
     no_gradient_sync,
@@ -134,7 +135,7 @@ def critic_training(
     """What a critic's loss trains: the critic and the encoder's own weights (a GRU learns
     from the critic's loss, `algos.recurrent`), and their Adam."""
     params = [*critic.parameters(), *encoder.parameters()]
-    return params, torch.optim.Adam(params, lr=lr)
+    return params, adam(params, lr=lr)
 
 
 class RecordsTDErrors:

@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from hindsight.algos.actors import TanhActor
-from hindsight.algos.common import mlp
+from hindsight.algos.common import adam, mlp
 from hindsight.algos.encoder import as_tensor
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import LearnerSetup, NetworkLearner
@@ -124,7 +124,7 @@ class PPO(NetworkLearner[PPOConfig, GaussianTanhActor]):
         self.net = GaussianPolicy(in_dim, hidden, act_dim, config.init_log_std).to(setup.device)
         self.value = mlp(in_dim, hidden, 1).to(setup.device)
         self.params = [*self.net.parameters(), *self.value.parameters()]
-        self.optim = torch.optim.Adam(self.params, lr=config.lr)
+        self.optim = adam(self.params, lr=config.lr)
         self._policy = GaussianTanhActor(setup.encoder, self.net)
 
     @torch.no_grad()

@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from hindsight.algos.actors import SquashedGaussianActor
-from hindsight.algos.common import TwinCritics, mlp, optimizer_step
+from hindsight.algos.common import TwinCritics, adam, mlp, optimizer_step
 from hindsight.algos.encoder import EncodedBatch
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import LearnerSetup, NetworkLearner, RecordsTDErrors, SoftTargets
@@ -66,9 +66,9 @@ class SAC(NetworkLearner[SACConfig, SquashedGaussianActor], RecordsTDErrors):
         self.target_entropy = (
             -float(act_dim) if config.target_entropy is None else config.target_entropy
         )
-        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_optim = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
-        self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
+        self.actor_optim = adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_optim = adam(self.critics.parameters(), lr=config.critic_lr)
+        self.alpha_optim = adam([self.log_alpha], lr=config.alpha_lr)
         self._policy = SquashedGaussianActor(setup.encoder, self.actor, config.log_std_bounds)
 
     @property

@@ -17,7 +17,7 @@ from typing import Any, ClassVar, Literal
 import torch
 
 from hindsight.algos.actors import TanhActor
-from hindsight.algos.common import TwinCritics, mlp, optimizer_step
+from hindsight.algos.common import TwinCritics, adam, mlp, optimizer_step
 from hindsight.algos.encoder import EncodedBatch
 from hindsight.algos.kinds import CAPABILITIES, Capability
 from hindsight.algos.learner import (
@@ -50,7 +50,7 @@ class TD3(NetworkLearner[TD3Config, TanhActor], RecordsTDErrors):
         self.soft_targets = SoftTargets(config.tau, encoder.target_pairs())
         self.actor_target = self.soft_targets.follow(self.actor)
         self.critics_target = self.soft_targets.follow(self.critics)
-        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.actor_optim = adam(self.actor.parameters(), lr=config.actor_lr)
         self.critic_params, self.critic_optim = critic_training(
             self.critics, encoder, config.critic_lr
         )

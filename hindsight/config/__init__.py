@@ -355,10 +355,11 @@ class TrainConfig:
     """torch intra-op threads; 1 suits small nets on few cores."""
     device: Annotated[str, TorchDevice()] = "cpu"
     """torch device of the learner (cpu, cuda)."""
-    precision: Literal["fp32", "bf16"] = "fp32"
+    precision: Literal["fp32", "bf16", "auto"] = "fp32"
     """Update arithmetic of DDPG/TD3/SAC: fp32, or bf16 (autocast network forwards; weights,
     Adam state, targets and normaliser stay fp32). bf16 is used only where the hardware has
-    it (AMX/AVX512-BF16 CPU, bf16 GPU); elsewhere it falls back to fp32 with a note."""
+    it (AMX/AVX512-BF16 CPU, bf16 GPU); elsewhere it falls back to fp32 with a note. auto:
+    bf16 on a CPU with native bf16, fp32 elsewhere (GPUs included), without a note."""
     collect_mode: Literal["sync", "process"] = "sync"
     """sync: collect, then update, in one process (exact resume). process: an actor process
     collects the next cycle's episodes with a policy snapshot while this one updates (both

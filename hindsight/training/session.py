@@ -105,7 +105,7 @@ def epochs_logged(trainer: Trainer) -> Iterator[tuple[ProgressLogger, str]]:
         logger.message(f"nothing trained: {untrained}")
     if trainer.start_actor_process():
         logger.message("collect_mode process: an actor process collects, one cycle stale")
-    if getattr(trainer.parts.learner, "precision", "fp32") == "bf16":
+    if trainer.parts.learner.precision == "bf16":
         logger.message(
             "precision bf16: the updates' network forwards run in bfloat16 (native here); "
             "weights, Adam state and TD targets stay fp32"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+from hindsight.algos import common
 from hindsight.algos.coop import Coop
 from hindsight.algos.factory import build_learner, replay_learner, rollout_learner
 from hindsight.config import TrainConfig, replace
@@ -119,3 +120,10 @@ def test_coop_needs_actors_of_one_shape_and_mode_specific_fields():
         replace(TrainConfig(algo="ddpg"), {"ppo.lr": 1e-3})
     with pytest.raises(ValueError, match="coop.mode names the coop section"):
         replace(TrainConfig(algo="ppo"), {"coop.mode": "v2"})
+
+
+def test_coop_reports_ddpg_s_precision_so_its_start_up_line_can_name_bf16(monkeypatch):
+    monkeypatch.setattr(common, "cpu_has_bf16", lambda: True)
+    learner = coop(precision="bf16")
+    assert learner.precision == learner.ddpg.precision == "bf16"
+    assert learner.ppo.precision == "fp32"

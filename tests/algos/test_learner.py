@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from hindsight.algos.common import mlp
+from hindsight.algos.common import adam, mlp
 from hindsight.algos.encoder import InputEncoder
 from hindsight.algos.factory import build_learner
 from hindsight.algos.learner import LearnerSetup, SoftTargets
@@ -46,6 +46,26 @@ def test_a_learner_saves_its_parts_under_the_names_older_checkpoints_hold(algo):
     state = build_learner(TrainConfig(algo=algo), info).state_dict()
     assert list(state) == SAVED[algo] + ENCODER_AND_MORE[algo]
     assert set(state[ENCODER_AND_MORE[algo][0]]) == {"obs", "goal"}  # the normaliser's sums
+
+
+@pytest.mark.parametrize("algo", sorted(SAVED))
+def test_every_adam_of_a_cpu_learner_steps_with_the_fused_kernel(algo):
+    info = DISCRETE_INFO if algo == "dqn" else BOX_INFO
+    learner = build_learner(TrainConfig(algo=algo), info)
+    optims = [o for o in vars(learner).values() if isinstance(o, torch.optim.Adam)]
+    assert optims and all(o.param_groups[0]["fused"] for o in optims)
+
+
+def test_a_resumed_adam_keeps_the_loop_its_checkpoint_was_saved_with():
+    """Checkpoints from before the fused kernel continue bit for bit as they would have."""
+    param = torch.nn.Parameter(torch.ones(4))
+    saved = torch.optim.Adam([param], lr=1e-3)  # the for-loop step
+    param.grad = torch.ones(4)
+    saved.step()
+    resumed = adam([torch.nn.Parameter(torch.ones(4))], lr=1e-3)
+    assert resumed.param_groups[0]["fused"]
+    resumed.load_state_dict(saved.state_dict())
+    assert not resumed.param_groups[0]["fused"]
 
 
 def test_coop_saves_both_learners_and_its_sync_clock():

@@ -92,6 +92,16 @@ def test_bf16_only_where_the_hardware_has_it(monkeypatch, capsys):
     assert common.resolve_precision("fp32", "cpu") == "fp32"
 
 
+def test_auto_takes_bf16_only_on_a_cpu_with_native_bf16_and_says_nothing(monkeypatch, capsys):
+    monkeypatch.setattr(common, "cpu_has_bf16", lambda: True)
+    assert common.resolve_precision("auto", "cpu") == "bf16"
+    monkeypatch.setattr(common, "cpu_has_bf16", lambda: False)
+    assert common.resolve_precision("auto", "cpu") == "fp32"
+    monkeypatch.setattr(torch.cuda, "is_bf16_supported", lambda *a, **k: True)
+    assert common.resolve_precision("auto", "cuda") == "fp32"  # not measured on a GPU
+    assert capsys.readouterr().err == ""
+
+
 @pytest.mark.slow  # trains a run in-process
 def test_a_run_granted_bf16_says_so_at_start_up(monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(common, "cpu_has_bf16", lambda: True)
