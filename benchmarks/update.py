@@ -160,9 +160,9 @@ def sweep(calls: int, threads: int) -> None:
         for _ in range(3):  # interleaved, so the variants see the same machine load
             for kind, each in learners.items():
                 # 10x the calls: the variants differ by about a millisecond per update
-                ms = time_per_call(partial(each.update, batch), 10 * calls, 2) * 1e3
-                times[kind].append(ms)
-        adam[case] = {kind: round(min(ms), 2) for kind, ms in times.items()}
+                taken = time_per_call(partial(each.update, batch), 10 * calls, 2) * 1e3
+                times[kind].append(taken)
+        adam[case] = {kind: round(min(each_ms), 2) for kind, each_ms in times.items()}
         print(f"adam, {case}, ms/update:", adam[case], flush=True)
     write_result(
         "update_precision",

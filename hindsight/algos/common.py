@@ -110,10 +110,11 @@ FUSED_ADAM_DEVICES = ("cpu", "cuda")
 
 
 def adam(params: Iterable[torch.Tensor], lr: float) -> torch.optim.Adam:
-    """Adam over `params`, with torch's fused kernel where their device has one: one pass over
-    all tensors instead of a Python loop per tensor, the same update rule. On a CPU it takes a
-    SAC step of 3x256 nets from about 0.9 to 0.3 ms. A checkpoint's optimiser state carries its
-    own choice, so a run resumed from an older checkpoint keeps stepping as it did."""
+    """Adam over `params`, with torch's fused kernel where their device has one: one pass
+    over all tensors instead of a Python loop per tensor, the same update rule. On a CPU it
+    takes the Adam step of SAC's twin 3x256 critics from about 0.9 to 0.3 ms. A checkpoint's
+    optimiser state carries its own choice, so a run resumed from an older checkpoint keeps
+    stepping as it did."""
     params = list(params)
     fused = bool(params) and all(p.device.type in FUSED_ADAM_DEVICES for p in params)
     return torch.optim.Adam(params, lr=lr, fused=fused or None)
