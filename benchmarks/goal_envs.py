@@ -150,6 +150,16 @@ def final_eval(out: Path) -> float:
     return float(json.loads(path.read_text())["success_rate"])
 
 
+def trained_flags(out: Path, extra: list[str]) -> list[str]:
+    """The learning flags `out` was trained with, as its ARGS_FILE recorded them (a run
+    summarized by another command keeps its own); `extra` for a run without the file."""
+    saved = out / ARGS_FILE
+    if not saved.exists():
+        return extra
+    args = json.loads(saved.read_text())
+    return args[args.index("--seed") + 2 : args.index("--progress")]  # see train_args
+
+
 def seed_figures(out: Path, case: Case, extra: list[str]) -> dict[str, Any]:
     """One finished run's figures, read from its run directory."""
     rows = list(csv.DictReader(open(out / "progress.csv", newline="")))  # noqa: SIM115
@@ -159,7 +169,7 @@ def seed_figures(out: Path, case: Case, extra: list[str]) -> dict[str, Any]:
     last = rows[-1]
     return {
         "budget_steps": case.budget,
-        "extra_flags": extra,
+        "extra_flags": trained_flags(out, extra),
         "env_steps": int(last["env_steps"]),
         "final_success_50": final_eval(out),
         "best_eval_success": max(rate for _, rate in curve),

@@ -69,6 +69,16 @@ def summarize(monkeypatch, tmp_path: Path, seeds: str) -> dict:
     return summary["envs"]["pointmaze-medium"]
 
 
+def test_a_summary_records_the_flags_each_run_was_trained_with(monkeypatch, tmp_path):
+    finished_run(tmp_path / "runs", 0, [0.5, 0.9], 0.9)
+    flags = ["--set", "learner.hidden_sizes=[128,128,128]"]
+    args = goal_envs.train_args(CASE, 0, flags)
+    (run_dir(tmp_path) / goal_envs.ARGS_FILE).write_text(json.dumps(args))
+    summarize(monkeypatch, tmp_path, "0")  # a command without those flags
+    envs = json.loads((tmp_path / "results" / "goal_envs.json").read_text())["envs"]
+    assert envs["pointmaze-medium"]["seeds"]["0"]["extra_flags"] == flags
+
+
 def test_seeds_summarized_apart_merge_and_three_judge_the_target(monkeypatch, tmp_path):
     runs = tmp_path / "runs"
     finished_run(runs, 0, [0.5, 0.9], 0.96)
