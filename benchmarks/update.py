@@ -119,8 +119,17 @@ def learner(width: int, precision: str = "fp32", adam: str = "for-loop") -> DDPG
     return with_adam(ddpg, adam)
 
 
+def nets(widths: tuple[int, ...]) -> str:
+    """Hidden widths as the sweep labels them: 3x128, or 256-128 where they differ."""
+    return f"{len(widths)}x{widths[0]}" if len(set(widths)) == 1 else "-".join(map(str, widths))
+
+
+SAC_NETS = nets(SACConfig().hidden_sizes)
+"""The default SAC's widths."""
+
+
 def sac(precision: str, adam: str) -> SAC:
-    """The goal-env defaults' learner: SAC with 3x256 nets."""
+    """The goal-env defaults' learner: SAC with its default nets."""
     torch.manual_seed(0)
     setup = LearnerSetup(INFO, InputEncoder(OBS, GOAL), (-50.0, 0.0), precision=precision)
     return with_adam(SAC(SACConfig(), setup), adam)
@@ -150,8 +159,8 @@ def sweep(calls: int, threads: int) -> None:
     adam: dict[str, dict[str, float]] = {}
     cases: dict[str, tuple[Callable[..., DDPG | SAC], int]] = {
         "ddpg 3x256 batch 1024 fp32": (partial(learner, 256, "fp32"), 1024),
-        "sac 3x256 batch 256 fp32": (partial(sac, "fp32"), 256),
-        "sac 3x256 batch 256 bf16": (partial(sac, "bf16"), 256),
+        f"sac {SAC_NETS} batch 256 fp32": (partial(sac, "fp32"), 256),
+        f"sac {SAC_NETS} batch 256 bf16": (partial(sac, "bf16"), 256),
     }
     for case, (make, batch_size) in cases.items():
         batch = random_batch(batch_size, rng)

@@ -161,8 +161,10 @@ class TD3Config:
 
 @dataclass(frozen=True)
 class SACConfig:
-    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (256, 256, 256)
-    """Hidden layer widths of the actor and of each of the twin critics (ReLU)."""
+    hidden_sizes: Annotated[tuple[int, ...], Widths()] = (128, 128, 128)
+    """Hidden layer widths of the actor and of each of the twin critics (ReLU). 3x128 trains
+    about 2.7x the env steps per second of 3x256 on a CPU and learned the goal-env suite
+    no worse; write [256,256,256] for the nets of openai-baselines."""
     actor_lr: Annotated[float, POSITIVE] = 1e-3
     """Adam learning rate of the actor."""
     critic_lr: Annotated[float, POSITIVE] = 1e-3

@@ -8,7 +8,7 @@ from functools import cache
 import pytest
 
 from hindsight.cli import build_parser, config_from_args
-from hindsight.config import DDPGConfig, PPOConfig, TrainConfig, presets, replace
+from hindsight.config import DDPGConfig, PPOConfig, SACConfig, TrainConfig, presets, replace
 from hindsight.config.build import flatten
 from hindsight.config.checks import ConfigError
 from hindsight.config.learners import LEARNERS
@@ -66,6 +66,14 @@ def test_an_on_policy_algo_refuses_the_presets_actor_process_and_random_start_un
 
 def test_the_preset_learner_values_stay_under_its_own_algo():
     assert config_of("--preset", "fetch-push").learner == DDPGConfig(hidden_sizes=(128, 128, 128))
+
+
+def test_fetch_reach_keeps_the_baselines_nets_it_was_measured_with():
+    """SAC's default width is 3x128; the fetch-reach preset pins 3x256, and a run without a
+    preset takes the default."""
+    assert config_of("--preset", "fetch-reach").learner == SACConfig(hidden_sizes=(256, 256, 256))
+    assert config_of("--algo", "sac").learner == SACConfig()
+    assert SACConfig().hidden_sizes == (128, 128, 128)
 
 
 def test_a_key_of_the_earlier_learner_sections_names_the_runs_own_learner():
