@@ -40,12 +40,11 @@ def resolve_precision(precision: str, device: str) -> str:
     CUDA GPU with bf16, or a CPU with AMX/AVX512-BF16), else fp32 with a one-line note. auto:
     bf16 on a CPU with native bf16 (where it was measured to halve the update time), fp32 on
     any other CPU or a GPU, silently."""
+    kind = torch.device(device).type
     if precision == "auto":
-        native = torch.device(device).type == "cpu" and cpu_has_bf16()
-        return "bf16" if native else "fp32"
+        return "bf16" if kind == "cpu" and cpu_has_bf16() else "fp32"
     if precision != "bf16":
         return "fp32"
-    kind = torch.device(device).type
     has = torch.cuda.is_bf16_supported() if kind == "cuda" else kind == "cpu" and cpu_has_bf16()
     if not has:
         cap = torch.backends.cpu.get_cpu_capability() if kind == "cpu" else kind
