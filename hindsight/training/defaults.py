@@ -24,8 +24,8 @@ EPOCH_STEPS = 2_000
 evaluation comes as often in env steps on any horizon (20 cycles of 2 x 50 steps)."""
 
 AUTO_ALGO_WHY = {
-    "sac": "Box actions; SAC learnt every continuous task of benchmarks.goal_envs with the "
-    "defaults, DDPG's deterministic start barely moved on some",
+    "sac": "Box actions; SAC 3x128 met the targets of benchmarks.goal_envs' easy envs, where "
+    "DDPG's deterministic start barely moved on some",
     "dqn": "Discrete actions",
 }
 
