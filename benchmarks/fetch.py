@@ -76,11 +76,13 @@ TUNED_ON: dict[str, tuple[int, ...]] = {
     "fetch-push": (0, 1, 2, 3, 4),
     "fetch-push-3x256": (0, 1, 2),
     "fetch-push-fa": (0, 1, 2),
-    "fetch-pickandplace": (0, 1, 2),
+    "fetch-pickandplace": (0, 1, 2, 3),
+    "fetch-pickandplace-grasp": (0, 1, 2),
     "fetch-slide": (0, 1, 2),
 }
-"""The seeds each preset's recipe was screened or tuned on: 0-2 for every preset, and 3 and 4
-for the screens of variants of fetch-push (`hindsight tune --grid` and paired runs)."""
+"""The seeds each preset's recipe was screened or tuned on: 0-2 for every preset, 3 and 4 for
+the screens of variants of fetch-push (`hindsight tune --grid` and paired runs), and 3 for
+fetch-pickandplace's screen of random first steps."""
 
 
 def parse_stop_rule(text: str) -> tuple[int, float] | None:

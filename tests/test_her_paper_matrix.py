@@ -87,10 +87,10 @@ def test_a_run_keeps_busy_its_ranks_times_their_torch_threads() -> None:
     assert runner.cores([*fixed, "--workers", "8"]) == 8
     assert runner.cores([*fixed, "--set", "torch_threads=2"]) == 2  # the last --set wins
     assert runner.cores(["--workers", "4", *fixed, "--set", "torch_threads=2"]) == 8
-    # read as train reads them: the preset's own threads (fetch-pickandplace: 2), then flags
-    assert runner.cores(["--preset", "fetch-pickandplace"]) == 2
-    assert runner.cores(["--preset", "fetch-pickandplace", *fixed]) == 1
-    assert runner.cores(["--preset", "fetch-pickandplace", "--workers", "3"]) == 6
+    # read as train reads them: the preset's own threads (fetch-pickandplace-grasp: 2), then flags
+    assert runner.cores(["--preset", "fetch-pickandplace-grasp"]) == 2
+    assert runner.cores(["--preset", "fetch-pickandplace-grasp", *fixed]) == 1
+    assert runner.cores(["--preset", "fetch-pickandplace-grasp", "--workers", "3"]) == 6
 
 
 def test_a_run_resolves_its_cores_once_though_the_runner_asks_at_every_poll(

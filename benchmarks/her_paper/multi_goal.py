@@ -21,7 +21,7 @@ fetch-push recipe (3x128, 3-step returns, movement draws) first reached 0.9 eval
 (benchmarks/results/fetch_fetchpush.json, seeds 0-2)."""
 PNP_STEPS = 848_000
 """FetchPickAndPlace's budget by the same rule: 2x the median 424k env steps at which the
-fetch-pickandplace recipe (the fetch-push recipe with half the training episodes starting
+fetch-pickandplace-grasp recipe (the fetch-push recipe with half the training episodes starting
 with the box in the gripper, the paper's aid) first reached 0.9 eval success
 (benchmarks/results/fetch_fetchpickandplace.json, seeds 0-2)."""
 COUNT_BONUS = 0.5

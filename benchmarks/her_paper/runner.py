@@ -45,7 +45,7 @@ RESULTS = ROOT / "benchmarks" / "results" / "her_paper"
 RUNS = ROOT / "runs" / "her_paper"
 PRESETS = {
     "FetchPush-v4": "fetch-push",
-    "FetchPickAndPlace-v4": "fetch-pickandplace",
+    "FetchPickAndPlace-v4": "fetch-pickandplace-grasp",
     "FetchSlide-v4": "fetch-slide",
     "FetchReach-v4": "fetch-reach",
 }

@@ -76,6 +76,19 @@ def test_fetch_reach_keeps_the_baselines_nets_it_was_measured_with():
     assert SACConfig().hidden_sizes == (128, 128, 128)
 
 
+def test_fetch_pickandplace_is_the_standard_env_and_its_grasp_variant_the_papers_aid():
+    """The report seeds on the standard env trained with the grasp preset of the time less its
+    grasp starts, its collection in an actor process and one torch thread: that config is
+    `fetch-pickandplace` now; the grasp starts keep their own preset."""
+    standard = config_of("--preset", "fetch-pickandplace")
+    grasp = config_of("--preset", "fetch-pickandplace-grasp")
+    assert standard.env_id == grasp.env_id == "FetchPickAndPlace-v4"
+    assert standard.grasp_start == 0.0 and grasp.grasp_start == 0.5
+    assert (standard.collect_mode, standard.torch_threads) == ("process", 1)
+    report = ("--set", "grasp_start=0", "--set", "collect_mode=process", "--set", "torch_threads=1")
+    assert config_of("--preset", "fetch-pickandplace-grasp", *report) == standard
+
+
 def test_a_key_of_the_earlier_learner_sections_names_the_runs_own_learner():
     config = config_of("--preset", "fetch-push", "--set", "ddpg.tau=0.1")
     assert config.learner == DDPGConfig(hidden_sizes=(128, 128, 128), tau=0.1)
@@ -93,7 +106,7 @@ PUSH = {
 }
 """The fetch-push recipe's core, which the variants below repeated when each was whole."""
 WHOLE = {
-    "fetch-pickandplace": {
+    "fetch-pickandplace-grasp": {
         **PUSH,
         "env_id": "FetchPickAndPlace-v4",
         "torch_threads": 2,
