@@ -2,6 +2,7 @@
 machines (or on one loaded machine) compare.
 
     python -m benchmarks.flops --preset fetch-push [--algo gcsl] [--set batch_size=512 ...]
+    python -m benchmarks.flops --env PointMaze_Medium-v3      # the defaults on that env
 
 counts the matrix-multiply FLOPs of one learner update from the net shapes and batch size,
 pass by pass as `hindsight/algos/{ddpg,td3,sac,dqn,gcsl}.py` run it (docs/lab-notes.md, "Update
@@ -30,7 +31,10 @@ from hindsight.config.learners import (
     algo_section,
     section_of,
 )
+from hindsight.types import GoalEnvInfo
 
+FETCH_PUSH = (25, 3, 4, 50)
+"""FetchPush-v4's obs, goal and action dims and horizon: the sizes `main` counts by default."""
 ALGOS = ("ddpg", "td3", "sac", "dqn", "gcsl")
 """Learners whose update is counted; the rest (ppo, coop) have other schedules."""
 
@@ -198,14 +202,14 @@ def run_cost(config: dict[str, Any], env_report: dict[str, Any]) -> UpdateCost |
 
 
 @functools.cache
-def _env_sizes(env_id: str, kwargs: str, horizon: int | None) -> tuple[EnvSizes, int]:
-    """(the env's sizes as start-up finds them, its goal dim), for one env and horizon."""
+def _env_info(env_id: str, kwargs: str, horizon: int | None) -> GoalEnvInfo:
+    """What start-up finds of one env at one horizon (opened once per process)."""
     from hindsight.envs.setup import open_goal_env
 
     fields = {"env_id": env_id, "env_kwargs": json.loads(kwargs), "horizon": horizon}
     info, env = open_goal_env(replace(TrainConfig(), fields))
     env.close()
-    return EnvSizes.from_report(asdict(info)), info.goal_dim
+    return info
 
 
 @functools.cache
@@ -216,6 +220,7 @@ def args_cost(train_args: tuple[str, ...]) -> UpdateCost | None:
     import gymnasium
 
     from hindsight.replay.vector_reward import build_vector_reward
+    from hindsight.training.defaults import resolve_defaults
 
     # a marker without arguments: its run is unknown, not the default config's
     config = known_train_config(train_args) if train_args else None
@@ -223,8 +228,10 @@ def args_cost(train_args: tuple[str, ...]) -> UpdateCost | None:
         return None
     try:
         kwargs = json.dumps(config.env_kwargs, sort_keys=True)
-        env, goal_dim = _env_sizes(config.env_id, kwargs, config.horizon)
-        return update_cost(config, env, build_vector_reward(config.replay, goal_dim)[1])
+        info = _env_info(config.env_id, kwargs, config.horizon)
+        config = resolve_defaults(config, info)[0]  # algo auto: the learner train picks
+        env = EnvSizes.from_report(asdict(info))
+        return update_cost(config, env, build_vector_reward(config.replay, info.goal_dim)[1])
     # an env that is not registered or will not open, a learner with no formula
     except (ValueError, ImportError, gymnasium.error.Error):
         return None
@@ -233,19 +240,36 @@ def args_cost(train_args: tuple[str, ...]) -> UpdateCost | None:
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
-        epilog="Every other argument is read as `hindsight train` reads it (--preset, --algo, "
-        "--set KEY=VALUE, ...).",
+        epilog="Every other argument is read as `hindsight train` reads it (--preset, --env, "
+        "--algo, --set KEY=VALUE, ...). With neither --preset nor --env, the fetch-push preset "
+        "and FetchPush's sizes; with --env, the sizes the env reports at start-up, unless "
+        "the size flags give them.",
     )
-    parser.add_argument("--obs-dim", type=int, default=25, help="FetchPush: 25")
-    parser.add_argument("--goal-dim", type=int, default=3)
-    parser.add_argument("--action-dim", type=int, default=4)
-    parser.add_argument("--horizon", type=int, default=50)
+    parser.add_argument("--obs-dim", type=int, help="FetchPush: 25")
+    parser.add_argument("--goal-dim", type=int, help="FetchPush: 3")
+    parser.add_argument("--action-dim", type=int, help="FetchPush: 4")
+    parser.add_argument("--horizon", type=int, help="FetchPush: 50")
     args, train_args = parser.parse_known_args(argv)
-    if "--preset" not in train_args:
+    if args.horizon is not None:  # train's own flag too: the env is opened at it
+        train_args = [*train_args, "--horizon", str(args.horizon)]
+    if "--preset" not in train_args and "--env" not in train_args:
         train_args = ["--preset", "fetch-push", *train_args]
     config = train_config(train_args)
-    env = EnvSizes(args.obs_dim, args.goal_dim, args.action_dim, config.horizon or args.horizon)
-    print(json.dumps(update_cost(config, env).figures()))
+    flags = (args.obs_dim, args.goal_dim, args.action_dim)
+    if "--env" in train_args and None in flags:
+        cost = args_cost(tuple(train_args))
+        if cost is None:
+            raise SystemExit(
+                f"could not open {config.env_id} or count its learner: give its sizes with "
+                "--obs-dim, --goal-dim, --action-dim and --horizon"
+            )
+    elif config.algo == "auto":
+        raise SystemExit("algo auto is chosen by the env at start-up: give --algo, or --env alone")
+    else:
+        obs, goal, action = (FETCH_PUSH[i] if v is None else v for i, v in enumerate(flags))
+        horizon = config.horizon or FETCH_PUSH[3]
+        cost = update_cost(config, EnvSizes(obs, goal, action, horizon))
+    print(json.dumps(cost.figures()))
 
 
 if __name__ == "__main__":

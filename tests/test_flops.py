@@ -13,7 +13,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from benchmarks.common import train_config
-from benchmarks.flops import EnvSizes, main, update_cost, updates_per_env_step
+from benchmarks.flops import EnvSizes, args_cost, main, update_cost, updates_per_env_step
 from hindsight.algos.factory import build_learner
 from hindsight.algos.kinds import OffPolicyLearner
 from hindsight.config import TrainConfig, replace
@@ -216,3 +216,19 @@ def test_the_command_reads_its_arguments_as_train_does(capsys):
     assert printed["gflop_per_env_step"] == pytest.approx(
         update_cost(config, FETCH).gflop_per_env_step, abs=1e-6
     )
+
+
+def test_the_command_counts_a_named_env_with_its_own_sizes_and_the_defaults(capsys):
+    """`--env` without a preset: the defaults train would run on that env, at the sizes the env
+    reports at start-up, not the fetch-push preset at FetchPush's sizes."""
+    env = ["--env", "benchmarks.point_env:PointGoalEnv", "--horizon", "50"]
+    main(env)
+    printed = json.loads(capsys.readouterr().out)
+    config = train_config(env)
+    assert config.batch_size == TrainConfig().batch_size and config.algo != "ddpg"
+    cost = args_cost(tuple(env))
+    assert cost is not None
+    assert printed["gflop_per_env_step"] == pytest.approx(cost.gflop_per_env_step, abs=1e-6)
+    main([])  # neither --preset nor --env: fetch-push at FetchPush's sizes
+    assert json.loads(capsys.readouterr().out)["gflop_per_env_step"] == pytest.approx(0.074082)
+    assert printed["gflop_per_env_step"] != pytest.approx(0.074082)
