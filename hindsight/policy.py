@@ -122,7 +122,10 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
     cfg = policy.config
     torch.set_num_threads(cfg.torch_threads)
     probe = make_env(cfg.env_id, cfg.env_kwargs)
-    inspect_goal_env(probe, cfg.horizon, cfg.reward_range, cfg.terminate_on_success)
+    try:
+        inspect_goal_env(probe, cfg.horizon, cfg.reward_range, cfg.terminate_on_success)
+    finally:
+        probe.close()
     envs = make_vector_env(
         cfg.env_id,
         min(cfg.num_envs, episodes),
@@ -132,4 +135,7 @@ def evaluate_run(run_dir: str | Path, episodes: int, seed: int) -> RolloutStats:
     )
     rng = np.random.default_rng(seed)
     crash_point("eval")  # start-up done: the episodes begin
-    return evaluate(envs, policy.actor, policy.env_info, episodes, rng, seed=seed)
+    try:
+        return evaluate(envs, policy.actor, policy.env_info, episodes, rng, seed=seed)
+    finally:
+        envs.close()

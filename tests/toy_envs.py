@@ -162,3 +162,21 @@ class EarlyEndEnv(PointGoalEnv):
         obs, reward, _, truncated, info = super().step(action)
         self.steps_left -= 1
         return obs, reward, self.steps_left == 0, truncated, info
+
+
+class CountedEnv(FailingStepEnv):
+    """Counts its open instances (`OPEN`, by name), so a test sees which envs a run closed;
+    raises at step `after` as FailingStepEnv does (never, by default)."""
+
+    OPEN: dict[str, int] = {}
+
+    def __init__(self, name: str = "run", after: int = 10**9) -> None:
+        super().__init__("RuntimeError", after)
+        self.name, self.closed = name, False
+        CountedEnv.OPEN[name] = CountedEnv.OPEN.get(name, 0) + 1
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            CountedEnv.OPEN[self.name] -= 1
+        super().close()

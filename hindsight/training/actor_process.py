@@ -71,7 +71,8 @@ def _actor_main(
     _end_with_parent(parent)
     config = TrainConfig.from_dict(json.loads(config_json))
     torch.set_num_threads(1)
-    env_info, _ = open_goal_env(config)  # the same start-up as the learner's (parts.py)
+    env_info, goal_env = open_goal_env(config)  # the same start-up as the learner's (parts.py)
+    goal_env.close()
     envs = make_vector_env(
         config.env_id,
         config.num_envs,

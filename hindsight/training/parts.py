@@ -6,6 +6,7 @@ sampler, a learner on another device) and hand them over the same way.
 
 from __future__ import annotations
 
+import contextlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,6 +92,14 @@ class Parts:
     """The run's config with the env-dependent defaults decided (`hindsight.training.defaults`)."""
     defaults_note: str = ""
     """What those defaults decided and why (the start-up line), or empty."""
+
+    def close(self) -> None:
+        """Close the run's envs while their modules are loaded: some simulators (pybullet)
+        print a traceback from a finaliser when their envs are left to interpreter exit. An
+        env that fails to close is passed over: the run's own result or error is what counts."""
+        for env in (self.envs, self.eval_envs, self.goal_env):
+            with contextlib.suppress(Exception):  # e.g. a simulator already lost in a crash
+                env.close()
 
 
 def build_parts(config: TrainConfig, reducer: Reducer | None = None) -> Parts:

@@ -26,7 +26,15 @@ def train(config: TrainConfig, reducer: Reducer | None = None, overwrite: bool =
     `overwrite` (then the old run is deleted once this one's parts are built)."""
     trainer = make_trainer(config, build_parts(config, reducer))
     trainer.start = "overwrite" if overwrite else "new"
-    return trainer.run()
+    return run_and_close(trainer)
+
+
+def run_and_close(trainer: Trainer) -> Run:
+    """The trainer's run; its envs closed however it ends."""
+    try:
+        return trainer.run()
+    finally:
+        trainer.parts.close()
 
 
 def train_overwriting(config: TrainConfig, reducer: Reducer | None = None) -> Run:
@@ -48,7 +56,7 @@ def continue_run(config: TrainConfig, reducer: Reducer | None = None) -> Run:
     trainer.start, trainer.saved_row = "resume", data.get("progress")
     trainer.storage_restored = "storage" in state
     del data, state  # the parts hold their state now: free the loaded files for the run
-    return trainer.run()
+    return run_and_close(trainer)
 
 
 def resume(

@@ -3,7 +3,10 @@ run the eval episodes without waste."""
 
 from __future__ import annotations
 
+import pytest
+
 from hindsight.config import TrainConfig, replace
+from hindsight.policy import evaluate_run
 from hindsight.replay.draw import FreshDraw, PrioritisedDraw, SequenceDraw
 from hindsight.replay.relabel import UniformDraw
 from hindsight.replay.rewards import GoalReward
@@ -11,7 +14,9 @@ from hindsight.replay.stack import ObservationStack
 from hindsight.replay.target import LambdaTarget, NStepTarget, OneStepTarget
 from hindsight.replay.termination import TerminationRule
 from hindsight.training.parts import build_sampler, eval_env_count
+from hindsight.training.runs import train
 from tests.helpers import exact_match_reward
+from tests.toy_envs import CountedEnv
 
 REWARD = GoalReward(exact_match_reward)
 
@@ -60,3 +65,31 @@ def test_evaluation_runs_its_episodes_in_the_fewest_rounds_with_no_episode_throw
             assert envs <= num_envs
             assert rounds == -(-episodes // num_envs)  # no more rounds than num_envs need
             assert envs * rounds - episodes < rounds  # under one episode wasted per round
+
+
+def counted(name: str, **kwargs: object) -> TrainConfig:
+    return replace(
+        TrainConfig(),
+        {
+            "env_id": "tests.toy_envs:CountedEnv",
+            "env_kwargs": {"name": name, **kwargs},
+            "algo": "ddpg",
+            "num_envs": 2,
+            "cycles_per_epoch": 2,
+            "updates_per_cycle": 2,
+            "eval_episodes": 2,
+            "total_steps": 80,
+            "progress": "none",
+        },
+    )
+
+
+def test_a_run_closes_every_env_it_opened_when_it_ends_or_crashes(tmp_path):
+    """Envs left to interpreter exit may print tracebacks from their finalisers (pybullet)."""
+    train(replace(counted("finished"), {"out": str(tmp_path / "a")}))
+    assert CountedEnv.OPEN["finished"] == 0
+    with pytest.raises(RuntimeError):
+        train(replace(counted("crashed", after=30), {"out": str(tmp_path / "b")}))
+    assert CountedEnv.OPEN["crashed"] == 0
+    evaluate_run(tmp_path / "a", episodes=2, seed=0)
+    assert CountedEnv.OPEN["finished"] == 0  # evaluation's probe and vector envs as well
