@@ -1,4 +1,4 @@
-"""Issue 14 item 5: DDPG+HER vs PPO alone vs PPO+DDPG cooperation (v1, v2) on ReacherGoal-v0.
+"""DDPG+HER vs PPO alone vs PPO+DDPG cooperation (v1, v2) on ReacherGoal-v0.
 
     python -m benchmarks.coop                         # 4 arms x seeds 0 1 2, 20k steps each
     python -m benchmarks.coop --arms ddpg ppo coop_v1 coop_v2 coop_v1_std037  # + narrow PPO

@@ -1,4 +1,5 @@
-"""Issue 14's measurements: each feature against plain HER, run back to back, >= 3 seeds.
+"""The exploration and replay features, each measured against plain HER, run back to back,
+>= 3 seeds.
 
     python -m benchmarks.exploration mountaincar              # DDPG+HER: gaussian vs ou vs noisy
     python -m benchmarks.exploration mountaincar_per_cycle    # the same, targets once per cycle

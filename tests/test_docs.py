@@ -129,12 +129,16 @@ def test_the_commands_in_the_readme_and_guides_use_flags_that_exist():
 
 
 def test_readme_and_docs_speak_to_users():
-    """No issue numbers or accounts of the work outside the measurement log."""
-    paths = [*GUIDES, *(ROOT / "hindsight").rglob("*.py")]
-    for path in paths:
+    """No issue numbers or accounts of the work outside the measurement log: not in the docs,
+    the package, the benchmarks, the examples or the tests."""
+    code = [
+        p for name in ("hindsight", "benchmarks", "examples") for p in (ROOT / name).rglob("*.py")
+    ]
+    tests = [p for p in (ROOT / "tests").rglob("*.py") if p.name != "test_docs.py"]
+    for path in [*GUIDES, *code, *tests]:
         if path.name == "lab-notes.md":
             continue
-        found = re.search(r"[Ii]ssue [0-9]+|SIGSTOP", path.read_text())
+        found = re.search(r"[Ii]ssue [0-9]+|[Tt]he issue\b|SIGSTOP", path.read_text())
         assert found is None, (path, found)
 
 

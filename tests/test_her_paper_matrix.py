@@ -1,5 +1,6 @@
-"""Issue 24's matrix as one queue (`benchmarks.her_paper.matrix`): the order rows fill in, each
-set of run arguments once, runs on every core alone, and speeds only where a kind has finished."""
+"""The paper figures' matrix as one queue (`benchmarks.her_paper.matrix`): the order rows
+fill in, each set of run arguments once, runs on every core alone, and speeds only where a
+kind has finished."""
 
 from __future__ import annotations
 

@@ -373,7 +373,7 @@ def test_a_speed_claim_without_a_gap_says_so_instead_of_asking_for_steps() -> No
 
 
 def test_a_score_claim_without_a_gap_at_the_full_budget_asks_for_nothing_more() -> None:
-    """Both sides solve the task within the issue's budget (Fig 4 here): asking for that same
+    """Both sides solve the task within the planned budget (Fig 4 here): asking for that same
     budget again would say nothing; short of it, the full budget is what it needs."""
     finding = report.Finding("f", "paper", (report.Claim("E", "a", "b"),))
 

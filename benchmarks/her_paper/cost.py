@@ -1,4 +1,4 @@
-"""The compute the whole matrix needs: runs and env steps of every figure at the issue's
+"""The compute the whole matrix needs: runs and env steps of every figure at its planned
 budget (each figure's default variants and seeds), and core-hours at given single-core
 throughputs (env steps per second per run).
 
@@ -36,8 +36,8 @@ FIGURES = (
 
 
 def matrix() -> list[tuple[str, int, int, int]]:
-    """(figure, runs, runs shared with an earlier figure, env steps to train) at the issue's
-    budget and each figure's default variants and seeds."""
+    """(figure, runs, runs shared with an earlier figure, env steps to train) at the
+    planned budget and each figure's default variants and seeds."""
     rows: list[tuple[str, int, int, int]] = []
     seen: set[tuple[str, ...]] = set()
     for fig in FIGURES:

@@ -17,7 +17,8 @@ class Figure:
     name: str
     title: str
     budgets: dict[str, int]
-    """Env steps per run for each task: the issue's budget (the default of --budget)."""
+    """Env steps per run for each task: the planned budget, 2x the steps the recipe needs for
+    0.9 (the default of --budget)."""
     variants: tuple[runner.Variant, ...]
     findings: tuple[report.Finding, ...]
     seeds: int = 3
@@ -43,7 +44,7 @@ def parser(figure: Figure) -> argparse.ArgumentParser:
     )
     p.add_argument("--envs", nargs="+", help=f"tasks (default {' '.join(figure.budgets)})")
     p.add_argument("--seeds", type=int, default=figure.seeds, help="runs per variant")
-    p.add_argument("--budget", type=int, help="env steps per run (default: the issue's)")
+    p.add_argument("--budget", type=int, help="env steps per run (default: the figure's plan)")
     p.add_argument(
         "--preset",
         help="recipe for every task, e.g. fetch-push-fa (default: each task's own preset, "

@@ -1,6 +1,7 @@
-"""Issue 24's whole matrix as one queue, for sittings of known length: every figure's runs in an
-order that fills the acceptance rows first, `--jobs` at a time, each started only when it is
-expected to finish before `--until`; then every figure's summary and PNGs.
+"""The paper figures' whole matrix as one queue, for sittings of known length: every
+figure's runs in an order that fills the acceptance rows first, `--jobs` at a time, each
+started only when it is expected to finish before `--until`; then every figure's summary
+and PNGs.
 
     python -m benchmarks.her_paper.matrix --list                 # done, left, hours left
     python -m benchmarks.her_paper.matrix --jobs 2 --until 12:20  # one sitting

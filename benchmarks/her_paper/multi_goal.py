@@ -2,7 +2,7 @@
 DDPG+HER final (k=1: each transition replayed once more with the final goal) and DDPG+HER
 future (k=4) on FetchPush and FetchPickAndPlace, 3 seeds each.
 
-    python -m benchmarks.her_paper.multi_goal                # the issue's budget
+    python -m benchmarks.her_paper.multi_goal                # the planned budget
     python -m benchmarks.her_paper.multi_goal --envs FetchPush-v4 --budget 4000 --tag _tiny
 
 The count-based baseline adds beta / sqrt(N) to every sampled reward, N the visits of the
@@ -16,7 +16,7 @@ from benchmarks.her_paper.report import Claim, Finding
 from benchmarks.her_paper.runner import Variant
 
 PUSH_STEPS = 384_000
-"""The issue's budget for every Push figure: 2x the median 192k env steps at which the
+"""The planned budget for every Push figure: 2x the median 192k env steps at which the
 fetch-push recipe (3x128, 3-step returns, movement draws) first reached 0.9 eval success
 (benchmarks/results/fetch_fetchpush.json, seeds 0-2)."""
 PNP_STEPS = 848_000

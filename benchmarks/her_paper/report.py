@@ -363,7 +363,7 @@ def _explain(
     if small and _ran_full(c, curves, full_steps):
         row["note"] = (
             f"no gap (under {stats.MIN_GAP}) at the full budget: more seeds cannot "
-            "separate them, and the issue's budget is spent"
+            "separate them, and the planned budget is spent"
         )
         return None
     steps = int(min(x.env_steps[-1] for x in curves[(c.env, c.better)]))

@@ -3,7 +3,7 @@ the shaped reward r = lambda*|g - s_obj|^p - |g - s'_obj|^p, (lambda, p) in {(0,
 (1,2)} (`hindsight train --reward shaped`), on FetchPush, 3 seeds each. Success is still the
 env's own `is_success`.
 
-    python -m benchmarks.her_paper.shaped_reward             # MATRIX, the issue's budget
+    python -m benchmarks.her_paper.shaped_reward             # MATRIX, the planned budget
 
 The sampler recomputes the shaped reward for every sampled transition with the goal it carries,
 so relabeled transitions are rewarded for their new goal. Target clipping to [-1/(1-gamma), 0]

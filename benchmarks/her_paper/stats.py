@@ -210,7 +210,7 @@ def needed_budget(
       direction, refuting it if not) at the same env steps with about
       seeds * ((hw_A + hw_B) / |gap|)^2 runs per method;
     - no such gap (both methods still at the same level, e.g. chance): more seeds cannot
-      help; the runs need more env steps, `full_steps` (the figure's budget from the issue,
+      help; the runs need more env steps, `full_steps` (the figure's planned budget,
       2x the steps the recipe needs for 0.9 success), with the seeds run so far."""
     gap = better.point - worse.point
     if abs(gap) >= MIN_GAP:

@@ -1,7 +1,7 @@
 """Paper Figure 6 (section 4.5): goal strategies final / future / episode / random for
 k in {1, 2, 4, 8, 16} (relabel_prob = k / (k + 1)) on FetchPush, 2 seeds each.
 
-    python -m benchmarks.her_paper.strategies                # MATRIX, the issue's budget
+    python -m benchmarks.her_paper.strategies                # MATRIX, the planned budget
     python -m benchmarks.her_paper.strategies --variants future-k2 future-k8
 
 The finding is judged on final success: future with k = 4 against every strategy and k other

@@ -185,7 +185,7 @@ def test_a_crash_ends_the_transition_for_every_goal_and_success_only_its_own(rul
 
 
 def test_bit_flipping_with_a_horizon_above_its_limit_stores_no_auto_reset_step(tmp_path):
-    """The issue's measurement: n = 4, horizon 8 stored 60 corrupt steps before."""
+    """n = 4 at horizon 8: before the fix, 60 auto-reset steps were stored as real ones."""
     t = trainer({"n_bits": 4}, str(tmp_path), env_id="BitFlipping-v0", horizon=8)
     for _ in range(4):
         t.collect()

@@ -27,7 +27,7 @@ def test_minus_one_zero_rewards_keep_baselines_clip():
 def test_zero_one_rewards_clip_to_positive_returns_and_keep_a_success():
     bounds = target_bounds((0.0, 1.0), 0.9)
     assert bounds == pytest.approx((0.0, 10.0))
-    # The hand computation: a success (r = 1, terminal) was clipped to 0 before.
+    # By hand: a success (r = 1, terminal) bounded to [0, 10] keeps its reward of 1.
     one, terminal = torch.ones(1), torch.zeros(1)  # discount 0: the episode ended
     assert td_target(one, terminal, torch.zeros(1), bounds).item() == 1.0
     assert td_target(one, terminal, torch.zeros(1), (-10.0, 0.0)).item() == 0.0
