@@ -53,6 +53,7 @@ LOAD_EVERY_S = 30.0
 ARGS_FILE = "suite_args.json"
 """The train arguments a run was started with: a stopped run continues only with the same."""
 CHECKPOINT = "checkpoint.pt"
+MACHINE_FILE = "machine.json"
 
 
 @dataclass(frozen=True)
@@ -125,6 +126,7 @@ def train(out: Path, args: list[str]) -> None:
         )
     if code != 0:
         raise SystemExit(f"training failed (exit {code}); see {out / 'train.log'}")
+    run_machine(out)
 
 
 def wait_sampling_load(proc: subprocess.Popen[bytes], path: Path) -> int:
@@ -178,11 +180,22 @@ def seed_figures(out: Path, case: Case, extra: list[str]) -> dict[str, Any]:
         "seconds_to_0.9": None if hit is None else float(hit["wall_seconds"]),
         "train_wall_s": float(last["wall_seconds"]),
         "env_steps_per_s": round(int(last["env_steps"]) / float(last["wall_seconds"]), 1),
-        "machine": {**machine(torch_threads=1), "load_during_run": load_during(out)},
+        "machine": {**run_machine(out), "load_during_run": load_during(out)},
         "updates": int(last["updates"]),
         "curve": curve,
         "startup_line": next(line for line in log if line.startswith("env ")),
     }
+
+
+def run_machine(out: Path) -> dict[str, Any]:
+    """The machine `out` trained on, kept in OUT/machine.json when its training ended (a run
+    trained before the file existed gets it at its first summary), so that a later summary,
+    on this machine or another, does not replace it with its own."""
+    path = out / MACHINE_FILE
+    if not path.exists():
+        path.write_text(json.dumps(machine(torch_threads=1)) + "\n")
+    data: dict[str, Any] = json.loads(path.read_text())
+    return data
 
 
 def held_from(rows: list[dict[str, str]]) -> int | None:

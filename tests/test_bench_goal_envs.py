@@ -97,6 +97,16 @@ def test_seeds_summarized_apart_merge_and_three_judge_the_target(monkeypatch, tm
     assert "[2000, 0.5]," in (tmp_path / "results" / "goal_envs.json").read_text()  # a line each
 
 
+def test_a_later_summary_keeps_the_machine_a_run_trained_on(monkeypatch, tmp_path):
+    finished_run(tmp_path / "runs", 0, [0.5, 0.9], 0.9)
+    monkeypatch.setattr(goal_envs.os, "getloadavg", lambda: (1.5, 1.0, 1.0))
+    first = summarize(monkeypatch, tmp_path, "0")["seeds"]["0"]["machine"]
+    monkeypatch.setattr(goal_envs.os, "getloadavg", lambda: (7.0, 1.0, 1.0))
+    again = summarize(monkeypatch, tmp_path, "0")["seeds"]["0"]["machine"]
+    assert first["load_average_1min"] == again["load_average_1min"] == 1.5
+    assert again == first
+
+
 def test_a_mean_below_the_target_is_not_met(monkeypatch, tmp_path):
     for seed, final in enumerate([1.0, 1.0, 0.6]):
         finished_run(tmp_path / "runs", seed, [0.5, 0.9], final)
