@@ -125,6 +125,26 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+MACHINE_FILE = "machine.json"
+"""What a run directory keeps of the machine it trained on (`record_machine`), so that a later
+summary, on this machine or another, reports that machine and not its own."""
+
+
+def record_machine(run: Path, torch_threads: int, device: str = "cpu", **extra: Any) -> None:
+    """Write RUN/machine.json: `machine` now (the end of training), with `extra` fields."""
+    host = {**machine(torch_threads, device), **extra}
+    (run / MACHINE_FILE).write_text(json.dumps(host, indent=2) + "\n")
+
+
+def recorded_machine(run: Path) -> dict[str, Any] | None:
+    """RUN/machine.json, or None for a run that did not record it."""
+    path = run / MACHINE_FILE
+    if not path.exists():
+        return None
+    data: dict[str, Any] = json.loads(path.read_text())
+    return data
+
+
 def machine(torch_threads: int, device: str = "cpu") -> dict[str, Any]:
     """What a wall-clock figure depends on: CPU model and cores, whether the CPU has native
     bf16 (a `precision = "bf16"` run falls back to fp32 without it), torch's version, the run's

@@ -53,7 +53,7 @@ from benchmarks.common import (
     RESULTS,
     cpu_model,
     evaluate,
-    machine,
+    record_machine,
     resume_train,
     start_train,
     train_config,
@@ -272,11 +272,11 @@ def train_and_evaluate(run: Path, seed: int, args: argparse.Namespace) -> None:
     final["stop_rule"] = args.stop_below or None
     (run / "final_eval_100.json").write_text(json.dumps(final))
     config = json.loads((run / "config.json").read_text())
-    host = machine(int(config["torch_threads"]), str(config["device"]))
     sittings = run / "sittings.jsonl"
+    extra = {}
     if sittings.exists():
-        host["sittings"] = [json.loads(line) for line in sittings.read_text().splitlines()]
-    (run / "machine.json").write_text(json.dumps(host, indent=2) + "\n")
+        extra["sittings"] = [json.loads(line) for line in sittings.read_text().splitlines()]
+    record_machine(run, int(config["torch_threads"]), str(config["device"]), **extra)
 
 
 def main() -> None:

@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from benchmarks.common import machine  # noqa: E402
+from benchmarks.common import machine, recorded_machine  # noqa: E402
 from benchmarks.flops import run_cost  # noqa: E402
 from benchmarks.her_paper import stats  # noqa: E402
 from hindsight.config import TrainConfig, presets, with_overrides  # noqa: E402
@@ -112,8 +112,7 @@ def seed_entry(run: Path, seed: int, preset: str, threshold: float) -> dict[str,
     entry["stop_rule"] = final_eval.get("stop_rule")
     entry["time_limit_s"] = run_config(run)["time_limit_s"]
     entry["overrides"] = overrides(run, preset)
-    recorded = run / "machine.json"
-    entry["machine"] = json.loads(recorded.read_text()) if recorded.exists() else None
+    entry["machine"] = recorded_machine(run)
     return entry
 
 

@@ -42,7 +42,14 @@ from pathlib import Path
 from statistics import mean
 from typing import Any
 
-from benchmarks.common import RESULTS, evaluate, machine, resume_train, start_train
+from benchmarks.common import (
+    RESULTS,
+    evaluate,
+    record_machine,
+    recorded_machine,
+    resume_train,
+    start_train,
+)
 
 SB3_BITS = "stable_baselines3.common.envs.bit_flipping_env:BitFlippingEnv"
 THRESHOLD = 0.9
@@ -53,7 +60,6 @@ LOAD_EVERY_S = 30.0
 ARGS_FILE = "suite_args.json"
 """The train arguments a run was started with: a stopped run continues only with the same."""
 CHECKPOINT = "checkpoint.pt"
-MACHINE_FILE = "machine.json"
 
 
 @dataclass(frozen=True)
@@ -126,7 +132,7 @@ def train(out: Path, args: list[str]) -> None:
         )
     if code != 0:
         raise SystemExit(f"training failed (exit {code}); see {out / 'train.log'}")
-    run_machine(out)
+    record_machine(out, torch_threads=1)
 
 
 def wait_sampling_load(proc: subprocess.Popen[bytes], path: Path) -> int:
@@ -188,14 +194,11 @@ def seed_figures(out: Path, case: Case, extra: list[str]) -> dict[str, Any]:
 
 
 def run_machine(out: Path) -> dict[str, Any]:
-    """The machine `out` trained on, kept in OUT/machine.json when its training ended (a run
-    trained before the file existed gets it at its first summary), so that a later summary,
-    on this machine or another, does not replace it with its own."""
-    path = out / MACHINE_FILE
-    if not path.exists():
-        path.write_text(json.dumps(machine(torch_threads=1)) + "\n")
-    data: dict[str, Any] = json.loads(path.read_text())
-    return data
+    """The machine `out` trained on, as recorded when its training ended; a run trained
+    before runs recorded it gets the record at its first summary, kept from then on."""
+    if recorded_machine(out) is None:
+        record_machine(out, torch_threads=1)
+    return recorded_machine(out) or {}
 
 
 def held_from(rows: list[dict[str, str]]) -> int | None:
