@@ -30,7 +30,11 @@ config.json (`overrides`: the keys that differ from the preset) and the `machine
 
 re-summarises finished run directories under --runs without training (all PRESET-TAG_sN that
 hold a final evaluation, unless --seeds names them), also when the seeds were trained by
-separate invocations.
+separate invocations. A summary holds every finished seed of the tag: training one seed
+(`--seeds 103`) adds it to the seeds summarised before. Run directories are not committed; a
+seed whose directory is gone is summarised from what the last summary recorded of it (its
+entry in fetch_<task>.json and its fetch_<task>_s<seed>.csv), so a tag's seeds can be
+trained on different machines and summarised together.
 
 A finished seed (one with final_eval_100.json) is never trained again: the same command run
 twice only re-summarises it. A seed that was stopped part-way (Ctrl-C, SIGTERM, a crash, the
@@ -61,6 +65,8 @@ from benchmarks.common import (
 from benchmarks.fetch_summary import (
     finished_seeds,
     plot_seeds,
+    recorded_seeds,
+    seed_curve,
     seed_entry,
     summarize,
     write_seed_csv,
@@ -221,8 +227,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument(
         "--seeds",
         default=None,
-        help="comma-separated seeds (default the report seeds 100-104; with --summarize-only "
-        "every finished seed)",
+        help="comma-separated seeds to train (default the report seeds 100-104); with "
+        "--summarize-only, the seeds to summarise (default every finished or recorded seed)",
     )
     parser.add_argument(
         "--eval-every",
@@ -259,11 +265,16 @@ def parse_args() -> argparse.Namespace:
     return parser.parse_args()
 
 
+def finished(run: Path) -> bool:
+    """Whether `run` holds a trained seed with its final evaluation."""
+    return (run / "final_eval_100.json").exists()
+
+
 def train_and_evaluate(run: Path, seed: int, args: argparse.Namespace) -> None:
     """Train one seed (output in RUN/train.log), evaluate its final policy and record the
     machine it ran on, all inside RUN, so the run can be summarised again later on its own.
     A finished seed is left alone; a stopped one continues (see the module docstring)."""
-    if (run / "final_eval_100.json").exists():
+    if finished(run):
         print(f"{run.name}: finished earlier; kept as it is", flush=True)
         return
     rule = parse_stop_rule(args.stop_below)
@@ -289,38 +300,53 @@ def main() -> None:
     task = env_id.split("-")[0].lower() + (f"-{args.tag}" if args.tag else "")
     name = args.preset + (f"-{args.tag}" if args.tag else "")
     root, results = Path(args.runs), Path(args.results)
+    recorded = recorded_seeds(results, task)
     if args.seeds is not None:
         seeds = parse_seeds(args.seeds)
+    elif args.summarize_only:
+        seeds = sorted({*finished_seeds(root, name), *recorded})
     else:
-        seeds = finished_seeds(root, name) if args.summarize_only else list(REPORT_SEEDS)
+        seeds = list(REPORT_SEEDS)
     tuned = parse_seeds(args.tuned_on) if args.tuned_on else list(TUNED_ON.get(args.preset, ()))
     if set(seeds) & set(tuned) and not args.summarize_only:
         raise SystemExit(
             f"seeds {sorted(set(seeds) & set(tuned))} tuned the {args.preset} recipe, so they "
             f"cannot report it; use the report seeds {','.join(map(str, REPORT_SEEDS))}"
         )
-    runs = [root / f"{name}_s{seed}" for seed in seeds]
+    runs = {seed: root / f"{name}_s{seed}" for seed in seeds}
     if args.summarize_only:
-        missing = [r.name for r in runs if not (r / "final_eval_100.json").exists()]
+        missing = [r.name for s, r in runs.items() if not finished(r) and s not in recorded]
         if missing or not runs:
             raise SystemExit(
-                f"no finished run (final_eval_100.json) for {missing or name} in {root}"
+                f"no finished run (final_eval_100.json) for {missing or name} in {root}, "
+                f"nor a record of it in {results / f'fetch_{task}.json'}"
             )
-    results.mkdir(parents=True, exist_ok=True)
-    entries = []
-    for seed, run in zip(seeds, runs, strict=True):
-        if not args.summarize_only:
+    else:
+        for seed, run in runs.items():
             train_and_evaluate(run, seed, args)
-        entries.append(seed_entry(run, seed, args.preset, args.threshold))
-        write_seed_csv(run, results / f"fetch_{task}_s{seed}.csv")
-    figures = summarize(env_id, args.preset, args.tag, args.threshold, entries, runs)
+        # The summary holds every finished seed of the tag, not only those trained now.
+        for seed in [*finished_seeds(root, name), *recorded]:
+            runs.setdefault(seed, root / f"{name}_s{seed}")
+    results.mkdir(parents=True, exist_ok=True)
+    entries, curves, at_hand = [], [], []
+    for seed, run in sorted(runs.items()):
+        csv_path = results / f"fetch_{task}_s{seed}.csv"
+        if finished(run):
+            entries.append(seed_entry(run, seed, args.preset, args.threshold))
+            write_seed_csv(run, csv_path)
+            at_hand.append(run)
+        else:
+            print(f"seed {seed}: no run directory at {run}; summarised from {csv_path}", flush=True)
+            entries.append(recorded[seed])
+        curves.append(seed_curve(run if finished(run) else None, csv_path))
+    figures = summarize(env_id, args.preset, args.tag, args.threshold, entries, curves, at_hand)
     figures = {
         **figures,
         "tuning_seeds": tuned,
-        "seeds_untuned": not set(seeds) & set(tuned),
+        "seeds_untuned": not set(runs) & set(tuned),
     }
     (results / f"fetch_{task}.json").write_text(json.dumps(figures, indent=2) + "\n")
-    plot_seeds(runs, results / f"fetch_{task}.png", f"{env_id} preset {args.preset}")
+    plot_seeds(curves, results / f"fetch_{task}.png", f"{env_id} preset {args.preset}")
     print(json.dumps(figures))
 
 

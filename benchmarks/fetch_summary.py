@@ -1,6 +1,8 @@
 """Summaries of Fetch benchmark runs, from the files in their run directories alone
 (progress.csv, config.json, env.json, final_eval_100.json, machine.json), so a tag's seeds can
 be summarised again whenever, and however many invocations trained them (benchmarks.fetch).
+A seed whose run directory is gone (run directories are not committed) is summarised from what
+an earlier summary recorded of it: its entry in fetch_TASK.json and its fetch_TASK_sN.csv.
 """
 
 from __future__ import annotations
@@ -116,6 +118,18 @@ def seed_entry(run: Path, seed: int, preset: str, threshold: float) -> dict[str,
     return entry
 
 
+def recorded_seeds(results: Path, task: str) -> dict[int, dict[str, Any]]:
+    """The seed entries of an earlier fetch_TASK.json under `results` whose curve CSV lies
+    beside it: what is left of seeds whose run directories are gone."""
+    path = results / f"fetch_{task}.json"
+    if not path.exists():
+        return {}
+    entries = json.loads(path.read_text()).get("seeds", [])
+    return {
+        int(e["seed"]): e for e in entries if (results / f"fetch_{task}_s{e['seed']}.csv").exists()
+    }
+
+
 def write_seed_csv(run: Path, path: Path) -> None:
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
@@ -134,9 +148,12 @@ def shared(entries: list[dict[str, Any]], key: str) -> Any:
 
 def run_machine(entries: list[dict[str, Any]], runs: list[Path]) -> dict[str, Any] | str:
     """The machine the seeds trained on, as each run directory recorded it (the load average
-    aside); for runs from before that was recorded, this machine, marked so."""
+    aside); for runs from before that was recorded, this machine, marked so (`runs`: the run
+    directories at hand)."""
     recorded = [e["machine"] for e in entries]
     if all(m is None for m in recorded):
+        if not runs:
+            return "not recorded"
         config = json.loads((runs[0] / "config.json").read_text())
         here = machine(int(config["torch_threads"]), str(config["device"]))
         return {**here, "recorded": "at summary time: these runs did not record their machine"}
@@ -154,10 +171,13 @@ def summarize(
     tag: str,
     threshold: float,
     entries: list[dict[str, Any]],
+    curves: list[dict[str, list[float]]],
     runs: list[Path],
 ) -> dict[str, Any]:
     """The JSON of one tag: seeds, medians, and the recipe and machine they share. The cost
-    fields are medians too, equal to every seed's unless the recipe differs between seeds."""
+    fields are medians too, equal to every seed's unless the recipe differs between seeds.
+    `curves` are the seeds' periodic evals (columns env_steps, wall_seconds,
+    eval_success_rate), in the order of `entries`; `runs` the run directories at hand."""
 
     def med(key: str) -> float | None:
         return median([e[key] for e in entries])
@@ -182,7 +202,7 @@ def summarize(
         "median_seconds_to_threshold": med("seconds_to_threshold"),
         "median_update_tflop_to_threshold": med("update_tflop_to_threshold"),
         "median_final_success_100": statistics.median(e["final_success_100"] for e in entries),
-        "over_seeds": over_seeds(runs, entries, threshold),
+        "over_seeds": over_seeds(curves, entries, threshold),
     }
 
 
@@ -194,10 +214,14 @@ def mean_and_ci(scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return points, cis
 
 
-def eval_matrix(runs: list[Path]) -> tuple[list[int], np.ndarray, np.ndarray]:
+def seed_curve(run: Path | None, csv_path: Path) -> dict[str, list[float]]:
+    """A seed's periodic evals: from its run directory when there, else from its curve CSV."""
+    return read_progress(run / "progress.csv" if run is not None else csv_path)
+
+
+def eval_matrix(curves: list[dict[str, list[float]]]) -> tuple[list[int], np.ndarray, np.ndarray]:
     """(the eval steps every seed reached, their success [seeds, steps], the wall seconds at
     them [seeds, steps])."""
-    curves = [read_progress(r / "progress.csv") for r in runs]
     common = sorted(set.intersection(*({int(x) for x in c["env_steps"]} for c in curves)))
     success, wall = [], []
     for c in curves:
@@ -207,11 +231,13 @@ def eval_matrix(runs: list[Path]) -> tuple[list[int], np.ndarray, np.ndarray]:
     return common, np.array(success, float), np.array(wall, float)
 
 
-def over_seeds(runs: list[Path], entries: list[dict[str, Any]], threshold: float) -> dict[str, Any]:
+def over_seeds(
+    curves: list[dict[str, list[float]]], entries: list[dict[str, Any]], threshold: float
+) -> dict[str, Any]:
     """The protocol's figures over the seeds: per eval step the mean success and its 95%
     bootstrap CI; the first step where that mean reaches `threshold`, with its update TFLOP and
     the seeds' mean wall seconds there; the final 100-episode mean and its CI."""
-    steps, success, wall = eval_matrix(runs)
+    steps, success, wall = eval_matrix(curves)
     mean, ci = mean_and_ci(success)
     hit = next((i for i, m in enumerate(mean) if m >= threshold - EPS), None)
     final = np.array([[e["final_success_100"]] for e in entries], float)
@@ -245,8 +271,7 @@ def over_seeds(runs: list[Path], entries: list[dict[str, Any]], threshold: float
     }
 
 
-def plot_seeds(runs: list[Path], out: Path, title: str) -> None:
-    curves = [read_progress(r / "progress.csv") for r in runs]
+def plot_seeds(curves: list[dict[str, list[float]]], out: Path, title: str) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, x in zip(axes, ("env_steps", "wall_seconds"), strict=True):
         grid = np.unique(np.concatenate([c[x] for c in curves]))

@@ -1,9 +1,11 @@
-"""benchmarks.fetch --summarize-only: a tag's JSON rebuilt from its run directories alone, with
-the update cost per env step, the recipe each run's config.json records and its machine."""
+"""benchmarks.fetch --summarize-only: a tag's JSON rebuilt from its run directories (or, for a
+seed whose directory is gone, from the last summary), with the update cost per env step, the
+recipe each run's config.json records and its machine."""
 
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -224,6 +226,48 @@ def test_the_ci_over_seeds_holds_the_mean_and_widens_with_their_spread(monkeypat
     assert over["steps_to_threshold"] is None  # the mean never reaches 0.9
     final = over["final_success_100"]
     assert final["ci"][0] < final["mean"] < final["ci"][1]
+
+
+@pytest.mark.slow
+def test_a_seed_whose_run_directory_is_gone_is_summarised_from_the_last_summary(
+    monkeypatch, tmp_path
+):
+    protocol_run(tmp_path / "runs", 100, [0.4, 0.9, 0.9], 0.96)
+    protocol_run(tmp_path / "runs", 101, [0.6, 0.5, 0.9], 0.90)
+    before = summarize(monkeypatch, tmp_path)
+    shutil.rmtree(tmp_path / "runs" / f"{RUN}_s100")
+    protocol_run(tmp_path / "runs", 102, [0.5, 0.7, 0.9], 0.93)
+    after = summarize(monkeypatch, tmp_path)
+    assert [e["seed"] for e in after["seeds"]] == [100, 101, 102]
+    assert after["seeds"][:2] == before["seeds"]
+    assert [p["mean"] for p in after["over_seeds"]["curve"]] == pytest.approx([0.5, 0.7, 0.9])
+    assert after["over_seeds"]["final_success_100"]["seeds"] == [0.96, 0.90, 0.93]
+    # Named, it is found the same way; a seed with neither a run nor a record is refused.
+    assert summarize(monkeypatch, tmp_path, "--seeds", "100")["seeds"] == before["seeds"][:1]
+    with pytest.raises(SystemExit, match="nor a record of it"):
+        summarize(monkeypatch, tmp_path, "--seeds", "103")
+
+
+@pytest.mark.slow
+def test_training_one_seed_adds_it_to_the_seeds_summarised_before(monkeypatch, tmp_path):
+    protocol_run(tmp_path / "runs", 100, [0.4, 0.9, 0.9], 0.96)
+    summarize(monkeypatch, tmp_path)
+    shutil.rmtree(tmp_path / "runs" / f"{RUN}_s100")
+    trained = []
+
+    def train_and_evaluate(run: Path, seed: int, args) -> None:
+        trained.append(seed)
+        protocol_run(tmp_path / "runs", seed, [0.6, 0.5, 0.9], 0.90)
+
+    monkeypatch.setattr(fetch, "train_and_evaluate", train_and_evaluate)
+    argv = ["fetch", "--preset", PRESET, "--tag", "t", "--seeds", "101", "--runs"]
+    argv += [str(tmp_path / "runs"), "--results", str(tmp_path / "out")]
+    monkeypatch.setattr(sys, "argv", argv)
+    fetch.main()
+    figures = json.loads((tmp_path / "out" / "fetch_fetchpush-t.json").read_text())
+    assert trained == [101]
+    assert figures["over_seeds"]["seeds"] == [100, 101]
+    assert figures["over_seeds"]["steps_to_threshold"] == 30_000
 
 
 def test_a_report_on_a_seed_that_tuned_the_recipe_is_refused(monkeypatch, tmp_path):
