@@ -66,7 +66,6 @@ from benchmarks.fetch_summary import (
     finished_seeds,
     plot_seeds,
     recorded_seeds,
-    seed_curve,
     seed_entry,
     summarize,
     write_seed_csv,
@@ -338,7 +337,7 @@ def main() -> None:
         else:
             print(f"seed {seed}: no run directory at {run}; summarised from {csv_path}", flush=True)
             entries.append(recorded[seed])
-        curves.append(seed_curve(run if finished(run) else None, csv_path))
+        curves.append(read_progress(csv_path))  # the seed's CSV, written just now or before
     figures = summarize(env_id, args.preset, args.tag, args.threshold, entries, curves, at_hand)
     figures = {
         **figures,

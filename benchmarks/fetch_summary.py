@@ -214,11 +214,6 @@ def mean_and_ci(scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return points, cis
 
 
-def seed_curve(run: Path | None, csv_path: Path) -> dict[str, list[float]]:
-    """A seed's periodic evals: from its run directory when there, else from its curve CSV."""
-    return read_progress(run / "progress.csv" if run is not None else csv_path)
-
-
 def eval_matrix(curves: list[dict[str, list[float]]]) -> tuple[list[int], np.ndarray, np.ndarray]:
     """(the eval steps every seed reached, their success [seeds, steps], the wall seconds at
     them [seeds, steps])."""

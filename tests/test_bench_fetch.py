@@ -38,9 +38,10 @@ def finished_run(root: Path, name: str, seed: int, overrides: dict, success: lis
     return run
 
 
-def summarize(monkeypatch, tmp_path: Path, *extra: str) -> dict:
-    argv = ["fetch", "--preset", PRESET, "--tag", "t", "--summarize-only", "--threshold"]
-    argv += ["0.9", "--runs", str(tmp_path / "runs"), "--results", str(tmp_path / "out"), *extra]
+def summarize(monkeypatch, tmp_path: Path, *extra: str, train: bool = False) -> dict:
+    argv = ["fetch", "--preset", PRESET, "--tag", "t", *([] if train else ["--summarize-only"])]
+    argv += ["--threshold", "0.9", "--runs", str(tmp_path / "runs")]
+    argv += ["--results", str(tmp_path / "out"), *extra]
     monkeypatch.setattr(sys, "argv", argv)
     fetch.main()
     figures: dict = json.loads((tmp_path / "out" / "fetch_fetchpush-t.json").read_text())
@@ -260,11 +261,7 @@ def test_training_one_seed_adds_it_to_the_seeds_summarised_before(monkeypatch, t
         protocol_run(tmp_path / "runs", seed, [0.6, 0.5, 0.9], 0.90)
 
     monkeypatch.setattr(fetch, "train_and_evaluate", train_and_evaluate)
-    argv = ["fetch", "--preset", PRESET, "--tag", "t", "--seeds", "101", "--runs"]
-    argv += [str(tmp_path / "runs"), "--results", str(tmp_path / "out")]
-    monkeypatch.setattr(sys, "argv", argv)
-    fetch.main()
-    figures = json.loads((tmp_path / "out" / "fetch_fetchpush-t.json").read_text())
+    figures = summarize(monkeypatch, tmp_path, "--seeds", "101", train=True)
     assert trained == [101]
     assert figures["over_seeds"]["seeds"] == [100, 101]
     assert figures["over_seeds"]["steps_to_threshold"] == 30_000
