@@ -116,10 +116,10 @@ class OnPolicyTrainer(Trainer):
         every = section_of(self.config, CoopConfig).ddpg_act_every
         if every and coop.rounds % every == every - 1:
             batches.append(self.rollout(coop.ddpg.policy(), self.ddpg_exploration)[0])
+        start, self.cycle_steps = self.counters.env_steps, 0
         for episodes in batches:
             self.store(episodes)
-        steps = sum(episodes.num_steps for episodes in batches)
-        metrics = self.update_round(steps)
+        metrics = self.update_round(self.steps_over_ranks(start))
         coop.after_round()
         return {**metrics, **coop.metrics()}
 

@@ -59,6 +59,7 @@ def test_a_ppo_round_learns_from_its_own_episodes_and_a_coop_round_also_fills_th
     assert metrics["coop_rounds"] == 1 and "critic_loss" in metrics
     coop.cycle()  # DDPG's round: PPO's 2 episodes and DDPG's own 2
     assert coop.parts.storage.size == 6 and coop.counters.env_steps == 60
+    assert coop.cycle_steps == 0  # each round's steps were summed into env_steps, not kept
 
 
 @pytest.mark.slow
